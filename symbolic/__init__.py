@@ -1,0 +1,17 @@
+"""Symbolic (CasADi) model: plant (1), dead-zone (1)-(2), RBF network (6), controller (11), (17), (22).
+
+Knows nothing about files, simulation or C.
+"""
+from .controller import NN_INPUTS, ChainController, nn_input_dim, Controller, WeightBlock, WeightLayout
+from .deadzone import DeadZone, deadzone, deadzone_decomposition
+from .plant import Chain, StrictFeedbackPlant
+from .quadrotor import CHANNELS, QuadrotorParameters, quadrotor_f_g, quadrotor_plant
+from .rbf import RBFBasis, diagonal_centres, grid_centres
+
+__all__ = [
+    "NN_INPUTS", "nn_input_dim", "ChainController", "Controller", "WeightBlock", "WeightLayout",
+    "DeadZone", "deadzone", "deadzone_decomposition",
+    "Chain", "StrictFeedbackPlant",
+    "CHANNELS", "QuadrotorParameters", "quadrotor_f_g", "quadrotor_plant",
+    "RBFBasis", "diagonal_centres", "grid_centres",
+]

@@ -1,0 +1,251 @@
+"""RBFNN adaptive backstepping controller: eqs. (7), (11), (17), (22), per SPEC 4.
+
+Weight-vector layout (the one place it is defined; :class:`WeightLayout` packs/unpacks it):
+chains in the order given; within a chain, steps ``i = 1..n``; within a step, first ``V_i``
+(weights of ``F^_i``, ``size`` entries) then ``W_i`` (weights of ``G^_i``, ``size`` entries),
+where ``size`` is that step's basis size (nodes, plus one for a bias basis, which is last).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from .rbf import RBFBasis
+
+__all__ = ["NN_INPUTS", "nn_input_dim", "ChainController", "WeightBlock", "WeightLayout", "Controller"]
+
+#: Choices for the RBF input ``X_i`` of step ``i`` (SPEC 4, Deviation: the paper leaves it open).
+NN_INPUTS = ("chain_states", "leading_states", "errors")
+
+
+@dataclass(frozen=True, eq=False)
+class ChainController:
+    """Design of one chain's controller (order ``n = len(states)``).
+
+    ``states``: indices into ``x`` of ``x_{j,1}..x_{j,n}``. ``K``, ``g_min``, ``beta``, ``xi``,
+    ``eta``: one value per step (gain > 0, G^ floor >= 0, rates >= 0). ``basis``: one
+    :class:`RBFBasis` per step. ``inputs``: the NN input ``X_i`` of step i: ``"chain_states"``
+    (``x_{j,1..n}``), ``"leading_states"`` (``x_{j,1..i}``) or ``"errors"`` (``z_1..z_i``);
+    ``include_reference`` appends ``r``. The basis dimension must match.
+    """
+
+    states: tuple[int, ...]
+    K: tuple[float, ...]
+    g_min: tuple[float, ...]
+    beta: tuple[float, ...]
+    xi: tuple[float, ...]
+    eta: tuple[float, ...]
+    basis: tuple[RBFBasis, ...]
+    inputs: str = "chain_states"
+    include_reference: bool = False
+    name: str = "chain"
+
+    def __post_init__(self) -> None:
+        n = len(self.states)
+        if n < 1:
+            raise ValueError(f"ChainController[{self.name}].states: needs at least one state")
+        for fname, low, strict in (("K", 0.0, True), ("g_min", 0.0, False), ("beta", 0.0, False),
+                                   ("xi", 0.0, False), ("eta", 0.0, False)):
+            values = tuple(float(v) for v in getattr(self, fname))
+            if len(values) != n:
+                raise ValueError(f"ChainController[{self.name}].{fname}: needs {n} values "
+                                 f"(one per step), got {len(values)}")
+            for v in values:
+                if not math.isfinite(v) or v < low or (strict and v == low):
+                    raise ValueError(f"ChainController[{self.name}].{fname} = {v}: must be finite "
+                                     f"and {'>' if strict else '>='} {low}")
+            object.__setattr__(self, fname, values)
+        object.__setattr__(self, "states", tuple(int(s) for s in self.states))
+        object.__setattr__(self, "basis", tuple(self.basis))
+        if len(self.basis) != n:
+            raise ValueError(f"ChainController[{self.name}].basis: needs {n} bases, got {len(self.basis)}")
+        if self.inputs not in NN_INPUTS:
+            raise ValueError(f"ChainController[{self.name}].inputs = {self.inputs!r}: must be one of {NN_INPUTS}")
+        for i, basis in enumerate(self.basis):
+            expected = self.input_dim(i)
+            if basis.dim != expected:
+                raise ValueError(f"ChainController[{self.name}].basis[{i}]: dim {basis.dim}, but "
+                                 f"inputs={self.inputs!r} gives X_{i + 1} of dim {expected}")
+
+    @property
+    def order(self) -> int:
+        """Chain order ``n``."""
+        return len(self.states)
+
+    def input_dim(self, i: int) -> int:
+        """Dimension of the NN input of step ``i`` (0-based)."""
+        return nn_input_dim(self.inputs, self.order, i, self.include_reference)
+
+
+def nn_input_dim(inputs: str, order: int, i: int, include_reference: bool) -> int:
+    """Dimension of the NN input ``X_i`` of 0-based step ``i`` of a chain of ``order``."""
+    return (order if inputs == "chain_states" else i + 1) + int(include_reference)
+
+
+@dataclass(frozen=True)
+class WeightBlock:
+    """One estimate's weights: ``kind`` "V" (F^) or "W" (G^) of step ``step`` (1-based) of chain
+    ``chain`` (0-based), stored at ``w[start:start + size]``."""
+
+    chain: int
+    chain_name: str
+    step: int
+    kind: str
+    start: int
+    size: int
+
+    @property
+    def slice(self) -> slice:
+        return slice(self.start, self.start + self.size)
+
+
+class WeightLayout:
+    """The weight-vector layout of a controller (see the module docstring) with pack/unpack."""
+
+    def __init__(self, chains: tuple[ChainController, ...]) -> None:
+        blocks, start = [], 0
+        for j, chain in enumerate(chains):
+            for i, basis in enumerate(chain.basis, start=1):
+                for kind in ("V", "W"):
+                    blocks.append(WeightBlock(j, chain.name, i, kind, start, basis.size))
+                    start += basis.size
+        self.blocks: tuple[WeightBlock, ...] = tuple(blocks)
+        self.nw: int = start
+        self._index = {(b.chain, b.step, b.kind): b for b in self.blocks}
+
+    def block(self, chain: int, step: int, kind: str) -> WeightBlock:
+        """The block of ``kind`` ("V" or "W") of 1-based ``step`` of 0-based ``chain``."""
+        return self._index[(chain, step, kind)]
+
+    def unpack(self, w) -> dict[tuple[int, int, str], np.ndarray]:
+        """Split a weight vector (nw,) into ``{(chain, step, kind): array}``."""
+        w = np.asarray(w, dtype=float).reshape(-1)
+        if w.size != self.nw:
+            raise ValueError(f"weight vector has {w.size} entries, layout needs {self.nw}")
+        return {(b.chain, b.step, b.kind): w[b.slice].copy() for b in self.blocks}
+
+    def pack(self, parts: dict[tuple[int, int, str], object]) -> np.ndarray:
+        """Assemble a weight vector (nw,) from ``{(chain, step, kind): array}``; missing blocks are 0."""
+        w = np.zeros(self.nw)
+        for key, values in parts.items():
+            block = self._index[key]
+            w[block.slice] = np.broadcast_to(np.asarray(values, dtype=float), (block.size,))
+        return w
+
+    def labels(self) -> list[str]:
+        """One label per weight, e.g. ``"z.2.W[9]"`` (chain name, step, kind, entry)."""
+        return [f"{b.chain_name}.{b.step}.{b.kind}[{k}]" for b in self.blocks for k in range(b.size)]
+
+
+def _nn_input(chain: ChainController, i: int, xs: list, zs: list, r):
+    """NN input ``X_i`` of 0-based step ``i`` (SPEC 4, Deviation: the paper leaves it open)."""
+    if chain.inputs == "chain_states":
+        parts = list(xs)
+    elif chain.inputs == "leading_states":
+        parts = xs[: i + 1]
+    else:
+        parts = zs[: i + 1]
+    if chain.include_reference:
+        parts = parts + [r]
+    return ca.vertcat(*parts)
+
+
+class Controller:
+    """The controller of SPEC 4 for one or more chains, as CasADi Functions.
+
+    ``chains``: the chain designs (chain j tracks ``r[j]`` and commands ``u[j]``); ``nx``: plant
+    state dimension; ``projection``: keep ``W^T Theta`` from being pushed below ``g_min``;
+    ``coupling``: add the backstepping cross term ``-G^_{i-1} z_{i-1}`` in step ``i >= 2``.
+
+    Functions (named inputs ``x`` (nx), ``r`` (nr), ``w`` (nw)):
+    ``control -> u (nu), z, alpha, F_hat, G_hat`` (z, F_hat, G_hat: one entry per step of every
+    chain; alpha: steps 1..n-1 of every chain); ``adaptation -> w_dot``; ``step(Ts) -> u, w_next``.
+    """
+
+    def __init__(self, chains, nx: int, *, projection: bool = False, coupling: bool = False) -> None:
+        self.chains: tuple[ChainController, ...] = tuple(chains)
+        self.nx = int(nx)
+        self.projection = bool(projection)
+        self.coupling = bool(coupling)
+        used = [s for c in self.chains for s in c.states]
+        if not self.chains:
+            raise ValueError("Controller.chains: needs at least one chain")
+        if len(set(used)) != len(used) or min(used) < 0 or max(used) >= self.nx:
+            raise ValueError(f"Controller.chains: state indices {used} must be distinct and in [0, {self.nx})")
+        self.layout = WeightLayout(self.chains)
+        self.nr = self.nu = len(self.chains)
+        self.nsteps = sum(c.order for c in self.chains)
+        x = ca.SX.sym("x", self.nx)
+        r = ca.SX.sym("r", self.nr)
+        w = ca.SX.sym("w", self.layout.nw)
+        self._sym = (x, r, w)
+        self._expr = self._laws(x, r, w)
+        opts = {"cse": True}
+        e = self._expr
+        self.control = ca.Function(
+            "control", [x, r, w], [e["u"], e["z"], e["alpha"], e["F_hat"], e["G_hat"]],
+            ["x", "r", "w"], ["u", "z", "alpha", "F_hat", "G_hat"], opts)
+        self.adaptation = ca.Function("adaptation", [x, r, w], [e["w_dot"]],
+                                      ["x", "r", "w"], ["w_dot"], opts)
+
+    def step(self, Ts: float) -> ca.Function:
+        """Sampled-data step (SPEC 4): ``u`` from the current weights, then one forward-Euler
+        weight update ``w_next = w + Ts w_dot``. ``Ts`` in seconds, > 0."""
+        if not (math.isfinite(Ts) and Ts > 0):
+            raise ValueError(f"Controller.step: Ts = {Ts}: must be finite and > 0 (seconds)")
+        x, r, w = self._sym
+        e = self._expr
+        return ca.Function("step", [x, r, w], [e["u"], w + Ts * e["w_dot"]],
+                           ["x", "r", "w"], ["u", "w_next"], {"cse": True})
+
+    def _laws(self, x, r, w) -> dict:
+        """Eqs. (7), (11), (17), (22) for every chain, as SX expressions."""
+        out = {k: [] for k in ("u", "z", "alpha", "F_hat", "G_hat", "w_dot")}
+        for j, chain in enumerate(self.chains):
+            xs = [x[s] for s in chain.states]
+            n = chain.order
+            zs, thetas, graws, ghats = [], [], [], []
+            z = xs[0] - r[j]                                                   # eq. (7)
+            for i in range(n):
+                zs.append(z)
+                theta = chain.basis[i](_nn_input(chain, i, xs, zs, r[j]))     # eq. (19)
+                V = w[self.layout.block(j, i + 1, "V").slice]
+                W = w[self.layout.block(j, i + 1, "W").slice]
+                F_hat = ca.dot(V, theta)
+                G_raw = ca.dot(W, theta)
+                G_hat = ca.fmax(G_raw, chain.g_min[i])                         # SPEC 4: floor
+                bracket = -F_hat - chain.K[i] * z
+                if self.coupling and i >= 1:
+                    bracket = bracket - ghats[i - 1] * zs[i - 1]
+                command = bracket / G_hat                                      # eq. (11) / (17)
+                thetas.append(theta); graws.append(G_raw); ghats.append(G_hat)
+                out["F_hat"].append(F_hat); out["G_hat"].append(G_hat); out["z"].append(z)
+                if i < n - 1:
+                    out["alpha"].append(command)
+                    z = xs[i + 1] - command                                    # eq. (7)
+                else:
+                    out["u"].append(command)
+            u_j = out["u"][-1]
+            for i in range(n):                                                 # eq. (22)
+                theta, z = thetas[i], zs[i]
+                V = w[self.layout.block(j, i + 1, "V").slice]
+                W = w[self.layout.block(j, i + 1, "W").slice]
+                drive = xs[i + 1] if i < n - 1 else u_j
+                W_dot = chain.beta[i] * (theta * drive * z - chain.eta[i] * W)
+                if self.projection:
+                    W_dot = _project(W_dot, theta, graws[i], chain.g_min[i])
+                V_dot = chain.xi[i] * (theta * z - chain.eta[i] * V)
+                out["w_dot"] += [V_dot, W_dot]
+        return {k: ca.vertcat(*v) if v else ca.SX(0, 1) for k, v in out.items()}
+
+
+def _project(W_dot, theta, G_raw, g_min: float):
+    """SPEC 6 projection: when ``W^T Theta <= g_min`` and ``W_dot`` would lower it, remove the
+    component of ``W_dot`` along ``Theta`` (skipped when ``Theta.Theta < 1e-12``)."""
+    tt = ca.dot(theta, theta)
+    along = ca.dot(W_dot, theta)
+    active = ca.logic_and(ca.logic_and(G_raw <= g_min, along < 0), tt >= 1e-12)
+    return ca.if_else(active, W_dot - (along / ca.fmax(tt, 1e-12)) * theta, W_dot)

@@ -1,0 +1,59 @@
+"""Asymmetric actuator dead-zone, eq. (1) second part, and its decomposition, eq. (2).
+
+All parameters are magnitudes (SPEC 2, Deviation): the paper prints negative left slopes and
+breakpoints, which would make the actuator non-monotone.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+
+__all__ = ["DeadZone", "deadzone", "deadzone_decomposition"]
+
+
+@dataclass(frozen=True)
+class DeadZone:
+    """Dead-zone parameters: slopes ``s_r``, ``s_l`` (output per input unit) and breakpoints
+    ``h_r``, ``h_l`` (input units), all finite and > 0."""
+
+    s_r: float
+    s_l: float
+    h_r: float
+    h_l: float
+
+    def __post_init__(self) -> None:
+        for field in ("s_r", "s_l", "h_r", "h_l"):
+            value = getattr(self, field)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(
+                    f"DeadZone.{field} = {value!r}: must be a finite number > 0 "
+                    "(slopes and breakpoints are magnitudes, SPEC 2)"
+                )
+
+    @property
+    def d_bound(self) -> float:
+        """Bound on the decomposition residual: ``|d(u)| <= max(s_r h_r, s_l h_l)``."""
+        return max(self.s_r * self.h_r, self.s_l * self.h_l)
+
+
+def deadzone(u, dz: DeadZone):
+    """Dead-zone output ``Uz(u)``, eq. (1): ``s_r (u - h_r)`` above ``h_r``, ``0`` inside,
+    ``s_l (u + h_l)`` below ``-h_l``. ``u`` is a CasADi expression or number (any shape)."""
+    return ca.if_else(
+        u >= dz.h_r,
+        dz.s_r * (u - dz.h_r),
+        ca.if_else(u <= -dz.h_l, dz.s_l * (u + dz.h_l), 0 * u),
+    )
+
+
+def deadzone_decomposition(u, dz: DeadZone):
+    """Eq. (2): ``Uz(u) = s(u) u + d(u)``; returns ``(s, d)``.
+
+    ``s = s_r`` for ``u > 0`` else ``s_l``; ``d = -s h_r`` (u >= h_r), ``-s u`` (inside),
+    ``s h_l`` (u <= -h_l).
+    """
+    s = ca.if_else(u > 0, dz.s_r, dz.s_l)
+    d = ca.if_else(u >= dz.h_r, -s * dz.h_r, ca.if_else(u <= -dz.h_l, s * dz.h_l, -s * u))
+    return s, d

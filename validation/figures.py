@@ -1,0 +1,97 @@
+"""Figures in the paper's layout (PNG): Fig. 2 outputs vs references, Fig. 3 tracking errors,
+Fig. 4 control inputs, plus the G^ estimates against their floors and the weight norms."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+__all__ = ["plot_result"]
+
+_GREEK = {"phi": r"\phi", "theta": r"\theta", "psi": r"\psi"}
+
+
+def _tex(name: str) -> str:
+    return _GREEK.get(name, name)
+
+
+def _grid(result, title: str):
+    n = len(result.problem.channel_names)
+    fig, axes = plt.subplots(n, 1, figsize=(8, 2.1 * n), sharex=True, squeeze=False)
+    fig.suptitle(f"{title}: {_run_title(result)}", fontsize=11)
+    for ax in axes[-1]:
+        ax.set_xlabel("time t (s)")
+    return fig, axes[:, 0]
+
+
+def _run_title(result) -> str:
+    rate = f"sampled at {1 / result.Ts:g} Hz" if result.Ts else "continuous time"
+    extra = "" if result.status == "ok" else f", {result.status} at t = {result.status_time:.4g} s"
+    return f"scenario {result.problem.name}, {rate}{extra}"
+
+
+def _save(fig, path: Path) -> Path:
+    fig.tight_layout()
+    tmp = path.with_name(path.name + ".tmp.png")
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    tmp.replace(path)
+    return path
+
+
+def plot_result(result, out_dir, prefix: str = "") -> list[Path]:
+    """Write fig2_outputs, fig3_errors, fig4_inputs, g_hat and weights PNGs; return the paths."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    p, t = result.problem, result.t
+    names, units, in_units = p.channel_names, p.output_units, p.input_units
+    paths = []
+
+    fig, axes = _grid(result, "Fig. 2, outputs and references")
+    for j, ax in enumerate(axes):
+        ax.plot(t, result.y[:, j], label=f"${_tex(names[j])}$")
+        ax.plot(t, result.r[:, j], "--", label=f"${_tex(names[j])}_d$")
+        ax.set_ylabel(f"${_tex(names[j])}$ ({units[j]})")
+        ax.legend(loc="upper right", fontsize=8)
+    paths.append(_save(fig, out / f"{prefix}fig2_outputs.png"))
+
+    fig, axes = _grid(result, "Fig. 3, tracking errors")
+    for j, ax in enumerate(axes):
+        ax.plot(t, result.error[:, j])
+        ax.set_ylabel(f"$e_{{{_tex(names[j])}}}$ ({units[j]})")
+        ax.axhline(0, color="k", lw=0.5)
+    paths.append(_save(fig, out / f"{prefix}fig3_errors.png"))
+
+    fig, axes = _grid(result, "Fig. 4, control inputs")
+    for j, ax in enumerate(axes):
+        ax.plot(t, result.u[:, j], label="$u$ (command)")
+        ax.plot(t, result.Uz[:, j], alpha=0.7, label="$U_z(u)$ (after dead-zone)")
+        ax.set_ylabel(f"$u_{j + 1}$ ({in_units[j]})")
+        ax.legend(loc="upper right", fontsize=8)
+    paths.append(_save(fig, out / f"{prefix}fig4_inputs.png"))
+
+    fig, axes = _grid(result, r"$\hat G$ estimates and floors $g_{min}$")
+    step = 0
+    for j, (ax, chain) in enumerate(zip(axes, p.controller.chains)):
+        for i in range(chain.order):
+            line, = ax.plot(t, result.G_hat[:, step + i], label=f"$\\hat G_{i + 1}$")
+            ax.axhline(chain.g_min[i], color=line.get_color(), ls=":", lw=1)
+        step += chain.order
+        ax.set_yscale("log")
+        ax.set_ylabel(f"{names[j]}: $\\hat G$ (-)")
+        ax.legend(loc="upper right", fontsize=8)
+    paths.append(_save(fig, out / f"{prefix}g_hat.png"))
+
+    fig, axes = _grid(result, "weight norms")
+    for j, ax in enumerate(axes):
+        for b in (b for b in p.controller.layout.blocks if b.chain == j):
+            ax.plot(result.t_w, np.linalg.norm(result.w[:, b.slice], axis=1),
+                    label=f"$\\|\\hat {b.kind}_{b.step}\\|$")
+        ax.set_ylabel(f"{names[j]}: norm (-)")
+        ax.legend(loc="upper right", fontsize=8, ncol=2)
+    paths.append(_save(fig, out / f"{prefix}weights.png"))
+    return paths

@@ -1,0 +1,565 @@
+"""Scenario files: every number of a quadrotor run, validated into frozen dataclasses (SPEC 2, 4-6).
+
+A scenario is a TOML file (see ``validation/scenarios/paper.toml``, the annotated template) or the
+equivalent dict. :func:`parse_scenario` checks everything before anything is returned: unknown keys
+at every level, types, finiteness, ranges, lengths and the cross-field rules; a problem raises
+:class:`ScenarioError` with ``<source>: <field path> = <value!r>: <rule>``.
+
+Pure data: stdlib + numpy only (no CasADi, no ``symbolic``), so the numpy reference can use it.
+Units are SI: m, rad, s, kg, N, N m.
+"""
+from __future__ import annotations
+
+import math
+import numbers
+import os
+import pathlib
+import re
+from dataclasses import dataclass, field, fields, is_dataclass
+from typing import Any, Callable, Mapping
+
+import numpy as np
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10
+    import tomli as tomllib  # type: ignore[no-redef]
+
+__all__ = [
+    "ScenarioError", "Sinusoid", "DeadZoneConfig", "QuadrotorParams", "NetworkConfig",
+    "ChannelConfig", "ContinuousConfig", "SimulationConfig", "Scenario",
+    "load_scenario", "scenario_names", "scenario_path", "parse_scenario",
+    "MODEL", "CHANNEL_NAMES", "ORDER", "N_STATES", "CENTRES", "NN_INPUTS", "METHODS",
+]
+
+MODEL = "quadrotor"                             #: the only plant a scenario file can name
+CHANNEL_NAMES = ("z", "phi", "theta", "psi")    #: quadrotor chains, in state order (SPEC 5)
+ORDER = 2                                       #: order of every quadrotor chain
+N_STATES = 8                                    #: x = [z, z', phi, phi', theta, theta', psi, psi']
+CENTRES = ("diagonal", "grid", "explicit")      #: RBF centre generators (SPEC 3)
+NN_INPUTS = ("chain_states", "leading_states", "errors")   #: NN input choices (SPEC 4)
+METHODS = ("bdf", "adams")                     #: CVODES multistep methods (SPEC 6)
+_DIR = pathlib.Path(__file__).with_name("scenarios")
+
+
+class ScenarioError(ValueError):
+    """Invalid scenario: ``<source>: <field path> = <value!r>: <rule / allowed range>``."""
+
+
+# ------------------------------------------------------------------------------------------------
+# The dataclasses
+# ------------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Sinusoid:
+    """``value(t) = offset + sin * sin(omega t) + cos * cos(omega t)``; ``omega`` in rad/s, t in s."""
+
+    offset: float = 0.0
+    sin: float = 0.0
+    cos: float = 0.0
+    omega: float = 0.0
+
+    def __call__(self, t: Any) -> Any:
+        """Evaluate at ``t`` (float -> float, ndarray -> ndarray of the same shape)."""
+        t = np.asarray(t, dtype=float)
+        v = self.offset + self.sin * np.sin(self.omega * t) + self.cos * np.cos(self.omega * t)
+        return float(v) if v.ndim == 0 else v
+
+
+@dataclass(frozen=True)
+class DeadZoneConfig:
+    """Dead-zone (SPEC 2): slopes ``s_r``, ``s_l`` (output per input unit) and breakpoints
+    ``h_r``, ``h_l`` (input units: N or N m), all magnitudes > 0."""
+
+    s_r: float
+    s_l: float
+    h_r: float
+    h_l: float
+
+
+@dataclass(frozen=True)
+class QuadrotorParams:
+    """Quadrotor (31)-(34), SPEC 5: m (kg), g (m/s^2), Ix, Iy, Iz, Jr (kg m^2), Omega_r (rad/s),
+    drag coefficients Kaz, Kax3, Kax5, Kax7."""
+
+    m: float
+    g: float
+    Ix: float
+    Iy: float
+    Iz: float
+    Jr: float
+    Omega_r: float
+    Kaz: float
+    Kax3: float
+    Kax5: float
+    Kax7: float
+
+
+@dataclass(frozen=True)
+class NetworkConfig:
+    """RBF network of every step (SPEC 3, 4). ``nodes``: diagonal -> number of nodes, grid -> nodes
+    per axis, explicit -> ``len(points)``. ``range``: ``(low, high)`` of the generated centres
+    (None for explicit). ``width``: Gaussian width(s) b, one value or one per node."""
+
+    centres: str
+    nodes: int
+    range: tuple[float, float] | None
+    points: tuple[tuple[float, ...], ...] | None
+    width: tuple[float, ...]
+    bias: bool
+    inputs: str
+    include_reference: bool = False
+
+    def input_dims(self, order: int = ORDER) -> tuple[int, ...]:
+        """Dimension of the NN input ``X_i`` of each step of a chain of ``order`` (SPEC 4)."""
+        return _input_dims(self.inputs, self.include_reference, order)
+
+    def centre_count(self, dim: int) -> int:
+        """Number of Gaussian nodes of a step whose input has dimension ``dim``."""
+        return self.nodes ** dim if self.centres == "grid" else self.nodes
+
+
+@dataclass(frozen=True)
+class ChannelConfig:
+    """One chain (SPEC 4, 5): reference ``r(t)`` of its output, disturbance ``delta(t)`` on its last
+    equation, dead-zone, and per-step gains ``K`` (> 0), floors ``g_min`` (>= 0), rates ``beta``,
+    ``xi``, ``eta`` (>= 0), initial bias weights ``w0_bias`` (W, G^) and ``v0_bias`` (V, F^)."""
+
+    name: str
+    reference: Sinusoid
+    disturbance: Sinusoid
+    deadzone: DeadZoneConfig
+    K: tuple[float, ...]
+    g_min: tuple[float, ...]
+    beta: tuple[float, ...]
+    xi: tuple[float, ...]
+    eta: tuple[float, ...]
+    w0_bias: tuple[float, ...] = (0.0,) * ORDER
+    v0_bias: tuple[float, ...] = (0.0,) * ORDER
+
+    @property
+    def order(self) -> int:
+        """Chain order ``n`` (number of steps)."""
+        return len(self.K)
+
+
+@dataclass(frozen=True)
+class ContinuousConfig:
+    """Continuous-time integration: ``method``, tolerances, ``max_steps`` per output interval,
+    output grid spacing ``output_dt`` (s)."""
+
+    method: str = "bdf"
+    rtol: float = 1e-6
+    atol: float = 1e-8
+    max_steps: int = 2000
+    output_dt: float = 1e-3
+
+
+@dataclass(frozen=True)
+class SimulationConfig:
+    """Sample time ``Ts`` (s), horizon ``T`` (s), initial state ``x0`` (8,), divergence bound on
+    every ``|x_i|``, and the continuous-time integrator settings."""
+
+    Ts: float
+    T: float
+    x0: tuple[float, ...] = (0.0,) * N_STATES
+    divergence_bound: float = 1e3
+    continuous: ContinuousConfig = field(default_factory=ContinuousConfig)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario: plant, network, the four channels z, phi, theta, psi, controller
+    switches (``projection``, ``coupling``, SPEC 4/6) and simulation settings."""
+
+    name: str
+    description: str
+    plant: QuadrotorParams
+    network: NetworkConfig
+    channels: tuple[ChannelConfig, ...]
+    projection: bool
+    coupling: bool
+    simulation: SimulationConfig
+
+    def with_sample_time(self, Ts: float) -> Scenario:
+        """A validated copy with sample time ``Ts`` (s); the name is unchanged."""
+        data = self.to_dict()
+        data["simulation"]["Ts"] = Ts
+        return parse_scenario(data, f"{self.name}.with_sample_time({Ts!r})")
+
+    def to_dict(self) -> dict:
+        """Plain data in the TOML layout (lists, no tuples); ``parse_scenario`` round-trips it."""
+        network = {k: v for k, v in _plain(self.network).items() if v is not None}
+        return {
+            "name": self.name,
+            "description": self.description,
+            "plant": {"model": MODEL, **_plain(self.plant)},
+            "network": network,
+            "controller": {"projection": self.projection, "coupling": self.coupling},
+            "simulation": _plain(self.simulation),
+            "channel": [_plain(c) for c in self.channels],
+        }
+
+
+def _input_dims(inputs: str, include_reference: bool, order: int) -> tuple[int, ...]:
+    """SPEC 4: chain_states -> n; leading_states, errors -> i (1-based step); +1 with r."""
+    return tuple((order if inputs == "chain_states" else i + 1) + int(include_reference)
+                 for i in range(order))
+
+
+def _plain(obj: Any) -> Any:
+    """Dataclasses -> dicts, tuples -> lists, recursively."""
+    if is_dataclass(obj):
+        return {f.name: _plain(getattr(obj, f.name)) for f in fields(obj)}
+    if isinstance(obj, (tuple, list)):
+        return [_plain(v) for v in obj]
+    return obj
+
+
+# ------------------------------------------------------------------------------------------------
+# Value checkers: each is ``check(value, path) -> converted value`` with a ``rule`` text
+# ------------------------------------------------------------------------------------------------
+class _Invalid(Exception):
+    """A rule broken at ``path``; ``parse_scenario`` prefixes the source."""
+
+    def __init__(self, path: str, value: Any, rule: str) -> None:
+        text = (f"{path}: missing required key; {rule}" if value is _MISSING
+                else f"{path} = {value!r}: {rule}")
+        super().__init__(text)
+
+
+_MISSING: Any = type("_Missing", (), {"__repr__": lambda self: "<missing>"})()
+
+
+def _is_real(v: Any) -> bool:
+    return isinstance(v, numbers.Real) and not isinstance(v, (bool, np.bool_))
+
+
+@dataclass(frozen=True)
+class _Num:
+    """A finite number (or integer) with an optional lower bound, strict or not."""
+
+    low: float | None = None
+    strict: bool = False
+    integer: bool = False
+    note: str = ""
+
+    @property
+    def what(self) -> str:
+        kind = "an integer" if self.integer else "a finite number"
+        return kind + ("" if self.low is None else f" {'>' if self.strict else '>='} {self.low:g}")
+
+    @property
+    def rule(self) -> str:
+        return f"must be {self.what}" + (f" ({self.note})" if self.note else "")
+
+    def __call__(self, v: Any, path: str) -> float | int:
+        typed = _is_real(v) and (not self.integer or isinstance(v, numbers.Integral))
+        if typed and math.isfinite(v) and (self.low is None or v > self.low
+                                           or (not self.strict and v == self.low)):
+            return int(v) if self.integer else float(v)
+        raise _Invalid(path, v, self.rule)
+
+
+@dataclass(frozen=True)
+class _Vec:
+    """A list of ``item`` values, of ``length`` entries when given (``scalar``: a bare value is
+    accepted as a one-entry list)."""
+
+    item: _Num
+    length: int | None = None
+    note: str = ""
+    scalar: bool = False
+
+    @property
+    def rule(self) -> str:
+        size = f"{self.length} entries" if self.length else "one or more entries"
+        return (f"must be a {'number or a ' if self.scalar else ''}list of {size}, each "
+                f"{self.item.what}" + (f" ({self.note})" if self.note else ""))
+
+    def __call__(self, v: Any, path: str) -> tuple:
+        if self.scalar and _is_real(v):
+            return (self.item(v, path),)
+        if not isinstance(v, (list, tuple)) or len(v) == 0 or (self.length and len(v) != self.length):
+            raise _Invalid(path, v, self.rule)
+        return tuple(self.item(x, f"{path}[{k}]") for k, x in enumerate(v))
+
+
+@dataclass(frozen=True)
+class _Choice:
+    """One of a fixed set of values (strings, or bools)."""
+
+    options: tuple
+    rule_text: str = ""
+
+    @property
+    def rule(self) -> str:
+        return self.rule_text or "must be one of " + ", ".join(repr(o) for o in self.options)
+
+    def __call__(self, v: Any, path: str) -> Any:
+        if any(type(v) is type(o) and v == o for o in self.options):
+            return v
+        raise _Invalid(path, v, self.rule)
+
+
+@dataclass(frozen=True)
+class _Str:
+    """A string, optionally matching ``pattern``."""
+
+    pattern: str = ""
+    rule: str = "must be a string"
+
+    def __call__(self, v: Any, path: str) -> str:
+        if isinstance(v, str) and re.fullmatch(self.pattern or ".*", v, re.S):
+            return v
+        raise _Invalid(path, v, self.rule)
+
+
+@dataclass(frozen=True)
+class _Raw:
+    """Passed through unchecked here (checked by its own function below)."""
+
+    rule: str
+
+    def __call__(self, v: Any, path: str) -> Any:
+        return v
+
+
+_BOOL = _Choice((True, False), "must be true or false (a TOML boolean)")
+_ANY_NUM = _Num()
+_POS = _Num(0.0, strict=True)
+_NONNEG = _Num(0.0)
+_Spec = Mapping[str, tuple[Callable[[Any, str], Any], Any]]   # key -> (check, default or _MISSING)
+
+
+def _join(path: str, key: Any) -> str:
+    return f"{path}.{key}" if path else str(key)
+
+
+def _table(data: Any, path: str, spec: _Spec) -> dict[str, Any]:
+    """Check that ``data`` is a table with only the keys of ``spec``; check or default each key."""
+    if not isinstance(data, Mapping):
+        raise _Invalid(path or "(top level)", data, f"must be a table with keys {', '.join(spec)}")
+    for key in data:
+        if key not in spec:
+            raise _Invalid(_join(path, key), data[key], f"unknown key (allowed: {', '.join(spec)})")
+    out = {}
+    for key, (check, default) in spec.items():
+        if key in data:
+            out[key] = check(data[key], _join(path, key))
+        elif default is _MISSING:
+            raise _Invalid(_join(path, key), _MISSING, check.rule)  # type: ignore[attr-defined]
+        else:
+            out[key] = default
+    return out
+
+
+def _sub(spec: _Spec, build: Callable[..., Any]) -> Callable[[Any, str], Any]:
+    """Checker of a sub-table: ``build(**checked keys)``."""
+    def check(v: Any, path: str) -> Any:
+        return build(**_table(v, path, spec))
+    check.rule = f"a table with keys {', '.join(spec)}"  # type: ignore[attr-defined]
+    return check
+
+
+# ------------------------------------------------------------------------------------------------
+# The tables
+# ------------------------------------------------------------------------------------------------
+_REQ = _MISSING
+_PLANT: _Spec = {
+    "model": (_Choice((MODEL,)), _REQ),
+    "m": (_Num(0.0, True, note="mass, kg"), _REQ),
+    "g": (_Num(0.0, True, note="gravity, m/s^2"), _REQ),
+    **{k: (_Num(0.0, True, note="inertia, kg m^2"), _REQ) for k in ("Ix", "Iy", "Iz")},
+    "Jr": (_Num(0.0, note="rotor inertia, kg m^2"), _REQ),
+    "Omega_r": (_Num(note="rotor speed residual, rad/s"), _REQ),
+    **{k: (_Num(0.0, note="drag coefficient"), _REQ) for k in ("Kaz", "Kax3", "Kax5", "Kax7")},
+}
+_NETWORK: _Spec = {
+    "centres": (_Choice(CENTRES), _REQ),
+    "nodes": (_Num(1.0, integer=True, note="diagonal: nodes; grid: nodes per axis"), None),
+    "range": (_Vec(_ANY_NUM, 2, "[low, high] with low < high"), None),
+    "points": (_Raw("a list of centres"), None),
+    "width": (_Vec(_Num(0.0, True), note="Gaussian width b: one value, or one per node",
+                   scalar=True), _REQ),
+    "bias": (_BOOL, _REQ),
+    "inputs": (_Choice(NN_INPUTS), _REQ),
+    "include_reference": (_BOOL, False),
+}
+_CONTROLLER: _Spec = {"projection": (_BOOL, False), "coupling": (_BOOL, False)}
+_CONTINUOUS: _Spec = {
+    "method": (_Choice(METHODS), ContinuousConfig.method),
+    "rtol": (_POS, ContinuousConfig.rtol),
+    "atol": (_POS, ContinuousConfig.atol),
+    "max_steps": (_Num(1.0, integer=True, note="integrator steps per output interval"),
+                  ContinuousConfig.max_steps),
+    "output_dt": (_Num(0.0, True, note="s, and <= T"), ContinuousConfig.output_dt),
+}
+_SIMULATION: _Spec = {
+    "Ts": (_Num(0.0, True, note="sample time, s, and < T"), _REQ),
+    "T": (_Num(0.0, True, note="horizon, s"), _REQ),
+    "x0": (_Vec(_ANY_NUM, N_STATES, "initial state [z, z', phi, phi', theta, theta', psi, psi']"),
+           SimulationConfig.x0),
+    "divergence_bound": (_POS, SimulationConfig.divergence_bound),
+    "continuous": (_sub(_CONTINUOUS, ContinuousConfig), ContinuousConfig()),
+}
+_SINUSOID: _Spec = {k: (_ANY_NUM, 0.0) for k in ("offset", "sin", "cos", "omega")}
+_DZ_RULE = "dead-zone slopes and breakpoints are magnitudes, SPEC 2"
+_DEADZONE: _Spec = {k: (_Num(0.0, True, note=_DZ_RULE), _REQ) for k in ("s_r", "s_l", "h_r", "h_l")}
+
+
+def _steps(item: _Num) -> _Vec:
+    return _Vec(item, ORDER, f"one per step; {MODEL} chains have order {ORDER}")
+
+
+_CHANNEL: _Spec = {
+    "name": (_Raw("the channel name"), _REQ),
+    "reference": (_sub(_SINUSOID, Sinusoid), _REQ),
+    "disturbance": (_sub(_SINUSOID, Sinusoid), _REQ),
+    "deadzone": (_sub(_DEADZONE, DeadZoneConfig), _REQ),
+    "K": (_steps(_POS), _REQ),
+    "g_min": (_steps(_NONNEG), _REQ),
+    **{k: (_steps(_NONNEG), _REQ) for k in ("beta", "xi", "eta")},
+    **{k: (_steps(_ANY_NUM), (0.0,) * ORDER) for k in ("w0_bias", "v0_bias")},
+}
+_TOP: _Spec = {
+    "name": (_Str(r"[A-Za-z0-9][A-Za-z0-9_.-]*", "must be a non-empty string of letters, digits, "
+                  "'_', '.', '-' (it names output files)"), _REQ),
+    "description": (_Str(), ""),
+    "plant": (_sub(_PLANT, lambda model, **p: QuadrotorParams(**p)), _REQ),
+    "network": (_Raw("the [network] table"), _REQ),
+    "controller": (_Raw("the [controller] table"), {}),
+    "simulation": (_Raw("the [simulation] table"), _REQ),
+    "channel": (_Raw(f"{len(CHANNEL_NAMES)} [[channel]] tables: {', '.join(CHANNEL_NAMES)}"), _REQ),
+}
+
+
+def _network(data: Any) -> NetworkConfig:
+    """``[network]``: generator-specific keys and the width / points sizes of every step."""
+    n = _table(data, "network", _NETWORK)
+    kind, points = n["centres"], n["points"]
+    dims = _input_dims(n["inputs"], n["include_reference"], ORDER)
+    if kind == "explicit":
+        if n["range"] is not None:
+            raise _Invalid("network.range", list(n["range"]), "has no effect with centres = 'explicit'")
+        if points is None:
+            raise _Invalid("network.points", _MISSING, "required with centres = 'explicit': a list "
+                           "of centres, each a list of NN-input coordinates")
+        if not isinstance(points, (list, tuple)) or not points:
+            raise _Invalid("network.points", points, "must be a non-empty list of centres (rows)")
+        if len(set(dims)) > 1:
+            raise _Invalid("network.points", points, f"explicit centres need one NN input dimension "
+                           f"for every step, but inputs = {n['inputs']!r} gives dimensions "
+                           f"{dims} (use 'chain_states', or a generated set of centres)")
+        row = _Vec(_ANY_NUM, dims[0], f"a centre: one coordinate per NN input, inputs = "
+                   f"{n['inputs']!r}, include_reference = {n['include_reference']}")
+        points = tuple(row(p, f"network.points[{k}]") for k, p in enumerate(points))
+        if n["nodes"] is not None and n["nodes"] != len(points):
+            raise _Invalid("network.nodes", n["nodes"], f"must equal the number of explicit "
+                           f"points, {len(points)} (or be left out)")
+        n["nodes"], n["points"] = len(points), points
+    else:
+        if points is not None:
+            raise _Invalid("network.points", points, "only used with centres = 'explicit'")
+        for key in ("nodes", "range"):
+            if n[key] is None:
+                raise _Invalid(f"network.{key}", _MISSING, f"required with centres = {kind!r}: "
+                               + _NETWORK[key][0].rule)  # type: ignore[attr-defined]
+        if not n["range"][0] < n["range"][1]:
+            raise _Invalid("network.range", list(n["range"]), "must be [low, high] with low < high")
+    net = NetworkConfig(**n)
+    counts = sorted({net.centre_count(d) for d in dims})
+    if len(net.width) != 1 and [len(net.width)] != counts:
+        rule = (f"must be one value or a list of {counts[0]} (one per node)" if len(counts) == 1
+                else f"must be a single value: the steps have {' and '.join(map(str, counts))} nodes")
+        raise _Invalid("network.width", list(net.width), rule)
+    return net
+
+
+def _channels(data: Any, bias: bool) -> tuple[ChannelConfig, ...]:
+    """The ``[[channel]]`` tables: z, phi, theta, psi in that order (SPEC 5)."""
+    rule = f"must be exactly {len(CHANNEL_NAMES)} [[channel]] tables named {', '.join(CHANNEL_NAMES)}"
+    if not isinstance(data, (list, tuple)) or len(data) != len(CHANNEL_NAMES):
+        names = [c.get("name") if isinstance(c, Mapping) else c for c in data] \
+            if isinstance(data, (list, tuple)) else data
+        raise _Invalid("channel", names, rule + " in that order")
+    out = []
+    for j, (raw, want) in enumerate(zip(data, CHANNEL_NAMES)):
+        name = raw.get("name", _MISSING) if isinstance(raw, Mapping) else None
+        if isinstance(raw, Mapping) and name != want:
+            raise _Invalid(f"channel[{j}].name", name, f"must be {want!r} (channels are "
+                           f"{', '.join(CHANNEL_NAMES)}, in that order)")
+        path = f"channel[{j}] ({want})" if name is not None else f"channel[{j}]"
+        c = ChannelConfig(**_table(raw, path, _CHANNEL))
+        for key in ("w0_bias", "v0_bias"):
+            if not bias and any(getattr(c, key)):
+                raise _Invalid(f"{path}.{key}", list(getattr(c, key)), "must be all zero when "
+                               "network.bias = false (there is no bias weight to initialise)")
+        for i, (g_min, w0) in enumerate(zip(c.g_min, c.w0_bias)):
+            if g_min == 0.0 and w0 <= 0.0:
+                raise _Invalid(f"{path}.g_min[{i}]", g_min, f"must be > 0 when the initial G^ "
+                               f"weights of step {i + 1} are zero (w0_bias[{i}] = {w0:g}): "
+                               "G^(0) = max(W^T Theta, g_min) = 0 and eqs. (11)/(17) divide by "
+                               "zero at start-up; raise g_min or (with network.bias) w0_bias")
+        out.append(c)
+    return tuple(out)
+
+
+def _simulation(data: Any) -> SimulationConfig:
+    """``[simulation]``: 0 < Ts < T, output_dt <= T."""
+    sim = SimulationConfig(**_table(data, "simulation", _SIMULATION))
+    if not sim.Ts < sim.T:
+        raise _Invalid("simulation.Ts", sim.Ts, f"must be < T = {sim.T:g} s (sample time, s, > 0)")
+    if sim.continuous.output_dt > sim.T:
+        raise _Invalid("simulation.continuous.output_dt", sim.continuous.output_dt,
+                       f"must be > 0 and <= T = {sim.T:g} s")
+    return sim
+
+
+# ------------------------------------------------------------------------------------------------
+# Public functions
+# ------------------------------------------------------------------------------------------------
+def parse_scenario(data: dict, source: str = "<dict>") -> Scenario:
+    """Validate a scenario dict (the TOML layout) into a :class:`Scenario`; ``source`` names it in
+    error messages. Raises :class:`ScenarioError`."""
+    try:
+        top = _table(data, "", _TOP)
+        network = _network(top["network"])
+        controller = _table(top["controller"], "controller", _CONTROLLER)
+        simulation = _simulation(top["simulation"])
+        channels = _channels(top["channel"], network.bias)
+    except _Invalid as exc:
+        raise ScenarioError(f"{source}: {exc}") from None
+    return Scenario(name=top["name"], description=top["description"], plant=top["plant"],
+                    network=network, channels=channels, simulation=simulation, **controller)
+
+
+def scenario_names() -> list[str]:
+    """Names of the shipped scenarios (``validation/scenarios/*.toml``)."""
+    return sorted(p.stem for p in _DIR.glob("*.toml"))
+
+
+def scenario_path(name: str) -> pathlib.Path:
+    """File of the shipped scenario ``name`` (copy it to make your own)."""
+    if name not in scenario_names():
+        raise ScenarioError(f"unknown scenario {name!r}: known scenarios are "
+                            f"{', '.join(scenario_names())} (or give a path to a .toml file)")
+    return _DIR / f"{name}.toml"
+
+
+def load_scenario(name_or_path: str | os.PathLike) -> Scenario:
+    """Load a shipped scenario by name (``"paper"``, ``"paper-literal"``) or a ``.toml`` file."""
+    text = os.fspath(name_or_path)
+    if isinstance(name_or_path, str) and text in scenario_names():
+        path = scenario_path(text)
+    elif isinstance(name_or_path, os.PathLike) or text.endswith(".toml") or os.sep in text or "/" in text:
+        path = pathlib.Path(text)
+    else:
+        path = scenario_path(text)  # raises: unknown name, lists the known ones
+    try:
+        with open(path, "rb") as f:
+            data = tomllib.load(f)
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot read scenario file: {exc.strerror or exc}") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ScenarioError(f"{path}: TOML syntax error: {exc}") from None
+    return parse_scenario(data, str(path))
