@@ -1,0 +1,29 @@
+"""The README's commands and its Python example stay true."""
+import re
+from pathlib import Path
+
+import pytest
+
+README = Path(__file__).resolve().parents[1] / "README.md"
+
+
+def _blocks(lang: str) -> list[str]:
+    return re.findall(rf"```{lang}\n(.*?)```", README.read_text(), flags=re.S)
+
+
+def test_readme_starts_with_the_two_commands():
+    bash = _blocks("bash")
+    assert bash[0].strip().endswith("pip install -e . && nnbs demo")
+    assert bash[1].strip().endswith('pip install -e ".[test]" && python -m pytest -q')
+    ci = (README.parent / ".ci" / "run").read_text()
+    assert bash[1].strip() in ci
+
+
+def test_own_plant_example_runs_and_tracks(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    namespace: dict = {}
+    exec(compile(_blocks("python")[0], "README example", "exec"), namespace)
+    channel = namespace["result"].metrics()["channels"]["y"]
+    assert namespace["result"].status == "ok"
+    assert channel["rmse"] < 0.05            # 0.5 m reference amplitude
+    assert (tmp_path / "out" / "my-plant" / "fig2_outputs.png").exists()
