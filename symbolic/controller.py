@@ -201,6 +201,93 @@ class Controller:
         return ca.Function("step", [x, r, w], [e["u"], w + Ts * e["w_dot"]],
                            ["x", "r", "w"], ["u", "w_next"], {"cse": True})
 
+    def step_mx(self, Ts: float, name: str = "step") -> ca.Function:
+        """The sampled-data step of :meth:`step` (same inputs, outputs and math) as a compact MX
+        graph for code generation: chains of the same structure (order, NN inputs, bases) share
+        one chain Function, ``map``-ped over them with the per-chain gains and rates as a
+        parameter column, and ``Theta`` is computed with vector operations over the nodes, so
+        generated C has loops where :meth:`step` has unrolled scalars."""
+        if not (math.isfinite(Ts) and Ts > 0):
+            raise ValueError(f"Controller.step_mx: Ts = {Ts}: must be finite and > 0 (seconds)")
+        x = ca.MX.sym("x", self.nx)
+        r = ca.MX.sym("r", self.nr)
+        w = ca.MX.sym("w", self.layout.nw)
+        u_parts, w_parts, order = [], [], []
+        for group in self._structure_groups():
+            first = self.chains[group[0]]
+            n, m = first.order, len(group)
+            chain_fun = self._chain_step_mx(first, Ts)
+            weights = [k for j in group for b in self.layout.blocks if b.chain == j
+                       for k in range(b.start, b.start + b.size)]
+            params = ca.DM(np.array([[*c.K, *c.g_min, *c.beta, *c.xi, *c.eta]
+                                     for c in (self.chains[j] for j in group)]).T)
+            states = [s for j in group for s in self.chains[j].states]
+            u_g, w_g = chain_fun.map(m)(ca.reshape(x[states], n, m), r[group].T,
+                                        ca.reshape(w[weights], len(weights) // m, m), params)
+            u_parts.append(u_g.T)
+            w_parts.append(ca.vec(w_g))
+            order.append((group, weights))
+        u, w_next = ca.vertcat(*u_parts), ca.vertcat(*w_parts)
+        chain_order = [j for group, _ in order for j in group]
+        if chain_order != sorted(chain_order):                       # back to layout order
+            u = u[list(np.argsort(chain_order))]
+            w_next = w_next[list(np.argsort([k for _, weights in order for k in weights]))]
+        return ca.Function(name, [x, r, w], [u, w_next], ["x", "r", "w"], ["u", "w_next"],
+                           {"cse": True})
+
+    def _structure_groups(self) -> list[list[int]]:
+        """Chain indices grouped by structure (order, NN inputs, bases), in order of first use."""
+        groups: dict[tuple, list[int]] = {}
+        for j, c in enumerate(self.chains):
+            key = (c.order, c.inputs, c.include_reference,
+                   tuple((b.centres.tobytes(), b.centres.shape, b.widths.tobytes(), b.bias)
+                         for b in c.basis))
+            groups.setdefault(key, []).append(j)
+        return list(groups.values())
+
+    def _chain_step_mx(self, chain: ChainController, Ts: float) -> ca.Function:
+        """One chain's sampled-data step as MX: ``(xs (n), r, w_c (chain weights), p (5n) =
+        [K; g_min; beta; xi; eta]) -> (u, w_c_next)``; the bases of ``chain`` are constants."""
+        n = chain.order
+        xs_sym = ca.MX.sym("xs", n)
+        r = ca.MX.sym("r")
+        sizes = [b.size for b in chain.basis]
+        w = ca.MX.sym("w", 2 * sum(sizes))
+        p = ca.MX.sym("p", 5 * n)
+        K, g_min, beta, xi, eta = (p[k * n:(k + 1) * n] for k in range(5))
+        xs = [xs_sym[i] for i in range(n)]
+        starts = np.cumsum([0] + [2 * s for s in sizes])
+        VW = [(w[a:a + s], w[a + s:a + 2 * s]) for a, s in zip(starts, sizes)]
+        zs, thetas, graws, ghats = [], [], [], []
+        z = xs[0] - r                                                          # eq. (7)
+        for i in range(n):
+            zs.append(z)
+            theta = _theta_vectorized(chain.basis[i], _nn_input(chain, i, xs, zs, r))  # eq. (19)
+            V, W = VW[i]
+            F_hat = ca.dot(V, theta)
+            G_raw = ca.dot(W, theta)
+            G_hat = ca.fmax(G_raw, g_min[i])                                   # SPEC 4: floor
+            bracket = -F_hat - K[i] * z
+            if self.coupling and i >= 1:
+                bracket = bracket - ghats[i - 1] * zs[i - 1]
+            command = bracket / G_hat                                          # eq. (11) / (17)
+            thetas.append(theta); graws.append(G_raw); ghats.append(G_hat)
+            if i < n - 1:
+                z = xs[i + 1] - command                                        # eq. (7)
+        u = command
+        w_next = []
+        for i in range(n):                                                     # eq. (22)
+            theta, z = thetas[i], zs[i]
+            V, W = VW[i]
+            drive = xs[i + 1] if i < n - 1 else u
+            W_dot = beta[i] * (theta * drive * z - eta[i] * W)
+            if self.projection:
+                W_dot = _project(W_dot, theta, graws[i], g_min[i])
+            V_dot = xi[i] * (theta * z - eta[i] * V)
+            w_next += [V + Ts * V_dot, W + Ts * W_dot]
+        return ca.Function(f"chain_{chain.name}", [xs_sym, r, w, p], [u, ca.vertcat(*w_next)],
+                           ["xs", "r", "w", "p"], ["u", "w_next"], {"cse": True})
+
     def _laws(self, x, r, w) -> dict:
         """Eqs. (7), (11), (17), (22) for every chain, as SX expressions."""
         out = {k: [] for k in ("u", "z", "alpha", "F_hat", "G_hat", "w_dot")}
@@ -240,6 +327,14 @@ class Controller:
                 V_dot = chain.xi[i] * (theta * z - chain.eta[i] * V)
                 out["w_dot"] += [V_dot, W_dot]
         return {k: ca.vertcat(*v) if v else ca.SX(0, 1) for k, v in out.items()}
+
+
+def _theta_vectorized(basis: RBFBasis, X):
+    """``Theta(X)`` of eq. (6) as vector operations over the nodes (the same arithmetic as
+    :meth:`RBFBasis.__call__`: ``exp(-sum((X - c_k)^2) / (2 b_k^2))``, bias entry last)."""
+    diff = ca.repmat(X, 1, basis.nodes) - ca.DM(basis.centres.T)               # (dim, l)
+    theta = ca.exp(-ca.sum1(diff * diff) / ca.DM(2.0 * basis.widths * basis.widths).T).T
+    return ca.vertcat(theta, 1.0) if basis.bias else theta
 
 
 def _project(W_dot, theta, G_raw, g_min: float):

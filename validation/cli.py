@@ -1,4 +1,4 @@
-"""The ``nnbs`` command line: ``simulate`` and ``demo`` (later: codegen, verify, analyze, bench)."""
+"""The ``nnbs`` command line: simulate, demo, codegen, verify, bench."""
 from __future__ import annotations
 
 import argparse
@@ -59,6 +59,7 @@ def _cmd_demo(args) -> int:
     from .files import write_json_atomic, write_text_atomic
     from .metrics import format_table
     from .scenario import load_scenario
+    from .verify import demo_verify
 
     out = Path(args.out)
     all_metrics = []
@@ -70,8 +71,12 @@ def _cmd_demo(args) -> int:
         all_metrics.append(run_and_save(scenario, mode, out)[1])
     table = format_table(all_metrics)
     write_json_atomic(out / "summary.json", all_metrics)
-    write_text_atomic(out / "summary.md", table + "\n")
+    print("generating, compiling and verifying the C controller", flush=True)
+    verify_table = demo_verify(out)
+    write_text_atomic(out / "summary.md", table + "\n\n" + verify_table + "\n")
     print(table)
+    print()
+    print(verify_table)
     print(f"wrote {out}/ (per-run folders with metrics.json, trajectory.npz, figures; summary.md)")
     return 0
 
@@ -88,6 +93,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("demo", help="run the paper scenarios in every mode and print one summary")
     p.add_argument("--out", default="out", help="output folder (default: out)")
     p.set_defaults(func=_cmd_demo)
+    from .bench import add_bench_parser
+    from .verify import add_codegen_parser, add_verify_parser
+    add_codegen_parser(sub)
+    add_verify_parser(sub)
+    add_bench_parser(sub)
     return parser
 
 

@@ -1,0 +1,16 @@
+"""Embedded C for the nnbs controller: generate (CasADi + SPEC 7 wrapper), build, load, targets.
+
+Knows nothing about simulation: it takes a symbolic :class:`symbolic.Controller`, a sample time
+and initial weights. Generate, build and load are separate steps, each callable alone.
+"""
+from .binding import CompiledController, StepError, load
+from .build import BuildError, build, compile_program, harness_defines
+from .generate import check_name, generate, source_files
+from .options import DEFAULT_CFLAGS, CodegenOptions
+from .targets import (REFERENCE_NS_PER_STEP, REFERENCE_TEXT_BYTES, TARGETS, SizeReport,
+                      ToolchainMissing, cross_compile, format_size_table, step_time_ns)
+
+__all__ = ["CodegenOptions", "DEFAULT_CFLAGS", "generate", "check_name", "source_files", "build",
+           "BuildError", "compile_program", "harness_defines", "load", "CompiledController",
+           "StepError", "TARGETS", "SizeReport", "ToolchainMissing", "cross_compile",
+           "step_time_ns", "format_size_table", "REFERENCE_TEXT_BYTES", "REFERENCE_NS_PER_STEP"]

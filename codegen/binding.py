@@ -1,0 +1,110 @@
+"""ctypes binding of a compiled controller library (:func:`codegen.build.build`)."""
+from __future__ import annotations
+
+import ctypes
+import weakref
+from pathlib import Path
+
+import numpy as np
+
+from .generate import check_name
+
+__all__ = ["StepError", "CompiledController", "load"]
+
+#: Return codes of ``nnbs_<name>_step`` (SPEC 7), by value.
+STATUS = {0: "ok", -1: "input not finite", -2: "result not finite", -3: "CasADi evaluation failed"}
+
+
+class StepError(RuntimeError):
+    """``step`` returned a negative code (``.code``); ``.u`` is the last good command it gave."""
+
+    def __init__(self, code: int, u: np.ndarray) -> None:
+        super().__init__(f"nnbs step returned {code}: {STATUS.get(code, 'unknown')}")
+        self.code, self.u = code, u
+
+
+def _dlclose(handle: int) -> None:
+    ctypes.CDLL(None).dlclose(ctypes.c_void_p(handle))
+
+
+class CompiledController:
+    """One controller instance in a loaded library (own state buffer; instances independent).
+
+    ``nx, nr, nu, nw`` sizes, ``real`` "double" or "float", ``weights`` (nw,) copy of the current
+    weights (assignable, for tests). ``step(x, r)`` returns ``u`` (nu,) or raises
+    :class:`StepError`; ``step_status(x, r)`` returns ``(code, u)`` instead."""
+
+    def __init__(self, lib_path, name: str) -> None:
+        check_name(name)
+        lib = ctypes.CDLL(str(Path(lib_path).resolve()))
+        prefix = f"nnbs_{name}"
+        real_size = getattr(lib, f"{prefix}_eval_casadi_real_size")
+        real_size.argtypes, real_size.restype = [], ctypes.c_int
+        self.real = {8: "double", 4: "float"}[real_size()]
+        self._ctype = ctypes.c_double if self.real == "double" else ctypes.c_float
+        self._dtype = np.float64 if self.real == "double" else np.float32
+        sparsity = getattr(lib, f"{prefix}_eval_sparsity_in")
+        sparsity.argtypes, sparsity.restype = [ctypes.c_int], ctypes.POINTER(ctypes.c_int)
+        self.nx, self.nr, self.nw = (sparsity(i)[0] for i in range(3))
+        sparsity_out = getattr(lib, f"{prefix}_eval_sparsity_out")
+        sparsity_out.argtypes, sparsity_out.restype = [ctypes.c_int], ctypes.POINTER(ctypes.c_int)
+        self.nu = sparsity_out(0)[0]
+        state_size = getattr(lib, f"{prefix}_state_size")
+        state_size.argtypes, state_size.restype = [], ctypes.c_ulong
+        real_p = ctypes.POINTER(self._ctype)
+        self._init = getattr(lib, f"{prefix}_init")
+        self._init.argtypes, self._init.restype = [ctypes.c_void_p], None
+        self._step = getattr(lib, f"{prefix}_step")
+        self._step.argtypes, self._step.restype = [ctypes.c_void_p, real_p, real_p, real_p], ctypes.c_int
+        self._state = ctypes.create_string_buffer(state_size())
+        # ``w`` is the first member of the state struct
+        self._w = np.frombuffer(self._state, dtype=self._dtype, count=self.nw)
+        self._x = np.zeros(self.nx, self._dtype)
+        self._r = np.zeros(self.nr, self._dtype)
+        self._u = np.zeros(self.nu, self._dtype)
+        self._ptrs = (ctypes.cast(self._state, ctypes.c_void_p),
+                      *(a.ctypes.data_as(real_p) for a in (self._x, self._r, self._u)))
+        self._lib = lib
+        self._finalizer = weakref.finalize(self, _dlclose, lib._handle)
+        self.init()
+
+    def init(self) -> None:
+        """Initial weights of the configuration, last good command zero."""
+        self._init(self._ptrs[0])
+
+    @property
+    def weights(self) -> np.ndarray:
+        return self._w.astype(float)
+
+    @weights.setter
+    def weights(self, w) -> None:
+        self._w[:] = np.asarray(w, dtype=float).reshape(self.nw)
+
+    def step_status(self, x, r) -> tuple[int, np.ndarray]:
+        """One sample: ``(code, u)``; code 0 or negative (see :data:`STATUS`)."""
+        self._x[:] = x
+        self._r[:] = r
+        code = self._step(*self._ptrs)
+        return code, self._u.astype(float)
+
+    def step(self, x, r) -> np.ndarray:
+        """One sample (SPEC 7): ``u`` (nu,); raises :class:`StepError` on a negative code."""
+        code, u = self.step_status(x, r)
+        if code:
+            raise StepError(code, u)
+        return u
+
+    def close(self) -> None:
+        """Release the library handle (also done when the object is garbage-collected)."""
+        self._finalizer()
+
+    def __enter__(self) -> "CompiledController":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def load(lib_path, name: str) -> CompiledController:
+    """A :class:`CompiledController` for controller ``name`` in the shared library ``lib_path``."""
+    return CompiledController(lib_path, name)

@@ -1,0 +1,45 @@
+"""Text transforms of CasADi-generated C: single precision, and no unused-parameter warnings."""
+from __future__ import annotations
+
+import re
+
+__all__ = ["to_single_precision", "silence_unused_parameters", "DOUBLE_MATH"]
+
+#: C99 <math.h> double functions that have a float twin ``name + "f"``.
+DOUBLE_MATH = ("exp", "expm1", "log", "log1p", "log10", "sqrt", "cbrt", "fabs", "fmax", "fmin",
+               "sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh",
+               "pow", "hypot", "floor", "ceil", "round", "trunc", "fmod", "copysign", "erf")
+_FUNCTION = re.compile(r"(?<![\w.])(" + "|".join(DOUBLE_MATH) + r")(\s*\()")
+_LITERAL = re.compile(r"(?<![\w.])((?:\d+\.\d*|\.\d+)(?:[eE][-+]?\d+)?|\d+[eE][-+]?\d+)(?![\w.])")
+_DEFINITION = re.compile(r"^[A-Za-z_][^;#]*\(([^()]*)\) \{$")
+
+
+def to_single_precision(source: str) -> str:
+    """Make C code written for ``double`` single-precision throughout: ``exp(`` -> ``expf(`` (every
+    name of :data:`DOUBLE_MATH`) and every floating literal gets an ``f`` suffix, so that with
+    ``casadi_real = float`` nothing is promoted to double. Raises if ``double`` remains."""
+    out = _LITERAL.sub(r"\1f", _FUNCTION.sub(r"\1f\2", source))
+    if re.search(r"\bdouble\b", out):
+        raise ValueError("to_single_precision: the source still names 'double'")
+    return out
+
+
+def silence_unused_parameters(source: str) -> str:
+    """Insert ``(void)p;`` at the top of every function definition (CasADi style: the header line
+    ends in ``) {`` and the body ends with ``}`` at column 0) whose body does not use ``p``."""
+    lines = source.split("\n")
+    out, k = [], 0
+    while k < len(lines):
+        line = lines[k]
+        out.append(line)
+        match = _DEFINITION.match(line)
+        k += 1
+        if not match:
+            continue
+        end = lines.index("}", k)
+        body = "\n".join(lines[k:end])
+        for param in match.group(1).split(","):
+            names = re.findall(r"\w+", param)
+            if names and names != ["void"] and not re.search(rf"\b{names[-1]}\b", body):
+                out.append(f"  (void){names[-1]};")
+    return "\n".join(out)

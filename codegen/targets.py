@@ -1,0 +1,104 @@
+"""Targets: cross-compile for a microcontroller and report sizes; time a step on the host."""
+from __future__ import annotations
+
+import shutil
+import subprocess
+from dataclasses import dataclass
+from pathlib import Path
+
+from .build import _run, compile_program
+from .generate import TEMPLATES, check_name, source_files
+from .options import CodegenOptions
+
+__all__ = ["TARGETS", "REFERENCE_TEXT_BYTES", "REFERENCE_NS_PER_STEP", "ToolchainMissing",
+           "SizeReport", "cross_compile", "step_time_ns", "format_size_table"]
+
+#: Cross-compilers and flags per target name.
+TARGETS = {
+    "cortex-m4": ("arm-none-eabi-gcc", ("-std=c99", "-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16",
+                                        "-mfloat-abi=hard", "-Os", "-fstack-usage", "-Wall", "-Wextra",
+                                        "-Werror", "-pedantic")),
+}
+#: A straightforward hand-written C step of the "paper" controller (issue 3): Cortex-M4 .text
+#: (float, -Os) in bytes, and host time per step in ns.
+REFERENCE_TEXT_BYTES = 1300
+REFERENCE_NS_PER_STEP = 350.0
+
+
+class ToolchainMissing(RuntimeError):
+    """The cross-compiler of a target is not on PATH."""
+
+
+@dataclass(frozen=True)
+class SizeReport:
+    """Sizes in bytes of the objects for ``target`` (``text`` includes read-only data, as
+    ``size`` prints it); ``max_stack``: largest stack frame (bytes) and its function;
+    ``undefined``: symbols the objects need from libraries."""
+
+    target: str
+    text: int
+    data: int
+    bss: int
+    max_stack: int
+    max_stack_function: str
+    undefined: tuple[str, ...]
+
+
+def _tool(target: str, tool: str) -> str:
+    cc = TARGETS[target][0]
+    path = shutil.which(cc[: -len("gcc")] + tool)
+    if path is None:
+        raise ToolchainMissing(f"{cc[: -len('gcc')] + tool} not found: install the {cc} toolchain "
+                               f"(Debian: gcc-arm-none-eabi) to compile for {target}")
+    return path
+
+
+def cross_compile(src_dir, name: str, build_dir, target: str = "cortex-m4") -> SizeReport:
+    """Compile controller ``name`` of ``src_dir`` to objects in ``build_dir`` for ``target``
+    (warnings fail) and report ``.text/.data/.bss`` (arm-none-eabi-size), the largest frame of
+    the ``-fstack-usage`` files and the undefined symbols (``nm -u``)."""
+    if target not in TARGETS:
+        raise ValueError(f"target {target!r}: must be one of {sorted(TARGETS)}")
+    cc, flags = _tool(target, "gcc"), TARGETS[target][1]
+    build_dir = Path(build_dir)
+    build_dir.mkdir(parents=True, exist_ok=True)
+    objects = []
+    for source in source_files(check_name(name)):
+        obj = build_dir / source.replace(".c", ".o")
+        _run([cc, *flags, "-I", str(src_dir), "-c", str(Path(src_dir) / source), "-o", str(obj)])
+        objects.append(obj)
+    sizes = subprocess.run([_tool(target, "size"), *map(str, objects)], capture_output=True,
+                           text=True, check=True).stdout.splitlines()[1:]
+    text, data, bss = (sum(int(line.split()[k]) for line in sizes) for k in range(3))
+    frames = [(int(line.split("\t")[1]), line.split("\t")[0].rsplit(":", 1)[-1])
+              for obj in objects for line in obj.with_suffix(".su").read_text().splitlines()]
+    stack, function = max(frames)
+    nm = subprocess.run([_tool(target, "nm"), "-u", *map(str, objects)], capture_output=True,
+                        text=True, check=True).stdout
+    undefined = sorted({line.split()[-1] for line in nm.splitlines() if line.strip().startswith("U ")}
+                       - {f"nnbs_{name}_eval"})
+    return SizeReport(target, text, data, bss, stack, function, tuple(undefined))
+
+
+def step_time_ns(src_dir, name: str, build_dir, options: CodegenOptions | None = None,
+                 steps: int = 200_000) -> float:
+    """Host time per ``step`` call in ns, from the C harness ``templates/bench.c`` (-O2 by default)."""
+    exe = compile_program([TEMPLATES / "bench.c"], src_dir, name, Path(build_dir) / f"bench_{name}",
+                          options, ("-D_POSIX_C_SOURCE=199309L",))
+    out = subprocess.run([str(exe), str(steps)], capture_output=True, text=True, check=True).stdout
+    return float(out.split()[0])
+
+
+def format_size_table(rows: list[tuple[str, SizeReport, float | None]]) -> str:
+    """Markdown table: one row per ``(label, report, host ns/step or None)``, with the ratios to
+    :data:`REFERENCE_TEXT_BYTES` and :data:`REFERENCE_NS_PER_STEP`."""
+    lines = ["| variant | target | .text | .data | .bss | max stack frame | text / hand-written | "
+             "ns/step (host) | ns / hand-written | library calls |", "|" + "---|" * 10]
+    for label, rep, ns in rows:
+        ns_text = "-" if ns is None else f"{ns:.0f}"
+        ns_ratio = "-" if ns is None else f"{ns / REFERENCE_NS_PER_STEP:.2f}x"
+        lines.append(f"| {label} | {rep.target} | {rep.text} | {rep.data} | {rep.bss} | "
+                     f"{rep.max_stack} B ({rep.max_stack_function}) | "
+                     f"{rep.text / REFERENCE_TEXT_BYTES:.2f}x | {ns_text} | {ns_ratio} | "
+                     f"{' '.join(rep.undefined) or '-'} |")
+    return "\n".join(lines)

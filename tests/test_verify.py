@@ -1,0 +1,54 @@
+"""validation.verify: C in the closed loop; the verify and codegen command-line parsers."""
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+import pytest
+
+from validation.verify import (Check, _same_2_digits, add_codegen_parser, add_verify_parser,
+                               format_checks, run_c_in_loop)
+from validation.simulate import simulate_sampled
+
+from test_codegen import compiled, problem, scenario, sources  # noqa: F401 (fixtures)
+
+
+def _parser():
+    parser = argparse.ArgumentParser(prog="nnbs")
+    sub = parser.add_subparsers(dest="command", required=True)
+    add_verify_parser(sub)
+    add_codegen_parser(sub)
+    return parser
+
+
+def test_c_in_the_loop_matches_python_and_float_matches_double(problem, compiled):
+    py = simulate_sampled(problem)
+    c = run_c_in_loop(problem, compiled["double"])
+    f = run_c_in_loop(problem, compiled["float"])
+    assert c.status == py.status == f.status == "ok"
+    assert np.max(np.abs(c.x - py.x)) <= 1e-9
+    for a, b in ((f.u, c.u), (f.x, c.x)):
+        assert np.max(np.abs(a - b)) <= 1e-3 * np.max(np.abs(b))
+    mf, mc = f.metrics()["channels"], c.metrics()["channels"]
+    for ch in mc:
+        for key in ("rmse", "peak_u", "max_error"):
+            assert _same_2_digits(mf[ch][key], mc[ch][key]), (ch, key)
+
+
+def test_codegen_cli_writes_sources(tmp_path, capsys):
+    args = _parser().parse_args(["codegen", "--scenario", "paper", "--real", "float", "--out", str(tmp_path)])
+    assert args.func(args) == 0
+    assert (tmp_path / "nnbs_quadrotor_f32.h").exists() and "wrote" in capsys.readouterr().out
+
+
+def test_verify_cli_table_and_exit_code(tmp_path, capsys):
+    args = _parser().parse_args(["verify", "--scenario", "paper", "--points", "200", "--work", str(tmp_path)])
+    assert args.func(args) == 0
+    out = capsys.readouterr().out
+    assert "C double vs Python: max |dx|" in out and "| NO |" not in out
+
+
+def test_failed_check_is_reported():
+    table = format_checks([Check("a", 2.0, 1.0), Check("b", "1 / 1", "same", True)])
+    assert "| a | 2 | 1 | NO |" in table and "| b | 1 / 1 | same | yes |" in table
+    assert _same_2_digits(3.41e-3, 3.44e-3) and not _same_2_digits(3.3e-3, 3.44e-3)
