@@ -16,7 +16,7 @@ from symbolic import (ChainController, Controller, DeadZone, QuadrotorParameters
 
 from .scenario import ContinuousConfig, NetworkConfig, Scenario, Sinusoid
 
-__all__ = ["Problem", "build_problem", "sinusoid"]
+__all__ = ["Problem", "build_problem", "initial_weights", "sinusoid"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -84,13 +84,13 @@ def build_problem(sc: Scenario) -> Problem:
                             ["t"], ["r"])
     return Problem(
         name=sc.name, plant=plant, controller=controller, reference=reference,
-        x0=np.asarray(sc.simulation.x0, dtype=float), w0=_initial_weights(sc, controller),
+        x0=np.asarray(sc.simulation.x0, dtype=float), w0=initial_weights(sc, controller),
         Ts=sc.simulation.Ts, T=sc.simulation.T, divergence_bound=sc.simulation.divergence_bound,
         continuous=sc.simulation.continuous,
         output_units=("m", "rad", "rad", "rad"), input_units=("N", "N m", "N m", "N m"))
 
 
-def _initial_weights(sc: Scenario, controller: Controller) -> np.ndarray:
+def initial_weights(sc: Scenario, controller: Controller) -> np.ndarray:
     """SPEC 6: all zero except the bias entries (``w0_bias`` of W, ``v0_bias`` of V per step)."""
     parts = {}
     if sc.network.bias:

@@ -17,7 +17,8 @@ import numpy as np
 
 from .problem import Problem
 
-__all__ = ["SimulationResult", "simulate_sampled", "simulate_continuous", "simulate"]
+__all__ = ["SimulationResult", "simulate_sampled", "simulate_continuous", "simulate", "sampled_result",
+           "horizon_function", "sampled_step_function", "closed_loop_ode", "rk4_step", "block_length"]
 
 #: Most weight snapshots kept per run (the full weight history of a 10 kHz run is ~250 MB).
 MAX_WEIGHT_RECORDS = 2000
@@ -110,10 +111,10 @@ def sampled_step_function(problem: Problem) -> ca.Function:
     uz = plant.deadzones(u)
     x_next = rk4_step(plant.dynamics_uz, x, uz, t, problem.Ts)
     return ca.Function("sample", [s, t], [ca.vertcat(x_next, w_next), ca.vertcat(x, r, u, uz, z, G_hat)],
-                       ["s", "t"], ["s_next", "y"])
+                       ["s", "t"], ["s_next", "y"], {"cse": True})
 
 
-def _block_length(N: int) -> int:
+def block_length(N: int) -> int:
     """Samples per weight snapshot: the largest divisor of N not above ``ceil(N / MAX_WEIGHT_RECORDS)``."""
     d = max(1, math.ceil(N / MAX_WEIGHT_RECORDS))
     while N % d:
@@ -125,7 +126,7 @@ def horizon_function(problem: Problem) -> tuple[ca.Function, int]:
     """The N-sample recursion as one Function ``(s_0, t_row (1, N)) -> (s at block ends (ns, N/d),
     y (ny, N))`` (nested ``mapaccum``), and the block length ``d``."""
     N = problem.samples
-    d = _block_length(N)
+    d = block_length(N)
     block = sampled_step_function(problem).mapaccum("block", d)
     s0 = ca.MX.sym("s0", block.size1_in(0))
     tb = ca.MX.sym("t", 1, d)
@@ -160,12 +161,19 @@ def simulate_sampled(problem: Problem) -> SimulationResult:
     """The sampled-data closed loop of SPEC 4/6 over ``[0, T]``; arrays have N + 1 rows
     (the controller outputs of the last row are computed but never applied)."""
     start = time.perf_counter()
-    N, Ts, nx = problem.samples, problem.Ts, problem.plant.nx
     horizon, d = horizon_function(problem)
+    t = np.arange(problem.samples) * problem.Ts
+    s_blocks, y = horizon(np.concatenate([problem.x0, problem.w0]), t[None, :])
+    result = sampled_result(problem, np.array(s_blocks), np.array(y).T, d)
+    result.wall_time = time.perf_counter() - start
+    return result
+
+
+def sampled_result(problem: Problem, s_blocks: np.ndarray, y: np.ndarray, d: int) -> SimulationResult:
+    """Assemble the result of one horizon evaluation: ``s_blocks`` (ns, N/d) states ``[x; w]`` at
+    the block ends, ``y`` (N, ny) per-sample outputs, block length ``d``."""
+    N, Ts, nx = problem.samples, problem.Ts, problem.plant.nx
     t = np.arange(N + 1) * Ts
-    s0 = np.concatenate([problem.x0, problem.w0])
-    s_blocks, y = horizon(s0, t[None, :N])
-    s_blocks, y = np.array(s_blocks), np.array(y).T
     s_end = s_blocks[:, -1]
     cols = _split_outputs(problem, y)
     last = _diagnostics(problem, t[-1:], s_end[None, :nx], s_end[None, nx:])
@@ -175,7 +183,6 @@ def simulate_sampled(problem: Problem) -> SimulationResult:
     w = np.vstack([problem.w0[None, :], s_blocks[nx:, :].T])
     result = SimulationResult(problem, "sampled", t, x, t_w=t_w, w=w, Ts=Ts, **arrays)
     _mark_divergence(result)
-    result.wall_time = time.perf_counter() - start
     return result
 
 

@@ -1,0 +1,59 @@
+"""validation.bench: rows run in subprocesses and report time and peak memory, the table prints
+every section, and ``nnbs bench`` (via add_bench_parser) writes bench.json atomically."""
+from __future__ import annotations
+
+import argparse
+import json
+
+import pytest
+
+from validation import bench
+
+TINY = bench.BenchConfig(quick=True, loop_T=0.05, batch_T=0.05, batch_runs=(1, 3), harness_steps=1000, repeats=1)
+
+
+@pytest.fixture(scope="module")
+def report():
+    return bench.run_bench(TINY, rows=("imports", "step_numpy", "loop_python", "batch"))
+
+
+def test_rows_measured_with_memory(report):
+    rows = report["rows"]
+    assert rows["step_numpy"]["us"] > 0
+    assert rows["loop_python"]["rtf"] > 0 and rows["loop_python"]["T"] == TINY.loop_T
+    assert set(rows["batch"]["table"]) == {"1x1", "1x2", "3x1", "3x2"}
+    assert all(row["peak_rss_mib"] > 1 for row in rows.values())
+
+
+def test_table_sections_and_missing_rows(report):
+    text = bench.format_table(report)
+    for title in ("1. One controller step", "2. The 20 s", "3. Code generation", "4. Batch throughput", "Goals"):
+        assert title in text
+    assert "not measured" in text                       # rows not run are said so, not hidden
+    assert "| 3    |" in text or "| 3 " in text
+
+
+def test_failing_row_is_reported(monkeypatch):
+    def boom(cfg):
+        raise RuntimeError("no compiler")
+    monkeypatch.setitem(bench.ROWS, "imports", boom)
+    row = bench._child("imports", TINY)
+    assert row["missing"] == "RuntimeError: no compiler" and "peak_rss_mib" in row
+
+
+def test_cli_writes_bench_json(tmp_path, monkeypatch, capsys, report):
+    seen = {}
+
+    def fake_run(cfg, progress=None, **kw):
+        seen["cfg"] = cfg
+        return report
+    monkeypatch.setattr(bench, "run_bench", fake_run)
+    parser = argparse.ArgumentParser(prog="nnbs")
+    bench.add_bench_parser(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(["bench", "--quick", "--out", str(tmp_path)])
+    assert args.func(args) == 0
+    assert seen["cfg"] is bench.QUICK
+    data = json.loads((tmp_path / "bench.json").read_text())
+    assert "1. One controller step" in data["table"] and data["rows"]["step_numpy"]["us"] > 0
+    assert "1. One controller step" in capsys.readouterr().out
+    assert parser.parse_args(["bench"]).func is args.func and not parser.parse_args(["bench"]).quick
