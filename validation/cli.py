@@ -1,4 +1,4 @@
-"""The ``nnbs`` command line: simulate, demo, codegen, verify, bench."""
+"""The ``nnbs`` command line: simulate, demo, codegen, verify, bench, check-faults."""
 from __future__ import annotations
 
 import argparse
@@ -94,10 +94,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="out", help="output folder (default: out)")
     p.set_defaults(func=_cmd_demo)
     from .bench import add_bench_parser
+    from .faults import add_check_faults_parser
     from .verify import add_codegen_parser, add_verify_parser
     add_codegen_parser(sub)
     add_verify_parser(sub)
     add_bench_parser(sub)
+    add_check_faults_parser(sub)
     return parser
 
 

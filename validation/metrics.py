@@ -3,13 +3,13 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["SETTLING_BAND", "compute_metrics", "format_table"]
+__all__ = ["SETTLING_BAND", "compute_metrics", "format_table", "settling_time"]
 
 #: Settling band: ``|e| <= SETTLING_BAND * max_t |r_j(t)|`` (2 %).
 SETTLING_BAND = 0.02
 
 
-def _settling_time(t: np.ndarray, e: np.ndarray, band: float) -> float | None:
+def settling_time(t: np.ndarray, e: np.ndarray, band: float) -> float | None:
     """First time after which ``|e|`` stays within ``band``; None if it never settles."""
     outside = np.flatnonzero(np.abs(e) > band)
     if outside.size == 0:
@@ -43,7 +43,7 @@ def compute_metrics(result, window_start: float = 2.0) -> dict:
             "max_error": float(np.max(np.abs(ew))) if finished and ew.size else None,
             "peak_u": float(np.max(np.abs(result.u[:, j]))) if len(result.t) else None,
             "input_unit": problem.input_units[j],
-            "settling_time": _settling_time(result.t, e, band) if finished and band > 0 else None,
+            "settling_time": settling_time(result.t, e, band) if finished and band > 0 else None,
             "floor_fraction": floor,
         }
     return {

@@ -18,7 +18,8 @@ import numpy as np
 from .problem import Problem
 
 __all__ = ["SimulationResult", "simulate_sampled", "simulate_continuous", "simulate", "sampled_result",
-           "horizon_function", "sampled_step_function", "closed_loop_ode", "rk4_step", "block_length"]
+           "horizon_function", "sampled_step_function", "closed_loop_ode", "rk4_step", "block_length",
+           "plant_step_function"]
 
 #: Most weight snapshots kept per run (the full weight history of a 10 kHz run is ~250 MB).
 MAX_WEIGHT_RECORDS = 2000
@@ -97,6 +98,16 @@ def rk4_step(dynamics_uz: ca.Function, x, uz, t, Ts: float):
     return x + Ts / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
+def plant_step_function(problem: Problem) -> ca.Function:
+    """``(x_k, u_k, t_k) -> x_{k+1}``: the dead-zone, then one RK4 step of the plant over one
+    sample with ``Uz`` held (zero-order hold)."""
+    x = ca.SX.sym("x", problem.plant.nx)
+    u = ca.SX.sym("u", problem.controller.nu)
+    t = ca.SX.sym("t")
+    x_next = rk4_step(problem.plant.dynamics_uz, x, problem.plant.deadzones(u), t, problem.Ts)
+    return ca.Function("plant_step", [x, u, t], [x_next], ["x", "u", "t"], ["x_next"])
+
+
 def sampled_step_function(problem: Problem) -> ca.Function:
     """One sample of the loop: ``(s_k = [x_k; w_k], t_k) -> (s_{k+1}, y_k)`` with
     ``y_k = [x_k; r_k; u_k; Uz_k; z_k; G_hat_k]``."""
@@ -109,7 +120,7 @@ def sampled_step_function(problem: Problem) -> ca.Function:
     u, w_next = ctrl.step(problem.Ts)(x, r, w)
     _, z, _, _, G_hat = ctrl.control(x, r, w)
     uz = plant.deadzones(u)
-    x_next = rk4_step(plant.dynamics_uz, x, uz, t, problem.Ts)
+    x_next = plant_step_function(problem)(x, u, t)
     return ca.Function("sample", [s, t], [ca.vertcat(x_next, w_next), ca.vertcat(x, r, u, uz, z, G_hat)],
                        ["s", "t"], ["s_next", "y"], {"cse": True})
 

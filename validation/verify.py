@@ -29,7 +29,7 @@ from .files import write_text_atomic
 from .problem import Problem, build_problem
 from .reference import ReferenceController, chains_from_scenario
 from .scenario import load_scenario
-from .simulate import SimulationResult, rk4_step, simulate_sampled
+from .simulate import SimulationResult, plant_step_function, simulate_sampled
 
 __all__ = ["CONTROLLER_NAME", "Check", "generate_variant", "random_points", "run_c_in_loop",
            "verify", "format_checks", "demo_verify", "add_verify_parser", "add_codegen_parser"]
@@ -112,15 +112,6 @@ def _point_checks(problem: Problem, scenario, compiled: dict, n: int) -> list[Ch
     return checks
 
 
-def _plant_step(problem: Problem) -> ca.Function:
-    """``(x_k, u_k, t_k) -> x_{k+1}``: dead-zone, then one RK4 step (as :func:`simulate_sampled`)."""
-    x = ca.SX.sym("x", problem.plant.nx)
-    u = ca.SX.sym("u", problem.controller.nu)
-    t = ca.SX.sym("t")
-    x_next = rk4_step(problem.plant.dynamics_uz, x, problem.plant.deadzones(u), t, problem.Ts)
-    return ca.Function("plant_step", [x, u, t], [x_next])
-
-
 def run_c_in_loop(problem: Problem, compiled) -> SimulationResult:
     """The sampled-data closed loop of :func:`simulate_sampled` with the compiled controller
     ``compiled`` (a :class:`codegen.binding.CompiledController`) computing ``u``."""
@@ -131,7 +122,7 @@ def run_c_in_loop(problem: Problem, compiled) -> SimulationResult:
     X, U = np.empty((N + 1, problem.plant.nx)), np.empty((N + 1, problem.controller.nu))
     Wh = np.empty((N + 1, problem.controller.layout.nw))
     x, u, tk, x_next = np.array(problem.x0, dtype=float), np.zeros(problem.controller.nu), np.zeros(1), np.zeros_like(X[0])
-    buffer, advance = _plant_step(problem).buffer()      # low-overhead CasADi evaluation
+    buffer, advance = plant_step_function(problem).buffer()      # low-overhead CasADi evaluation
     for i, array in enumerate((x, u, tk)):
         buffer.set_arg(i, memoryview(array))
     buffer.set_res(0, memoryview(x_next))

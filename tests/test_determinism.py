@@ -1,0 +1,90 @@
+"""Determinism: simulations repeat bit for bit, code generation repeats byte for byte, and an
+interrupted code generation leaves the previous output intact."""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+from codegen.generate import generate
+from codegen.options import CodegenOptions
+from validation.fastpath import CompileOptions, simulate_fast
+from validation.problem import build_problem
+from validation.scenario import load_scenario
+from validation.simulate import simulate_sampled
+from validation.verify import generate_variant, variant_name
+
+ARRAYS = ("t", "x", "r", "u", "Uz", "z", "G_hat", "t_w", "w")
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return load_scenario("paper")
+
+
+@pytest.fixture(scope="module")
+def problem(scenario):
+    return build_problem(scenario)
+
+
+def _same_arrays(a, b) -> None:
+    for name in ARRAYS:
+        x, y = getattr(a, name), getattr(b, name)
+        assert x.shape == y.shape and x.tobytes() == y.tobytes(), name    # bitwise, NaN-safe
+
+
+def test_sampled_simulation_repeats_bitwise(problem):
+    _same_arrays(simulate_sampled(problem), simulate_sampled(problem))
+
+
+def test_fast_path_repeats_bitwise(scenario, tmp_path):
+    options = CompileOptions(cache_dir=tmp_path)
+    _same_arrays(simulate_fast(scenario, options), simulate_fast(scenario, options))
+
+
+def _snapshot(folder: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted(folder.iterdir())}
+
+
+@pytest.mark.parametrize("real", ["double", "float"])
+def test_code_generation_repeats_bytewise(problem, tmp_path, real):
+    generate_variant(problem, tmp_path / "a", real)
+    generate_variant(problem, tmp_path / "b", real)
+    assert _snapshot(tmp_path / "a") == _snapshot(tmp_path / "b")
+
+
+def _generate_failing_at(problem, out: Path, monkeypatch, failing_call: int) -> None:
+    """Generate a *different* controller (Ts doubled, so several files change) into ``out`` with
+    ``os.replace`` raising on its ``failing_call``-th call (1-based)."""
+    real_replace, calls = os.replace, []
+
+    def replace(src, dst):
+        calls.append(dst)
+        if len(calls) == failing_call:
+            raise OSError(28, "No space left on device (injected)")
+        return real_replace(src, dst)
+
+    monkeypatch.setattr(os, "replace", replace)
+    with pytest.raises(OSError, match="injected"):
+        generate(problem.controller, 2 * problem.Ts, problem.w0, variant_name("double"), out,
+                 CodegenOptions())
+    monkeypatch.setattr(os, "replace", real_replace)
+
+
+def test_generation_interrupted_in_the_first_write_leaves_output_intact(problem, tmp_path, monkeypatch):
+    out = tmp_path / "out"
+    generate_variant(problem, out)
+    before = _snapshot(out)
+    _generate_failing_at(problem, out, monkeypatch, 1)
+    assert _snapshot(out) == before                   # no file changed, no temporary file left
+
+
+@pytest.mark.xfail(strict=True, reason="codegen.generate writes file by file (each atomically): "
+                   "a failure after the first file leaves a mix of new and old files")
+def test_generation_interrupted_after_the_first_file_leaves_output_intact(problem, tmp_path, monkeypatch):
+    out = tmp_path / "out"
+    generate_variant(problem, out)
+    before = _snapshot(out)
+    _generate_failing_at(problem, out, monkeypatch, 2)
+    assert _snapshot(out) == before

@@ -1,0 +1,118 @@
+"""validation.faults and validation.soak: faults in the closed loop with the C controller, soak,
+and ``nnbs check-faults`` (with a shortened soak)."""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+
+import numpy as np
+import pytest
+
+from codegen.binding import load
+from codegen.build import build
+from validation.faults import (FAULT_TIME, Fault, FaultLoop, add_check_faults_parser, assess,
+                               paper_faults)
+from validation.problem import build_problem
+from validation.scenario import load_scenario
+from validation.soak import soak
+from validation.verify import generate_variant, variant_name
+
+#: Soak length in CI (the full hour is ``nnbs check-faults``).
+CI_SOAK_SECONDS = 120.0
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return load_scenario("paper")
+
+
+@pytest.fixture(scope="module")
+def loop(scenario, tmp_path_factory):
+    root = tmp_path_factory.mktemp("faults")
+    src = generate_variant(build_problem(scenario), root / "src")[0].parent
+    return FaultLoop(scenario, load(build(src, variant_name("double"), root / "lib"), variant_name("double")))
+
+
+@pytest.fixture(scope="module")
+def runs(loop):
+    """{None: fault-free run, fault kind: faulted run}."""
+    out = {None: loop.run(None)}
+    out.update({f.kind: loop.run(f) for f in paper_faults()})
+    return out
+
+
+def _index(run, t):
+    return int(round(t / (run.t[1] - run.t[0])))
+
+
+def test_fault_free_run_is_clean(runs):
+    nominal = runs[None]
+    assert nominal.finite and not np.any(nominal.codes)
+    assert np.sqrt(np.mean(nominal.e[nominal.t >= 2] ** 2, axis=0)).max() < 5e-3
+
+
+@pytest.mark.parametrize("kind", ["sensor_dropout", "stuck_actuator", "disturbance_step"])
+def test_controller_survives_and_recovers(runs, kind):
+    report = assess(runs[kind], runs[None])
+    print(report)
+    assert report.survived and report.finite
+    assert report.max_w_norm < 2 * report.nominal_max_w_norm
+    if report.transient:
+        assert report.recovered and max(report.recovery) < 2.0
+    assert report.ok
+
+
+def test_sensor_dropout_holds_last_good_command(runs):
+    """NaN samples are rejected (code -1) exactly in the window; u is held, then tracking resumes."""
+    run, k0 = runs["sensor_dropout"], _index(runs["sensor_dropout"], FAULT_TIME)
+    k1 = k0 + 50
+    assert np.all(run.codes[k0:k1] == -1) and not np.any(run.codes[:k0]) and not np.any(run.codes[k1:])
+    assert np.array_equal(run.u[k0:k1], np.repeat(run.u[k0 - 1:k0], k1 - k0, axis=0))
+    np.testing.assert_array_equal(run.w_norm[k0 - 1:k1], run.w_norm[k0 - 1])   # weights frozen
+    assert np.array_equal(runs[None].e[:k0], run.e[:k0])                        # same loop before
+
+
+def test_stuck_actuator_freezes_one_channel(runs):
+    run = runs["stuck_actuator"]
+    k0, k1 = _index(run, FAULT_TIME), _index(run, FAULT_TIME + 0.5)
+    assert np.all(run.u_applied[k0:k1, 0] == run.u_applied[k0 - 1, 0])
+    assert np.array_equal(run.u_applied[k0:k1, 1:], run.u[k0:k1, 1:])
+    assert not np.array_equal(run.u[k0:k1, 0], run.u_applied[k0:k1, 0])
+
+
+def test_fault_is_validated():
+    with pytest.raises(ValueError, match="kind"):
+        Fault("x", "bit_flip", 1.0, 1.0)
+    with pytest.raises(ValueError, match="> 0"):
+        Fault("x", "sensor_dropout", 1.0, 0.0)
+    step = paper_faults()[2]
+    assert math.isinf(step.end) and step.recovery_from == FAULT_TIME
+
+
+def test_soak_segments_chain_exactly(scenario):
+    """Two 10 s segments give the same weights (bit for bit) as one 20 s segment."""
+    two, one = soak(scenario, 20.0, segment=10.0), soak(scenario, 20.0)
+    assert two.segments == 2 and one.segments == 1 and two.samples == one.samples == 20_000
+    assert np.array_equal(two.t_w[::2], one.t_w) and np.array_equal(two.w_norm[::2], one.w_norm)
+    for a, b in ((two.first, one.first), (two.last, one.last)):
+        assert np.array_equal(a.g_min, b.g_min) and np.array_equal(a.g_max, b.g_max)
+        np.testing.assert_allclose(a.rmse, b.rmse, rtol=1e-12)
+
+
+def test_check_faults_command_with_short_soak(tmp_path, capsys):
+    """``nnbs check-faults`` end to end, soak shortened to CI_SOAK_SECONDS."""
+    parser = argparse.ArgumentParser()
+    add_check_faults_parser(parser.add_subparsers())
+    args = parser.parse_args(["check-faults", "--scenario", "paper", "--out", str(tmp_path),
+                              "--soak-seconds", str(CI_SOAK_SECONDS)])
+    code = args.func(args)
+    out = capsys.readouterr().out
+    print(out)
+    assert code == 0, out
+    assert "| sensor dropout" in out and "soak" in out
+    data = json.loads((tmp_path / "check-faults-paper.json").read_text())
+    assert (tmp_path / "check-faults-paper.md").read_text().startswith("Faults:")
+    assert data["soak"]["samples"] == int(CI_SOAK_SECONDS * 1000) and data["soak"]["status"] == "ok"
+    assert all(c["ok"] for c in data["soak"]["checks"]) and all(f["ok"] for f in data["faults"])
+    assert data["soak"]["max_w_norm"] < 100

@@ -1,0 +1,145 @@
+"""The generated C under attack: tests/c/fuzz.c with ASan/UBSan and under valgrind; stack use."""
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from codegen.build import compile_program
+from codegen.generate import source_files
+from codegen.options import DEFAULT_CFLAGS, CodegenOptions
+from codegen.targets import TARGETS
+from validation.problem import build_problem
+from validation.scenario import load_scenario
+from validation.verify import generate_variant, variant_name
+
+FUZZ = Path(__file__).resolve().parent / "c" / "fuzz.c"
+REALS = ("double", "float")
+#: Calls per fuzz run: natively (with sanitizers) and under valgrind (about 50x slower).
+CALLS, VALGRIND_CALLS = 100_000, 30_000
+SANITIZE = ("-O1", "-g", "-fno-omit-frame-pointer", "-fsanitize=address,undefined",
+            "-fno-sanitize-recover=all")
+WARNINGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic")
+SAN_ENV = {"ASAN_OPTIONS": "detect_leaks=1:halt_on_error=1", "UBSAN_OPTIONS": "print_stacktrace=1"}
+
+
+@pytest.fixture(scope="module")
+def sources(tmp_path_factory):
+    problem = build_problem(load_scenario("paper"))
+    root = tmp_path_factory.mktemp("fuzz-src")
+    return {real: generate_variant(problem, root / real, real)[0].parent for real in REALS}
+
+
+def _gcc() -> str:
+    gcc = shutil.which("gcc")
+    if gcc is None:
+        pytest.skip("gcc not found: the sanitizer build needs gcc (-fsanitize=address,undefined)")
+    return gcc
+
+
+def _fuzz_exe(src, real, out, flags) -> Path:
+    return compile_program([FUZZ], src, variant_name(real), out, CodegenOptions(cc=_gcc(), cflags=WARNINGS), flags)
+
+
+def _run(cmd, env=None) -> subprocess.CompletedProcess:
+    return subprocess.run(list(map(str, cmd)), capture_output=True, text=True, timeout=300,
+                          env={**os.environ, **(env or {})})
+
+
+def _counts(stdout: str) -> dict[str, int]:
+    words = stdout.split("\n")[0].split()
+    return {words[k]: int(words[k + 1]) for k in range(0, len(words), 2)}
+
+
+@pytest.mark.parametrize("real", REALS)
+def test_fuzz_under_asan_ubsan(sources, tmp_path, real):
+    """>= 100 000 step calls: no sanitizer report, every invariant of fuzz.c holds."""
+    exe = _fuzz_exe(sources[real], real, tmp_path / "fuzz", SANITIZE)
+    run = _run([exe, CALLS, 1], SAN_ENV)
+    print(run.stdout)
+    assert run.returncode == 0 and run.stderr == "" and run.stdout.endswith("PASS\n"), run.stdout + run.stderr
+    counts = _counts(run.stdout)
+    assert counts["calls"] >= CALLS
+    for key in ("ok", "input_rejected", "result_rejected", "stuck_episodes", "init_recoveries"):
+        assert counts[key] > 0, key                 # every path was exercised
+
+
+def test_fuzz_under_valgrind(sources, tmp_path):
+    if shutil.which("valgrind") is None:
+        pytest.skip("valgrind not found: install valgrind to run the memcheck fuzz test")
+    exe = _fuzz_exe(sources["double"], "double", tmp_path / "fuzz", ("-O2", "-g"))
+    run = _run(["valgrind", "--error-exitcode=1", "--leak-check=full", "--errors-for-leak-kinds=all",
+                "-q", exe, VALGRIND_CALLS, 2])
+    print(run.stdout)
+    assert run.returncode == 0 and run.stderr == "" and run.stdout.endswith("PASS\n"), run.stdout + run.stderr
+    assert _counts(run.stdout)["calls"] >= VALGRIND_CALLS
+
+
+def test_fuzz_catches_a_broken_guard(sources, tmp_path):
+    """The harness is not vacuous: a wrapper that commits the weights before checking them fails."""
+    broken = tmp_path / "broken"
+    shutil.copytree(sources["double"], broken)
+    wrapper = broken / "nnbs_quadrotor.c"
+    text = wrapper.read_text()
+    commit = "  for (i = 0; i < NNBS_QUADROTOR_NW; ++i) s->w[i] = s->w_next[i];\n"
+    assert commit in text
+    text = text.replace(commit, "").replace("  if (code != NNBS_QUADROTOR_OK) {\n", commit + "  if (code != NNBS_QUADROTOR_OK) {\n")
+    wrapper.write_text(text)
+    run = _run([_fuzz_exe(broken, "double", tmp_path / "fuzz", ("-O1",)), 5000, 3])
+    assert run.returncode == 1 and "FAIL" in run.stdout and "changed the weights" in run.stdout, run.stdout
+
+
+# ------------------------------------------------------------------------------------------------
+# Stack use of step: the deepest call chain of the -fcallgraph-info graph (frames from -fstack-usage)
+# ------------------------------------------------------------------------------------------------
+_NODE = re.compile(r'node: \{ title: "([^"]+)" label: "[^"]*\\n(\d+) bytes \((\w+)\)')
+_EDGE = re.compile(r'edge: \{ sourcename: "([^"]+)" targetname: "([^"]+)"')
+
+
+def _stack_of(cc: str, flags, src: Path, name: str, build_dir: Path) -> tuple[int, list[str], set[str]]:
+    """(bytes, call chain, library callees) of the deepest stack path from ``nnbs_<name>_step``."""
+    build_dir.mkdir(parents=True, exist_ok=True)
+    frames, edges = {}, {}
+    for source in source_files(name):
+        obj = build_dir / source.replace(".c", ".o")
+        subprocess.run([cc, *flags, "-fstack-usage", "-fcallgraph-info=su", "-I", str(src), "-c",
+                        str(src / source), "-o", str(obj)], check=True, capture_output=True)
+        graph = obj.with_suffix(".ci").read_text()
+        for fn, size, kind in _NODE.findall(graph):
+            assert kind == "static", f"{fn}: stack use is {kind}, not static"
+            frames[fn] = int(size)
+        for a, b in _EDGE.findall(graph):
+            edges.setdefault(a, set()).add(b)
+    external: set[str] = set()
+
+    def deepest(fn: str, seen: tuple[str, ...]) -> tuple[int, list[str]]:
+        assert fn not in seen, f"recursion: {seen + (fn,)}"
+        if fn not in frames:
+            external.add(fn)
+            return 0, []
+        best = max((deepest(g, seen + (fn,)) for g in edges.get(fn, ())), default=(0, []))
+        return frames[fn] + best[0], [fn] + best[1]
+
+    size, chain = deepest(f"nnbs_{name}_step", ())
+    return size, chain, external
+
+
+@pytest.mark.parametrize("target", ["host", "cortex-m4"])
+@pytest.mark.parametrize("real", REALS)
+def test_step_stack_use(sources, tmp_path, target, real):
+    """Worst-case stack of ``step`` (its frames and its callees'; libm/libgcc callees not
+    counted) is static and small."""
+    if target == "host":
+        cc, flags = _gcc(), tuple(DEFAULT_CFLAGS.split())
+    else:
+        cc, flags = TARGETS[target]
+        if shutil.which(cc) is None:
+            pytest.skip(f"{cc} not found: install it (Debian: gcc-arm-none-eabi) for the {target} stack figure")
+    size, chain, external = _stack_of(cc, flags, sources[real], variant_name(real), tmp_path)
+    print(f"{target} {real}: max stack of step {size} B via {' -> '.join(chain)}; "
+          f"library calls not counted: {', '.join(sorted(external)) or '-'}")
+    assert size <= 1024

@@ -1,0 +1,328 @@
+"""Faults in the closed loop with the generated C controller, and ``nnbs check-faults``.
+
+The loop is the sampled-data loop of SPEC 4/6 (controller at ``t_k = k Ts``, zero-order hold, one
+RK4 plant step per sample), with the compiled C controller (:mod:`codegen`) computing ``u`` as in
+:func:`validation.verify.run_c_in_loop`, and one fault injected:
+
+* ``sensor_dropout``: every measured state is NaN on ``[start, start + duration)``; the C guard
+  (SPEC 7) rejects those samples (code -1): the weights stay, the last good command is held.
+* ``stuck_actuator``: command ``u[channel]`` reaching the plant is frozen at the value applied
+  just before ``start``, on ``[start, start + duration)``; the controller does not know (it keeps
+  adapting with the command it computed).
+* ``disturbance_step``: the disturbance of every chain is multiplied by ``factor`` from ``start``
+  on (``duration = inf``: a step, it never ends).
+
+**Recovery.** The pre-fault error band of channel j is ``band_j = max |e_j|`` over
+``[BAND_START, start)``; the recovery time is the time from the end of the fault (its onset for a
+step that never ends) until ``|e_j|`` is back within ``band_j`` and stays there until ``T``
+(0 if it never left; None if not back by ``T``). The faults start at :data:`FAULT_TIME` = 15 s:
+then the pre-fault window ``[2, 15)`` s covers one full period (4 pi s) of the references and
+disturbances of "paper", so the band is the periodic steady-state envelope (at 8 s the fault-free
+run itself leaves the ``[2, 8)`` s band later on).
+
+**Survival.** No non-finite state, command or weight; ``max_t ||w||_2`` at most
+:data:`WEIGHT_GROWTH` x the fault-free run's; the controller rejects samples only during a
+sensor dropout.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from codegen.binding import CompiledController, load
+from codegen.build import build
+
+from .files import write_json_atomic, write_text_atomic
+from .metrics import settling_time
+from .problem import build_problem
+from .scenario import Scenario, load_scenario, parse_scenario
+from .soak import soak, soak_checks
+from .simulate import plant_step_function
+from .verify import generate_variant, variant_name
+
+__all__ = ["FAULT_TIME", "BAND_START", "WEIGHT_GROWTH", "KINDS", "Fault", "paper_faults",
+           "FaultRun", "FaultLoop", "FaultReport", "assess", "check_faults", "format_report",
+           "add_check_faults_parser"]
+
+#: Onset of every fault, s (see the module docstring).
+FAULT_TIME = 15.0
+#: Start of the pre-fault error band window, s (after the start-up transient).
+BAND_START = 2.0
+#: Largest allowed ratio of the faulted run's max weight norm to the fault-free run's.
+WEIGHT_GROWTH = 2.0
+#: Fault kinds.
+KINDS = ("sensor_dropout", "stuck_actuator", "disturbance_step")
+
+
+@dataclass(frozen=True)
+class Fault:
+    """One fault: ``kind`` (one of :data:`KINDS`), on ``[start, start + duration)`` s;
+    ``channel``: index of the stuck command (stuck_actuator); ``factor``: disturbance gain
+    (disturbance_step)."""
+
+    name: str
+    kind: str
+    start: float
+    duration: float
+    channel: int = 0
+    factor: float = 2.0
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise ValueError(f"Fault.kind = {self.kind!r}: must be one of {KINDS}")
+        if not (self.start > 0 and self.duration > 0):
+            raise ValueError(f"Fault {self.name!r}: start and duration must be > 0")
+
+    @property
+    def end(self) -> float:
+        """End of the fault, s (inf for a step)."""
+        return self.start + self.duration
+
+    @property
+    def recovery_from(self) -> float:
+        """Where recovery is measured from, s: the end, or the onset of a step that never ends."""
+        return self.end if math.isfinite(self.end) else self.start
+
+    def active(self, t: float) -> bool:
+        return self.start <= t < self.end
+
+
+def paper_faults(start: float = FAULT_TIME) -> tuple[Fault, ...]:
+    """The three faults of issue 6: 50 ms of NaN samples, thrust u1 stuck for 0.5 s, the
+    disturbance doubled from ``start`` on."""
+    return (Fault("sensor dropout (all states NaN, 50 ms)", "sensor_dropout", start, 0.05),
+            Fault("stuck actuator (u1 frozen, 0.5 s)", "stuck_actuator", start, 0.5, channel=0),
+            Fault("disturbance step (x2, to the end)", "disturbance_step", start, math.inf, factor=2.0))
+
+
+@dataclass(eq=False)
+class FaultRun:
+    """One closed-loop run: ``t`` (K,) s, ``e`` (K, nr) tracking errors ``y - r``, ``u`` (K, nu)
+    commands the controller returned, ``u_applied`` (K, nu) what reached the plant, ``codes``
+    (K,) step return codes, ``w_norm`` (K,) ``||w||_2`` after each step; ``channel_names`` (nr,)."""
+
+    fault: Fault | None
+    t: np.ndarray
+    e: np.ndarray
+    u: np.ndarray
+    u_applied: np.ndarray
+    codes: np.ndarray
+    w_norm: np.ndarray
+    channel_names: tuple[str, ...]
+
+    @property
+    def finite(self) -> bool:
+        return bool(np.all(np.isfinite(self.e)) and np.all(np.isfinite(self.u_applied))
+                    and np.all(np.isfinite(self.w_norm)))
+
+
+def _scaled_disturbance(scenario: Scenario, factor: float) -> Scenario:
+    data = scenario.to_dict()
+    for channel in data["channel"]:
+        for key in ("offset", "sin", "cos"):
+            channel["disturbance"][key] *= factor
+    return parse_scenario(data, f"{scenario.name} (disturbance x{factor:g})")
+
+
+class FaultLoop:
+    """The closed loop of ``scenario`` with the compiled controller ``compiled``
+    (:class:`codegen.binding.CompiledController`); :meth:`run` injects one fault."""
+
+    def __init__(self, scenario: Scenario, compiled: CompiledController) -> None:
+        self.scenario, self.compiled = scenario, compiled
+        self.problem = problem = build_problem(scenario)
+        N = problem.samples
+        self.t = np.arange(N + 1) * problem.Ts
+        self.R = np.array(problem.reference.map(N + 1)(self.t[None, :])).T
+        self._plant = plant_step_function(problem)
+        self._disturbed: dict[float, ca.Function] = {}
+
+    def _plant_for(self, fault: Fault | None) -> ca.Function:
+        if fault is None or fault.kind != "disturbance_step":
+            return self._plant
+        if fault.factor not in self._disturbed:
+            self._disturbed[fault.factor] = plant_step_function(build_problem(_scaled_disturbance(self.scenario, fault.factor)))
+        return self._disturbed[fault.factor]
+
+    def run(self, fault: Fault | None = None) -> FaultRun:
+        """The loop over ``[0, T]`` with ``fault`` (None: fault-free)."""
+        p, c = self.problem, self.compiled
+        N, nx, nu = p.samples, p.plant.nx, p.controller.nu
+        X, U, Ua = np.empty((N + 1, nx)), np.empty((N + 1, nu)), np.empty((N + 1, nu))
+        codes, w_norm = np.empty(N + 1, dtype=int), np.empty(N + 1)
+        nominal, faulted = self._plant.buffer(), self._plant_for(fault).buffer()
+        x, ua, tk, x_next = np.array(p.x0, dtype=float), np.zeros(nu), np.zeros(1), np.zeros(nx)
+        for buffer, _ in (nominal, faulted):
+            for i, array in enumerate((x, ua, tk)):
+                buffer.set_arg(i, memoryview(array))
+            buffer.set_res(0, memoryview(x_next))
+        nan_x = np.full(nx, np.nan)
+        c.init()
+        for k in range(N + 1):
+            active = fault is not None and fault.active(self.t[k])
+            X[k] = x
+            codes[k], U[k] = c.step_status(nan_x if active and fault.kind == "sensor_dropout" else x, self.R[k])
+            w_norm[k] = np.linalg.norm(c.weights)
+            held = ua[fault.channel] if fault is not None else 0.0
+            ua[:] = U[k]
+            if active and fault.kind == "stuck_actuator":
+                ua[fault.channel] = held
+            Ua[k] = ua
+            if k < N:
+                tk[0] = self.t[k]
+                (faulted if active else nominal)[1]()
+                x[:] = x_next
+        return FaultRun(fault, self.t, X[:, p.plant.output_states] - self.R, U, Ua, codes, w_norm,
+                        tuple(p.channel_names))
+
+
+@dataclass(frozen=True)
+class FaultReport:
+    """Assessment of one faulted run against the fault-free one (see the module docstring).
+    ``band``, ``peak``, ``recovery`` per channel: pre-fault band, max |e| from the onset on,
+    recovery time (s, None if not back by T). ``transient``: the fault ends before T."""
+
+    name: str
+    window: str
+    finite: bool
+    rejected: int
+    rejected_expected: int
+    max_w_norm: float
+    nominal_max_w_norm: float
+    band: tuple[float, ...]
+    peak: tuple[float, ...]
+    recovery: tuple[float | None, ...]
+    channel_names: tuple[str, ...]
+    transient: bool
+
+    @property
+    def survived(self) -> bool:
+        return (self.finite and self.rejected == self.rejected_expected
+                and self.max_w_norm <= WEIGHT_GROWTH * self.nominal_max_w_norm)
+
+    @property
+    def recovered(self) -> bool:
+        return all(r is not None for r in self.recovery)
+
+    @property
+    def ok(self) -> bool:
+        """Survived, and recovered by T unless the fault lasts to the end (a step)."""
+        return self.survived and (self.recovered or not self.transient)
+
+    @property
+    def worst(self) -> int:
+        """Channel with the longest (or missing) recovery."""
+        return max(range(len(self.recovery)), key=lambda j: math.inf if self.recovery[j] is None
+                   else self.recovery[j])
+
+
+def assess(run: FaultRun, nominal: FaultRun) -> FaultReport:
+    """:class:`FaultReport` of ``run`` (with a fault) given the fault-free ``nominal`` run."""
+    f, t = run.fault, run.t
+    pre, after, rec = (t >= BAND_START) & (t < f.start), t >= f.start, t >= f.recovery_from
+    band = np.max(np.abs(run.e[pre]), axis=0)
+    peak = np.max(np.abs(run.e[after]), axis=0)
+    recovery = tuple(None if (s := settling_time(t[rec], run.e[rec, j], band[j])) is None
+                     else s - t[rec][0] for j in range(band.size))
+    expected = int(np.sum([f.active(tk) for tk in t])) if f.kind == "sensor_dropout" else 0
+    end = "T" if not math.isfinite(f.end) else f"{f.end:g}"
+    return FaultReport(f.name, f"[{f.start:g}, {end}) s", run.finite, int(np.sum(run.codes < 0)),
+                       expected, float(np.max(run.w_norm)), float(np.max(nominal.w_norm)),
+                       tuple(map(float, band)), tuple(map(float, peak)), recovery,
+                       run.channel_names, math.isfinite(f.end))
+
+
+def check_faults(scenario: Scenario, work_dir, soak_seconds: float = 3600.0,
+                 faults: tuple[Fault, ...] | None = None) -> tuple[list[FaultReport], object]:
+    """Generate and build the C controller of ``scenario`` under ``work_dir``, run the fault-free
+    loop and every fault of ``faults`` (default :func:`paper_faults`), and the soak of
+    ``soak_seconds`` s. Returns ``(fault reports, SoakResult)``."""
+    problem = build_problem(scenario)
+    src = Path(work_dir) / "src"
+    generate_variant(problem, src, "double")
+    compiled = load(build(src, variant_name("double"), Path(work_dir) / "lib"), variant_name("double"))
+    loop = FaultLoop(scenario, compiled)
+    nominal = loop.run(None)
+    reports = [assess(loop.run(f), nominal) for f in (faults or paper_faults())]
+    return reports, soak(scenario, soak_seconds)
+
+
+def _seconds(value: float | None) -> str:
+    return "not within band by T" if value is None else f"{value:.3f} s"
+
+
+def format_report(scenario: Scenario, reports: list[FaultReport], soak_result) -> str:
+    """The fault and soak tables (Markdown)."""
+    sim = scenario.simulation
+    lines = [f"Faults: scenario {scenario.name!r}, C controller (double) in the loop, {sim.T:g} s at "
+             f"{1 / sim.Ts / 1000:g} kHz; pre-fault band = max |e| over [{BAND_START:g}, onset) s; "
+             "recovery = time from the end of the fault (onset of a step) until |e| is back in the "
+             "band for good.", "",
+             "| fault | window | finite | rejected samples | max ‖w‖₂ (fault-free) | "
+             "peak abs(e) / band (worst channel) | recovery (worst channel) | ok |",
+             "|" + "---|" * 8]
+    for r in reports:
+        ratio = [p / b for p, b in zip(r.peak, r.band)]
+        k, w = int(np.argmax(ratio)), r.worst
+        lines.append(f"| {r.name} | {r.window} | {'yes' if r.finite else 'NO'} | "
+                     f"{r.rejected} (expected {r.rejected_expected}) | {r.max_w_norm:.4g} "
+                     f"({r.nominal_max_w_norm:.4g}) | {ratio[k]:.3g} ({r.channel_names[k]}) | "
+                     f"{_seconds(r.recovery[w])} ({r.channel_names[w]}) | {'yes' if r.ok else 'NO'} |")
+    lines += ["", f"Soak: scenario {soak_result.scenario!r}, {soak_result.duration:g} s of simulated "
+              f"time (wall {soak_result.wall_time:.0f} s).", "", "| check | value | ok |", "|---|---|---|"]
+    lines += [f"| {name} | {value} | {'yes' if ok else 'NO'} |" for name, value, ok in soak_checks(soak_result)]
+    return "\n".join(lines)
+
+
+def _report_json(scenario: Scenario, reports: list[FaultReport], soak_result) -> dict:
+    def window(w) -> dict:
+        return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in vars(w).items()}
+    return {
+        "scenario": scenario.name, "fault_time": FAULT_TIME, "band_start": BAND_START,
+        "faults": [{"name": r.name, "window": r.window, "finite": r.finite, "rejected": r.rejected,
+                    "rejected_expected": r.rejected_expected, "max_w_norm": r.max_w_norm,
+                    "nominal_max_w_norm": r.nominal_max_w_norm, "survived": r.survived, "ok": r.ok,
+                    "channels": {n: {"band": b, "peak": p, "recovery_s": rec} for n, b, p, rec in
+                                 zip(r.channel_names, r.band, r.peak, r.recovery)}} for r in reports],
+        "soak": {"duration_s": soak_result.duration, "samples": soak_result.samples,
+                 "status": soak_result.status, "status_time": soak_result.status_time,
+                 "max_w_norm": soak_result.max_w_norm, "max_w_norm_time": soak_result.max_w_norm_time,
+                 "first": window(soak_result.first), "last": window(soak_result.last),
+                 "steps": list(soak_result.step_names), "wall_time_s": soak_result.wall_time,
+                 "checks": [{"check": n, "value": v, "ok": ok} for n, v, ok in soak_checks(soak_result)]},
+    }
+
+
+def _cmd_check_faults(args: argparse.Namespace) -> int:
+    scenario = load_scenario(args.scenario)
+    with tempfile.TemporaryDirectory(prefix="nnbs-faults-") as tmp:
+        reports, soak_result = check_faults(scenario, tmp, args.soak_seconds)
+    text = format_report(scenario, reports, soak_result)
+    ok = all(r.ok for r in reports) and all(passed for _, _, passed in soak_checks(soak_result))
+    print(text)
+    out = Path(args.out)
+    stem = f"check-faults-{scenario.name}"
+    write_text_atomic(out / f"{stem}.md", text + "\n")
+    write_json_atomic(out / f"{stem}.json", _report_json(scenario, reports, soak_result))
+    print(f"wrote {out / stem}.md and .json")
+    if not ok:
+        print("nnbs check-faults: a check FAILED")
+    return 0 if ok else 1
+
+
+def add_check_faults_parser(subparsers) -> None:
+    """Add ``check-faults --scenario S [--out DIR] [--soak-seconds S]`` to an argparse
+    subparsers object."""
+    p = subparsers.add_parser("check-faults", help="faults in the loop (sensor dropout, stuck "
+                              "actuator, disturbance step) and a long soak; prints the table")
+    p.add_argument("--scenario", default="paper", help="paper | paper-literal | FILE.toml")
+    p.add_argument("--out", default="out", help="folder of check-faults-<scenario>.md/.json (default: out)")
+    p.add_argument("--soak-seconds", type=float, default=3600.0,
+                   help="simulated seconds of the soak (default 3600: 3.6 M samples at 1 kHz)")
+    p.set_defaults(func=_cmd_check_faults)

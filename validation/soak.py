@@ -1,0 +1,211 @@
+"""Soak: the sampled-data loop of a scenario (SPEC 4/6) run for a long time, in segments.
+
+The horizon is cut into segments of at most :data:`SEGMENT` seconds. Each segment is one
+evaluation of :func:`validation.simulate.horizon_function` (plant RK4 + controller step, nested
+``mapaccum``) on the absolute sample times ``t_k = k Ts`` of that segment, started from the state
+``[x; w]`` the previous segment ended with, so the chain of segments is the same recursion as one
+long run (bit for bit: tested). Only statistics are kept, not trajectories:
+
+* the weight norm ``||w||_2`` at every weight snapshot (every ``block_length`` samples, 50 ms for
+  100 s segments at 1 kHz) -> its maximum over time;
+* over a *first* window ``[window_start, window_start + L)`` and a *last* window ``[T - L, T)``
+  (``L = min(100 s, (T - window_start) / 2)``, so the windows never overlap): per channel the RMSE
+  of ``y - r``, and per step the mean, standard deviation, minimum and maximum of G^ and the
+  fraction of samples on the floor ``g_min``.
+
+:func:`soak_checks` turns that into pass/fail lines: weights finite and bounded, last-window RMSE
+not above ``(1 + RMSE_TOLERANCE)`` x first-window RMSE per channel, and no G^ drift (mean G^ of
+every step moves by at most ``G_DRIFT_TOLERANCE`` relative, the floor fraction by at most
+``FLOOR_DRIFT_TOLERANCE`` absolute).
+
+The compiled fast path (:mod:`validation.fastpath`) always starts its time grid at 0, so it cannot
+run a segment at ``t0 > 0``; this module uses the CasADi virtual machine (about 2 s per 100 s of
+simulated time at 1 kHz, about 75 s for one hour).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .problem import Problem, build_problem
+from .scenario import Scenario, parse_scenario
+from .simulate import horizon_function, sampled_result
+
+__all__ = ["SEGMENT", "WINDOW", "RMSE_TOLERANCE", "G_DRIFT_TOLERANCE", "FLOOR_DRIFT_TOLERANCE",
+           "WEIGHT_NORM_BOUND", "WindowStats", "SoakResult", "soak", "soak_checks"]
+
+#: Longest segment, s (one horizon evaluation; ~30 MB of per-sample outputs at 1 kHz).
+SEGMENT = 100.0
+#: Longest comparison window, s.
+WINDOW = 100.0
+#: Allowed relative RMSE increase from the first to the last window, per channel.
+RMSE_TOLERANCE = 0.05
+#: Allowed relative change of the mean G^ of a step from the first to the last window.
+G_DRIFT_TOLERANCE = 0.05
+#: Allowed absolute change of the fraction of samples with G^ on its floor.
+FLOOR_DRIFT_TOLERANCE = 0.05
+#: Weights count as bounded while ``||w||_2`` stays below this (the "paper" run peaks near 6.4).
+WEIGHT_NORM_BOUND = 100.0
+
+
+class _Accumulator:
+    """Running sums of the error and G^ samples inside ``[lo, hi)`` s."""
+
+    def __init__(self, lo: float, hi: float, nr: int, nsteps: int) -> None:
+        self.lo, self.hi = lo, hi
+        self.n = 0
+        self.e2 = np.zeros(nr)
+        self.g, self.g2 = np.zeros(nsteps), np.zeros(nsteps)
+        self.g_min, self.g_max = np.full(nsteps, np.inf), np.full(nsteps, -np.inf)
+        self.on_floor = np.zeros(nsteps)
+
+    def add(self, t: np.ndarray, e: np.ndarray, G: np.ndarray, floors: np.ndarray) -> None:
+        """Samples at times ``t`` (K,) s, errors ``e`` (K, nr), G^ ``G`` (K, nsteps)."""
+        inside = (t >= self.lo) & (t < self.hi)
+        if not inside.any():
+            return
+        e, G = e[inside], G[inside]
+        self.n += len(e)
+        self.e2 += np.sum(e ** 2, axis=0)
+        self.g += np.sum(G, axis=0)
+        self.g2 += np.sum(G ** 2, axis=0)
+        self.g_min, self.g_max = np.minimum(self.g_min, G.min(axis=0)), np.maximum(self.g_max, G.max(axis=0))
+        self.on_floor += np.sum(G <= floors, axis=0)
+
+    def stats(self) -> WindowStats:
+        mean = self.g / self.n
+        return WindowStats(self.lo, self.hi, np.sqrt(self.e2 / self.n), mean,
+                           np.sqrt(np.maximum(self.g2 / self.n - mean ** 2, 0.0)),
+                           self.g_min, self.g_max, self.on_floor / self.n)
+
+
+@dataclass(frozen=True)
+class WindowStats:
+    """Statistics over ``[start, end)`` s: ``rmse`` (nr,) of ``y - r`` per channel (channel
+    units); ``g_mean``, ``g_std``, ``g_min``, ``g_max``, ``floor_fraction`` (nsteps,) of G^ per
+    step (chain-major: z step 1, z step 2, phi step 1, ...)."""
+
+    start: float
+    end: float
+    rmse: np.ndarray
+    g_mean: np.ndarray
+    g_std: np.ndarray
+    g_min: np.ndarray
+    g_max: np.ndarray
+    floor_fraction: np.ndarray
+
+
+@dataclass(eq=False)
+class SoakResult:
+    """A soak of ``duration`` s: ``first``/``last`` window statistics, weight-norm trace
+    ``t_w`` (M,) s and ``w_norm`` (M,), ``channel_names`` (nr,), ``step_names`` (nsteps,)
+    ("z.1", ...), ``status`` "ok" or "diverged" (at ``status_time`` s),
+    ``segments`` run, ``samples`` simulated, ``wall_time`` s."""
+
+    scenario: str
+    duration: float
+    Ts: float
+    first: WindowStats
+    last: WindowStats
+    t_w: np.ndarray
+    w_norm: np.ndarray
+    channel_names: tuple[str, ...]
+    step_names: tuple[str, ...]
+    status: str = "ok"
+    status_time: float | None = None
+    segments: int = 0
+    samples: int = 0
+    wall_time: float = field(default=0.0)
+
+    @property
+    def max_w_norm(self) -> float:
+        """``max_t ‖w(t)‖₂`` over the weight snapshots (inf if a weight became non-finite)."""
+        return float(np.max(np.nan_to_num(self.w_norm, nan=np.inf)))
+
+    @property
+    def max_w_norm_time(self) -> float:
+        return float(self.t_w[int(np.argmax(np.nan_to_num(self.w_norm, nan=np.inf)))])
+
+
+def _with_horizon(scenario: Scenario, T: float) -> Problem:
+    data = scenario.to_dict()
+    data["simulation"]["T"] = T
+    return build_problem(parse_scenario(data, f"{scenario.name} (soak segment of {T:g} s)"))
+
+
+def soak(scenario: Scenario, duration: float = 3600.0, window_start: float = 2.0,
+         segment: float = SEGMENT) -> SoakResult:
+    """Run ``scenario``'s sampled loop for ``duration`` s (segments of at most ``segment`` s;
+    ``duration`` and ``segment`` multiples of ``Ts``) and collect the statistics of the module
+    docstring. Stops early, with ``status = "diverged"``, at the first non-finite or
+    out-of-bound state."""
+    start_wall = time.perf_counter()
+    Ts = scenario.simulation.Ts
+    total, per_segment = int(round(duration / Ts)), int(round(min(segment, duration) / Ts))
+    window = min(WINDOW, (duration - window_start) / 2)
+    if window <= 0:
+        raise ValueError(f"soak: duration = {duration:g} s must exceed window_start = {window_start:g} s")
+    horizons: dict[int, tuple[Problem, object, int]] = {}
+
+    def horizon(n: int) -> tuple[Problem, object, int]:
+        if n not in horizons:
+            p = _with_horizon(scenario, n * Ts)
+            horizons[n] = (p, *horizon_function(p))
+        return horizons[n]
+
+    problem = horizon(per_segment)[0]
+    ctrl, nx = problem.controller, problem.plant.nx
+    floors = np.array([g for chain in ctrl.chains for g in chain.g_min])
+    first = _Accumulator(window_start, window_start + window, ctrl.nr, ctrl.nsteps)
+    last = _Accumulator(duration - window, duration, ctrl.nr, ctrl.nsteps)
+    state = np.concatenate([problem.x0, problem.w0])
+    t_w, w_norm = [np.zeros(1)], [np.array([np.linalg.norm(problem.w0)])]
+    samples, segments, status, status_time = 0, 0, "ok", None
+    while samples < total:
+        n = min(per_segment, total - samples)
+        p, fun, d = horizon(n)
+        t = np.arange(samples, samples + n) * Ts          # absolute sample times, s
+        s_blocks, y = (np.array(a) for a in fun(state, t[None, :]))
+        seg = sampled_result(p, s_blocks, y.T, d)          # its own clock starts at 0
+        rows = min(n, len(seg.t))                          # drop the appended row N (next segment)
+        for acc in (first, last):
+            acc.add(t[:rows], seg.error[:rows], seg.G_hat[:rows], floors)
+        t_w.append((samples + np.arange(1, s_blocks.shape[1] + 1) * d) * Ts)
+        w_norm.append(np.linalg.norm(s_blocks[nx:, :], axis=0))
+        samples, segments = samples + rows, segments + 1
+        if seg.status != "ok":
+            status, status_time = seg.status, float(t[0] + seg.status_time)
+            break
+        state = s_blocks[:, -1]
+    steps = tuple(f"{c.name}.{i + 1}" for c in ctrl.chains for i in range(c.order))
+    return SoakResult(scenario.name, duration, Ts, first.stats(), last.stats(), np.concatenate(t_w),
+                      np.concatenate(w_norm), tuple(problem.channel_names), steps, status,
+                      status_time, segments, samples, time.perf_counter() - start_wall)
+
+
+def soak_checks(result: SoakResult) -> list[tuple[str, str, bool]]:
+    """``(check, value, passed)`` lines of the soak (see the module docstring)."""
+    f, l = result.first, result.last
+    win = f"[{f.start:g}, {f.end:g}) s vs [{l.start:g}, {l.end:g}) s"
+    lines = [(f"{result.duration:g} s soak ({result.samples} samples, {result.segments} segments): status",
+              result.status if result.status == "ok" else f"{result.status} at t = {result.status_time:.6g} s",
+              result.status == "ok"),
+             ("max ‖w‖₂ over time (at t)", f"{result.max_w_norm:.4g} (t = {result.max_w_norm_time:.6g} s)",
+              result.max_w_norm <= WEIGHT_NORM_BOUND)]
+    for j, name in enumerate(result.channel_names):
+        ratio = l.rmse[j] / f.rmse[j]
+        lines.append((f"RMSE {name}, {win}", f"{f.rmse[j]:.4g} -> {l.rmse[j]:.4g} (x{ratio:.3f})",
+                      bool(ratio <= 1 + RMSE_TOLERANCE)))
+    drift = np.abs(l.g_mean - f.g_mean) / np.abs(f.g_mean)
+    k = int(np.argmax(drift))
+    lines.append((f"G^ mean drift, worst of {len(drift)} steps, {win}",
+                  f"{f.g_mean[k]:.4g} -> {l.g_mean[k]:.4g} ({result.step_names[k]}: {100 * drift[k]:.2f} %)",
+                  bool(np.all(drift <= G_DRIFT_TOLERANCE))))
+    floor = np.abs(l.floor_fraction - f.floor_fraction)
+    k = int(np.argmax(floor))
+    lines.append((f"G^ on floor, worst change of {len(floor)} steps",
+                  f"{100 * f.floor_fraction[k]:.1f} % -> {100 * l.floor_fraction[k]:.1f} % ({result.step_names[k]})",
+                  bool(np.all(floor <= FLOOR_DRIFT_TOLERANCE))))
+    return lines
