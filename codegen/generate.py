@@ -16,7 +16,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from validation.files import write_text_atomic
+from .files import write_files_atomic
 
 from .csource import silence_unused_parameters, to_single_precision
 from .options import CodegenOptions
@@ -54,7 +54,10 @@ def _step_function(controller, Ts: float, eval_name: str, formulation: str) -> c
 
 def _casadi_sources(fun: ca.Function, options: CodegenOptions) -> dict[str, str]:
     """CasADi's ``.c`` and ``.h`` for ``fun`` (generated in a scratch folder, then read back)."""
-    cg_opts = {"with_header": True, "casadi_int": options.casadi_int, "casadi_real": options.real}
+    # static_aux: CasADi's helpers (casadi_copy, casadi_sq, ...) file-local, so they inline and
+    # do not clash between two controllers linked into one firmware
+    cg_opts = {"with_header": True, "casadi_int": options.casadi_int, "casadi_real": options.real,
+               "static_aux": True}
     with tempfile.TemporaryDirectory(prefix="nnbs-cg-") as tmp:
         cg = ca.CodeGenerator(f"{fun.name()}.c", cg_opts)
         cg.add(fun)
@@ -111,4 +114,4 @@ def generate(controller, Ts: float, w0, name: str, out_dir, options: CodegenOpti
     for template, filename in (("nnbs.h.in", f"nnbs_{name}.h"), ("nnbs.c.in", f"nnbs_{name}.c"),
                                ("Makefile.in", "Makefile"), ("CMakeLists.txt.in", "CMakeLists.txt")):
         files[filename] = _template(template).substitute(fields)
-    return sorted(write_text_atomic(out_dir / filename, text) for filename, text in files.items())
+    return sorted(write_files_atomic({out_dir / name: text.encode("utf-8") for name, text in files.items()}))

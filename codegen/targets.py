@@ -11,7 +11,7 @@ from .generate import TEMPLATES, check_name, source_files
 from .options import CodegenOptions
 
 __all__ = ["TARGETS", "REFERENCE_TEXT_BYTES", "REFERENCE_NS_PER_STEP", "ToolchainMissing",
-           "SizeReport", "cross_compile", "step_time_ns", "format_size_table"]
+           "SizeReport", "cross_compile", "step_time_ns", "step_timing", "format_size_table"]
 
 #: Cross-compilers and flags per target name.
 TARGETS = {
@@ -83,10 +83,21 @@ def cross_compile(src_dir, name: str, build_dir, target: str = "cortex-m4") -> S
 def step_time_ns(src_dir, name: str, build_dir, options: CodegenOptions | None = None,
                  steps: int = 200_000) -> float:
     """Host time per ``step`` call in ns, from the C harness ``templates/bench.c`` (-O2 by default)."""
+    return step_timing(src_dir, name, build_dir, options, steps)[0]
+
+
+def step_timing(src_dir, name: str, build_dir, options: CodegenOptions | None = None,
+                steps: int = 200_000, n_exp: int = 36, repeats: int = 1) -> tuple[float, float]:
+    """``(step_ns, floor_ns)``: host ns per ``step`` call and per ``n_exp`` calls of ``exp``
+    (``expf`` for float), timed in the same binary (``templates/bench.c``); best of ``repeats``."""
     exe = compile_program([TEMPLATES / "bench.c"], src_dir, name, Path(build_dir) / f"bench_{name}",
                           options, ("-D_POSIX_C_SOURCE=199309L",))
-    out = subprocess.run([str(exe), str(steps)], capture_output=True, text=True, check=True).stdout
-    return float(out.split()[0])
+    runs = []
+    for _ in range(repeats):
+        out = subprocess.run([str(exe), str(steps), str(n_exp)], capture_output=True, text=True,
+                             check=True).stdout.split()
+        runs.append((float(out[0]), float(out[1])))
+    return min(r[0] for r in runs), min(r[1] for r in runs)
 
 
 def format_size_table(rows: list[tuple[str, SizeReport, float | None]]) -> str:

@@ -216,13 +216,13 @@ class Controller:
         for group in self._structure_groups():
             first = self.chains[group[0]]
             n, m = first.order, len(group)
-            chain_fun = self._chain_step_mx(first, Ts)
+            chain_fun = self._chain_step(first, Ts)
             weights = [k for j in group for b in self.layout.blocks if b.chain == j
                        for k in range(b.start, b.start + b.size)]
             params = ca.DM(np.array([[*c.K, *c.g_min, *c.beta, *c.xi, *c.eta]
                                      for c in (self.chains[j] for j in group)]).T)
             states = [s for j in group for s in self.chains[j].states]
-            u_g, w_g = chain_fun.map(m)(ca.reshape(x[states], n, m), r[group].T,
+            _, u_g, w_g = chain_fun.map(m)(ca.reshape(x[states], n, m), r[group].T,
                                         ca.reshape(w[weights], len(weights) // m, m), params)
             u_parts.append(u_g.T)
             w_parts.append(ca.vec(w_g))
@@ -245,15 +245,16 @@ class Controller:
             groups.setdefault(key, []).append(j)
         return list(groups.values())
 
-    def _chain_step_mx(self, chain: ChainController, Ts: float) -> ca.Function:
-        """One chain's sampled-data step as MX: ``(xs (n), r, w_c (chain weights), p (5n) =
-        [K; g_min; beta; xi; eta]) -> (u, w_c_next)``; the bases of ``chain`` are constants."""
+    def _chain_step(self, chain: ChainController, Ts: float) -> ca.Function:
+        """One chain's sampled-data step as an SX Function (scalar code, CSE: both steps of a
+        chain with the same input share one ``Theta``): ``(xs (n), r, w_c (chain weights),
+        p (5n) = [K; g_min; beta; xi; eta]) -> (u, w_c_next)``; the bases are constants."""
         n = chain.order
-        xs_sym = ca.MX.sym("xs", n)
-        r = ca.MX.sym("r")
+        xs_sym = ca.SX.sym("xs", n)
+        r = ca.SX.sym("r")
         sizes = [b.size for b in chain.basis]
-        w = ca.MX.sym("w", 2 * sum(sizes))
-        p = ca.MX.sym("p", 5 * n)
+        w = ca.SX.sym("w", 2 * sum(sizes))
+        p = ca.SX.sym("p", 5 * n)
         K, g_min, beta, xi, eta = (p[k * n:(k + 1) * n] for k in range(5))
         xs = [xs_sym[i] for i in range(n)]
         starts = np.cumsum([0] + [2 * s for s in sizes])
@@ -262,11 +263,11 @@ class Controller:
         z = xs[0] - r                                                          # eq. (7)
         for i in range(n):
             zs.append(z)
-            theta = _theta_vectorized(chain.basis[i], _nn_input(chain, i, xs, zs, r))  # eq. (19)
+            theta = _theta_scalar(chain.basis[i], _nn_input(chain, i, xs, zs, r))  # eq. (19)
             V, W = VW[i]
             F_hat = ca.dot(V, theta)
             G_raw = ca.dot(W, theta)
-            G_hat = ca.fmax(G_raw, g_min[i])                                   # SPEC 4: floor
+            G_hat = ca.if_else(G_raw > g_min[i], G_raw, g_min[i])              # SPEC 4: floor
             bracket = -F_hat - K[i] * z
             if self.coupling and i >= 1:
                 bracket = bracket - ghats[i - 1] * zs[i - 1]
@@ -277,16 +278,21 @@ class Controller:
         u = command
         w_next = []
         for i in range(n):                                                     # eq. (22)
+            # the same operations in the same order as :meth:`step` (bit-identical: the 20 s
+            # closed loop amplifies rounding differences beyond 1e-9)
             theta, z = thetas[i], zs[i]
             V, W = VW[i]
             drive = xs[i + 1] if i < n - 1 else u
             W_dot = beta[i] * (theta * drive * z - eta[i] * W)
             if self.projection:
-                W_dot = _project(W_dot, theta, graws[i], g_min[i])
+                W_dot = _project_scalar(W_dot, theta, graws[i], g_min[i])
             V_dot = xi[i] * (theta * z - eta[i] * V)
             w_next += [V + Ts * V_dot, W + Ts * W_dot]
-        return ca.Function(f"chain_{chain.name}", [xs_sym, r, w, p], [u, ca.vertcat(*w_next)],
-                           ["xs", "r", "w", "p"], ["u", "w_next"], {"cse": True})
+        # Theta first: CasADi orders the algorithm depth-first by output, so every exp comes
+        # before the sums (few values live across the calls; the caller leaves it unused)
+        return ca.Function(f"chain_{chain.name}", [xs_sym, r, w, p],
+                           [ca.vertcat(*thetas), u, ca.vertcat(*w_next)],
+                           ["xs", "r", "w", "p"], ["theta", "u", "w_next"], {"cse": True})
 
     def _laws(self, x, r, w) -> dict:
         """Eqs. (7), (11), (17), (22) for every chain, as SX expressions."""
@@ -335,6 +341,28 @@ def _theta_vectorized(basis: RBFBasis, X):
     diff = ca.repmat(X, 1, basis.nodes) - ca.DM(basis.centres.T)               # (dim, l)
     theta = ca.exp(-ca.sum1(diff * diff) / ca.DM(2.0 * basis.widths * basis.widths).T).T
     return ca.vertcat(theta, 1.0) if basis.bias else theta
+
+
+def _theta_scalar(basis: RBFBasis, X):
+    """``Theta(X)`` of eq. (6) as scalar SX: the arithmetic of :meth:`RBFBasis.__call__`, except
+    that ``-(.) / (2 b_k^2)`` is one product with ``-1 / (2 b_k^2)`` (exact when ``2 b_k^2`` is a
+    power of 2, as in "paper"; within an ulp of the exponent otherwise)."""
+    theta = []
+    for c, b in zip(basis.centres, basis.widths):
+        diff = X - ca.DM(c)
+        theta.append(ca.exp(ca.dot(diff, diff) * (-1.0 / (2.0 * b * b))))
+    if basis.bias:
+        theta.append(1.0)
+    return ca.vertcat(*theta)
+
+
+def _project_scalar(W_dot, theta, G_raw, g_min):
+    """:func:`_project` with the selection on the scalar step along ``Theta`` (zero when not
+    active) instead of on the vector: the same values bit for bit (``W_dot - 0 Theta = W_dot``)."""
+    tt = ca.dot(theta, theta)
+    along = ca.dot(W_dot, theta)
+    active = ca.logic_and(ca.logic_and(G_raw <= g_min, along < 0), tt >= 1e-12)
+    return W_dot - ca.if_else(active, along / ca.fmax(tt, 1e-12), 0.0) * theta
 
 
 def _project(W_dot, theta, G_raw, g_min: float):

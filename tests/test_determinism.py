@@ -80,8 +80,6 @@ def test_generation_interrupted_in_the_first_write_leaves_output_intact(problem,
     assert _snapshot(out) == before                   # no file changed, no temporary file left
 
 
-@pytest.mark.xfail(strict=True, reason="codegen.generate writes file by file (each atomically): "
-                   "a failure after the first file leaves a mix of new and old files")
 def test_generation_interrupted_after_the_first_file_leaves_output_intact(problem, tmp_path, monkeypatch):
     out = tmp_path / "out"
     generate_variant(problem, out)

@@ -28,7 +28,6 @@ from typing import Callable
 
 __all__ = ["BenchConfig", "QUICK", "FULL", "run_bench", "format_table", "add_bench_parser"]
 
-HARNESS = Path(__file__).with_name("bench_harness.c")
 #: Scenario of every row.
 SCENARIO = "paper"
 #: Name of the generated controller (SPEC 7).
@@ -128,40 +127,28 @@ def _generate_controller(out_dir: Path, real: str) -> tuple[list[Path], float]:
     return paths, time.perf_counter() - start
 
 
-def _cc(args: list[str]) -> None:
-    proc = subprocess.run([os.environ.get("CC", "gcc"), *args], capture_output=True, text=True)
-    if proc.returncode:
-        raise RuntimeError(f"cc {' '.join(args)} failed:\n{proc.stderr[-2000:]}")
+def _harness_options():
+    from codegen.options import CodegenOptions
+    return CodegenOptions(cflags=("-std=c99", "-O2"))
 
 
 def _row_native(cfg: BenchConfig) -> dict:
     """Native C loop (harness, -O2) for double and float, plus codegen + compile time
     (``codegen.generate`` + ``codegen.build`` of the shared library)."""
     from codegen import build
+    from codegen.targets import step_timing
     n_exp = _exp_count()
     out: dict = {"exp_per_step": n_exp}
     for real in ("double", "float"):
         with tempfile.TemporaryDirectory(prefix="nnbs-bench-") as tmp:
             tmp = Path(tmp)
-            paths, t_gen = _generate_controller(tmp, real)
-            sources = [p for p in paths if p.suffix == ".c"]
+            _, t_gen = _generate_controller(tmp, real)
             start = time.perf_counter()
             build(tmp, CONTROLLER, tmp / "lib")  # what a user gets: codegen's own flags
             t_cc = time.perf_counter() - start
-            for src in sources:
-                _cc(["-std=c99", "-O2", "-c", str(src), "-o", str(src.with_suffix(".o")), f"-I{tmp}"])
-            exe = tmp / "harness"
-            defines = [f"-DNNBS_HEADER=\"nnbs_{CONTROLLER}.h\"", f"-DNNBS_STATE=nnbs_{CONTROLLER}_state",
-                       f"-DNNBS_INIT=nnbs_{CONTROLLER}_init", f"-DNNBS_STEP=nnbs_{CONTROLLER}_step",
-                       *(f"-DNNBS_{n}=NNBS_{CONTROLLER.upper()}_{n}" for n in ("NX", "NR", "NU"))]
-            _cc(["-std=c99", "-O2", "-D_POSIX_C_SOURCE=199309L", *defines, f"-I{tmp}", str(HARNESS),
-                 *(str(s.with_suffix(".o")) for s in sources), "-o", str(exe), "-lm"])
-            runs = []
-            for _ in range(cfg.repeats):
-                text = subprocess.run([str(exe), str(cfg.harness_steps), str(n_exp)], check=True,
-                                      capture_output=True, text=True).stdout.split()
-                runs.append((float(text[0]), float(text[1])))
-            step_ns, floor_ns = min(r[0] for r in runs), min(r[1] for r in runs)
+            # the one step harness (codegen/templates/bench.c), -O2: step and exp floor in one binary
+            step_ns, floor_ns = step_timing(tmp, CONTROLLER, tmp / "bench", _harness_options(),
+                                            cfg.harness_steps, n_exp, cfg.repeats)
             out[real] = {"step_ns": step_ns, "floor_ns": floor_ns, "ratio": step_ns / floor_ns,
                          "generate_s": t_gen, "compile_s": t_cc}
     return out
@@ -427,7 +414,7 @@ def format_table(report: dict) -> str:
 # CLI
 # ------------------------------------------------------------------------------------------------
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from .files import write_json_atomic
+    from codegen.files import write_json_atomic
     cfg = QUICK if args.quick else FULL
     report = run_bench(cfg, progress=lambda name: print(f"bench: {name}", file=sys.stderr, flush=True))
     report["table"] = format_table(report)

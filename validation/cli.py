@@ -17,7 +17,7 @@ def _run_dir_name(result) -> str:
 def run_and_save(scenario, mode: str, out: Path):
     """Simulate ``scenario`` in ``mode``; write metrics.json, trajectory.npz and the figures to
     ``out/<scenario>-<mode>[-<rate>]/``. Returns ``(result, metrics)``."""
-    from .files import write_bytes_atomic, write_json_atomic
+    from codegen.files import write_bytes_atomic, write_json_atomic
     from .problem import build_problem
     from .simulate import simulate
 
@@ -56,7 +56,7 @@ DEMO_RUNS = (
 
 
 def _cmd_demo(args) -> int:
-    from .files import write_json_atomic, write_text_atomic
+    from codegen.files import write_json_atomic, write_text_atomic
     from .metrics import format_table
     from .scenario import load_scenario
     from .verify import demo_verify

@@ -1,9 +1,13 @@
 """Compiled fast path of the sampled-data closed loop (SPEC 4/6) and a threaded batch API.
 
-The N-sample recursion of :func:`validation.simulate.horizon_function` (plant RK4 + controller
-step, nested ``mapaccum``) is generated as C by CasADi, compiled once with the system C compiler
-into a shared library and called through ``ctypes`` straight into numpy buffers. Results are the
-same :class:`~validation.simulate.SimulationResult` as :func:`~validation.simulate.simulate_sampled`.
+One sample of the loop (plant RK4 + controller step, :func:`validation.simulate.sampled_step_function`)
+is generated as C by CasADi; a small C driver compiled into the same library runs the N-sample
+recursion (the loop :func:`~validation.simulate.horizon_function` expresses as a nested
+``mapaccum``) writing every sample's outputs straight into the caller's numpy buffers, and runs
+many such runs on a pool of POSIX threads inside one ``ctypes`` call (``ctypes`` releases the GIL).
+The sample after the last one is evaluated too, so the last row of the result (the controller
+outputs at ``t = T``) comes from C as well. Results are the same
+:class:`~validation.simulate.SimulationResult` as :func:`~validation.simulate.simulate_sampled`.
 
 **Cache.** A compiled horizon depends only on the *structure key* of a scenario: its
 :meth:`~validation.scenario.Scenario.to_dict` without the numbers that enter at run time (initial
@@ -13,11 +17,13 @@ version and the compiler flags. Scenarios that differ only in those numbers shar
 Libraries are kept in-process and on disk under :attr:`CompileOptions.cache_dir` (default
 ``$NNBS_CACHE``, else ``~/.cache/nnbs``), written atomically (compile to a temporary name, rename).
 
-**Batch.** :meth:`CompiledHorizon.run_batch` runs many initial conditions / initial weights on a
-pool of threads, each calling the library with its own work arrays (``ctypes`` releases the GIL
-during the call). CasADi's ``Function.map(n, "thread")`` was measured and not used: with full
-trajectories its single-threaded output conversion (``DM`` -> numpy, ~40 MB per run) dominates
-and 2 threads gave 1.0x.
+**Batch.** :meth:`CompiledHorizon.run_batch` hands chunks of runs to the C driver, which splits
+each chunk over ``threads`` POSIX threads (each with its own work arrays); Python then only
+slices the output buffers into results (no CasADi call per run). Why not CasADi's
+``Function.map(n, "thread")``: measured, with full trajectories its single-threaded output
+conversion (``DM`` -> numpy, ~40 MB per run) dominated and 2 threads gave 1.0x; and CasADi's
+nested ``mapaccum`` C copies the 168-entry state and the outputs at every level of nesting
+(about 4000 instructions per sample, more than the sample itself).
 """
 from __future__ import annotations
 
@@ -30,7 +36,6 @@ import subprocess
 import tempfile
 import threading
 import time
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Callable, Sequence
@@ -38,20 +43,95 @@ from typing import Any, Callable, Sequence
 import casadi as ca
 import numpy as np
 
-from .files import write_json_atomic
+from codegen.files import write_json_atomic
 from .problem import Problem, build_problem, initial_weights
 from .scenario import Scenario
-from .simulate import SimulationResult, block_length, horizon_function, sampled_result
+from .simulate import (SimulationResult, _mark_divergence, block_length, sampled_step_function)
 
 __all__ = ["CompileOptions", "CompiledHorizon", "structure_key", "compile_horizon",
            "simulate_fast", "simulate_batch"]
 
 #: Bumped whenever the generated library's interface changes (invalidates the disk cache).
-CACHE_FORMAT = 1
-#: Name of the generated C function (CasADi names its entry points after it) and of the C file
-#: (CasADi prefixes the file-level helpers, e.g. ``nnbs_horizon_casadi_int_size``, with it).
-ENTRY = "horizon"
+CACHE_FORMAT = 2
+#: Name of the generated one-sample C function (CasADi names its entry points after it) and of
+#: the C file (CasADi prefixes the file-level helpers, e.g. ``nnbs_horizon_casadi_int_size``).
+ENTRY = "nnbs_sample"
 SOURCE = "nnbs_horizon"
+#: Bytes of output buffers per batch chunk (runs go to C in chunks this size: small enough that
+#: the allocator reuses the buffers instead of page-faulting fresh ones in every chunk).
+CHUNK_BYTES = 16 << 20
+
+#: The C driver appended to CasADi's code of the sample function ``nnbs_sample(s, t) -> (s_next,
+#: y)``. ``nnbs_fast_batch`` runs ``runs`` horizons of ``N`` samples from the initial states
+#: ``s0`` (runs x ns) on the time grid ``t`` (N + 1) on ``threads`` threads: run i writes ``y`` (ny x (N + 1), column k = sample
+#: k, column N = the outputs at ``t_N`` with the final state) to ``y + i (N + 1) ny`` and the
+#: state at the end of every block of ``d`` samples to ``s_blocks + i (N / d) ns``.
+DRIVER = r"""
+#include <pthread.h>
+#include <stdlib.h>
+#include <string.h>
+
+typedef struct {
+  int runs, threads, index, N, d, ns, ny, status;
+  const casadi_real *s0, *t;
+  casadi_real *s_blocks, *y;
+} nnbs_fast_job;
+
+static int nnbs_fast_run(const nnbs_fast_job *job, int i, const casadi_real **arg, casadi_real **res,
+                         casadi_int *iw, casadi_real *w, casadi_real *s) {
+  const int N = job->N, d = job->d, ns = job->ns, ny = job->ny;
+  casadi_real *cur = s, *next = s + ns, *swap, *y = job->y + (size_t)i * (size_t)(N + 1) * ny;
+  casadi_real *blocks = job->s_blocks + (size_t)i * (size_t)(N / d) * ns;
+  int k;
+  memcpy(cur, job->s0 + (size_t)i * ns, sizeof(casadi_real) * ns);
+  for (k = 0; k < N; ++k) {
+    arg[0] = cur; arg[1] = job->t + k; res[0] = next; res[1] = y + (size_t)k * ny;
+    if (ENTRY(arg, res, iw, w, 0)) return 1;
+    swap = cur; cur = next; next = swap;
+    if ((k + 1) % d == 0) memcpy(blocks + (size_t)((k + 1) / d - 1) * ns, cur, sizeof(casadi_real) * ns);
+  }
+  arg[0] = cur; arg[1] = job->t + N; res[0] = 0; res[1] = y + (size_t)N * ny;
+  return ENTRY(arg, res, iw, w, 0);
+}
+
+static void *nnbs_fast_worker(void *p) {
+  nnbs_fast_job *job = (nnbs_fast_job *)((void **)p)[0];
+  int tid = (int)(size_t)((void **)p)[1], i, status = 0;
+  casadi_int sz_arg, sz_res, sz_iw, sz_w;
+  const casadi_real **arg; casadi_real **res, *w, *s; casadi_int *iw;
+  ENTRY_WORK(&sz_arg, &sz_res, &sz_iw, &sz_w);
+  arg = malloc(sizeof(*arg) * (sz_arg + 1)); res = malloc(sizeof(*res) * (sz_res + 1));
+  iw = malloc(sizeof(*iw) * (sz_iw + 1)); w = malloc(sizeof(*w) * (sz_w + 2 * job->ns));
+  if (!arg || !res || !iw || !w) status = 2;
+  s = w ? w + sz_w : 0;
+  for (i = tid; !status && i < job->runs; i += job->threads) status = nnbs_fast_run(job, i, arg, res, iw, w, s);
+  free((void *)arg); free(res); free(iw); free(w);
+  if (status) job->status = status;
+  return 0;
+}
+
+int nnbs_fast_batch(int runs, int threads, const casadi_real *s0, const casadi_real *t, int N, int d,
+                    int ns, int ny, casadi_real *s_blocks, casadi_real *y) {
+  nnbs_fast_job job;
+  pthread_t pool[64];
+  void *ctx[64][2];
+  int k, started = 0;
+  job.runs = runs; job.N = N; job.d = d; job.ns = ns; job.ny = ny; job.status = 0;
+  job.s0 = s0; job.t = t; job.s_blocks = s_blocks; job.y = y;
+  if (threads < 1) threads = 1;
+  if (threads > 64) threads = 64;
+  if (threads > runs) threads = runs > 0 ? runs : 1;
+  job.threads = threads;
+  for (k = 0; k < threads; ++k) { ctx[k][0] = &job; ctx[k][1] = (void *)(size_t)k; }
+  for (k = 1; k < threads; ++k) {
+    if (pthread_create(&pool[k], 0, nnbs_fast_worker, ctx[k]) == 0) ++started;
+    else { job.status = 3; break; }
+  }
+  nnbs_fast_worker(ctx[0]);
+  for (k = 1; k <= started; ++k) pthread_join(pool[k], 0);
+  return job.status;
+}
+"""
 
 
 def _default_cache_dir() -> Path:
@@ -100,7 +180,7 @@ _RealPtr = ctypes.POINTER(ctypes.c_double)
 
 
 class _Library:
-    """``ctypes`` binding of one generated horizon library (CasADi's C calling convention)."""
+    """``ctypes`` binding of one compiled horizon library (``nnbs_fast_batch`` of :data:`DRIVER`)."""
 
     def __init__(self, path: Path) -> None:
         self.path = path
@@ -109,55 +189,42 @@ class _Library:
         int_size.argtypes, int_size.restype = [], ctypes.c_int
         if int_size() != ctypes.sizeof(_Int):
             raise RuntimeError(f"{path}: casadi_int is {int_size()} bytes, expected {ctypes.sizeof(_Int)}")
-        work = getattr(lib, f"{ENTRY}_work")
-        work.argtypes, work.restype = [ctypes.POINTER(_Int)] * 4, ctypes.c_int
-        sizes = [_Int() for _ in range(4)]
-        work(*[ctypes.byref(s) for s in sizes])
-        self.sz_arg, self.sz_res, self.sz_iw, self.sz_w = (int(s.value) for s in sizes)
-        self._eval = getattr(lib, ENTRY)
-        self._eval.argtypes = [ctypes.POINTER(_RealPtr), ctypes.POINTER(_RealPtr),
-                               ctypes.POINTER(_Int), _RealPtr, ctypes.c_int]
-        self._eval.restype = ctypes.c_int
-        self._checkout = getattr(lib, f"{ENTRY}_checkout")
-        self._checkout.argtypes, self._checkout.restype = [], ctypes.c_int
-        self._release = getattr(lib, f"{ENTRY}_release")
-        self._release.argtypes, self._release.restype = [ctypes.c_int], None
-        self._local = threading.local()
+        self._batch = lib.nnbs_fast_batch
+        c_int = ctypes.c_int
+        self._batch.argtypes = [c_int, c_int, _RealPtr, _RealPtr, c_int, c_int, c_int, c_int,
+                                _RealPtr, _RealPtr]
+        self._batch.restype = c_int
 
-    def __call__(self, inputs: Sequence[np.ndarray], outputs: Sequence[np.ndarray]) -> None:
-        """Evaluate with C-contiguous float64 ``inputs`` (read) and ``outputs`` (written in place)."""
-        local = self._local
-        if not hasattr(local, "w"):  # per-thread work arrays
-            local.arg = (_RealPtr * max(1, self.sz_arg))()
-            local.res = (_RealPtr * max(1, self.sz_res))()
-            local.iw = (_Int * max(1, self.sz_iw))()
-            local.w = (ctypes.c_double * max(1, self.sz_w))()
-        for k, a in enumerate(inputs):
-            local.arg[k] = a.ctypes.data_as(_RealPtr)
-        for k, a in enumerate(outputs):
-            local.res[k] = a.ctypes.data_as(_RealPtr)
-        mem = self._checkout()
-        try:
-            status = self._eval(local.arg, local.res, local.iw, local.w, mem)
-        finally:
-            self._release(mem)
+    def __call__(self, s0: np.ndarray, t: np.ndarray, d: int, s_blocks: np.ndarray, y: np.ndarray,
+                 threads: int) -> None:
+        """Run ``len(s0)`` horizons of ``len(t) - 1`` samples (C-contiguous float64 buffers
+        ``s0`` (runs, ns), ``s_blocks`` (runs, N/d, ns), ``y`` (runs, N + 1, ny)) on ``threads``
+        threads; the GIL is released during the call."""
+        runs, ns = s0.shape
+        ptr = lambda a: a.ctypes.data_as(_RealPtr)
+        status = self._batch(runs, threads, ptr(s0), ptr(t), len(t) - 1, d, ns, y.shape[2],
+                             ptr(s_blocks), ptr(y))
         if status:
-            raise RuntimeError(f"{self.path}: {ENTRY}() returned {status}")
+            raise RuntimeError(f"{self.path}: nnbs_fast_batch() returned {status}")
 
 
 def _compile(problem: Problem, options: CompileOptions, so_path: Path) -> None:
-    """Generate the horizon C code of ``problem`` and compile it to ``so_path`` atomically."""
-    inner, _ = horizon_function(problem)
-    args = [ca.MX.sym(inner.name_in(k), inner.sparsity_in(k)) for k in range(inner.n_in())]
-    horizon = ca.Function(ENTRY, args, inner.call(args))  # a fixed C entry name for any N
+    """Generate the sample C code of ``problem`` plus :data:`DRIVER` and compile it to
+    ``so_path`` atomically."""
+    sample = sampled_step_function(problem)
+    args = [ca.SX.sym(sample.name_in(k), sample.sparsity_in(k)) for k in range(sample.n_in())]
+    sample = ca.Function(ENTRY, args, sample.call(args), {"cse": True})  # a fixed C entry name
     so_path.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=so_path.parent, prefix=".build-") as tmp:
         source = Path(tmp) / f"{SOURCE}.c"
         gen = ca.CodeGenerator(source.name, {"with_header": False})
-        gen.add(horizon)
+        gen.add(sample)
         gen.generate(str(Path(tmp)) + os.sep)
+        driver = DRIVER.replace("ENTRY_WORK", f"{ENTRY}_work").replace("ENTRY", ENTRY)
+        source.write_text(source.read_text() + driver)
         target = Path(tmp) / so_path.name
-        cmd = [options.compiler, *options.flags, "-shared", "-fPIC", "-o", str(target), str(source), "-lm"]
+        cmd = [options.compiler, *options.flags, "-shared", "-fPIC", "-pthread", "-o", str(target),
+               str(source), "-lm"]
         proc = subprocess.run(cmd, capture_output=True, text=True)
         if proc.returncode:
             raise RuntimeError(f"compiling the fast path failed ({' '.join(cmd)}):\n{proc.stderr[-2000:]}")
@@ -179,9 +246,11 @@ class CompiledHorizon:
         self._lib = library
         N = problem.samples
         self.block_length = d = block_length(N)
-        self._t = np.ascontiguousarray(np.arange(N) * problem.Ts)
+        self._t = np.ascontiguousarray(np.arange(N + 1) * problem.Ts)
+        self._t.setflags(write=False)
+        self._t_w = np.concatenate([[0.0], self._t[d:N + 1:d]])
         self._ns = problem.plant.nx + problem.controller.layout.nw
-        self._shapes = ((N // d, self._ns), (N, _output_rows(problem)))
+        self._ny = _output_rows(problem)
 
     @property
     def library_path(self) -> Path:
@@ -194,32 +263,68 @@ class CompiledHorizon:
                        w0=initial_weights(scenario, self.problem.controller),
                        divergence_bound=sim.divergence_bound, continuous=sim.continuous)
 
+    def _initial_states(self, problems: Sequence[Problem]) -> np.ndarray:
+        s0 = np.empty((len(problems), self._ns))
+        for i, p in enumerate(problems):
+            x0, w0 = np.asarray(p.x0, dtype=float).ravel(), np.asarray(p.w0, dtype=float).ravel()
+            if x0.size + w0.size != self._ns:
+                raise ValueError(f"x0 and w0 have {x0.size + w0.size} entries together, the horizon "
+                                 f"needs {self._ns}")
+            s0[i, :x0.size], s0[i, x0.size:] = x0, w0
+        return s0
+
+    def _run_chunk(self, problems: Sequence[Problem], threads: int) -> list[SimulationResult]:
+        """One C call for ``problems``, then the results (views of the output buffers)."""
+        start = time.perf_counter()
+        N, d = self.problem.samples, self.block_length
+        s0 = self._initial_states(problems)
+        s_blocks = np.empty((len(problems), N // d, self._ns))
+        y = np.empty((len(problems), N + 1, self._ny))
+        self._lib(s0, self._t, d, s_blocks, y, threads)
+        per_run = (time.perf_counter() - start) / max(1, len(problems))
+        results = []
+        for i, p in enumerate(problems):
+            result = self._result(p, s_blocks[i], y[i])
+            result.wall_time = per_run
+            results.append(result)
+        return results
+
+    def _result(self, problem: Problem, s_blocks: np.ndarray, y: np.ndarray) -> SimulationResult:
+        """What :func:`~validation.simulate.sampled_result` assembles, from the C buffers:
+        ``s_blocks`` (N/d, ns) block-end states, ``y`` (N + 1, ny) outputs incl. ``t = T``."""
+        nx, c = problem.plant.nx, problem.controller
+        sizes = {"x": nx, "r": c.nr, "u": c.nu, "Uz": c.nu, "z": c.nsteps, "G_hat": c.nsteps}
+        cols, start = {}, 0
+        for name, size in sizes.items():
+            cols[name] = y[:, start:start + size]
+            start += size
+        w = np.empty((s_blocks.shape[0] + 1, c.layout.nw))
+        w[0], w[1:] = problem.w0, s_blocks[:, nx:]
+        result = SimulationResult(problem, "sampled", self._t, t_w=self._t_w, w=w, Ts=problem.Ts, **cols)
+        _mark_divergence(result)
+        return result
+
     def run(self, problem: Problem | None = None) -> SimulationResult:
         """Simulate ``problem`` (default: :attr:`problem`; it must have this structure, e.g. from
         :meth:`for_scenario` or ``dataclasses.replace(problem, x0=..., w0=...)``)."""
-        start = time.perf_counter()
-        problem = self.problem if problem is None else problem
-        s0 = np.ascontiguousarray(np.concatenate([problem.x0, problem.w0]), dtype=float)
-        if s0.shape != (self._ns,):
-            raise ValueError(f"x0 and w0 have {s0.size} entries together, the horizon needs {self._ns}")
-        s_blocks, y = (np.empty(shape) for shape in self._shapes)
-        self._lib((s0, self._t), (s_blocks, y))
-        result = sampled_result(problem, s_blocks.T, y, self.block_length)
-        result.wall_time = time.perf_counter() - start
-        return result
+        return self._run_chunk([self.problem if problem is None else problem], 1)[0]
 
     def run_batch(self, problems: Sequence[Problem], threads: int = 1,
                   collect: Callable[[SimulationResult], Any] | None = None) -> list:
         """Run every problem of ``problems`` (same structure) on ``threads`` threads; returns
-        ``collect(result)`` per problem in order (default: the results themselves). A reducing
-        ``collect`` (e.g. ``lambda r: r.metrics()``) keeps memory at ``threads`` trajectories."""
+        ``collect(result)`` per problem in order (default: the results themselves). Runs go to C
+        in chunks of at most :data:`CHUNK_BYTES` of output; a reducing ``collect`` (e.g.
+        ``lambda r: r.metrics()``) keeps memory at one chunk of trajectories."""
         if threads < 1:
             raise ValueError(f"threads = {threads}: must be >= 1")
         collect = collect or (lambda result: result)
-        if threads == 1:
-            return [collect(self.run(p)) for p in problems]
-        with ThreadPoolExecutor(max_workers=threads) as pool:
-            return list(pool.map(lambda p: collect(self.run(p)), problems))
+        N = self.problem.samples
+        per_run = 8 * ((N + 1) * self._ny + (N // self.block_length) * self._ns)
+        chunk = max(threads, CHUNK_BYTES // per_run)
+        out: list = []
+        for k in range(0, len(problems), chunk):
+            out.extend(collect(r) for r in self._run_chunk(problems[k:k + chunk], threads))
+        return out
 
 
 def _output_rows(problem: Problem) -> int:

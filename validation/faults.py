@@ -38,7 +38,7 @@ import numpy as np
 from codegen.binding import CompiledController, load
 from codegen.build import build
 
-from .files import write_json_atomic, write_text_atomic
+from codegen.files import write_json_atomic, write_text_atomic
 from .metrics import settling_time
 from .problem import build_problem
 from .scenario import Scenario, load_scenario, parse_scenario

@@ -25,7 +25,7 @@ from codegen.generate import generate
 from codegen.options import CodegenOptions
 from codegen.targets import TARGETS, ToolchainMissing, cross_compile, format_size_table, step_time_ns
 
-from .files import write_text_atomic
+from codegen.files import write_text_atomic
 from .problem import Problem, build_problem
 from .reference import ReferenceController, chains_from_scenario
 from .scenario import load_scenario

@@ -33,13 +33,20 @@ static const nnbs_real nnbs_quadrotor_w0[NNBS_QUADROTOR_NW] = {
   0.0, 0.0, 0.0, 3.0
 };
 
-/* 1 when every v[0..n-1] is finite (v - v is 0 exactly for finite v, NaN otherwise). */
+/* 1 when every v[0..n-1] is finite: v * 0 is 0 for finite v and NaN for +-Inf and NaN, and a
+ * NaN makes the sum NaN. No branch per element; four partial sums keep dependency chains short.
+ * (Do not compile with -ffast-math / -ffinite-math-only: they assume this test away.) */
 static int nnbs_quadrotor_finite(const nnbs_real *v, int n) {
+  nnbs_real s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
   int i;
-  for (i = 0; i < n; ++i) {
-    if (!(v[i] - v[i] == 0.0)) return 0;
+  for (i = 0; i + 3 < n; i += 4) {
+    s0 += v[i] * 0.0;
+    s1 += v[i + 1] * 0.0;
+    s2 += v[i + 2] * 0.0;
+    s3 += v[i + 3] * 0.0;
   }
-  return 1;
+  for (; i < n; ++i) s0 += v[i] * 0.0;
+  return (s0 + s1) + (s2 + s3) == 0.0;
 }
 
 void nnbs_quadrotor_init(nnbs_quadrotor_state *s) {

@@ -30,16 +30,11 @@ extern "C" {
 
 /* Add prefix to internal symbols */
 #define casadi_c0 CASADI_PREFIX(c0)
-#define casadi_c1 CASADI_PREFIX(c1)
-#define casadi_clear CASADI_PREFIX(clear)
 #define casadi_copy CASADI_PREFIX(copy)
-#define casadi_dot CASADI_PREFIX(dot)
 #define casadi_f0 CASADI_PREFIX(f0)
 #define casadi_f1 CASADI_PREFIX(f1)
 #define casadi_f2 CASADI_PREFIX(f2)
-#define casadi_fill CASADI_PREFIX(fill)
 #define casadi_fmax CASADI_PREFIX(fmax)
-#define casadi_mtimes_dense CASADI_PREFIX(mtimes_dense)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
@@ -61,21 +56,18 @@ extern "C" {
   #endif
 #endif
 
-void casadi_clear(casadi_real* x, casadi_int n) {
-  casadi_int i;
-  if (x) {
-    for (i=0; i<n; ++i) *x++ = 0;
-  }
+static casadi_real casadi_sq(casadi_real x) { return x*x;}
+
+static casadi_real casadi_fmax(casadi_real x, casadi_real y) {
+/* Pre-c99 compatibility */
+#if __STDC_VERSION__ < 199901L
+  return x>y ? x : y;
+#else
+  return fmaxf(x, y);
+#endif
 }
 
-void casadi_fill(casadi_real* x, casadi_int n, casadi_real alpha) {
-  casadi_int i;
-  if (x) {
-    for (i=0; i<n; ++i) *x++ = alpha;
-  }
-}
-
-void casadi_copy(const casadi_real* x, casadi_int n, casadi_real* y) {
+static void casadi_copy(const casadi_real* x, casadi_int n, casadi_real* y) {
   casadi_int i;
   if (y) {
     if (x) {
@@ -84,46 +76,6 @@ void casadi_copy(const casadi_real* x, casadi_int n, casadi_real* y) {
       for (i=0; i<n; ++i) *y++ = 0.f;
     }
   }
-}
-
-casadi_real casadi_sq(casadi_real x) { return x*x;}
-
-void casadi_mtimes_dense(const casadi_real* x, casadi_int nrow_x, casadi_int ncol_x,
-    const casadi_real* y, casadi_int ncol_y, casadi_real* z, casadi_int tr) {
-  casadi_int i, j, k;
-  if (tr) {
-    for (i=0; i<ncol_y; ++i) {
-      for (j=0; j<ncol_x; ++j) {
-        for (k=0; k<nrow_x; ++k) {
-          z[j + i*ncol_x] += x[k + j*nrow_x] * y[k + i*nrow_x];
-        }
-      }
-    }
-  } else {
-    for (i=0; i<ncol_y; ++i) {
-      for (j=0; j<nrow_x; ++j) {
-        for (k=0; k<ncol_x; ++k) {
-          z[j + i*nrow_x] += x[j + k*nrow_x] * y[k + i*ncol_x];
-        }
-      }
-    }
-  }
-}
-
-casadi_real casadi_dot(casadi_int n, const casadi_real* x, const casadi_real* y) {
-  casadi_int i;
-  casadi_real r = 0;
-  for (i=0; i<n; ++i) r += *x++ * *y++;
-  return r;
-}
-
-casadi_real casadi_fmax(casadi_real x, casadi_real y) {
-/* Pre-c99 compatibility */
-#if __STDC_VERSION__ < 199901L
-  return x>y ? x : y;
-#else
-  return fmaxf(x, y);
-#endif
 }
 
 /* Configuration this file was compiled with */
@@ -139,11 +91,7 @@ static const casadi_int casadi_s0[3] = {8, 1, 1};
 static const casadi_int casadi_s1[3] = {4, 1, 1};
 static const casadi_int casadi_s2[3] = {160, 1, 1};
 
-static const casadi_real casadi_c0[18] = 
-  {-2.f, -2.f, -1.5000000000000000e+00f, -1.5000000000000000e+00f, -1.f, -1.f, -5.0000000000000000e-01f, -5.0000000000000000e-01f,
-  0.f, 0.f, 5.0000000000000000e-01f, 5.0000000000000000e-01f, 1.f, 1.f, 1.5000000000000000e+00f, 1.5000000000000000e+00f,
-  2.f, 2.f};
-static const casadi_real casadi_c1[40] = 
+static const casadi_real casadi_c0[40] = 
   {10.f, 8.f, 1.0000000000000001e-01f, 5.0000000000000000e-01f, 2.0000000000000001e-01f, 2.0000000000000001e-01f, 2.0000000000000001e-01f, 2.0000000000000001e-01f,
   1.0000000000000000e-02f, 1.0000000000000000e-02f, 10.f, 8.f, 1.0000000000000001e-01f, 3.f, 2.0000000000000001e-01f, 2.0000000000000001e-01f,
   2.0000000000000001e-01f, 2.0000000000000001e-01f, 1.0000000000000000e-02f, 1.0000000000000000e-02f, 10.f, 8.f, 1.0000000000000001e-01f, 4.f,
@@ -153,250 +101,690 @@ static const casadi_real casadi_c1[40] =
 static const casadi_real casadi_zeros[160] = 
   {0.f};
 
-/* chain_z:(xs[2],r,w[40],p[10])->(u,w_next[40]) */
+/* chain_z:(xs[2],r,w[40],p[10])->(theta[20],u,w_next[40]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw;
+  (void)w;
   (void)mem;
-  casadi_int i;
-  casadi_real *rr, *w01=w+1, *w02=w+11, *w03=w+20, *w04=w+22, w05, w06, *w07=w+24, *w09=w+42, w10, *w11=w+51, *w12=w+61;
-  casadi_real w13, *w14=w+71, w15, w16, w17, *w18=w+81, w19, *w20=w+91, w21, w22, *w23=w+101, w24;
-  casadi_real *w25=w+111;
-  const casadi_real *cr, *cs, *wr00, *wr01, *wr08, *wr12, *wr14, *wr18, *wr20;
-  /* #0: @0 = input[2][0] */
-  wr00 = arg[2] ? arg[2] : casadi_zeros;
-  /* #1: @1 = @0[20:30] */
-  wr01 = wr00+20;
-  /* #2: @2 = zeros(1x9) */
-  casadi_clear(w02, 9);
-  /* #3: @3 = ones(1x2) */
-  casadi_fill(w03, 2, 1.f);
-  /* #4: @4 = input[0][0] */
-  casadi_copy(arg[0], 2, w04);
-  /* #5: @5 = @4[0] */
-  for (rr=(&w05), cs=w04+0; cs!=w04+1; cs+=1) *rr++ = *cs;
-  /* #6: @6 = @4[1] */
-  for (rr=(&w06), cs=w04+1; cs!=w04+2; cs+=1) *rr++ = *cs;
-  /* #7: @4 = vertcat(@5, @6) */
-  rr=w04;
-  *rr++ = w05;
-  *rr++ = w06;
-  /* #8: @7 = repmat(@4, 9) */
-  for (i=0;i<9;++i) {
-    casadi_copy(w04, 2, w07+ i*2);
-  }
-  /* #9: @8 = 
-  [[-2, -1.5f, -1, -0.5f, 0, 0.5f, 1, 1.5f, 2], 
-   [-2, -1.5f, -1, -0.5f, 0, 0.5f, 1, 1.5f, 2]] */
-  wr08 = casadi_c0;
-  /* #10: @7 = (@7-@8) */
-  for (i=0, rr=w07, cs=wr08; i<18; ++i) (*rr++) -= (*cs++);
-  /* #11: @7 = sq(@7) */
-  for (i=0, rr=w07, cs=w07; i<18; ++i) *rr++ = casadi_sq( *cs++ );
-  /* #12: @2 = mac(@3,@7,@2) */
-  casadi_mtimes_dense(w03, 1, 2, w07, 9, w02, 0);
-  /* #13: @9 = all_8(1x9) */
-  casadi_fill(w09, 9, 8.f);
-  /* #14: @2 = (@2/@9) */
-  for (i=0, rr=w02, cs=w09; i<9; ++i) (*rr++) /= (*cs++);
-  /* #15: @2 = (-@2) */
-  for (i=0, rr=w02, cs=w02; i<9; ++i) *rr++ = (- *cs++ );
-  /* #16: @2 = expf(@2) */
-  for (i=0, rr=w02, cs=w02; i<9; ++i) *rr++ = expf( *cs++ );
-  /* #17: @2 = @2' */
-  /* #18: @10 = 1 */
-  w10 = 1.f;
-  /* #19: @11 = vertcat(@2, @10) */
-  rr=w11;
-  for (i=0, cs=w02; i<9; ++i) *rr++ = *cs++;
-  *rr++ = w10;
-  /* #20: @10 = dot(@1, @11) */
-  w10 = casadi_dot(10, wr01, w11);
-  /* #21: @12 = input[3][0] */
-  wr12 = arg[3] ? arg[3] : casadi_zeros;
-  /* #22: @13 = @12[1] */
-  w13 = wr12[1];
-  /* #23: @14 = @0[:10] */
-  wr14 = wr00+0;
-  /* #24: @15 = dot(@14, @11) */
-  w15 = casadi_dot(10, wr14, w11);
-  /* #25: @16 = @12[0] */
-  w16 = wr12[0];
-  /* #26: @17 = input[1][0] */
-  w17 = arg[1] ? arg[1][0] : 0;
-  /* #27: @5 = (@5-@17) */
-  w05 -= w17;
-  /* #28: @16 = (@16*@5) */
-  w16 *= w05;
-  /* #29: @15 = (@15+@16) */
-  w15 += w16;
-  /* #30: @18 = @0[10:20] */
-  wr18 = wr00+10;
-  /* #31: @16 = dot(@18, @11) */
-  w16 = casadi_dot(10, wr18, w11);
-  /* #32: @17 = @12[2] */
-  w17 = wr12[2];
-  /* #33: @19 = fmaxf(@16,@17) */
-  w19  = casadi_fmax(w16,w17);
-  /* #34: @15 = (@15/@19) */
-  w15 /= w19;
-  /* #35: @15 = (@6+@15) */
-  w15  = (w06+w15);
-  /* #36: @13 = (@13*@15) */
-  w13 *= w15;
-  /* #37: @10 = (@10+@13) */
-  w10 += w13;
-  /* #38: @20 = @0[30:40] */
-  wr20 = wr00+30;
-  /* #39: @13 = dot(@20, @11) */
-  w13 = casadi_dot(10, wr20, w11);
-  /* #40: @19 = @12[3] */
-  w19 = wr12[3];
-  /* #41: @21 = fmaxf(@13,@19) */
-  w21  = casadi_fmax(w13,w19);
-  /* #42: @10 = (@10/@21) */
-  w10 /= w21;
-  /* #43: @21 = (-@10) */
-  w21 = (- w10 );
-  /* #44: output[0][0] = @21 */
-  if (res[0]) res[0][0] = w21;
-  /* #45: @21 = 0.001f */
-  w21 = 1.0000000000000000e-03f;
-  /* #46: @22 = @12[6] */
-  w22 = wr12[6];
-  /* #47: @23 = (@11*@5) */
-  for (i=0, rr=w23, cr=w11; i<10; ++i) (*rr++)  = ((*cr++)*w05);
-  /* #48: @24 = @12[8] */
-  w24 = wr12[8];
-  /* #49: @25 = (@24*@14) */
-  for (i=0, rr=w25, cs=wr14; i<10; ++i) (*rr++)  = (w24*(*cs++));
-  /* #50: @23 = (@23-@25) */
-  for (i=0, rr=w23, cs=w25; i<10; ++i) (*rr++) -= (*cs++);
-  /* #51: @23 = (@22*@23) */
-  for (i=0, rr=w23, cs=w23; i<10; ++i) (*rr++)  = (w22*(*cs++));
-  /* #52: @23 = (@21*@23) */
-  for (i=0, rr=w23, cs=w23; i<10; ++i) (*rr++)  = (w21*(*cs++));
-  /* #53: @14 = (@14+@23) */
-  for (i=0, rr=w14, cr=wr14, cs=w23; i<10; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #54: output[1][0] = @14 */
-  casadi_copy(w14, 10, res[1]);
-  /* #55: @16 = (@16<=@17) */
-  w16  = (w16<=w17);
-  /* #56: @17 = @12[4] */
-  w17 = wr12[4];
-  /* #57: @14 = (@11*@6) */
-  for (i=0, rr=w14, cr=w11; i<10; ++i) (*rr++)  = ((*cr++)*w06);
-  /* #58: @14 = (@14*@5) */
-  for (i=0, rr=w14; i<10; ++i) (*rr++) *= w05;
-  /* #59: @23 = (@24*@18) */
-  for (i=0, rr=w23, cs=wr18; i<10; ++i) (*rr++)  = (w24*(*cs++));
-  /* #60: @14 = (@14-@23) */
-  for (i=0, rr=w14, cs=w23; i<10; ++i) (*rr++) -= (*cs++);
-  /* #61: @14 = (@17*@14) */
-  for (i=0, rr=w14, cs=w14; i<10; ++i) (*rr++)  = (w17*(*cs++));
-  /* #62: @17 = dot(@14, @11) */
-  w17 = casadi_dot(10, w14, w11);
-  /* #63: @24 = 0 */
-  w24 = 0.f;
-  /* #64: @5 = (@17<@24) */
-  w05  = (w17<w24);
-  /* #65: @16 = (@16&&@5) */
-  w16  = (w16&&w05);
-  /* #66: @5 = 1e-12f */
-  w05 = 9.9999999999999998e-13f;
-  /* #67: @6 = dot(@11, @11) */
-  w06 = casadi_dot(10, w11, w11);
-  /* #68: @22 = (@5<=@6) */
-  w22  = (w05<=w06);
-  /* #69: @16 = (@16&&@22) */
-  w16  = (w16&&w22);
-  /* #70: @5 = fmaxf(@5,@6) */
-  w05  = casadi_fmax(w05,w06);
-  /* #71: @17 = (@17/@5) */
-  w17 /= w05;
-  /* #72: @23 = (@17*@11) */
-  for (i=0, rr=w23, cs=w11; i<10; ++i) (*rr++)  = (w17*(*cs++));
-  /* #73: @23 = (@14-@23) */
-  for (i=0, rr=w23, cr=w14, cs=w23; i<10; ++i) (*rr++)  = ((*cr++)-(*cs++));
-  /* #74: @23 = (@16?@23:0) */
-  for (i=0, rr=w23, cs=w23; i<10; ++i) (*rr++)  = (w16?cs[i]:0);
-  /* #75: @16 = (!@16) */
-  w16 = (! w16 );
-  /* #76: @14 = (@16?@14:0) */
-  for (i=0, rr=w14, cs=w14; i<10; ++i) (*rr++)  = (w16?cs[i]:0);
-  /* #77: @23 = (@23+@14) */
-  for (i=0, rr=w23, cs=w14; i<10; ++i) (*rr++) += (*cs++);
-  /* #78: @23 = (@21*@23) */
-  for (i=0, rr=w23, cs=w23; i<10; ++i) (*rr++)  = (w21*(*cs++));
-  /* #79: @18 = (@18+@23) */
-  for (i=0, rr=w18, cr=wr18, cs=w23; i<10; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #80: output[1][1] = @18 */
-  if (res[1]) casadi_copy(w18, 10, res[1]+10);
-  /* #81: @16 = @12[7] */
-  w16 = wr12[7];
-  /* #82: @18 = (@11*@15) */
-  for (i=0, rr=w18, cr=w11; i<10; ++i) (*rr++)  = ((*cr++)*w15);
-  /* #83: @17 = @12[9] */
-  w17 = wr12[9];
-  /* #84: @23 = (@17*@1) */
-  for (i=0, rr=w23, cs=wr01; i<10; ++i) (*rr++)  = (w17*(*cs++));
-  /* #85: @18 = (@18-@23) */
-  for (i=0, rr=w18, cs=w23; i<10; ++i) (*rr++) -= (*cs++);
-  /* #86: @18 = (@16*@18) */
-  for (i=0, rr=w18, cs=w18; i<10; ++i) (*rr++)  = (w16*(*cs++));
-  /* #87: @18 = (@21*@18) */
-  for (i=0, rr=w18, cs=w18; i<10; ++i) (*rr++)  = (w21*(*cs++));
-  /* #88: @1 = (@1+@18) */
-  for (i=0, rr=w01, cr=wr01, cs=w18; i<10; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #89: output[1][2] = @1 */
-  if (res[1]) casadi_copy(w01, 10, res[1]+20);
-  /* #90: @13 = (@13<=@19) */
-  w13  = (w13<=w19);
-  /* #91: @19 = @12[5] */
-  w19 = wr12[5];
-  /* #92: @12 = (@11*@10) */
-  for (i=0, rr=w12, cr=w11; i<10; ++i) (*rr++)  = ((*cr++)*w10);
-  /* #93: @12 = (@12*@15) */
-  for (i=0, rr=w12; i<10; ++i) (*rr++) *= w15;
-  /* #94: @12 = (-@12) */
-  for (i=0, rr=w12, cs=w12; i<10; ++i) *rr++ = (- *cs++ );
-  /* #95: @1 = (@17*@20) */
-  for (i=0, rr=w01, cs=wr20; i<10; ++i) (*rr++)  = (w17*(*cs++));
-  /* #96: @12 = (@12-@1) */
-  for (i=0, rr=w12, cs=w01; i<10; ++i) (*rr++) -= (*cs++);
-  /* #97: @12 = (@19*@12) */
-  for (i=0, rr=w12, cs=w12; i<10; ++i) (*rr++)  = (w19*(*cs++));
-  /* #98: @19 = dot(@12, @11) */
-  w19 = casadi_dot(10, w12, w11);
-  /* #99: @24 = (@19<@24) */
-  w24  = (w19<w24);
-  /* #100: @13 = (@13&&@24) */
-  w13  = (w13&&w24);
-  /* #101: @13 = (@13&&@22) */
-  w13  = (w13&&w22);
-  /* #102: @19 = (@19/@5) */
-  w19 /= w05;
-  /* #103: @11 = (@19*@11) */
-  for (i=0, rr=w11, cs=w11; i<10; ++i) (*rr++)  = (w19*(*cs++));
-  /* #104: @11 = (@12-@11) */
-  for (i=0, rr=w11, cr=w12, cs=w11; i<10; ++i) (*rr++)  = ((*cr++)-(*cs++));
-  /* #105: @11 = (@13?@11:0) */
-  for (i=0, rr=w11, cs=w11; i<10; ++i) (*rr++)  = (w13?cs[i]:0);
-  /* #106: @13 = (!@13) */
-  w13 = (! w13 );
-  /* #107: @12 = (@13?@12:0) */
-  for (i=0, rr=w12, cs=w12; i<10; ++i) (*rr++)  = (w13?cs[i]:0);
-  /* #108: @11 = (@11+@12) */
-  for (i=0, rr=w11, cs=w12; i<10; ++i) (*rr++) += (*cs++);
-  /* #109: @11 = (@21*@11) */
-  for (i=0, rr=w11, cs=w11; i<10; ++i) (*rr++)  = (w21*(*cs++));
-  /* #110: @20 = (@20+@11) */
-  for (i=0, rr=w20, cr=wr20, cs=w11; i<10; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #111: output[1][3] = @20 */
-  if (res[1]) casadi_copy(w20, 10, res[1]+30);
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
+  casadi_real a48, a49, a50, a51, a52, a53, a54, a55, a56, a57, a58, a59;
+  casadi_real a60, a61, a62;
+  a00=-1.2500000000000000e-01f;
+  a01=arg[0]? arg[0][0] : 0;
+  a02=-2.f;
+  a03=(a01-a02);
+  a03=casadi_sq(a03);
+  a04=arg[0]? arg[0][1] : 0;
+  a02=(a04-a02);
+  a02=casadi_sq(a02);
+  a03=(a03+a02);
+  a03=(a00*a03);
+  a03=expf(a03);
+  if (res[0]!=0) res[0][0]=a03;
+  a02=-1.5000000000000000e+00f;
+  a05=(a01-a02);
+  a05=casadi_sq(a05);
+  a02=(a04-a02);
+  a02=casadi_sq(a02);
+  a05=(a05+a02);
+  a05=(a00*a05);
+  a05=expf(a05);
+  if (res[0]!=0) res[0][1]=a05;
+  a02=-1.f;
+  a06=(a01-a02);
+  a06=casadi_sq(a06);
+  a02=(a04-a02);
+  a02=casadi_sq(a02);
+  a06=(a06+a02);
+  a06=(a00*a06);
+  a06=expf(a06);
+  if (res[0]!=0) res[0][2]=a06;
+  a02=-5.0000000000000000e-01f;
+  a07=(a01-a02);
+  a07=casadi_sq(a07);
+  a02=(a04-a02);
+  a02=casadi_sq(a02);
+  a07=(a07+a02);
+  a07=(a00*a07);
+  a07=expf(a07);
+  if (res[0]!=0) res[0][3]=a07;
+  a02=casadi_sq(a01);
+  a08=casadi_sq(a04);
+  a02=(a02+a08);
+  a02=(a00*a02);
+  a02=expf(a02);
+  if (res[0]!=0) res[0][4]=a02;
+  a08=5.0000000000000000e-01f;
+  a09=(a01-a08);
+  a09=casadi_sq(a09);
+  a08=(a04-a08);
+  a08=casadi_sq(a08);
+  a09=(a09+a08);
+  a09=(a00*a09);
+  a09=expf(a09);
+  if (res[0]!=0) res[0][5]=a09;
+  a08=1.f;
+  a10=(a01-a08);
+  a10=casadi_sq(a10);
+  a11=(a04-a08);
+  a11=casadi_sq(a11);
+  a10=(a10+a11);
+  a10=(a00*a10);
+  a10=expf(a10);
+  if (res[0]!=0) res[0][6]=a10;
+  a11=1.5000000000000000e+00f;
+  a12=(a01-a11);
+  a12=casadi_sq(a12);
+  a11=(a04-a11);
+  a11=casadi_sq(a11);
+  a12=(a12+a11);
+  a12=(a00*a12);
+  a12=expf(a12);
+  if (res[0]!=0) res[0][7]=a12;
+  a11=2.f;
+  a13=(a01-a11);
+  a13=casadi_sq(a13);
+  a11=(a04-a11);
+  a11=casadi_sq(a11);
+  a13=(a13+a11);
+  a00=(a00*a13);
+  a00=expf(a00);
+  if (res[0]!=0) res[0][8]=a00;
+  if (res[0]!=0) res[0][9]=a08;
+  if (res[0]!=0) res[0][10]=a03;
+  if (res[0]!=0) res[0][11]=a05;
+  if (res[0]!=0) res[0][12]=a06;
+  if (res[0]!=0) res[0][13]=a07;
+  if (res[0]!=0) res[0][14]=a02;
+  if (res[0]!=0) res[0][15]=a09;
+  if (res[0]!=0) res[0][16]=a10;
+  if (res[0]!=0) res[0][17]=a12;
+  if (res[0]!=0) res[0][18]=a00;
+  if (res[0]!=0) res[0][19]=a08;
+  a13=arg[2]? arg[2][20] : 0;
+  a11=(a13*a03);
+  a14=arg[2]? arg[2][21] : 0;
+  a15=(a14*a05);
+  a11=(a11+a15);
+  a15=arg[2]? arg[2][22] : 0;
+  a16=(a15*a06);
+  a11=(a11+a16);
+  a16=arg[2]? arg[2][23] : 0;
+  a17=(a16*a07);
+  a11=(a11+a17);
+  a17=arg[2]? arg[2][24] : 0;
+  a18=(a17*a02);
+  a11=(a11+a18);
+  a18=arg[2]? arg[2][25] : 0;
+  a19=(a18*a09);
+  a11=(a11+a19);
+  a19=arg[2]? arg[2][26] : 0;
+  a20=(a19*a10);
+  a11=(a11+a20);
+  a20=arg[2]? arg[2][27] : 0;
+  a21=(a20*a12);
+  a11=(a11+a21);
+  a21=arg[2]? arg[2][28] : 0;
+  a22=(a21*a00);
+  a11=(a11+a22);
+  a22=arg[2]? arg[2][29] : 0;
+  a11=(a11+a22);
+  a23=arg[3]? arg[3][1] : 0;
+  a24=arg[2]? arg[2][0] : 0;
+  a25=(a24*a03);
+  a26=arg[2]? arg[2][1] : 0;
+  a27=(a26*a05);
+  a25=(a25+a27);
+  a27=arg[2]? arg[2][2] : 0;
+  a28=(a27*a06);
+  a25=(a25+a28);
+  a28=arg[2]? arg[2][3] : 0;
+  a29=(a28*a07);
+  a25=(a25+a29);
+  a29=arg[2]? arg[2][4] : 0;
+  a30=(a29*a02);
+  a25=(a25+a30);
+  a30=arg[2]? arg[2][5] : 0;
+  a31=(a30*a09);
+  a25=(a25+a31);
+  a31=arg[2]? arg[2][6] : 0;
+  a32=(a31*a10);
+  a25=(a25+a32);
+  a32=arg[2]? arg[2][7] : 0;
+  a33=(a32*a12);
+  a25=(a25+a33);
+  a33=arg[2]? arg[2][8] : 0;
+  a34=(a33*a00);
+  a25=(a25+a34);
+  a34=arg[2]? arg[2][9] : 0;
+  a25=(a25+a34);
+  a35=arg[3]? arg[3][0] : 0;
+  a36=arg[1]? arg[1][0] : 0;
+  a01=(a01-a36);
+  a35=(a35*a01);
+  a25=(a25+a35);
+  a35=arg[3]? arg[3][2] : 0;
+  a36=arg[2]? arg[2][10] : 0;
+  a37=(a36*a03);
+  a38=arg[2]? arg[2][11] : 0;
+  a39=(a38*a05);
+  a37=(a37+a39);
+  a39=arg[2]? arg[2][12] : 0;
+  a40=(a39*a06);
+  a37=(a37+a40);
+  a40=arg[2]? arg[2][13] : 0;
+  a41=(a40*a07);
+  a37=(a37+a41);
+  a41=arg[2]? arg[2][14] : 0;
+  a42=(a41*a02);
+  a37=(a37+a42);
+  a42=arg[2]? arg[2][15] : 0;
+  a43=(a42*a09);
+  a37=(a37+a43);
+  a43=arg[2]? arg[2][16] : 0;
+  a44=(a43*a10);
+  a37=(a37+a44);
+  a44=arg[2]? arg[2][17] : 0;
+  a45=(a44*a12);
+  a37=(a37+a45);
+  a45=arg[2]? arg[2][18] : 0;
+  a46=(a45*a00);
+  a37=(a37+a46);
+  a46=arg[2]? arg[2][19] : 0;
+  a37=(a37+a46);
+  a47=(a35<a37);
+  a48=(a47?a37:0);
+  a47=(!a47);
+  a47=(a47?a35:0);
+  a48=(a48+a47);
+  a25=(a25/a48);
+  a25=(a04+a25);
+  a23=(a23*a25);
+  a11=(a11+a23);
+  a23=arg[3]? arg[3][3] : 0;
+  a48=arg[2]? arg[2][30] : 0;
+  a47=(a48*a03);
+  a49=arg[2]? arg[2][31] : 0;
+  a50=(a49*a05);
+  a47=(a47+a50);
+  a50=arg[2]? arg[2][32] : 0;
+  a51=(a50*a06);
+  a47=(a47+a51);
+  a51=arg[2]? arg[2][33] : 0;
+  a52=(a51*a07);
+  a47=(a47+a52);
+  a52=arg[2]? arg[2][34] : 0;
+  a53=(a52*a02);
+  a47=(a47+a53);
+  a53=arg[2]? arg[2][35] : 0;
+  a54=(a53*a09);
+  a47=(a47+a54);
+  a54=arg[2]? arg[2][36] : 0;
+  a55=(a54*a10);
+  a47=(a47+a55);
+  a55=arg[2]? arg[2][37] : 0;
+  a56=(a55*a12);
+  a47=(a47+a56);
+  a56=arg[2]? arg[2][38] : 0;
+  a57=(a56*a00);
+  a47=(a47+a57);
+  a57=arg[2]? arg[2][39] : 0;
+  a47=(a47+a57);
+  a58=(a23<a47);
+  a59=(a58?a47:0);
+  a58=(!a58);
+  a58=(a58?a23:0);
+  a59=(a59+a58);
+  a11=(a11/a59);
+  a59=(-a11);
+  if (res[1]!=0) res[1][0]=a59;
+  a59=1.0000000000000000e-03f;
+  a58=arg[3]? arg[3][6] : 0;
+  a60=(a03*a01);
+  a61=arg[3]? arg[3][8] : 0;
+  a62=(a61*a24);
+  a60=(a60-a62);
+  a60=(a58*a60);
+  a60=(a59*a60);
+  a24=(a24+a60);
+  if (res[2]!=0) res[2][0]=a24;
+  a24=(a05*a01);
+  a60=(a61*a26);
+  a24=(a24-a60);
+  a24=(a58*a24);
+  a24=(a59*a24);
+  a26=(a26+a24);
+  if (res[2]!=0) res[2][1]=a26;
+  a26=(a06*a01);
+  a24=(a61*a27);
+  a26=(a26-a24);
+  a26=(a58*a26);
+  a26=(a59*a26);
+  a27=(a27+a26);
+  if (res[2]!=0) res[2][2]=a27;
+  a27=(a07*a01);
+  a26=(a61*a28);
+  a27=(a27-a26);
+  a27=(a58*a27);
+  a27=(a59*a27);
+  a28=(a28+a27);
+  if (res[2]!=0) res[2][3]=a28;
+  a28=(a02*a01);
+  a27=(a61*a29);
+  a28=(a28-a27);
+  a28=(a58*a28);
+  a28=(a59*a28);
+  a29=(a29+a28);
+  if (res[2]!=0) res[2][4]=a29;
+  a29=(a09*a01);
+  a28=(a61*a30);
+  a29=(a29-a28);
+  a29=(a58*a29);
+  a29=(a59*a29);
+  a30=(a30+a29);
+  if (res[2]!=0) res[2][5]=a30;
+  a30=(a10*a01);
+  a29=(a61*a31);
+  a30=(a30-a29);
+  a30=(a58*a30);
+  a30=(a59*a30);
+  a31=(a31+a30);
+  if (res[2]!=0) res[2][6]=a31;
+  a31=(a12*a01);
+  a30=(a61*a32);
+  a31=(a31-a30);
+  a31=(a58*a31);
+  a31=(a59*a31);
+  a32=(a32+a31);
+  if (res[2]!=0) res[2][7]=a32;
+  a32=(a00*a01);
+  a31=(a61*a33);
+  a32=(a32-a31);
+  a32=(a58*a32);
+  a32=(a59*a32);
+  a33=(a33+a32);
+  if (res[2]!=0) res[2][8]=a33;
+  a33=(a61*a34);
+  a33=(a01-a33);
+  a58=(a58*a33);
+  a58=(a59*a58);
+  a34=(a34+a58);
+  if (res[2]!=0) res[2][9]=a34;
+  a34=arg[3]? arg[3][4] : 0;
+  a58=(a03*a04);
+  a58=(a58*a01);
+  a33=(a61*a36);
+  a58=(a58-a33);
+  a58=(a34*a58);
+  a37=(a37<=a35);
+  a35=(a58*a03);
+  a33=(a05*a04);
+  a33=(a33*a01);
+  a32=(a61*a38);
+  a33=(a33-a32);
+  a33=(a34*a33);
+  a32=(a33*a05);
+  a35=(a35+a32);
+  a32=(a06*a04);
+  a32=(a32*a01);
+  a31=(a61*a39);
+  a32=(a32-a31);
+  a32=(a34*a32);
+  a31=(a32*a06);
+  a35=(a35+a31);
+  a31=(a07*a04);
+  a31=(a31*a01);
+  a30=(a61*a40);
+  a31=(a31-a30);
+  a31=(a34*a31);
+  a30=(a31*a07);
+  a35=(a35+a30);
+  a30=(a02*a04);
+  a30=(a30*a01);
+  a29=(a61*a41);
+  a30=(a30-a29);
+  a30=(a34*a30);
+  a29=(a30*a02);
+  a35=(a35+a29);
+  a29=(a09*a04);
+  a29=(a29*a01);
+  a28=(a61*a42);
+  a29=(a29-a28);
+  a29=(a34*a29);
+  a28=(a29*a09);
+  a35=(a35+a28);
+  a28=(a10*a04);
+  a28=(a28*a01);
+  a27=(a61*a43);
+  a28=(a28-a27);
+  a28=(a34*a28);
+  a27=(a28*a10);
+  a35=(a35+a27);
+  a27=(a12*a04);
+  a27=(a27*a01);
+  a26=(a61*a44);
+  a27=(a27-a26);
+  a27=(a34*a27);
+  a26=(a27*a12);
+  a35=(a35+a26);
+  a26=(a00*a04);
+  a26=(a26*a01);
+  a24=(a61*a45);
+  a26=(a26-a24);
+  a26=(a34*a26);
+  a24=(a26*a00);
+  a35=(a35+a24);
+  a04=(a04*a01);
+  a61=(a61*a46);
+  a04=(a04-a61);
+  a34=(a34*a04);
+  a35=(a35+a34);
+  a04=0.f;
+  a61=(a35<a04);
+  a37=(a37&&a61);
+  a61=9.9999999999999998e-13f;
+  a01=casadi_sq(a03);
+  a24=casadi_sq(a05);
+  a01=(a01+a24);
+  a24=casadi_sq(a06);
+  a01=(a01+a24);
+  a24=casadi_sq(a07);
+  a01=(a01+a24);
+  a24=casadi_sq(a02);
+  a01=(a01+a24);
+  a24=casadi_sq(a09);
+  a01=(a01+a24);
+  a24=casadi_sq(a10);
+  a01=(a01+a24);
+  a24=casadi_sq(a12);
+  a01=(a01+a24);
+  a24=casadi_sq(a00);
+  a01=(a01+a24);
+  a01=(a01+a08);
+  a08=(a61<=a01);
+  a37=(a37&&a08);
+  a01=casadi_fmax(a01,a61);
+  a35=(a35/a01);
+  a61=(a35*a03);
+  a61=(a37?a61:0);
+  a58=(a58-a61);
+  a58=(a59*a58);
+  a36=(a36+a58);
+  if (res[2]!=0) res[2][10]=a36;
+  a36=(a35*a05);
+  a36=(a37?a36:0);
+  a33=(a33-a36);
+  a33=(a59*a33);
+  a38=(a38+a33);
+  if (res[2]!=0) res[2][11]=a38;
+  a38=(a35*a06);
+  a38=(a37?a38:0);
+  a32=(a32-a38);
+  a32=(a59*a32);
+  a39=(a39+a32);
+  if (res[2]!=0) res[2][12]=a39;
+  a39=(a35*a07);
+  a39=(a37?a39:0);
+  a31=(a31-a39);
+  a31=(a59*a31);
+  a40=(a40+a31);
+  if (res[2]!=0) res[2][13]=a40;
+  a40=(a35*a02);
+  a40=(a37?a40:0);
+  a30=(a30-a40);
+  a30=(a59*a30);
+  a41=(a41+a30);
+  if (res[2]!=0) res[2][14]=a41;
+  a41=(a35*a09);
+  a41=(a37?a41:0);
+  a29=(a29-a41);
+  a29=(a59*a29);
+  a42=(a42+a29);
+  if (res[2]!=0) res[2][15]=a42;
+  a42=(a35*a10);
+  a42=(a37?a42:0);
+  a28=(a28-a42);
+  a28=(a59*a28);
+  a43=(a43+a28);
+  if (res[2]!=0) res[2][16]=a43;
+  a43=(a35*a12);
+  a43=(a37?a43:0);
+  a27=(a27-a43);
+  a27=(a59*a27);
+  a44=(a44+a27);
+  if (res[2]!=0) res[2][17]=a44;
+  a44=(a35*a00);
+  a44=(a37?a44:0);
+  a26=(a26-a44);
+  a26=(a59*a26);
+  a45=(a45+a26);
+  if (res[2]!=0) res[2][18]=a45;
+  a37=(a37?a35:0);
+  a34=(a34-a37);
+  a34=(a59*a34);
+  a46=(a46+a34);
+  if (res[2]!=0) res[2][19]=a46;
+  a46=arg[3]? arg[3][7] : 0;
+  a34=(a03*a25);
+  a37=arg[3]? arg[3][9] : 0;
+  a35=(a37*a13);
+  a34=(a34-a35);
+  a34=(a46*a34);
+  a34=(a59*a34);
+  a13=(a13+a34);
+  if (res[2]!=0) res[2][20]=a13;
+  a13=(a05*a25);
+  a34=(a37*a14);
+  a13=(a13-a34);
+  a13=(a46*a13);
+  a13=(a59*a13);
+  a14=(a14+a13);
+  if (res[2]!=0) res[2][21]=a14;
+  a14=(a06*a25);
+  a13=(a37*a15);
+  a14=(a14-a13);
+  a14=(a46*a14);
+  a14=(a59*a14);
+  a15=(a15+a14);
+  if (res[2]!=0) res[2][22]=a15;
+  a15=(a07*a25);
+  a14=(a37*a16);
+  a15=(a15-a14);
+  a15=(a46*a15);
+  a15=(a59*a15);
+  a16=(a16+a15);
+  if (res[2]!=0) res[2][23]=a16;
+  a16=(a02*a25);
+  a15=(a37*a17);
+  a16=(a16-a15);
+  a16=(a46*a16);
+  a16=(a59*a16);
+  a17=(a17+a16);
+  if (res[2]!=0) res[2][24]=a17;
+  a17=(a09*a25);
+  a16=(a37*a18);
+  a17=(a17-a16);
+  a17=(a46*a17);
+  a17=(a59*a17);
+  a18=(a18+a17);
+  if (res[2]!=0) res[2][25]=a18;
+  a18=(a10*a25);
+  a17=(a37*a19);
+  a18=(a18-a17);
+  a18=(a46*a18);
+  a18=(a59*a18);
+  a19=(a19+a18);
+  if (res[2]!=0) res[2][26]=a19;
+  a19=(a12*a25);
+  a18=(a37*a20);
+  a19=(a19-a18);
+  a19=(a46*a19);
+  a19=(a59*a19);
+  a20=(a20+a19);
+  if (res[2]!=0) res[2][27]=a20;
+  a20=(a00*a25);
+  a19=(a37*a21);
+  a20=(a20-a19);
+  a20=(a46*a20);
+  a20=(a59*a20);
+  a21=(a21+a20);
+  if (res[2]!=0) res[2][28]=a21;
+  a21=(a37*a22);
+  a21=(a25-a21);
+  a46=(a46*a21);
+  a46=(a59*a46);
+  a22=(a22+a46);
+  if (res[2]!=0) res[2][29]=a22;
+  a22=arg[3]? arg[3][5] : 0;
+  a46=(a03*a11);
+  a46=(a46*a25);
+  a21=(a37*a48);
+  a46=(a46+a21);
+  a46=(a22*a46);
+  a47=(a47<=a23);
+  a23=(a46*a03);
+  a21=(a05*a11);
+  a21=(a21*a25);
+  a20=(a37*a49);
+  a21=(a21+a20);
+  a21=(a22*a21);
+  a20=(a21*a05);
+  a23=(a23+a20);
+  a20=(a06*a11);
+  a20=(a20*a25);
+  a19=(a37*a50);
+  a20=(a20+a19);
+  a20=(a22*a20);
+  a19=(a20*a06);
+  a23=(a23+a19);
+  a19=(a07*a11);
+  a19=(a19*a25);
+  a18=(a37*a51);
+  a19=(a19+a18);
+  a19=(a22*a19);
+  a18=(a19*a07);
+  a23=(a23+a18);
+  a18=(a02*a11);
+  a18=(a18*a25);
+  a17=(a37*a52);
+  a18=(a18+a17);
+  a18=(a22*a18);
+  a17=(a18*a02);
+  a23=(a23+a17);
+  a17=(a09*a11);
+  a17=(a17*a25);
+  a16=(a37*a53);
+  a17=(a17+a16);
+  a17=(a22*a17);
+  a16=(a17*a09);
+  a23=(a23+a16);
+  a16=(a10*a11);
+  a16=(a16*a25);
+  a15=(a37*a54);
+  a16=(a16+a15);
+  a16=(a22*a16);
+  a15=(a16*a10);
+  a23=(a23+a15);
+  a15=(a12*a11);
+  a15=(a15*a25);
+  a14=(a37*a55);
+  a15=(a15+a14);
+  a15=(a22*a15);
+  a14=(a15*a12);
+  a23=(a23+a14);
+  a14=(a00*a11);
+  a14=(a14*a25);
+  a13=(a37*a56);
+  a14=(a14+a13);
+  a14=(a22*a14);
+  a13=(a14*a00);
+  a23=(a23+a13);
+  a11=(a11*a25);
+  a37=(a37*a57);
+  a11=(a11+a37);
+  a22=(a22*a11);
+  a23=(a23+a22);
+  a11=(-a23);
+  a11=(a11<a04);
+  a47=(a47&&a11);
+  a47=(a47&&a08);
+  a23=(a23/a01);
+  a03=(a23*a03);
+  a03=(-a03);
+  a03=(a47?a03:0);
+  a46=(a46+a03);
+  a46=(a59*a46);
+  a48=(a48-a46);
+  if (res[2]!=0) res[2][30]=a48;
+  a05=(a23*a05);
+  a05=(-a05);
+  a05=(a47?a05:0);
+  a21=(a21+a05);
+  a21=(a59*a21);
+  a49=(a49-a21);
+  if (res[2]!=0) res[2][31]=a49;
+  a06=(a23*a06);
+  a06=(-a06);
+  a06=(a47?a06:0);
+  a20=(a20+a06);
+  a20=(a59*a20);
+  a50=(a50-a20);
+  if (res[2]!=0) res[2][32]=a50;
+  a07=(a23*a07);
+  a07=(-a07);
+  a07=(a47?a07:0);
+  a19=(a19+a07);
+  a19=(a59*a19);
+  a51=(a51-a19);
+  if (res[2]!=0) res[2][33]=a51;
+  a02=(a23*a02);
+  a02=(-a02);
+  a02=(a47?a02:0);
+  a18=(a18+a02);
+  a18=(a59*a18);
+  a52=(a52-a18);
+  if (res[2]!=0) res[2][34]=a52;
+  a09=(a23*a09);
+  a09=(-a09);
+  a09=(a47?a09:0);
+  a17=(a17+a09);
+  a17=(a59*a17);
+  a53=(a53-a17);
+  if (res[2]!=0) res[2][35]=a53;
+  a10=(a23*a10);
+  a10=(-a10);
+  a10=(a47?a10:0);
+  a16=(a16+a10);
+  a16=(a59*a16);
+  a54=(a54-a16);
+  if (res[2]!=0) res[2][36]=a54;
+  a12=(a23*a12);
+  a12=(-a12);
+  a12=(a47?a12:0);
+  a15=(a15+a12);
+  a15=(a59*a15);
+  a55=(a55-a15);
+  if (res[2]!=0) res[2][37]=a55;
+  a00=(a23*a00);
+  a00=(-a00);
+  a00=(a47?a00:0);
+  a14=(a14+a00);
+  a14=(a59*a14);
+  a56=(a56-a14);
+  if (res[2]!=0) res[2][38]=a56;
+  a23=(-a23);
+  a47=(a47?a23:0);
+  a22=(a22+a47);
+  a59=(a59*a22);
+  a57=(a57-a59);
+  if (res[2]!=0) res[2][39]=a57;
   return 0;
 }
 
-/* map4_chain_z:(xs[2x4],r[1x4],w[40x4],p[10x4])->(u[1x4],w_next[40x4]) */
+/* map4_chain_z:(xs[2x4],r[1x4],w[40x4],p[10x4])->(theta[20x4],u[1x4],w_next[40x4]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)mem;
   casadi_int i;
@@ -404,16 +792,17 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   const casadi_real* *arg1;
   arg1 = arg+4;
   for (i=0; i<4; ++i) arg1[i]=arg[i];
-  res1 = res+2;
-  for (i=0; i<2; ++i) res1[i]=res[i];
+  res1 = res+3;
+  for (i=0; i<3; ++i) res1[i]=res[i];
   for (i=0; i<4; ++i) {
     if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
     if (arg1[0]) arg1[0]+=2;
     if (arg1[1]) arg1[1]+=1;
     if (arg1[2]) arg1[2]+=40;
     if (arg1[3]) arg1[3]+=10;
-    if (res1[0]) res1[0]+=1;
-    if (res1[1]) res1[1]+=40;
+    if (res1[0]) res1[0]+=20;
+    if (res1[1]) res1[1]+=1;
+    if (res1[2]) res1[2]+=40;
   }
   return 0;
 }
@@ -421,7 +810,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 /* nnbs_quadrotor_f32_eval:(x[8],r[4],w[160])->(u[4],w_next[160]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)mem;
-  casadi_real **res1=res+2, *w1=w+190, *w4=w+194, *w5=w+198;
+  casadi_real **res1=res+2, *w1=w+63, *w4=w+67, *w5=w+71;
   const casadi_real **arg1=arg+3, *wr0, *wr2, *wr3;
   /* #0: @0 = input[0][0] */
   wr0 = arg[0] ? arg[0] : casadi_zeros;
@@ -443,14 +832,15 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
    [0.2f, 0.2f, 0.2f, 0.2f], 
    [0.01f, 0.01f, 0.01f, 0.01f], 
    [0.01f, 0.01f, 0.01f, 0.01f]] */
-  wr3 = casadi_c1;
-  /* #7: {@4, @5} = map4_chain_z(@0, @1, @2, @3) */
+  wr3 = casadi_c0;
+  /* #7: {NULL, @4, @5} = map4_chain_z(@0, @1, @2, @3) */
   arg1[0]=wr0;
   arg1[1]=w1;
   arg1[2]=wr2;
   arg1[3]=wr3;
-  res1[0]=w4;
-  res1[1]=w5;
+  res1[0]=0;
+  res1[1]=w4;
+  res1[2]=w5;
   if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
   /* #8: output[0][0] = @4 */
   casadi_copy(w4, 4, res[0]);
@@ -522,18 +912,18 @@ CASADI_SYMBOL_EXPORT const casadi_int* nnbs_quadrotor_f32_eval_sparsity_out(casa
 }
 
 CASADI_SYMBOL_EXPORT int nnbs_quadrotor_f32_eval_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 14;
-  if (sz_res) *sz_res = 7;
+  if (sz_arg) *sz_arg = 11;
+  if (sz_res) *sz_res = 8;
   if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 358;
+  if (sz_w) *sz_w = 231;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int nnbs_quadrotor_f32_eval_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 14*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 7*sizeof(casadi_real*);
+  if (sz_arg) *sz_arg = 11*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 8*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 358*sizeof(casadi_real);
+  if (sz_w) *sz_w = 231*sizeof(casadi_real);
   return 0;
 }
 

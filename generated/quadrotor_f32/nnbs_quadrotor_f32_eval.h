@@ -31,10 +31,10 @@ const casadi_int* nnbs_quadrotor_f32_eval_sparsity_in(casadi_int i);
 const casadi_int* nnbs_quadrotor_f32_eval_sparsity_out(casadi_int i);
 int nnbs_quadrotor_f32_eval_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int nnbs_quadrotor_f32_eval_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define nnbs_quadrotor_f32_eval_SZ_ARG 14
-#define nnbs_quadrotor_f32_eval_SZ_RES 7
+#define nnbs_quadrotor_f32_eval_SZ_ARG 11
+#define nnbs_quadrotor_f32_eval_SZ_RES 8
 #define nnbs_quadrotor_f32_eval_SZ_IW 0
-#define nnbs_quadrotor_f32_eval_SZ_W 358
+#define nnbs_quadrotor_f32_eval_SZ_W 231
 void nnbs_quadrotor_f32_eval_casadi_version(int* major, int* minor, int* patch);
 int nnbs_quadrotor_f32_eval_casadi_int_size(void);
 int nnbs_quadrotor_f32_eval_casadi_real_size(void);

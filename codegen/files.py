@@ -1,0 +1,83 @@
+"""Atomic file output. One file: write a temporary file beside the target, then rename it over
+the target. A set of files (:func:`write_files_atomic`): all or nothing. A reader never sees a
+half-written file and an interrupted write leaves the previous output intact."""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+from pathlib import Path
+from typing import Mapping
+
+__all__ = ["write_bytes_atomic", "write_text_atomic", "write_json_atomic", "write_files_atomic"]
+
+
+def _stage(path: Path, data: bytes) -> Path:
+    """Write ``data`` to a new temporary file in ``path``'s folder and return its path."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return Path(tmp)
+
+
+def _backup(path: Path) -> Path | None:
+    """A hard link (or copy) of an existing ``path`` beside it; None when ``path`` is absent."""
+    if not path.exists():
+        return None
+    backup = path.with_name(f".{path.name}.{os.getpid()}.bak")
+    backup.unlink(missing_ok=True)
+    try:
+        os.link(path, backup)
+    except OSError:
+        shutil.copy2(path, backup)
+    return backup
+
+
+def write_files_atomic(files: Mapping[Path, bytes]) -> list[Path]:
+    """Write every ``{path: data}`` or none: stage all, then rename them into place; on any
+    failure the files replaced so far are restored, new ones removed, temporaries deleted."""
+    staged: dict[Path, Path] = {}
+    backups: dict[Path, Path | None] = {}
+    try:
+        for path, data in files.items():
+            staged[Path(path)] = _stage(Path(path), data)
+        for path, tmp in staged.items():
+            backups[path] = _backup(path)
+            os.replace(tmp, path)
+    except BaseException:
+        for path, backup in backups.items():
+            if backup is not None:
+                os.replace(backup, path)
+            else:
+                path.unlink(missing_ok=True)
+        for tmp in staged.values():
+            tmp.unlink(missing_ok=True)
+        raise
+    finally:
+        for backup in backups.values():
+            if backup is not None:
+                backup.unlink(missing_ok=True)
+    return list(staged)
+
+
+def write_bytes_atomic(path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically (parent folders are created)."""
+    return write_files_atomic({Path(path): data})[0]
+
+
+def write_text_atomic(path, text: str) -> Path:
+    """Write UTF-8 ``text`` to ``path`` atomically."""
+    return write_bytes_atomic(path, text.encode("utf-8"))
+
+
+def write_json_atomic(path, obj) -> Path:
+    """Write ``obj`` as indented JSON to ``path`` atomically."""
+    return write_text_atomic(path, json.dumps(obj, indent=2) + "\n")
