@@ -1,4 +1,4 @@
-"""The ``nnbs`` command line: simulate, demo, codegen, verify, bench, check-faults."""
+"""The ``nnbs`` command line: simulate, demo, codegen, verify, analyze, bench, check-faults."""
 from __future__ import annotations
 
 import argparse
@@ -59,6 +59,7 @@ def _cmd_demo(args) -> int:
     from codegen.files import write_json_atomic, write_text_atomic
     from .metrics import format_table
     from .scenario import load_scenario
+    from .analysis import demo_analysis
     from .verify import demo_verify
 
     out = Path(args.out)
@@ -73,10 +74,14 @@ def _cmd_demo(args) -> int:
     write_json_atomic(out / "summary.json", all_metrics)
     print("generating, compiling and verifying the C controller", flush=True)
     verify_table = demo_verify(out)
-    write_text_atomic(out / "summary.md", table + "\n\n" + verify_table + "\n")
+    print("linearised stability analysis", flush=True)
+    analysis_lines = demo_analysis(out)
+    write_text_atomic(out / "summary.md", "\n\n".join([table, verify_table, analysis_lines]) + "\n")
     print(table)
     print()
     print(verify_table)
+    print()
+    print(analysis_lines)
     print(f"wrote {out}/ (per-run folders with metrics.json, trajectory.npz, figures; summary.md)")
     return 0
 
@@ -94,12 +99,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="out", help="output folder (default: out)")
     p.set_defaults(func=_cmd_demo)
     from .bench import add_bench_parser
+    from .analysis import add_analyze_parser
     from .faults import add_check_faults_parser
     from .verify import add_codegen_parser, add_verify_parser
     add_codegen_parser(sub)
     add_verify_parser(sub)
     add_bench_parser(sub)
     add_check_faults_parser(sub)
+    add_analyze_parser(sub)
     return parser
 
 

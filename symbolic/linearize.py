@@ -1,0 +1,345 @@
+"""Exact Jacobians (``casadi.jacobian``) of the plant (1) and the controller (11), (17), (22)
+about an operating point, and the linear models built from them.
+
+Conventions (one place):
+
+* Operating point: state ``x``, reference ``r``, weights ``w`` and the plant's **trim command**
+  ``u`` (what the actuator must be sent to hold ``x``; quadrotor hover ``x = 0``:
+  ``Uz1 = m g``, i.e. ``u1 = m g / s_r1 + h_r``, ``u2..u4 = 0``), see :func:`trim_command`.
+  Disturbances ``delta(t)`` are additive in ``t`` only, so they do not enter any Jacobian. The
+  point is an operating point, not an equilibrium of the closed loop: the leakage moves the
+  weights (``w' = -beta eta w`` at ``z = 0``) and the controller's own command may differ from
+  the trim (paper: ``u1 = m g / s_r1``, ``h_r`` short; paper-literal: ``u = 0``).
+* Dead-zone (1b) at the trim command, per channel (``deadzone=``):
+  ``"exact"``: the Jacobian of the ``if_else``, i.e. the local slope (``s_r`` above ``h_r``,
+  ``s_l`` below ``-h_l``, 0 in the band; at a breakpoint the branch the condition selects,
+  ``u >= h_r`` -> ``s_r``); ``"mean"`` (default): the exact slope on a branch, and in the band
+  ``(s_r + s_l) / 2``, the large-amplitude limit of the dead-zone's describing function (the gain
+  an oscillation through the band sees); ``"steepest"``: in the band ``max(s_r, s_l)`` (worst case).
+  At quadrotor hover the thrust command sits on the right branch (slope ``s_r1``); the three torque
+  commands sit in the band (exact slope 0: those loops are open to first order).
+* Floor ``G^ = max(W^T Theta, g_min)`` of (11), (17): CasADi differentiates ``fmax`` at a tie as
+  the average (1/2 each side), which is neither one-sided derivative. :func:`controller_jacobians`
+  therefore takes the one-sided Jacobian: a step with ``|W^T Theta - g_min| <= FLOOR_TIE`` is
+  evaluated with its ``W`` moved by ``FLOOR_NUDGE`` along ``-Theta`` (``side="floor"``: floor active,
+  ``dG^ = 0``) or ``+Theta`` (``side="raw"``). The paper scenario's initial weights are exactly
+  on the floor (``W_bias = g_min``).
+* Sampled data (SPEC 4): ``u_k`` is computed from ``x(t_k)`` and held, so the discrete loop is the
+  ZOH plant ``x+ = Ad x + Bd du`` with the static controller ``du = Kx dx + Kr dr (+ Kw dw)`` and
+  the weights' Euler step ``w+ = w + Ts w_dot`` (adaptive), not c2d of the closed continuous loop.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+import scipy.linalg
+
+from .controller import Controller
+from .plant import StrictFeedbackPlant
+
+__all__ = ["DEADZONE_SLOPES", "FLOOR_TIE", "FLOOR_NUDGE", "OperatingPoint", "LinearModel",
+           "ClosedLoopJacobians", "trim_command", "deadzone_slopes", "plant_jacobians",
+           "controller_jacobians", "floor_gaps", "linearize_plant", "linearize_loop", "zoh"]
+
+#: Choices of ``deadzone=`` (see the module docstring).
+DEADZONE_SLOPES = ("exact", "mean", "steepest")
+#: ``|W^T Theta - g_min|`` below this counts as a tie at the G^ floor.
+FLOOR_TIE = 1e-9
+#: Distance (in ``W^T Theta`` units) a tied step is moved to one side of the floor.
+FLOOR_NUDGE = 1e-7
+
+
+@dataclass(frozen=True)
+class OperatingPoint:
+    """Operating point: ``x`` (nx,), ``r`` (nr,), ``w`` (nw,) and the trim command ``u`` (nu,)
+    (actuator commands before the dead-zone, input units), at time ``t`` (s)."""
+
+    x: np.ndarray
+    r: np.ndarray
+    w: np.ndarray
+    u: np.ndarray
+    t: float = 0.0
+
+    def with_weights(self, w) -> "OperatingPoint":
+        return OperatingPoint(self.x, self.r, np.asarray(w, dtype=float).reshape(-1), self.u, self.t)
+
+
+@dataclass(frozen=True, eq=False)
+class LinearModel:
+    """``x' = A x + B u, y = C x + D u`` (``dt = 0``) or ``x+ = A x + B u`` (``dt = Ts`` s), in
+    deviations from the operating point, with names for states, inputs and outputs."""
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    states: tuple[str, ...]
+    inputs: tuple[str, ...]
+    outputs: tuple[str, ...]
+    dt: float = 0.0
+    name: str = "linear"
+
+    def ss(self):
+        """The model as a named ``control.StateSpace``."""
+        import control
+        return control.ss(self.A, self.B, self.C, self.D, self.dt, name=self.name,
+                          states=list(self.states), inputs=list(self.inputs),
+                          outputs=list(self.outputs))
+
+    def __call__(self, s: complex) -> np.ndarray:
+        """Transfer matrix ``C (s I - A)^-1 B + D`` at the complex point ``s`` (``z`` if sampled)."""
+        n = self.A.shape[0]
+        return self.C @ np.linalg.solve(s * np.eye(n) - self.A, self.B.astype(complex)) + self.D
+
+    def poles(self) -> np.ndarray:
+        """Eigenvalues of ``A`` (1/s, or z-plane for ``dt > 0``)."""
+        return np.linalg.eigvals(self.A)
+
+
+def _dm(f) -> np.ndarray:
+    return np.array(ca.DM(f), dtype=float)
+
+
+def trim_command(plant: StrictFeedbackPlant, x) -> np.ndarray:
+    """Command ``u`` (nu,) holding the last equation of every chain at rest at ``x``, without
+    disturbances: ``Uz_j = -f_{j,n}(x) / g_{j,n}(x)``, inverted through the dead-zone
+    (``Uz / s_r + h_r`` if positive, ``Uz / s_l - h_l`` if negative, 0 if zero, i.e. in the band).
+    The other equations of the chains must already be at rest at ``x`` (true at hover)."""
+    x = np.asarray(x, dtype=float)
+    fn = ca.Function("fg", [plant.x], [ca.vertcat(*[c.f[-1] for c in plant.chains]),
+                                       ca.vertcat(*[c.g[-1] for c in plant.chains])])
+    f, g = (_dm(v).reshape(-1) for v in fn(x))
+    uz = -f / g
+    u = np.zeros(plant.nu)
+    for j, (chain, v) in enumerate(zip(plant.chains, uz)):
+        dz = chain.deadzone
+        u[j] = v / dz.s_r + dz.h_r if v > 0 else (v / dz.s_l - dz.h_l if v < 0 else 0.0)
+    return u
+
+
+def deadzone_slopes(plant: StrictFeedbackPlant, u, deadzone: str = "mean") -> np.ndarray:
+    """Dead-zone slope per channel (nu,) at the command ``u`` (see the module docstring)."""
+    if deadzone not in DEADZONE_SLOPES:
+        raise ValueError(f"deadzone = {deadzone!r}: must be one of {DEADZONE_SLOPES}")
+    u = np.asarray(u, dtype=float).reshape(-1)
+    usym = ca.SX.sym("u", plant.nu)
+    jac = ca.Function("dUz", [usym], [ca.jacobian(plant.deadzones(usym), usym)])
+    slopes = np.diag(_dm(jac(u))).copy()
+    for j, chain in enumerate(plant.chains):
+        dz = chain.deadzone
+        if deadzone != "exact" and -dz.h_l < u[j] < dz.h_r:
+            slopes[j] = 0.5 * (dz.s_r + dz.s_l) if deadzone == "mean" else max(dz.s_r, dz.s_l)
+    return slopes
+
+
+def plant_jacobians(plant: StrictFeedbackPlant, point: OperatingPoint,
+                    deadzone: str | None = "mean") -> tuple[np.ndarray, np.ndarray]:
+    """``A = d xdot / dx`` (nx, nx) at ``(x, Uz(u))`` and ``B = d xdot / d uz * diag(slopes)``
+    (nx, nu), from ``dynamics_uz`` (eq. (1)) and :func:`deadzone_slopes` at the trim command;
+    ``deadzone=None`` gives ``B = d xdot / d uz`` (input after the dead-zone)."""
+    x, uz = plant.x, ca.SX.sym("uz", plant.nu)
+    xdot = plant.dynamics_uz(x, uz, plant.t)
+    jac = ca.Function("plant_jac", [x, uz, plant.t], [ca.jacobian(xdot, x), ca.jacobian(xdot, uz)])
+    uz0 = _dm(plant.deadzones(point.u)).reshape(-1)
+    A, Buz = (_dm(m) for m in jac(point.x, uz0, point.t))
+    if deadzone is None:
+        return A, Buz
+    return A, Buz * deadzone_slopes(plant, point.u, deadzone)[None, :]
+
+
+def _bases_at(controller: Controller, point: OperatingPoint) -> list[np.ndarray]:
+    """``Theta`` of every step (chains in order, steps 1..n) at ``point``, read off the
+    controller as ``dF^/dV`` (F^ = V^T Theta is linear in V, eq. (19))."""
+    x, r, w = _symbols(controller)
+    F_hat = controller.control(x, r, w)[3]
+    jac = _dm(ca.Function("dF_dw", [x, r, w], [ca.jacobian(F_hat, w)])(point.x, point.r, point.w))
+    return [jac[k, controller.layout.block(j, i + 1, "V").slice]
+            for k, (j, i) in enumerate(_steps(controller))]
+
+
+def _steps(controller: Controller) -> list[tuple[int, int]]:
+    """``(chain, step)`` pairs, 0-based, in the order of z, F_hat, G_hat."""
+    return [(j, i) for j, c in enumerate(controller.chains) for i in range(c.order)]
+
+
+def _symbols(controller: Controller):
+    return (ca.SX.sym("x", controller.nx), ca.SX.sym("r", controller.nr),
+            ca.SX.sym("w", controller.layout.nw))
+
+
+def floor_gaps(controller: Controller, point: OperatingPoint) -> np.ndarray:
+    """``W^T Theta - g_min`` per step (nsteps,) at ``point``: < 0 below the floor (floor active),
+    > 0 above it, ~0 at the kink."""
+    thetas = _bases_at(controller, point)
+    return np.array([float(point.w[controller.layout.block(j, i + 1, "W").slice] @ th)
+                     - controller.chains[j].g_min[i]
+                     for (j, i), th in zip(_steps(controller), thetas)])
+
+
+def _one_sided_weights(controller: Controller, point: OperatingPoint, side: str) -> np.ndarray:
+    """``point.w`` with every step tied at its G^ floor moved to ``side`` ("floor" or "raw")."""
+    if side not in ("floor", "raw"):
+        raise ValueError(f"side = {side!r}: must be 'floor' or 'raw'")
+    w = np.array(point.w, dtype=float)
+    gaps = floor_gaps(controller, point)
+    for (j, i), theta, gap in zip(_steps(controller), _bases_at(controller, point), gaps):
+        if abs(gap) <= FLOOR_TIE and theta @ theta > 0:
+            sign = -1.0 if side == "floor" else 1.0
+            w[controller.layout.block(j, i + 1, "W").slice] += sign * FLOOR_NUDGE * theta / (theta @ theta)
+    return w
+
+
+def controller_jacobians(controller: Controller, point: OperatingPoint,
+                         side: str = "floor") -> dict[str, np.ndarray]:
+    """One-sided Jacobians at ``point`` of ``u`` (17) and ``w_dot`` (22) with respect to ``x``,
+    ``r``, ``w``: keys ``Kx`` (nu, nx), ``Kr`` (nu, nr), ``Kw`` (nu, nw), ``Wx`` (nw, nx),
+    ``Wr`` (nw, nr), ``Ww`` (nw, nw); also ``u`` (nu,), ``w_dot`` (nw,) and ``G_hat`` (nsteps,),
+    ``floor_gap`` (nsteps,) (:func:`floor_gaps`) at the point. ``side``: see the module docstring."""
+    x, r, w = _symbols(controller)
+    u, _, _, _, G_hat = controller.control(x, r, w)
+    w_dot = controller.adaptation(x, r, w)
+    outs = [u, w_dot, G_hat] + [ca.jacobian(e, v) for e in (u, w_dot) for v in (x, r, w)]
+    fn = ca.Function("controller_jac", [x, r, w], outs)
+    w_eval = _one_sided_weights(controller, point, side)
+    vals = [_dm(v) for v in fn(point.x, point.r, w_eval)]
+    keys = ["Kx", "Kr", "Kw", "Wx", "Wr", "Ww"]
+    out = dict(zip(keys, vals[3:]))
+    out["u"], out["w_dot"], out["G_hat"] = (v.reshape(-1) for v in vals[:3])
+    out["floor_gap"] = floor_gaps(controller, point)
+    return out
+
+
+def zoh(A: np.ndarray, B: np.ndarray, Ts: float) -> tuple[np.ndarray, np.ndarray]:
+    """Zero-order-hold discretisation ``(Ad, Bd)`` of ``x' = A x + B u`` at ``Ts`` (s), by the
+    matrix exponential of ``[[A, B], [0, 0]] Ts``."""
+    n, m = B.shape
+    M = np.zeros((n + m, n + m))
+    M[:n, :n], M[:n, n:] = A, B
+    E = scipy.linalg.expm(M * Ts)
+    return E[:n, :n], E[:n, n:]
+
+
+@dataclass(frozen=True, eq=False)
+class ClosedLoopJacobians:
+    """The pieces of the linearised loop: plant ``A`` (nx, nx) and ``Buz`` (nx, nu) (input after
+    the dead-zone), the dead-zone ``slopes`` (nu,), controller ``K`` (dict of
+    :func:`controller_jacobians`), output selection ``C`` (ny, nx), and names. Build models with
+    :meth:`continuous`, :meth:`sampled` and :meth:`loop_at_input`."""
+
+    A: np.ndarray
+    Buz: np.ndarray
+    K: dict
+    C: np.ndarray
+    slopes: np.ndarray
+    point: OperatingPoint
+    state_names: tuple[str, ...]
+    weight_names: tuple[str, ...]
+    reference_names: tuple[str, ...]
+    output_names: tuple[str, ...]
+    input_names: tuple[str, ...]
+    deadzone: str = "mean"
+
+    @property
+    def B(self) -> np.ndarray:
+        """Plant input matrix for the commands ``u``: ``Buz diag(slopes)`` (nx, nu)."""
+        return self.Buz * self.slopes[None, :]
+
+    def _blocks(self, adaptive: bool):
+        """``(F, G)`` of the augmented continuous loop ``s' = F s + G r``, ``s = [x; w]``."""
+        A, B, K = self.A, self.B, self.K
+        F = A + B @ K["Kx"]
+        G = B @ K["Kr"]
+        if not adaptive:
+            return F, G
+        F = np.block([[F, B @ K["Kw"]], [K["Wx"], K["Ww"]]])
+        return F, np.vstack([G, K["Wr"]])
+
+    def _states(self, adaptive: bool) -> tuple[str, ...]:
+        return self.state_names + (self.weight_names if adaptive else ())
+
+    def _outputs(self, adaptive: bool):
+        """``C`` and ``D`` rows for outputs ``y`` then ``u`` (deviations)."""
+        K = self.K
+        nw = K["Kw"].shape[1] if adaptive else 0
+        C = np.block([[self.C, np.zeros((self.C.shape[0], nw))],
+                      [K["Kx"], K["Kw"] if adaptive else np.zeros((K["Kx"].shape[0], 0))]])
+        D = np.vstack([np.zeros((self.C.shape[0], K["Kr"].shape[1])), K["Kr"]])
+        return C, D
+
+    def continuous(self, adaptive: bool = False) -> LinearModel:
+        """Continuous closed loop, inputs ``r``, outputs ``y`` and ``u``; weights frozen at the
+        point's ``w`` (``adaptive=False``) or states (``True``)."""
+        F, G = self._blocks(adaptive)
+        C, D = self._outputs(adaptive)
+        return LinearModel(F, G, C, D, self._states(adaptive), self.reference_names,
+                           self.output_names + self.input_names, 0.0,
+                           "closed_loop_adaptive" if adaptive else "closed_loop")
+
+    def sampled(self, Ts: float, adaptive: bool = False) -> LinearModel:
+        """Sampled-data closed loop at ``Ts`` (s): ZOH plant, controller from ``x(t_k)``, weights by
+        forward Euler (SPEC 4). Inputs ``r_k``, outputs ``y_k`` and ``u_k``."""
+        Ad, Bd = zoh(self.A, self.B, Ts)
+        K = self.K
+        F, G = Ad + Bd @ K["Kx"], Bd @ K["Kr"]
+        if adaptive:
+            nw = K["Ww"].shape[0]
+            F = np.block([[F, Bd @ K["Kw"]], [Ts * K["Wx"], np.eye(nw) + Ts * K["Ww"]]])
+            G = np.vstack([G, Ts * K["Wr"]])
+        C, D = self._outputs(adaptive)
+        return LinearModel(F, G, C, D, self._states(adaptive), self.reference_names,
+                           self.output_names + self.input_names, float(Ts),
+                           "sampled_loop_adaptive" if adaptive else "sampled_loop")
+
+    def loop_at_input(self, j: int, Ts: float | None = None, through_deadzone: bool = True) -> LinearModel:
+        """Loop transfer ``L_j`` broken at plant input ``j`` with the other loops closed, weights
+        frozen, negative-feedback convention (closed loop ``L / (1 + L)``): input applied at the
+        plant, output ``-u_j`` commanded. ``through_deadzone``: the input is the command ``u_j``
+        (dead-zone slope included, for margins) or the dead-zone output ``Uz_j`` (for the
+        describing function). Continuous (``Ts=None``) or sampled at ``Ts`` (ZOH plant,
+        controller at the samples)."""
+        Kx = self.K["Kx"]
+        B = self.B.copy()
+        if not through_deadzone:
+            B[:, j] = self.Buz[:, j]
+        A = self.A
+        if Ts is not None:
+            A, B = zoh(A, B, Ts)
+        others = np.ones(B.shape[1], dtype=bool)
+        others[j] = False
+        Aj = A + B[:, others] @ Kx[others, :]
+        name = self.input_names[j]
+        applied = f"{name}_applied" if through_deadzone else f"Uz{j + 1}_applied"
+        return LinearModel(Aj, B[:, [j]], -Kx[[j], :], np.zeros((1, 1)), self.state_names,
+                           (applied,), (f"-{name}_commanded",), 0.0 if Ts is None else float(Ts),
+                           f"L_{name}")
+
+
+def linearize_plant(plant: StrictFeedbackPlant, point: OperatingPoint, deadzone: str = "mean",
+                    state_names=None, input_names=None) -> LinearModel:
+    """Plant (1) linearised at ``point``: inputs the commands ``u`` (dead-zone slope included),
+    outputs ``y_j = x_{j,1}``."""
+    A, B = plant_jacobians(plant, point, deadzone)
+    C = np.eye(plant.nx)[plant.output_states]
+    states = tuple(state_names or (f"x{i + 1}" for i in range(plant.nx)))
+    inputs = tuple(input_names or (f"u{j + 1}" for j in range(plant.nu)))
+    return LinearModel(A, B, C, np.zeros((C.shape[0], plant.nu)), states, inputs,
+                       tuple(f"y_{c.name}" for c in plant.chains), 0.0, "plant")
+
+
+def linearize_loop(plant: StrictFeedbackPlant, controller: Controller, point: OperatingPoint,
+                   deadzone: str = "mean", side: str = "floor", state_names=None,
+                   input_names=None) -> ClosedLoopJacobians:
+    """Exact Jacobians of plant (1) + controller (11), (17), (22) at ``point`` (see the module
+    docstring for the dead-zone and floor conventions)."""
+    A, Buz = plant_jacobians(plant, point, None)
+    K = controller_jacobians(controller, point, side)
+    states = tuple(state_names or (f"x{i + 1}" for i in range(plant.nx)))
+    names = [c.name for c in plant.chains]
+    return ClosedLoopJacobians(
+        A=A, Buz=Buz, K=K, C=np.eye(plant.nx)[plant.output_states],
+        slopes=deadzone_slopes(plant, point.u, deadzone), point=point, state_names=states,
+        weight_names=tuple(f"w_{s}" for s in controller.layout.labels()),
+        reference_names=tuple(f"r_{n}" for n in names), output_names=tuple(f"y_{n}" for n in names),
+        input_names=tuple(input_names or (f"u{j + 1}" for j in range(plant.nu))), deadzone=deadzone)

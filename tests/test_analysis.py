@@ -1,0 +1,86 @@
+"""validation.describing, validation.baselines, validation.analysis (outputs into tmp_path)."""
+import argparse
+import dataclasses as dc
+import json
+import math
+
+import numpy as np
+import pytest
+
+from symbolic import DeadZone
+from symbolic.linearize import OperatingPoint, linearize_loop, linearize_plant, trim_command
+from validation.analysis import add_analyze_parser, analyze
+from validation.baselines import design_pd
+from validation.describing import DeadZoneNonlinearity, first_harmonic
+from validation.problem import build_problem
+from validation.scenario import load_scenario
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return build_problem(load_scenario("paper"))
+
+
+@pytest.mark.parametrize("A", [0.5, 0.8, 2.0, 10.0])
+def test_symmetric_describing_function_closed_form(A):
+    s, h = 1.7, 0.4
+    F = DeadZoneNonlinearity(DeadZone(s, s, h, h))
+    q = h / A
+    expected = s * (1 - (2 / math.pi) * (math.asin(q) + q * math.sqrt(1 - q * q)))
+    assert F.describing_function(A) == pytest.approx(expected, rel=1e-12)
+    assert first_harmonic(F, A).real == pytest.approx(expected, rel=1e-6)
+
+
+def test_describing_function_inside_band_is_zero():
+    assert DeadZoneNonlinearity(DeadZone(1.7, 1.7, 0.4, 0.4)).describing_function(0.3) == 0.0
+
+
+@pytest.mark.parametrize("A", [0.01, 0.5, 2.0, 50.0])
+def test_asymmetric_describing_function_matches_first_harmonic(A):
+    F = DeadZoneNonlinearity(DeadZone(1.1, 3.0, 0.001, 0.4))
+    h1 = first_harmonic(F, A)
+    assert F.describing_function(A) == pytest.approx(h1.real, rel=1e-5)
+    assert abs(h1.imag) < 1e-9
+
+
+def test_pd_matched_to_nn_loop_reproduces_its_gains(paper):
+    """At w0 the NN law is linear state feedback; a PD placing the same poles has the same gains."""
+    x0 = np.zeros(8)
+    point = OperatingPoint(x0, np.zeros(4), paper.w0, trim_command(paper.plant, x0))
+    loop = linearize_loop(paper.plant, paper.controller, point)
+    A = loop.continuous().A
+    omega, zeta = [], []
+    for j in range(4):
+        ev = np.linalg.eigvals(A[2 * j:2 * j + 2, 2 * j:2 * j + 2])
+        omega.append(np.sqrt(np.prod(ev).real))
+        zeta.append(-ev.sum().real / (2 * omega[-1]))
+    pd = design_pd(linearize_plant(paper.plant, point), [(0, 1), (2, 3), (4, 5), (6, 7)], point.u, omega, zeta)
+    assert pd.K == pytest.approx(-loop.K["Kx"], rel=1e-9, abs=1e-9)
+
+
+def test_analyze_with_simulation_short_horizon(paper):
+    result = analyze(dc.replace(paper, T=2.5), Ts_checks=[1e-3, 8e-3])
+    d = result.data
+    assert d["closed_loop"]["w0"]["verdict"] == "Hurwitz"
+    assert d["closed_loop_adaptive"]["verdict"] == "marginal"      # projection freezes W along Theta
+    assert [c["status"] for c in d["sampled"]["checks"]] == ["ok", "diverged"]
+    assert set(d["baselines"]) == {"NN", "LQR", "PD"}
+    assert "| LQR |" in result.comparison
+
+
+def test_analyze_cli_writes_outputs(tmp_path, capsys):
+    parser = argparse.ArgumentParser()
+    add_analyze_parser(parser.add_subparsers())
+    args = parser.parse_args(["analyze", "--scenario", "paper", "--out", str(tmp_path), "--no-simulate"])
+    assert args.func(args) == 0
+    out = tmp_path / "paper-analysis"
+    data = json.loads((out / "analysis.json").read_text())
+    assert 1e-3 < data["sampled"]["max_stable_Ts"] < 5e-3
+    for name in ("analysis.md", "poles.png", "spectral_radius.png", "bode.png", "nyquist.png"):
+        assert (out / name).exists(), name
+    assert "max stable Ts" in capsys.readouterr().out
+
+
+def test_analyze_rejects_unknown_deadzone(paper):
+    with pytest.raises(ValueError, match="deadzone"):
+        analyze(paper, deadzone="typo", simulate=False)

@@ -1,0 +1,93 @@
+"""symbolic.linearize: exact Jacobians against python-control's numerical linearisation, a
+hand-solvable chain, and the sampled-data Ts limit against simulation."""
+import dataclasses as dc
+
+import casadi as ca
+import control
+import numpy as np
+import pytest
+
+from symbolic import ChainController, Chain, Controller, DeadZone, RBFBasis, StrictFeedbackPlant
+from symbolic.linearize import OperatingPoint, linearize_loop, trim_command, deadzone_slopes
+from validation.problem import build_problem
+from validation.scenario import load_scenario
+from validation.simulate import simulate_sampled
+from validation.stability import max_stable_Ts
+
+
+def _hover(problem):
+    x0 = np.zeros(problem.plant.nx)
+    return OperatingPoint(x0, np.zeros(problem.controller.nr), problem.w0, trim_command(problem.plant, x0))
+
+
+def test_trim_is_hover_thrust():
+    p = build_problem(load_scenario("paper"))
+    u = trim_command(p.plant, np.zeros(8))
+    dz = p.plant.chains[0].deadzone
+    assert u[0] == pytest.approx(0.486 * 9.81 / dz.s_r + dz.h_r)
+    assert np.all(u[1:] == 0)
+    assert deadzone_slopes(p.plant, u, "exact").tolist() == [dz.s_r, 0, 0, 0]
+
+
+@pytest.mark.parametrize("name", ["paper", "paper-literal"])
+def test_exact_jacobian_matches_numerical_linearize(name):
+    """Dead-zone slope taken at the controller's own command at x = 0 (for "paper-literal" that is
+    u = 0, in the band, not the trim command), so both sides linearise the same function."""
+    p = build_problem(load_scenario(name))
+    point = _hover(p)
+    u_ctrl = np.array(p.controller.control(point.x, point.r, point.w)[0]).reshape(-1)
+    point = dc.replace(point, u=u_ctrl)
+    loop = linearize_loop(p.plant, p.controller, point, deadzone="exact")
+    x, r, w = ca.SX.sym("x", 8), ca.DM(point.r), ca.DM(point.w)
+    f = ca.Function("f", [x], [p.plant.dynamics(x, p.controller.control(x, r, w)[0], 0)])
+    sys = control.nlsys(lambda t, x, u, params: np.array(f(x)).reshape(-1), None,
+                        states=8, inputs=0, outputs=8)
+    A_num = control.linearize(sys, np.zeros(8), np.zeros(0)).A
+    A = loop.continuous().A
+    assert np.linalg.norm(A - A_num) <= 1e-6 * np.linalg.norm(A)
+
+
+def test_hand_solvable_chain_eigenvalues():
+    a, b, s, K1, K2, g1, g2 = -0.3, 2.0, 1.5, 4.0, 3.0, 0.5, 0.8
+    x, t = ca.SX.sym("x", 2), ca.SX.sym("t")
+    dz = DeadZone(s, s, 0.01, 0.01)
+    plant = StrictFeedbackPlant(x, t, [Chain((0, 1), (0, a * x[1]), (1, b), (0, 0), dz)])
+    basis = RBFBasis(np.array([[0.0, 0.0], [1.0, 1.0]]), 1.0, bias=True)
+    chain = ChainController((0, 1), (K1, K2), (g1, g2), (0.1, 0.1), (0.1, 0.1), (0.0, 0.0), (basis, basis))
+    ctrl = Controller([chain], 2)
+    w = ctrl.layout.pack({(0, 1, "W"): [0, 0, g1], (0, 2, "W"): [0, 0, g2]})   # G^ = g_min, F^ = 0
+    point = OperatingPoint(np.zeros(2), np.zeros(1), w, trim_command(plant, np.zeros(2)))
+    loop = linearize_loop(plant, ctrl, point, deadzone="mean")                 # slope s in the band
+    k, c = b * s * K2 / g2, K1 / g1                                            # u = -(K2/g2)(x2 + c x1)
+    expected = np.roots([1.0, k - a, k * c])
+    assert np.sort_complex(np.linalg.eigvals(loop.continuous().A)) == pytest.approx(np.sort_complex(expected), rel=1e-10)
+
+
+def test_max_stable_Ts_matches_simulation_both_sides():
+    """A near-linear variant of "paper" (symmetric dead-zones, 1e-4 band): the linear bound holds
+    on both sides within 10 %."""
+    sc = load_scenario("paper")
+    chs = tuple(dc.replace(c, deadzone=dc.replace(c.deadzone, s_l=c.deadzone.s_r, h_r=1e-4, h_l=1e-4))
+                for c in sc.channels)
+    sc = dc.replace(sc, channels=chs)
+    p = build_problem(sc)
+    Ts = max_stable_Ts(linearize_loop(p.plant, p.controller, _hover(p)))
+    assert 1e-3 < Ts < 5e-3
+    below = simulate_sampled(dc.replace(build_problem(sc.with_sample_time(0.9 * Ts)), T=3.0))
+    above = simulate_sampled(dc.replace(build_problem(sc.with_sample_time(1.1 * Ts)), T=3.0))
+    assert below.status == "ok" and above.status == "diverged"
+
+
+def test_floor_jacobian_is_one_sided():
+    """At w0 of "paper" every W^T Theta equals g_min (a tie, where CasADi's fmax derivative is
+    1/2): side="floor" gives dG^/dW = 0, so u does not depend on W; side="raw" does."""
+    from symbolic.linearize import controller_jacobians
+    p = build_problem(load_scenario("paper"))
+    point = _hover(p)
+    W_cols = np.concatenate([np.arange(b.start, b.start + b.size) for b in p.controller.layout.blocks
+                             if b.kind == "W"])
+    floor = controller_jacobians(p.controller, point, side="floor")
+    raw = controller_jacobians(p.controller, point, side="raw")
+    assert np.allclose(floor["floor_gap"], 0.0)
+    assert np.all(floor["Kw"][:, W_cols] == 0.0)
+    assert np.abs(raw["Kw"][0, W_cols]).max() > 1.0          # thrust: du1/dW = -u1 Theta / G^

@@ -1,0 +1,323 @@
+"""``nnbs analyze``: linearised analysis of a scenario at hover (``x = 0``, ``r = 0``, trim command
+``u1 = m g / s_r1 + h_r``): plant poles and ranks; closed-loop eigenvalues with the weights frozen
+(initial ``w0`` and the weights at the end of the scenario run) and adaptive; sampled-data
+spectral radius against ``Ts`` and the largest stable ``Ts``, checked by sampled simulation;
+margins at each plant input; the dead-zone describing function; LQR and PD baselines.
+Conventions (dead-zone slope, G^ floor, sampled model): :mod:`symbolic.linearize`."""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+
+import control
+import numpy as np
+
+from symbolic.linearize import (DEADZONE_SLOPES, ClosedLoopJacobians, OperatingPoint,
+                                linearize_loop, linearize_plant, trim_command)
+
+from .baselines import (design_lqr, design_pd, format_comparison, simulate_state_feedback,
+                        trial_from_result)
+from .describing import describing_analysis
+from codegen.files import write_json_atomic, write_text_atomic
+from .problem import Problem, build_problem
+from .simulate import simulate_sampled
+from .stability import eigen, input_margins, max_stable_Ts, sample_time_sweep
+
+__all__ = ["LQR_STATE_SCALE", "LQR_INPUT_SCALE", "CHECK_SAMPLES", "Analysis", "analyze",
+           "add_analyze_parser", "demo_analysis"]
+
+#: LQR (Bryson) scales per chain: output and rate (m or rad, m/s or rad/s) ...
+LQR_STATE_SCALE = (3e-4, 3e-2)
+#: ... and per input (N, N m): about the NN's command excursions about hover.
+LQR_INPUT_SCALE = (2.0, 0.4, 0.4, 0.4)
+#: Samples per simulation check of a sample time (horizon ``min(T, CHECK_SAMPLES * Ts)``).
+CHECK_SAMPLES = 5000
+
+
+def _fmt(v, spec: str = ".4g") -> str:
+    return "-" if v is None else format(v, spec)
+
+
+@dataclass(eq=False)
+class Analysis:
+    """Results of :func:`analyze`. ``data``: the JSON-ready record (``analysis.json``); the
+    objects behind it: ``loop`` (:class:`~symbolic.linearize.ClosedLoopJacobians` at ``w0``),
+    ``sweep``, ``margins`` (sampled), ``describing``, ``eigen`` (frozen at w0, at the end
+    weights), ``comparison`` (Markdown table of the baselines)."""
+
+    problem: Problem
+    data: dict
+    loop: ClosedLoopJacobians
+    sweep: object
+    margins: list
+    describing: list
+    eigen: dict
+    comparison: str
+
+    def summary_lines(self) -> list[str]:
+        """The lines ``nnbs analyze`` prints: :meth:`linear_lines` and the baseline table."""
+        return self.linear_lines() + self.comparison.splitlines()
+
+    def linear_lines(self) -> list[str]:
+        """Summary of the linear analysis and the simulation checks."""
+        d = self.data
+        cl, ad = d["closed_loop"], d["closed_loop_adaptive"]
+        lines = [f"scenario {d['scenario']}, hover; dead-zone slopes ({d['deadzone']}): "
+                 + ", ".join(f"{s:g}" for s in d["deadzone_slopes"]),
+                 f"plant: poles {', '.join(sorted({f'{p[0] + 0.0:.3g}' for p in d['plant']['poles']}))} 1/s; "
+                 f"ctrb rank {d['plant']['ctrb_rank']}/8, obsv rank {d['plant']['obsv_rank']}/8",
+                 f"closed loop, weights frozen at w0: {cl['w0']['verdict']}, slowest time constants "
+                 f"{', '.join(f'{v:.3g}' for v in cl['w0']['time_constants'][:2])} s"]
+        if cl.get("run"):
+            run = cl["run"]
+            settle = ", ".join(f"{n} {_fmt(v, '.3g')}" for n, v in run["settling_time"].items())
+            lines.append(f"scenario run (sampled, Ts = {d['Ts']:g} s): {run['status']}"
+                         + (f" at t = {run['status_time']:.3g} s" if run["status_time"] else "")
+                         + f"; measured 2 % settling times (s): {settle}")
+        if cl.get("w_end"):
+            lines.append(f"closed loop, weights at the end of the run: {cl['w_end']['verdict']}, max stable Ts "
+                         f"{_fmt(cl['w_end']['max_stable_Ts'])} s")
+        lines.append(f"closed loop, adaptive (weights as states): {ad['verdict']} "
+                     f"({ad['n_marginal']} marginal modes), max stable Ts {_fmt(ad['max_stable_Ts'])} s")
+        s = d["sampled"]
+        lines.append(f"sampled data: max stable Ts {_fmt(s['max_stable_Ts'])} s (linear, w0); scenario Ts "
+                     f"{d['Ts']:g} s has spectral radius {s['radius_at_Ts']:.4g}")
+        if s["checks"]:
+            lines.append("  Ts (s)   | linear radius | smallest DF cycle amplitude | simulation")
+        for c in s["checks"]:
+            lines.append(f"  {c['Ts']:<9.3g}| {c['radius']:<14.4g}| {_fmt(c['df_amplitude'], '<28.3g'):<28}| "
+                         f"{c['status']}" + (f" at t = {c['status_time']:.3g} s" if c["status_time"] else "")
+                         + f" (T = {c['T']:.3g} s)")
+        if s.get("simulated_limit"):
+            lo, hi = s["simulated_limit"]
+            lines.append(f"  simulation: ok at {lo:.3g} s, diverged at {hi:.3g} s "
+                         f"(linear bound / simulated limit = {s['max_stable_Ts'] / hi:.2g}..{s['max_stable_Ts'] / lo:.2g})")
+        for m in d["margins_sampled"]:
+            disk = ("n/a (closed loop unstable)" if m["disk_alpha"] is None else
+                    f"{m['disk_alpha']:.4g} (gain x{'inf' if m['disk_gm'] is None else format(m['disk_gm'], '.4g')}, phase {_fmt(m['disk_pm'])} deg)")
+            lines.append(f"margins at {m['name']} (sampled, Ts = {d['Ts']:g} s): GM "
+                         f"{'inf' if m['gm'] is None else format(m['gm'], '.4g')}, PM "
+                         f"{'none (no gain crossover)' if m['pm'] is None else format(m['pm'], '.4g') + ' deg'}, "
+                         f"disk {disk}")
+        for c in d["describing"]:
+            cyc = "; ".join(f"unstable cycle A = {a:.3g} at {w:.4g} rad/s" for a, w in c["cycles"]) or "none"
+            lines.append(f"describing function {c['name']} (sampled): {cyc}")
+        return lines
+
+    def headline(self) -> str:
+        """One line for ``nnbs demo``: stable or not, max Ts, smallest sampled margins."""
+        d = self.data
+        gms = [m["gm"] for m in d["margins_sampled"] if m["gm"] is not None]
+        pms = [m["pm"] for m in d["margins_sampled"] if m["pm"] is not None]
+        return (f"analysis {d['scenario']}: linearised loop {d['closed_loop']['w0']['verdict']}, max stable Ts "
+                f"{_fmt(d['sampled']['max_stable_Ts'])} s; at its Ts = {d['Ts']:g} s "
+                f"{'stable' if d['sampled']['radius_at_Ts'] < 1 else 'UNSTABLE'} (spectral radius "
+                f"{d['sampled']['radius_at_Ts']:.3g}), min GM {_fmt(min(gms, default=None))}, "
+                f"min PM {_fmt(min(pms, default=None))} deg")
+
+    def plot(self, out_dir) -> list[str]:
+        """Pole map, spectral radius vs Ts (with the simulation checks), Bode and Nyquist of the
+        sampled loops at every input, describing-function plots, baseline comparison (PNG)."""
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+
+        def save(name):
+            path = out / name
+            plt.gcf().savefig(path, dpi=100)
+            plt.close("all")
+            return str(path)
+        paths = []
+        ax = plt.figure(figsize=(7, 5)).gca()
+        for label, e in self.eigen.items():
+            ax.plot(e.values.real, e.values.imag, "x" if label == "w0" else "+", label=f"weights {label}")
+        ax.set_xscale("symlog", linthresh=1.0)
+        ax.set(xlabel="Re (1/s)", ylabel="Im (1/s)", title=f"{self.problem.name}: closed-loop poles, weights frozen")
+        ax.legend()
+        paths.append(save("poles.png"))
+        ax = plt.figure(figsize=(7, 4)).gca()
+        self.sweep.plot(ax, {c["Ts"]: c["status"] for c in self.data["sampled"]["checks"]})
+        paths.append(save("spectral_radius.png"))
+        loops = [m.loop for m in self.margins]
+        omega = np.logspace(-1, np.log10(np.pi / self.problem.Ts), 400)
+        plt.figure(figsize=(8, 6))
+        control.bode_plot(loops, omega, label=[m.name for m in self.margins])
+        paths.append(save("bode.png"))
+        plt.figure(figsize=(7, 6))
+        control.nyquist_plot(loops, omega, label=[m.name for m in self.margins],
+                             warn_encirclements=False, warn_nyquist=False)
+        paths.append(save("nyquist.png"))
+        paths += [c.plot(out / f"describing_{c.name}.png") for c in self.describing]
+        rows = self.data["baselines"]
+        if rows:
+            names = list(next(iter(rows.values()))["channels"].keys())
+            fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+            for k, (ctrl, record) in enumerate(rows.items()):
+                metrics = record["channels"]
+                x = np.arange(len(names)) + 0.25 * (k - 1)
+                axes[0].bar(x, [metrics[n]["rmse"] or np.nan for n in names], 0.25, label=ctrl)
+                axes[1].bar(x, [metrics[n]["energy"] for n in names], 0.25, label=ctrl)
+            for a, title in zip(axes, ("RMSE on [2, T] (m, rad)", "control energy int u^2 dt")):
+                a.set_xticks(range(len(names)), names)
+                a.set_yscale("log")
+                a.set_title(title)
+                a.legend()
+            paths.append(save("baselines.png"))
+        return paths
+
+    def write(self, out_dir) -> list[str]:
+        """``analysis.json``, ``analysis.md`` and the plots in ``out_dir``; returns the paths."""
+        out = Path(out_dir)
+        paths = self.plot(out)
+        write_json_atomic(out / "analysis.json", self.data)
+        text = ["# Linearised analysis: " + self.problem.name, "", "```", *self.linear_lines(), "```", "",
+                "## Baselines (sampled, nonlinear plant)", "", self.comparison, ""]
+        text += [f"![{Path(p).stem}]({Path(p).name})" for p in paths]
+        write_text_atomic(out / "analysis.md", "\n".join(text) + "\n")
+        return [str(out / "analysis.json"), str(out / "analysis.md")] + paths
+
+
+def _eigen_record(loop: ClosedLoopJacobians, adaptive: bool = False) -> dict:
+    e = eigen(loop.continuous(adaptive).A)
+    return {"verdict": e.verdict, "max_real": e.max_real, "n_marginal": e.n_marginal,
+            "time_constants": e.time_constants.tolist(), "max_stable_Ts": max_stable_Ts(loop, adaptive),
+            **({} if adaptive else {"eigenvalues": [[v.real, v.imag] for v in e.values]})}
+
+
+def _check(problem: Problem, loop: ClosedLoopJacobians, Ts: float, samples: int) -> dict:
+    """Linear spectral radius, smallest describing-function cycle amplitude and a sampled
+    simulation (horizon ``min(T, samples Ts)``) at sample time ``Ts``."""
+    T = min(problem.T, samples * Ts)
+    result = simulate_sampled(dataclasses.replace(problem, Ts=Ts, T=T))
+    cycles = [a for c in describing_analysis(loop, [c.deadzone for c in problem.plant.chains], Ts)
+              for a, _ in c.cycles]
+    return {"Ts": Ts, "T": T, "radius": float(max(abs(np.linalg.eigvals(loop.sampled(Ts).A)))),
+            "df_amplitude": min(cycles, default=None), "status": result.status,
+            "status_time": result.status_time}
+
+
+def _simulated_limit(checks: list[dict]) -> list[float] | None:
+    """``[largest ok Ts below the smallest diverged Ts, smallest diverged Ts]`` from the checks."""
+    bad = [c["Ts"] for c in checks if c["status"] == "diverged"]
+    if not bad:
+        return None
+    ok = [c["Ts"] for c in checks if c["status"] == "ok" and c["Ts"] < min(bad)]
+    return [max(ok), min(bad)] if ok else None
+
+
+def _pd_from_loop(loop: ClosedLoopJacobians, chains) -> tuple[list, list]:
+    """Natural frequency (rad/s) and damping of each chain's block of the linearised NN loop."""
+    A = loop.continuous().A
+    omega, zeta = [], []
+    for i1, i2 in chains:
+        ev = np.linalg.eigvals(A[np.ix_([i1, i2], [i1, i2])])
+        w = float(np.sqrt(np.prod(ev).real))
+        omega.append(w)
+        zeta.append(float(-ev.sum().real / (2 * w)))
+    return omega, zeta
+
+
+def analyze(problem: Problem, *, deadzone: str = "mean", Ts_grid=None, Ts_checks=None,
+            simulate: bool = True, check_samples: int = CHECK_SAMPLES) -> Analysis:
+    """Linearised analysis of ``problem`` (see the module docstring). ``deadzone``: slope choice
+    of :mod:`symbolic.linearize`; ``Ts_grid``: sample times (s) of the spectral-radius sweep;
+    ``Ts_checks``: sample times simulated against the linear prediction (default: 0.9 and 1.1
+    times the predicted limit and 1e-4 .. 1e-2 s); ``simulate=False`` skips every simulation
+    (scenario run, checks, baselines)."""
+    if deadzone not in DEADZONE_SLOPES:
+        raise ValueError(f"deadzone = {deadzone!r}: must be one of {DEADZONE_SLOPES}")
+    plant, ctrl = problem.plant, problem.controller
+    x0 = np.zeros(plant.nx)
+    point = OperatingPoint(x0, np.zeros(ctrl.nr), problem.w0, trim_command(plant, x0))
+    inputs = tuple(f"u{j + 1}" for j in range(plant.nu))
+    states = tuple(f"{n}{suffix}" for n in problem.channel_names for suffix in ("", "_dot"))
+    chains = [c.states for c in plant.chains]
+    P = linearize_plant(plant, point, deadzone, states, inputs)
+    Pss = P.ss()
+    loop = linearize_loop(plant, ctrl, point, deadzone, state_names=states, input_names=inputs)
+    eig = {"w0": eigen(loop.continuous().A)}
+    closed = {"w0": _eigen_record(loop), "w0_floor_gap": loop.K["floor_gap"].tolist()}
+    sweep = sample_time_sweep(loop, np.logspace(-5, -1.5, 60) if Ts_grid is None else Ts_grid,
+                              label="(weights w0)")
+    margins = input_margins(loop, problem.Ts)
+    describing = describing_analysis(loop, [c.deadzone for c in plant.chains], problem.Ts)
+    rows, checks = {}, []
+    if simulate:
+        run = simulate_sampled(problem)
+        rows["NN"] = trial_from_result(run).metrics(problem.channel_names, Ts=problem.Ts)
+        closed["run"] = {"status": run.status, "status_time": run.status_time,
+                         "settling_time": {n: c["settling_time"] for n, c in run.metrics()["channels"].items()}}
+        if run.status == "ok":
+            end = linearize_loop(plant, ctrl, point.with_weights(run.w[-1]), deadzone,
+                                 state_names=states, input_names=inputs)
+            eig["w_end"] = eigen(end.continuous().A)
+            closed["w_end"] = {**_eigen_record(end), "floor_gap": end.K["floor_gap"].tolist()}
+        Ts_max = sweep.max_Ts
+        default = [0.9 * Ts_max, 1.1 * Ts_max] if Ts_max else []
+        grid = sorted(set(default + [1e-4, 2e-4, 5e-4, 1e-3, 2e-3, 5e-3, 1e-2])) if Ts_checks is None else Ts_checks
+        checks = [_check(problem, loop, float(T), check_samples) for T in grid]
+        lqr = design_lqr(P, point.u, LQR_STATE_SCALE * len(chains), LQR_INPUT_SCALE, problem.Ts)
+        pd = design_pd(P, chains, point.u, *_pd_from_loop(loop, chains))
+        for law in (lqr, pd):
+            rows[law.name] = simulate_state_feedback(problem, law).metrics(problem.channel_names, Ts=problem.Ts)
+    data = {
+        "scenario": problem.name, "Ts": problem.Ts, "deadzone": deadzone,
+        "deadzone_slopes": loop.slopes.tolist(), "trim_command": point.u.tolist(),
+        "plant": {"poles": [[p.real, p.imag] for p in P.poles()],
+                  "ctrb_rank": int(np.linalg.matrix_rank(control.ctrb(Pss.A, Pss.B))),
+                  "obsv_rank": int(np.linalg.matrix_rank(control.obsv(Pss.A, Pss.C)))},
+        "closed_loop": closed,
+        "closed_loop_adaptive": _eigen_record(loop, adaptive=True),
+        "sampled": {"max_stable_Ts": sweep.max_Ts,
+                    "radius_at_Ts": float(max(abs(np.linalg.eigvals(loop.sampled(problem.Ts).A)))),
+                    "sweep": {"Ts": sweep.Ts.tolist(), "radius": sweep.radius.tolist()},
+                    "checks": checks, "simulated_limit": _simulated_limit(checks)},
+        "margins_continuous": [m.to_dict() for m in input_margins(loop)],
+        "margins_sampled": [m.to_dict() for m in margins],
+        "describing": [{"name": c.name, "Ts": c.Ts, "cycles": c.cycles} for c in describing],
+        "baselines": rows,
+    }
+    comparison = format_comparison(rows, problem.output_units, problem.input_units) if rows else ""
+    return Analysis(problem, data, loop, sweep, margins, describing, eig, comparison)
+
+
+def _cmd_analyze(args) -> int:
+    from .scenario import load_scenario
+    result = analyze(build_problem(load_scenario(args.scenario)), deadzone=args.deadzone,
+                     simulate=not args.no_simulate)
+    out = Path(args.out) / f"{result.problem.name}-analysis"
+    result.write(out)
+    print("\n".join(result.summary_lines()))
+    print(f"wrote {out}/ (analysis.json, analysis.md, figures)")
+    return 0
+
+
+def add_analyze_parser(subparsers) -> argparse.ArgumentParser:
+    """Register ``nnbs analyze --scenario S [--out DIR] [--deadzone exact|mean|steepest]
+    [--no-simulate]``."""
+    p = subparsers.add_parser("analyze", help="linearised stability analysis at hover, Ts limit, "
+                                              "margins, describing function, LQR/PD baselines")
+    p.add_argument("--scenario", default="paper", help="paper | paper-literal | FILE.toml")
+    p.add_argument("--out", default="out", help="output folder (default: out)")
+    p.add_argument("--deadzone", choices=DEADZONE_SLOPES, default="mean",
+                   help="dead-zone slope for a command in the dead band (default: mean)")
+    p.add_argument("--no-simulate", action="store_true",
+                   help="linear analysis only: skip the scenario run, the Ts checks and the baselines")
+    p.set_defaults(func=_cmd_analyze)
+    return p
+
+
+def demo_analysis(out_dir: Path) -> str:
+    """Analyse "paper" and "paper-literal" into ``out_dir/<name>-analysis``; return one headline
+    line per scenario."""
+    from .scenario import load_scenario
+    lines = []
+    for name in ("paper", "paper-literal"):
+        result = analyze(build_problem(load_scenario(name)))
+        result.write(Path(out_dir) / f"{name}-analysis")
+        lines.append(result.headline())
+    return "\n".join(lines)

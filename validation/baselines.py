@@ -1,0 +1,131 @@
+"""Linear baselines designed from the hover linearisation (LQR, PD per channel), simulated on the
+same nonlinear sampled-data problem as the NN controller (dead-zone, disturbances, plant RK4, ZOH)
+and compared on RMSE, max error, peak |u| and control energy.
+
+Both baselines get the same information as the NN controller: the state ``x``, the reference
+``r`` (not its derivatives) and the hover trim command (the NN's only prior knowledge is the same
+hover feed-forward, SPEC 6). Law: ``u = u_trim + K (x_ref(r) - x)`` with ``x_ref`` = ``r_j`` at
+each chain's output and 0 elsewhere.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import control
+import numpy as np
+
+from symbolic.linearize import LinearModel, zoh
+
+from .problem import Problem
+from .simulate import first_bad_sample, plant_step_function
+
+__all__ = ["StateFeedback", "design_lqr", "design_pd", "Trial", "simulate_state_feedback",
+           "trial_from_result", "format_comparison"]
+
+
+@dataclass(frozen=True, eq=False)
+class StateFeedback:
+    """``u = u_trim + K (x_ref(r) - x)``: ``K`` (nu, nx), ``u_trim`` (nu,), ``name``."""
+
+    name: str
+    K: np.ndarray
+    u_trim: np.ndarray
+
+
+def design_lqr(plant: LinearModel, u_trim, state_scale, input_scale, Ts: float | None = None) -> StateFeedback:
+    """LQR on the linearised plant with Bryson weights ``Q = diag(1 / state_scale^2)``,
+    ``R = diag(1 / input_scale^2)`` (state and input units): ``control.lqr`` (``Ts=None``) or
+    ``control.dlqr`` on the ZOH plant at ``Ts`` (s), which is what the sampled loop runs (a
+    continuous design with fast velocity gains can be unstable once sampled)."""
+    Q = np.diag(1.0 / np.asarray(state_scale, dtype=float) ** 2)
+    R = np.diag(1.0 / np.asarray(input_scale, dtype=float) ** 2)
+    if Ts is None:
+        K, _, _ = control.lqr(plant.A, plant.B, Q, R)
+    else:
+        K, _, _ = control.dlqr(*zoh(plant.A, plant.B, Ts), Q, R)
+    return StateFeedback("LQR", np.asarray(K), np.asarray(u_trim, dtype=float))
+
+
+def design_pd(plant: LinearModel, chains, u_trim, omega, zeta: float = 0.7) -> StateFeedback:
+    """PD per chain of order 2, placing the channel's linearised poles at ``s^2 + 2 zeta w s + w^2``
+    (``omega`` rad/s and ``zeta``: one per chain, or a scalar ``zeta``). ``chains``: state index
+    pairs ``(output, rate)``."""
+    zeta = np.broadcast_to(np.asarray(zeta, dtype=float), (len(chains),))
+    K = np.zeros(plant.B.shape[::-1])
+    for j, (i1, i2) in enumerate(chains):
+        a, b = plant.A[i2, i2], plant.B[i2, j]
+        if b == 0:
+            raise ValueError(f"design_pd: channel {j} has zero input gain at the operating point")
+        K[j, i1] = omega[j] ** 2 / (b * plant.A[i1, i2])
+        K[j, i2] = (2 * zeta[j] * omega[j] + a) / b
+    return StateFeedback("PD", K, np.asarray(u_trim, dtype=float))
+
+
+@dataclass(frozen=True, eq=False)
+class Trial:
+    """One closed-loop run: ``t`` (K,) s, ``error`` (K, nr) ``y - r``, ``u`` (K, nu) commands,
+    ``status`` ("ok" or "diverged")."""
+
+    name: str
+    t: np.ndarray
+    error: np.ndarray
+    u: np.ndarray
+    status: str
+
+    def metrics(self, channels, window_start: float = 2.0, Ts: float | None = None) -> dict:
+        """``{"status", "channels": {name: {...}}}``; per channel ``rmse``, ``max_error`` on
+        ``[window_start, T]`` (None unless the run finished), ``peak_u`` and control energy
+        ``energy`` = integral of ``u^2 dt`` over the run (input unit^2 s; rectangle rule on the
+        held samples, ``Ts`` the sample time; up to the divergence for a diverged run)."""
+        dt = Ts if Ts is not None else float(np.diff(self.t).mean())
+        w = self.t >= window_start
+        ok = self.status == "ok"
+        return {"status": self.status, "channels": {name: {"rmse": float(np.sqrt(np.mean(self.error[w, j] ** 2))) if ok else None,
+                       "max_error": float(np.max(np.abs(self.error[w, j]))) if ok else None,
+                       "peak_u": float(np.max(np.abs(self.u[:, j]))),
+                       "energy": float(np.sum(self.u[:-1, j] ** 2) * dt)}
+                for j, name in enumerate(channels)}}
+
+
+def simulate_state_feedback(problem: Problem, law: StateFeedback) -> Trial:
+    """The sampled-data loop of SPEC 4 with ``law`` in place of the NN controller: ``u_k`` from
+    ``x(t_k)``, ``r(t_k)``, held; dead-zone; one RK4 plant step per sample (one ``mapaccum``)."""
+    plant = problem.plant
+    x, t = ca.SX.sym("x", plant.nx), ca.SX.sym("t")
+    r = problem.reference(t)
+    x_ref = ca.SX.zeros(plant.nx)
+    for j, s in enumerate(plant.output_states):
+        x_ref[s] = r[j]
+    u = ca.DM(law.u_trim) + ca.DM(law.K) @ (x_ref - x)
+    x_next = plant_step_function(problem)(x, u, t)
+    step = ca.Function("baseline_step", [x, t], [x_next, ca.vertcat(x, r, u)])
+    N = problem.samples
+    times = np.arange(N + 1) * problem.Ts
+    _, y = step.mapaccum("baseline", N)(problem.x0, times[None, :N])
+    y = np.array(y).T
+    nx, nr = plant.nx, len(plant.output_states)
+    xs, rs, us = y[:, :nx], y[:, nx:nx + nr], y[:, nx + nr:]
+    bad = first_bad_sample(xs, problem.divergence_bound)
+    k = N if bad is None else bad
+    return Trial(law.name, times[:k], xs[:k, plant.output_states] - rs[:k], us[:k],
+                 "ok" if bad is None else "diverged")
+
+
+def trial_from_result(result) -> Trial:
+    """A :class:`Trial` view of a :class:`~validation.simulate.SimulationResult` (the NN run)."""
+    return Trial("NN", result.t, result.error, result.u, "ok" if result.status == "ok" else result.status)
+
+
+def format_comparison(rows: dict, units, input_units) -> str:
+    """Markdown table: ``rows`` ``{controller: Trial.metrics(...)}``."""
+    lines = ["| controller | status | channel | RMSE [2,T] | max abs err [2,T] | peak abs u | energy int u^2 dt |",
+             "|---|---|---|---|---|---|---|"]
+
+    def num(v):
+        return "-" if v is None else f"{v:.3g}"
+    for name, metrics in rows.items():
+        for j, (ch, m) in enumerate(metrics["channels"].items()):
+            lines.append(f"| {name} | {metrics['status']} | {ch} | {num(m['rmse'])} {units[j]} | {num(m['max_error'])} {units[j]} | "
+                         f"{num(m['peak_u'])} {input_units[j]} | {num(m['energy'])} {input_units[j]}^2 s |")
+    return "\n".join(lines)

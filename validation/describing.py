@@ -1,0 +1,139 @@
+"""Describing function of the dead-zone (1b) and limit-cycle prediction per channel.
+
+Asymmetric case: for a zero-mean input ``A sin(wt)`` the positive half-wave only meets the right
+branch and the negative half-wave only the left one, so the fundamental's sine coefficient is
+exactly the mean of the two symmetric dead-zones' describing functions,
+``N(A) = (N_s(A; s_r, h_r) + N_s(A; s_l, h_l)) / 2`` with
+``N_s(A; s, h) = s (1 - (2/pi)(asin(h/A) + (h/A) sqrt(1 - (h/A)^2)))`` for ``A > h``, else 0.
+The bias (mean output) the asymmetry creates is ignored: in the loop it shifts the oscillation's
+centre, which the adaptive bias weights and the integrating plant absorb. ``N`` rises from 0 to
+``(s_r + s_l) / 2`` (the ``deadzone="mean"`` slope of :mod:`symbolic.linearize`).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import control
+import numpy as np
+
+from symbolic import DeadZone
+from symbolic.linearize import ClosedLoopJacobians
+
+__all__ = ["DeadZoneNonlinearity", "first_harmonic", "ChannelDescribing", "describing_analysis"]
+
+
+class DeadZoneNonlinearity(control.DescribingFunctionNonlinearity):
+    """The dead-zone (1b) as a python-control describing-function nonlinearity."""
+
+    def __init__(self, dz: DeadZone) -> None:
+        super().__init__()
+        self.dz = dz
+
+    def __call__(self, u: float) -> float:
+        dz = self.dz
+        return dz.s_r * (u - dz.h_r) if u >= dz.h_r else (dz.s_l * (u + dz.h_l) if u <= -dz.h_l else 0.0)
+
+    @staticmethod
+    def symmetric(A: float, s: float, h: float) -> float:
+        """Describing function of the symmetric dead-zone (slope ``s``, breakpoints ``+-h``)."""
+        if A <= h:
+            return 0.0
+        q = h / A
+        return s * (1.0 - (2.0 / math.pi) * (math.asin(q) + q * math.sqrt(1.0 - q * q)))
+
+    def describing_function(self, A: float) -> float:
+        """``N(A)`` (module docstring), ``A`` > 0 in input units."""
+        dz = self.dz
+        return 0.5 * (self.symmetric(A, dz.s_r, dz.h_r) + self.symmetric(A, dz.s_l, dz.h_l))
+
+    def _isstatic(self) -> bool:
+        return True
+
+
+def first_harmonic(f, A: float, n: int = 20000) -> complex:
+    """Numerical first harmonic ``(b1 + j a1) / A`` of ``f(A sin(theta))`` (midpoint rule, ``n``
+    points over one period)."""
+    theta = (np.arange(n) + 0.5) * 2 * np.pi / n
+    y = np.array([f(A * np.sin(t)) for t in theta])
+    b1 = 2.0 / n * np.sum(y * np.sin(theta))
+    a1 = 2.0 / n * np.sum(y * np.cos(theta))
+    return complex(b1, a1) / A
+
+
+@dataclass(frozen=True, eq=False)
+class ChannelDescribing:
+    """Describing-function result of one channel: ``H`` the loop seen by the dead-zone (from
+    ``Uz_j`` to ``-u_j``, slope 1; continuous, or the sampled loop's frequency response at ``Ts``),
+    ``cycles`` ``[(amplitude in input units, frequency rad/s), ...]`` (empty: none predicted),
+    the python-control ``response`` (has ``.plot()``) and ``n_inf = (s_r + s_l) / 2``, the
+    large-amplitude limit of ``N``, and ``nyquist_point`` ``H(z = -1)`` of a sampled loop. A crossing where ``N`` rises with ``A`` is an unstable cycle:
+    oscillations of the command larger than its amplitude grow, smaller ones decay."""
+
+    name: str
+    Ts: float | None
+    cycles: list
+    response: object
+    n_inf: float
+    nyquist_point: complex | None = None
+
+    def plot(self, path) -> str:
+        """Nyquist curve of ``H`` and ``-1/N(A)`` (python-control's plot), zoomed on the
+        critical region around ``-1/N(inf) = -2/(s_r + s_l)``; written to ``path`` (PNG)."""
+        import matplotlib.pyplot as plt
+        plt.figure(figsize=(6, 5))
+        self.response.plot()
+        ax = plt.gca()
+        left = 4.0 / self.n_inf
+        if self.nyquist_point is not None:
+            ax.plot(self.nyquist_point.real, self.nyquist_point.imag, "ks", label="H(z = -1)")
+            left = max(left, 1.3 * abs(self.nyquist_point))
+        ax.set_xlim(-left, 0.25 * left)
+        ax.set_ylim(-0.6 * left, 0.6 * left)
+        ax.set_title(f"describing function, {self.name}" + (f", Ts = {self.Ts:g} s" if self.Ts else ""), fontsize=9)
+        plt.savefig(path, dpi=100)
+        plt.close("all")
+        return str(path)
+
+
+def _nyquist_cycle(h: complex, Ts: float, F: DeadZoneNonlinearity, A: np.ndarray) -> list:
+    """The sampled loop's phase crossover sits at the Nyquist frequency ``pi / Ts`` (``z = -1``),
+    beyond any grid: solve ``N(a) |H(-1)| = 1`` there by bisection (``N`` rises with ``a``), if
+    ``h = H(-1)`` is real and negative. Returns ``[(a, pi / Ts)]`` or ``[]``."""
+    if not (h.real < 0 and abs(h.imag) <= 1e-9 * abs(h)):
+        return []
+    target = 1.0 / abs(h)
+    lo, hi = float(A[0]), float(A[-1])
+    if not F.describing_function(lo) < target < F.describing_function(hi):
+        return []
+    for _ in range(100):
+        mid = np.sqrt(lo * hi)
+        lo, hi = (mid, hi) if F.describing_function(mid) < target else (lo, mid)
+    return [(float(lo), float(np.pi / Ts))]
+
+
+def describing_analysis(jac: ClosedLoopJacobians, deadzones, Ts: float | None = None,
+                        amplitudes=None) -> list[ChannelDescribing]:
+    """Run ``control.describing_function_response`` for every channel whose trim command sits in
+    the dead band (elsewhere the dead-zone is a plain slope for small amplitudes). ``deadzones``:
+    one :class:`DeadZone` per input; ``amplitudes`` (input units) default from just above the
+    smaller breakpoint (where ``N > 0``) to 1e3."""
+    out = []
+    for j, dz in enumerate(deadzones):
+        if not -dz.h_l < jac.point.u[j] < dz.h_r:
+            continue
+        low = 1.001 * min(dz.h_r, dz.h_l)
+        A = np.logspace(np.log10(low), 3, 300) if amplitudes is None else np.asarray(amplitudes, dtype=float)
+        model = jac.loop_at_input(j, Ts, through_deadzone=False)
+        H = model.ss()
+        omega = np.logspace(-2, 5 if Ts is None else np.log10(0.999 * np.pi / Ts), 600)
+        if Ts is not None:  # frequency response of the sampled loop, as a continuous FRD
+            H = control.frd(H.frequency_response(omega).complex.reshape(-1), omega, smooth=True)
+        response = control.describing_function_response(
+            H, DeadZoneNonlinearity(dz), A, omega, refine=Ts is None, warn_nyquist=False)
+        cycles = [(float(a), float(w)) for a, w in response.intersections]
+        h = complex(model(-1.0)[0, 0]) if Ts is not None else None
+        if h is not None:
+            cycles += _nyquist_cycle(h, Ts, DeadZoneNonlinearity(dz), A)
+        out.append(ChannelDescribing(jac.input_names[j], Ts, cycles, response, 0.5 * (dz.s_r + dz.s_l), h))
+    return out

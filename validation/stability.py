@@ -1,0 +1,183 @@
+"""Linear stability of the linearised loop (:mod:`symbolic.linearize`): eigenvalues and
+Hurwitz verdict, spectral radius of the sampled-data loop against the sample time and the largest
+stable ``Ts``, and the loop margins at each plant input (gain, phase, disk; Bode and Nyquist)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import control
+import numpy as np
+
+from symbolic.linearize import ClosedLoopJacobians
+
+__all__ = ["MARGINAL_TOL", "Eigen", "eigen", "SampleTimeSweep", "sample_time_sweep",
+           "max_stable_Ts", "InputMargins", "input_margins"]
+
+#: Eigenvalues with ``Re <= MARGINAL_TOL`` (continuous) or ``|z| <= 1 + MARGINAL_TOL`` (sampled)
+#: and not strictly inside count as marginal (e.g. weight directions frozen by the projection).
+MARGINAL_TOL = 1e-9
+
+
+@dataclass(frozen=True, eq=False)
+class Eigen:
+    """Eigenvalues (1/s) of a continuous loop: ``verdict`` "Hurwitz", "marginal" (some
+    ``|Re| <= MARGINAL_TOL``, none to the right) or "unstable"; ``time_constants`` (s) are
+    ``-1/Re`` of the slowest stable modes (at most 4, slowest first, marginal ones left out)."""
+
+    values: np.ndarray
+    verdict: str
+    n_marginal: int
+    time_constants: np.ndarray
+
+    @property
+    def max_real(self) -> float:
+        return float(np.max(self.values.real))
+
+
+def eigen(A: np.ndarray) -> Eigen:
+    """:class:`Eigen` of the continuous system matrix ``A`` (n, n)."""
+    ev = np.linalg.eigvals(A)
+    re = ev.real
+    n_marginal = int(np.sum(np.abs(re) <= MARGINAL_TOL))
+    verdict = "unstable" if np.any(re > MARGINAL_TOL) else ("marginal" if n_marginal else "Hurwitz")
+    stable = np.sort(re[re < -MARGINAL_TOL])[::-1]
+    return Eigen(ev, verdict, n_marginal, -1.0 / stable[:4])
+
+
+def _radius(jac: ClosedLoopJacobians, Ts: float, adaptive: bool) -> float:
+    """Spectral radius of the sampled loop at ``Ts``, marginal unit eigenvalues excluded when
+    they are exactly the frozen directions (``|z| - 1`` within ``MARGINAL_TOL``)."""
+    z = np.abs(np.linalg.eigvals(jac.sampled(Ts, adaptive).A))
+    return float(np.max(np.where(np.abs(z - 1.0) <= MARGINAL_TOL, 0.0, z)))
+
+
+def max_stable_Ts(jac: ClosedLoopJacobians, adaptive: bool = False, lo: float = 1e-7,
+                  hi: float = 1.0, rtol: float = 1e-4) -> float | None:
+    """Largest sample time ``Ts`` (s) with spectral radius < 1 of the sampled loop, by bisection
+    on ``log Ts`` in ``[lo, hi]``, to relative accuracy ``rtol``; ``None`` if unstable at ``lo``,
+    ``hi`` if stable there. Assumes a single stability boundary in the interval (checked on the
+    sweep plotted by :class:`SampleTimeSweep`)."""
+    if _radius(jac, lo, adaptive) >= 1.0:
+        return None
+    if _radius(jac, hi, adaptive) < 1.0:
+        return hi
+    while hi / lo > 1.0 + rtol:
+        mid = np.sqrt(lo * hi)
+        lo, hi = (mid, hi) if _radius(jac, mid, adaptive) < 1.0 else (lo, mid)
+    return float(lo)
+
+
+@dataclass(frozen=True, eq=False)
+class SampleTimeSweep:
+    """Spectral radius ``radius`` (K,) of the sampled loop at sample times ``Ts`` (K,) (s), and
+    the bisected ``max_Ts`` (s) (None: unstable at every Ts tried)."""
+
+    Ts: np.ndarray
+    radius: np.ndarray
+    max_Ts: float | None
+    label: str = ""
+
+    def plot(self, ax=None, simulated: dict | None = None):
+        """Radius vs Ts (log x); ``simulated``: ``{Ts: status}`` markers from simulations."""
+        import matplotlib.pyplot as plt
+        ax = ax or plt.figure(figsize=(7, 4)).gca()
+        ax.loglog(self.Ts, self.radius, label=f"spectral radius {self.label}")
+        ax.axhline(1.0, color="k", lw=0.7)
+        if self.max_Ts:
+            ax.axvline(self.max_Ts, color="r", ls="--", lw=0.8, label=f"max Ts = {self.max_Ts:.3g} s")
+        for Ts, status in (simulated or {}).items():
+            ax.plot(Ts, 1.0, "o" if status == "ok" else "x", color="g" if status == "ok" else "r",
+                    ms=8, label=f"sim {Ts:.3g} s: {status}")
+        ax.set_xlabel("sample time Ts (s)")
+        ax.set_ylabel("max |eig| of the sampled loop")
+        ax.legend(fontsize=7)
+        return ax
+
+
+def sample_time_sweep(jac: ClosedLoopJacobians, Ts, adaptive: bool = False,
+                      label: str = "") -> SampleTimeSweep:
+    """:class:`SampleTimeSweep` over the sample times ``Ts`` (K,) (s)."""
+    Ts = np.asarray(Ts, dtype=float)
+    radius = np.array([_radius(jac, T, adaptive) for T in Ts])
+    return SampleTimeSweep(Ts, radius, max_stable_Ts(jac, adaptive), label)
+
+
+@dataclass(frozen=True, eq=False)
+class InputMargins:
+    """Margins of the loop broken at plant input ``name`` (other loops closed, weights frozen):
+    gain margin ``gm`` (factor; inf if none), phase margin ``pm`` (deg), their crossover
+    frequencies ``wg``, ``wp`` (rad/s), and the balanced (skew 0) disk margin ``disk_alpha`` with
+    its gain and phase ranges ``disk_gm`` (factor), ``disk_pm`` (deg). ``Ts``: None for the
+    continuous loop, else the sample time of the sampled loop (s). ``loop``: the
+    ``control.StateSpace`` of ``L``."""
+
+    name: str
+    Ts: float | None
+    gm: float
+    pm: float
+    wg: float
+    wp: float
+    disk_alpha: float
+    disk_gm: float
+    disk_pm: float
+    loop: object
+
+    def to_dict(self) -> dict:
+        return {k: (None if not np.isfinite(v) else float(v)) if isinstance(v, float) else v
+                for k, v in self.__dict__.items() if k != "loop"}
+
+    def plot(self, out_prefix):
+        """Write ``<out_prefix>bode.png`` and ``<out_prefix>nyquist.png``; return the paths."""
+        import matplotlib.pyplot as plt
+        paths = []
+        omega = _omega(self.Ts)
+        for kind in ("bode", "nyquist"):
+            plt.figure(figsize=(7, 5))
+            if kind == "bode":
+                control.bode_plot(self.loop, omega, display_margins=True)
+            else:
+                control.nyquist_plot(self.loop, omega, warn_encirclements=False, warn_nyquist=False)
+            plt.suptitle(f"L at input {self.name}" + (f", sampled Ts = {self.Ts:g} s" if self.Ts else ", continuous"),
+                         fontsize=9)
+            path = f"{out_prefix}{kind}.png"
+            plt.savefig(path, dpi=100)
+            plt.close("all")
+            paths.append(path)
+        return paths
+
+
+def _omega(Ts: float | None) -> np.ndarray:
+    """Frequency grid (rad/s): 1e-2..1e5, or up to the Nyquist frequency ``pi / Ts`` when sampled
+    (where a sampled loop's phase crossover usually lies)."""
+    return np.logspace(-2, 5 if Ts is None else np.log10(np.pi / Ts), 400)
+
+
+def _nyquist_point_margin(model, gm: float, wg: float) -> tuple[float, float]:
+    """A sampled loop's phase crossover often sits exactly at the Nyquist frequency ``pi / Ts``
+    (``z = -1``), where a frequency grid cannot see the sign change: take ``1 / |L(-1)|`` there
+    when ``L(-1)`` is real and negative and it is the smaller margin."""
+    value = complex(model(-1.0)[0, 0])
+    if value.real < 0 and abs(value.imag) <= 1e-9 * abs(value) and 1 / abs(value) < (gm if np.isfinite(gm) else np.inf):
+        return 1 / abs(value), np.pi / model.dt
+    return gm, wg
+
+
+def input_margins(jac: ClosedLoopJacobians, Ts: float | None = None) -> list[InputMargins]:
+    """:class:`InputMargins` at every plant input, continuous (``Ts=None``) or sampled. Disk
+    margins assume a stable closed loop: they are NaN (None in ``to_dict``) when it is not."""
+    closed_stable = (eigen(jac.continuous().A).verdict == "Hurwitz" if Ts is None
+                     else _radius(jac, Ts, False) < 1.0)
+    out = []
+    for j, name in enumerate(jac.input_names):
+        L = jac.loop_at_input(j, Ts).ss()
+        # margins from the frequency response: the polynomial method loses accuracy on the
+        # 8-state loop whose other channels cancel (no slycot minreal here)
+        frd = control.frd(L, _omega(Ts))
+        gm, pm, _, wg, wp, _ = control.stability_margins(frd, returnall=False)
+        if Ts is not None:
+            gm, wg = _nyquist_point_margin(jac.loop_at_input(j, Ts), gm, wg)
+        alpha, dgm_db, dpm = ((float(v) for v in control.disk_margins(L, _omega(Ts))) if closed_stable
+                              else (np.nan,) * 3)
+        out.append(InputMargins(name, Ts, float(gm), float(pm), float(wg), float(wp), alpha,
+                                float(10 ** (dgm_db / 20)), dpm, L))
+    return out
