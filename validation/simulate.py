@@ -19,7 +19,7 @@ from .problem import Problem
 
 __all__ = ["SimulationResult", "simulate_sampled", "simulate_continuous", "simulate", "sampled_result",
            "horizon_function", "sampled_step_function", "closed_loop_ode", "rk4_step", "block_length",
-           "plant_step_function"]
+           "plant_step_function", "first_bad_sample"]
 
 #: Most weight snapshots kept per run (the full weight history of a 10 kHz run is ~250 MB).
 MAX_WEIGHT_RECORDS = 2000
@@ -83,7 +83,7 @@ class SimulationResult:
                             G_hat=self.G_hat, t_w=self.t_w, w=self.w)
 
 
-def _first_bad_sample(x: np.ndarray, bound: float) -> int | None:
+def first_bad_sample(x: np.ndarray, bound: float) -> int | None:
     """Index of the first row of ``x`` with a non-finite entry or one above ``bound``."""
     bad = ~np.all(np.isfinite(x) & (np.abs(np.nan_to_num(x, nan=np.inf)) <= bound), axis=1)
     return int(np.argmax(bad)) if bad.any() else None
@@ -199,7 +199,7 @@ def sampled_result(problem: Problem, s_blocks: np.ndarray, y: np.ndarray, d: int
 
 def _mark_divergence(result: SimulationResult) -> None:
     """Truncate ``result`` at its first diverged sample, if any, and set its status."""
-    k = _first_bad_sample(result.x, result.problem.divergence_bound)
+    k = first_bad_sample(result.x, result.problem.divergence_bound)
     if k is None:
         return
     result.status, result.status_time = "diverged", float(result.t[k])
@@ -252,7 +252,7 @@ def simulate_continuous(problem: Problem) -> SimulationResult:
         take = min(per_chunk, n_out - (len(times) - 1))
         times.extend(t0 + grid[:take])
         states.extend(xf[:take])
-        if _first_bad_sample(xf[:take, : problem.plant.nx], problem.divergence_bound) is not None:
+        if first_bad_sample(xf[:take, : problem.plant.nx], problem.divergence_bound) is not None:
             break
     t_arr = np.array(times)
     s_arr = np.array(states)
