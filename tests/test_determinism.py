@@ -2,7 +2,6 @@
 interrupted code generation leaves the previous output intact."""
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import pytest
@@ -10,22 +9,10 @@ import pytest
 from codegen.generate import generate
 from codegen.options import CodegenOptions
 from validation.fastpath import CompileOptions, simulate_fast
-from validation.problem import build_problem
-from validation.scenario import load_scenario
 from validation.simulate import simulate_sampled
 from validation.verify import generate_variant, variant_name
 
 ARRAYS = ("t", "x", "r", "u", "Uz", "z", "G_hat", "t_w", "w")
-
-
-@pytest.fixture(scope="module")
-def scenario():
-    return load_scenario("paper")
-
-
-@pytest.fixture(scope="module")
-def problem(scenario):
-    return build_problem(scenario)
 
 
 def _same_arrays(a, b) -> None:
@@ -54,35 +41,26 @@ def test_code_generation_repeats_bytewise(problem, tmp_path, real):
     assert _snapshot(tmp_path / "a") == _snapshot(tmp_path / "b")
 
 
-def _generate_failing_at(problem, out: Path, monkeypatch, failing_call: int) -> None:
+def _generate_failing_at(problem, out: Path, failing_replace, failing_call: int) -> None:
     """Generate a *different* controller (Ts doubled, so several files change) into ``out`` with
     ``os.replace`` raising on its ``failing_call``-th call (1-based)."""
-    real_replace, calls = os.replace, []
-
-    def replace(src, dst):
-        calls.append(dst)
-        if len(calls) == failing_call:
-            raise OSError(28, "No space left on device (injected)")
-        return real_replace(src, dst)
-
-    monkeypatch.setattr(os, "replace", replace)
+    failing_replace(failing_call)
     with pytest.raises(OSError, match="injected"):
         generate(problem.controller, 2 * problem.Ts, problem.w0, variant_name("double"), out,
                  CodegenOptions())
-    monkeypatch.setattr(os, "replace", real_replace)
 
 
-def test_generation_interrupted_in_the_first_write_leaves_output_intact(problem, tmp_path, monkeypatch):
+def test_generation_interrupted_in_the_first_write_leaves_output_intact(problem, tmp_path, failing_replace):
     out = tmp_path / "out"
     generate_variant(problem, out)
     before = _snapshot(out)
-    _generate_failing_at(problem, out, monkeypatch, 1)
+    _generate_failing_at(problem, out, failing_replace, 1)
     assert _snapshot(out) == before                   # no file changed, no temporary file left
 
 
-def test_generation_interrupted_after_the_first_file_leaves_output_intact(problem, tmp_path, monkeypatch):
+def test_generation_interrupted_after_the_first_file_leaves_output_intact(problem, tmp_path, failing_replace):
     out = tmp_path / "out"
     generate_variant(problem, out)
     before = _snapshot(out)
-    _generate_failing_at(problem, out, monkeypatch, 2)
+    _generate_failing_at(problem, out, failing_replace, 2)
     assert _snapshot(out) == before

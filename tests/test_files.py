@@ -1,6 +1,4 @@
 """Atomic writes: a set of files is written completely or not at all."""
-import os
-
 import pytest
 
 from codegen.files import write_files_atomic, write_json_atomic, write_text_atomic
@@ -18,22 +16,13 @@ def test_single_files(tmp_path):
 
 
 @pytest.mark.parametrize("failing_call", [1, 2, 3])
-def test_failure_mid_set_restores_everything(tmp_path, monkeypatch, failing_call):
+def test_failure_mid_set_restores_everything(tmp_path, failing_replace, failing_call):
     write_files_atomic({tmp_path / "one": b"old 1", tmp_path / "two": b"old 2"})
     before = _listing(tmp_path)
-    real_replace, calls = os.replace, []
-
-    def replace(src, dst):
-        calls.append(dst)
-        if len(calls) == failing_call:
-            raise OSError(28, "No space left on device (injected)")
-        return real_replace(src, dst)
-
-    monkeypatch.setattr(os, "replace", replace)
+    failing_replace(failing_call)
     with pytest.raises(OSError, match="injected"):
         write_files_atomic({tmp_path / "one": b"new 1", tmp_path / "two": b"new 2",
                             tmp_path / "three": b"new 3"})
-    monkeypatch.setattr(os, "replace", real_replace)
     assert _listing(tmp_path) == before       # old contents, no new file, no temporaries
 
 

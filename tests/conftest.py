@@ -1,0 +1,37 @@
+"""Shared fixtures: the "paper" scenario and problem, and an ``os.replace`` that fails on cue."""
+import os
+
+import pytest
+
+from validation.problem import build_problem
+from validation.scenario import load_scenario
+
+
+@pytest.fixture(scope="session")
+def scenario():
+    """The shipped "paper" scenario."""
+    return load_scenario("paper")
+
+
+@pytest.fixture(scope="session")
+def problem(scenario):
+    """The "paper" problem (plant, controller, reference, initial weights)."""
+    return build_problem(scenario)
+
+
+@pytest.fixture()
+def failing_replace(monkeypatch):
+    """``fail_at(n)``: make the n-th following ``os.replace`` call (1-based) raise ENOSPC;
+    every other call goes through."""
+    real_replace, calls = os.replace, []
+
+    def fail_at(n: int) -> None:
+        def replace(src, dst):
+            calls.append(dst)
+            if len(calls) == n:
+                raise OSError(28, "No space left on device (injected)")
+            return real_replace(src, dst)
+        monkeypatch.setattr(os, "replace", replace)
+
+    yield fail_at
+    monkeypatch.setattr(os, "replace", real_replace)
