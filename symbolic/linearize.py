@@ -97,6 +97,16 @@ class LinearModel:
         """Eigenvalues of ``A`` (1/s, or z-plane for ``dt > 0``)."""
         return np.linalg.eigvals(self.A)
 
+    def subsystem(self, states, inputs, outputs, name: str) -> "LinearModel":
+        """The model restricted to the named ``states``, ``inputs`` and ``outputs`` (exact only when
+        the dropped states do not couple into the kept ones)."""
+        s = [self.states.index(n) for n in states]
+        i = [self.inputs.index(n) for n in inputs]
+        o = [self.outputs.index(n) for n in outputs]
+        return LinearModel(self.A[np.ix_(s, s)], self.B[np.ix_(s, i)], self.C[np.ix_(o, s)],
+                           self.D[np.ix_(o, i)], tuple(states), tuple(inputs), tuple(outputs),
+                           self.dt, name)
+
 
 def _dm(f) -> np.ndarray:
     return np.array(ca.DM(f), dtype=float)
@@ -239,6 +249,7 @@ class ClosedLoopJacobians:
     reference_names: tuple[str, ...]
     output_names: tuple[str, ...]
     input_names: tuple[str, ...]
+    chain_states: tuple[tuple[int, ...], ...] = ()
     deadzone: str = "mean"
 
     @property
@@ -292,6 +303,15 @@ class ClosedLoopJacobians:
                            self.output_names + self.input_names, float(Ts),
                            "sampled_loop_adaptive" if adaptive else "sampled_loop")
 
+    def channel(self, j: int, Ts: float | None = None) -> LinearModel:
+        """Closed loop of chain ``j`` alone (weights frozen): its states, input ``r_j``, outputs
+        ``y_j`` and ``u_j``; continuous (``Ts=None``) or sampled. Exact when the chains decouple at
+        the operating point, as they do at hover (the cross terms are products of rates)."""
+        model = self.continuous() if Ts is None else self.sampled(Ts)
+        states = [self.state_names[s] for s in self.chain_states[j]]
+        return model.subsystem(states, [self.reference_names[j]],
+                               [self.output_names[j], self.input_names[j]], f"{model.name}_{j + 1}")
+
     def loop_at_input(self, j: int, Ts: float | None = None, through_deadzone: bool = True) -> LinearModel:
         """Loop transfer ``L_j`` broken at plant input ``j`` with the other loops closed, weights
         frozen, negative-feedback convention (closed loop ``L / (1 + L)``): input applied at the
@@ -342,4 +362,5 @@ def linearize_loop(plant: StrictFeedbackPlant, controller: Controller, point: Op
         slopes=deadzone_slopes(plant, point.u, deadzone), point=point, state_names=states,
         weight_names=tuple(f"w_{s}" for s in controller.layout.labels()),
         reference_names=tuple(f"r_{n}" for n in names), output_names=tuple(f"y_{n}" for n in names),
-        input_names=tuple(input_names or (f"u{j + 1}" for j in range(plant.nu))), deadzone=deadzone)
+        input_names=tuple(input_names or (f"u{j + 1}" for j in range(plant.nu))),
+        chain_states=tuple(c.states for c in plant.chains), deadzone=deadzone)

@@ -91,3 +91,17 @@ def test_floor_jacobian_is_one_sided():
     assert np.allclose(floor["floor_gap"], 0.0)
     assert np.all(floor["Kw"][:, W_cols] == 0.0)
     assert np.abs(raw["Kw"][0, W_cols]).max() > 1.0          # thrust: du1/dW = -u1 Theta / G^
+
+
+def test_per_channel_loops_carry_the_mimo_poles():
+    """At hover the chains decouple: the four per-channel closed loops hold exactly the MIMO poles,
+    and each is a named StateSpace with r_j in, y_j and u_j out."""
+    p = build_problem(load_scenario("paper"))
+    loop = linearize_loop(p.plant, p.controller, _hover(p))
+    for Ts in (None, p.Ts):
+        mimo = loop.continuous() if Ts is None else loop.sampled(Ts)
+        per_channel = np.concatenate([loop.channel(j, Ts).poles() for j in range(4)])
+        assert np.sort_complex(per_channel) == pytest.approx(np.sort_complex(mimo.poles()), rel=1e-9, abs=1e-12)
+    sys = loop.channel(1).ss()
+    assert sys.input_labels == ["r_phi"] and sys.output_labels == ["y_phi", "u2"]
+    assert sys.state_labels == ["x3", "x4"]
