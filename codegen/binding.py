@@ -43,12 +43,11 @@ class CompiledController:
         self.real = {8: "double", 4: "float"}[real_size()]
         self._ctype = ctypes.c_double if self.real == "double" else ctypes.c_float
         self._dtype = np.float64 if self.real == "double" else np.float32
-        sparsity = getattr(lib, f"{prefix}_eval_sparsity_in")
-        sparsity.argtypes, sparsity.restype = [ctypes.c_int], ctypes.POINTER(ctypes.c_int)
-        self.nx, self.nr, self.nw = (sparsity(i)[0] for i in range(3))
-        sparsity_out = getattr(lib, f"{prefix}_eval_sparsity_out")
-        sparsity_out.argtypes, sparsity_out.restype = [ctypes.c_int], ctypes.POINTER(ctypes.c_int)
-        self.nu = sparsity_out(0)[0]
+        dims = getattr(lib, f"{prefix}_dims")
+        dims.argtypes, dims.restype = [ctypes.POINTER(ctypes.c_int)] * 4, None
+        sizes = [ctypes.c_int() for _ in range(4)]
+        dims(*(ctypes.byref(v) for v in sizes))
+        self.nx, self.nr, self.nu, self.nw = (v.value for v in sizes)
         state_size = getattr(lib, f"{prefix}_state_size")
         state_size.argtypes, state_size.restype = [], ctypes.c_ulong
         real_p = ctypes.POINTER(self._ctype)

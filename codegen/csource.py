@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import re
 
-__all__ = ["to_single_precision", "silence_unused_parameters", "DOUBLE_MATH"]
+__all__ = ["to_single_precision", "silence_unused_parameters", "drop_null_checks", "DOUBLE_MATH"]
 
 #: C99 <math.h> double functions that have a float twin ``name + "f"``.
 DOUBLE_MATH = ("exp", "expm1", "log", "log1p", "log10", "sqrt", "cbrt", "fabs", "fmax", "fmin",
@@ -11,6 +11,8 @@ DOUBLE_MATH = ("exp", "expm1", "log", "log1p", "log10", "sqrt", "cbrt", "fabs", 
                "pow", "hypot", "floor", "ceil", "round", "trunc", "fmod", "copysign", "erf")
 _FUNCTION = re.compile(r"(?<![\w.])(" + "|".join(DOUBLE_MATH) + r")(\s*\()")
 _LITERAL = re.compile(r"(?<![\w.])((?:\d+\.\d*|\.\d+)(?:[eE][-+]?\d+)?|\d+[eE][-+]?\d+)(?![\w.])")
+_ARG_READ = re.compile(r"\barg\[(\d+)\]\? arg\[\1\]\[(\d+)\] : 0;")
+_RES_WRITE = re.compile(r"\bif \(res\[(\d+)\]!=0\) (res\[\1\]\[\d+\]=)")
 _DEFINITION = re.compile(r"^[A-Za-z_][^;#]*\(([^()]*)\) \{$")
 
 
@@ -43,3 +45,11 @@ def silence_unused_parameters(source: str) -> str:
             if names and names != ["void"] and not re.search(rf"\b{names[-1]}\b", body):
                 out.append(f"  (void){names[-1]};")
     return "\n".join(out)
+
+
+def drop_null_checks(source: str) -> str:
+    """Remove the null-pointer tests of CasADi's SX code: ``a1=arg[0]? arg[0][3] : 0;`` ->
+    ``a1=arg[0][3];`` and ``if (res[1]!=0) res[1][2]=a1;`` -> ``res[1][2]=a1;``. Only for
+    functions whose every caller passes every input and output buffer (the wrapper of the
+    "chains" formulation); the arithmetic is untouched."""
+    return _RES_WRITE.sub(r"\2", _ARG_READ.sub(r"arg[\1][\2];", source))

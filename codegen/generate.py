@@ -2,7 +2,11 @@
 
 Files for ``name``: ``nnbs_<name>_eval.c/.h`` (CasADi's code generator: ``with_header``, CSE,
 ``casadi_int``/``casadi_real`` from the options), ``nnbs_<name>.c/.h`` (the wrapper: state struct,
-``init``, ``step`` with non-finite rejection), ``Makefile`` and ``CMakeLists.txt``. Output is a
+``init``, ``step`` with non-finite rejection), ``Makefile`` and ``CMakeLists.txt``. With the
+default formulation "chains" the CasADi file holds one chain's step per chain structure
+(``nnbs_<name>_chain<g>``, the SX Function ``Controller.step_mx`` maps) and the wrapper calls it
+once per chain on that chain's slices of ``x``, ``r``, ``u`` and the weights, so no output is
+copied; the SX null-pointer tests are dropped (the wrapper passes every buffer). Output is a
 pure function of the inputs (no timestamps; the CasADi version is stamped) and every file is
 written atomically.
 """
@@ -18,7 +22,7 @@ import numpy as np
 
 from .files import write_files_atomic
 
-from .csource import silence_unused_parameters, to_single_precision
+from .csource import drop_null_checks, silence_unused_parameters, to_single_precision
 from .options import CodegenOptions
 
 __all__ = ["TEMPLATES", "generate", "source_files", "check_name"]
@@ -52,20 +56,23 @@ def _step_function(controller, Ts: float, eval_name: str, formulation: str) -> c
     return ca.Function(eval_name, args, step.call(args), step.name_in(), step.name_out(), {"cse": True})
 
 
-def _casadi_sources(fun: ca.Function, options: CodegenOptions) -> dict[str, str]:
-    """CasADi's ``.c`` and ``.h`` for ``fun`` (generated in a scratch folder, then read back)."""
+def _casadi_sources(funs, options: CodegenOptions, filename: str, null_checks: bool = True) -> dict[str, str]:
+    """CasADi's ``<filename>.c`` and ``.h`` for the Functions ``funs`` (generated in a scratch
+    folder, then read back); ``null_checks=False`` drops the SX null-pointer tests."""
     # static_aux: CasADi's helpers (casadi_copy, casadi_sq, ...) file-local, so they inline and
     # do not clash between two controllers linked into one firmware
     cg_opts = {"with_header": True, "casadi_int": options.casadi_int, "casadi_real": options.real,
                "static_aux": True}
     with tempfile.TemporaryDirectory(prefix="nnbs-cg-") as tmp:
-        cg = ca.CodeGenerator(f"{fun.name()}.c", cg_opts)
-        cg.add(fun)
+        cg = ca.CodeGenerator(f"{filename}.c", cg_opts)
+        for fun in funs:
+            cg.add(fun)
         cg.generate(tmp + "/")
         files = {p.name: p.read_text() for p in sorted(Path(tmp).iterdir())}
     out = {}
     for filename, text in files.items():
-        text = silence_unused_parameters(text) if filename.endswith(".c") else text
+        if filename.endswith(".c"):
+            text = silence_unused_parameters(text if null_checks else drop_null_checks(text))
         out[filename] = to_single_precision(text) if options.real == "float" else text
     return out
 
@@ -87,6 +94,89 @@ def _state_order(controller) -> list[str]:
     return labels
 
 
+def _chain_functions(controller, Ts: float, name: str):
+    """``[(C name, chain Function, chain indices, weight indices, parameter rows)]`` per chain
+    structure (see ``Controller.step_mx``), each Function renamed to its C name."""
+    out = []
+    for g, (fun, group, weights, params) in enumerate(controller._chain_groups(Ts)):
+        cname = f"nnbs_{name}_chain{g}"
+        args = fun.sx_in()
+        out.append((cname, ca.Function(cname, args, fun.call(args), fun.name_in(), fun.name_out(),
+                                       {"cse": True}), group, weights, params))
+    return out
+
+
+def _c_array(values, fmt) -> str:
+    return "{" + ", ".join(fmt(v) for v in values) + "}"
+
+
+def _chain_wrapper(controller, chains, name: str, real: str) -> dict[str, str]:
+    """Template fields of the "chains" formulation: per-chain tables and the loop of ``step``."""
+    NAME = name.upper()
+    nu = controller.nu
+    fn, order, w_at, params = [None] * nu, [0] * nu, [0] * nu, [None] * nu
+    for cname, fun, group, weights, rows in chains:
+        size = len(weights) // len(group)
+        for k, j in enumerate(group):
+            fn[j], order[j], w_at[j], params[j] = cname, controller.chains[j].order, weights[k * size], rows[k]
+            if weights[k * size:(k + 1) * size] != list(range(w_at[j], w_at[j] + size)):
+                raise ValueError("generate: the weights of a chain must be contiguous")
+    maxn, maxp = max(order), max(len(p) for p in params)
+    states = [list(controller.chains[j].states) + [0] * (maxn - order[j]) for j in range(nu)]
+    lit = lambda v: _literal(v, real)
+    tables = [f"/* Per chain j (chain j tracks r[j], commands u[j]): its states in x, its first weight in w,",
+              f" * its parameters [K; g_min; beta; xi; eta] (one per step). */",
+              f"static const int nnbs_{name}_states[NNBS_{NAME}_NU][{maxn}] = "
+              + _c_array(states, lambda row: _c_array(row, str)) + ";",
+              f"static const int nnbs_{name}_w_at[NNBS_{NAME}_NU] = {_c_array(w_at, str)};",
+              f"static const nnbs_real nnbs_{name}_p[NNBS_{NAME}_NU][{maxp}] = {{"]
+    tables += ["  " + _c_array(list(p) + [0.0] * (maxp - len(p)), lit) + ("," if j < nu - 1 else "")
+               for j, p in enumerate(params)]
+    tables.append("};")
+    if len(chains) == 1:
+        call, n = chains[0][0], str(order[0])
+    else:
+        sig = "const casadi_real **, casadi_real **, casadi_int *, casadi_real *, int"
+        tables.append(f"static const int nnbs_{name}_order[NNBS_{NAME}_NU] = {_c_array(order, str)};")
+        tables.append(f"static int (*const nnbs_{name}_fn[NNBS_{NAME}_NU])({sig}) = {_c_array(fn, str)};")
+        call, n = f"nnbs_{name}_fn[j]", f"nnbs_{name}_order[j]"
+    compute = f"""    for (j = 0; j < NNBS_{NAME}_NU; ++j) {{
+      for (i = 0; i < {n}; ++i) xs[i] = x[nnbs_{name}_states[j][i]];
+      s->arg[0] = xs;
+      s->arg[1] = r + j;
+      s->arg[2] = s->w + nnbs_{name}_w_at[j];
+      s->arg[3] = nnbs_{name}_p[j];
+      s->res[0] = s->theta;
+      s->res[1] = u + j;
+      s->res[2] = s->w_next + nnbs_{name}_w_at[j];
+      if ({call}(s->arg, s->res, s->iw, s->work, 0)) break;
+    }}
+    if (j < NNBS_{NAME}_NU) {{
+      code = NNBS_{NAME}_E_EVAL;
+"""
+    funs = [c[1] for c in chains]
+    theta = max(f.nnz_out(0) for f in funs)
+    return {"tables": "\n".join(tables) + "\n", "compute": compute,
+            "locals": f"\n  int j;\n  nnbs_real xs[{maxn}];",
+            "scratch_field": f"  nnbs_real theta[{theta}];            /* Theta of one chain (scratch) */\n",
+            **{f"sz_{k}": str(max(getattr(f, f"sz_{k}")() for f in funs)) for k in ("arg", "res", "iw", "w")}}
+
+
+def _eval_wrapper(name: str) -> dict[str, str]:
+    """Template fields of the "mx"/"sx" formulations: one call of ``nnbs_<name>_eval``."""
+    NAME = name.upper()
+    compute = f"""    s->arg[0] = x;
+    s->arg[1] = r;
+    s->arg[2] = s->w;
+    s->res[0] = u;
+    s->res[1] = s->w_next;
+    if (nnbs_{name}_eval(s->arg, s->res, s->iw, s->work, 0)) {{
+      code = NNBS_{NAME}_E_EVAL;
+"""
+    return {"tables": "", "compute": compute, "locals": "", "scratch_field": "",
+            **{f"sz_{k}": f"nnbs_{name}_eval_SZ_{k.upper()}" for k in ("arg", "res", "iw", "w")}}
+
+
 def generate(controller, Ts: float, w0, name: str, out_dir, options: CodegenOptions | None = None) -> list[Path]:
     """Write the C sources of ``controller``'s sampled-data step (sample time ``Ts`` s, initial
     weights ``w0`` (nw,) baked into ``init``) for controller ``name`` into ``out_dir``.
@@ -97,14 +187,24 @@ def generate(controller, Ts: float, w0, name: str, out_dir, options: CodegenOpti
     if w0.size != controller.layout.nw or not np.all(np.isfinite(w0)):
         raise ValueError(f"generate: w0 must be {controller.layout.nw} finite weights, got {w0.size}")
     out_dir = Path(out_dir)
-    fun = _step_function(controller, float(Ts), f"nnbs_{name}_eval", options.formulation)
-    files = _casadi_sources(fun, options)
+    if options.formulation == "chains":
+        chains = _chain_functions(controller, float(Ts), name)
+        files = _casadi_sources([c[1] for c in chains], options, f"nnbs_{name}_eval", null_checks=False)
+        wrapper = _chain_wrapper(controller, chains, name, options.real)
+    else:
+        fun = _step_function(controller, float(Ts), f"nnbs_{name}_eval", options.formulation)
+        files = _casadi_sources([fun], options, f"nnbs_{name}_eval")
+        wrapper = _eval_wrapper(name)
     zero = _literal(0.0, options.real)
+    double = options.real == "double"
     fields = {
         "name": name, "NAME": name.upper(), "casadi_version": ca.__version__, "real": options.real,
         "real_size": 8 if options.real == "double" else 4, "formulation": options.formulation,
         "nx": controller.nx, "nr": controller.nr, "nu": controller.nu, "nw": controller.layout.nw,
-        "Ts": _literal(Ts, options.real), "zero": zero,
+        "Ts": _literal(Ts, options.real), "zero": zero, **wrapper,
+        "bits": "uint64_t" if double else "uint32_t", "sign_shift": 63 if double else 31,
+        "exp_mask": "UINT64_C(0x7ff0000000000000)" if double else "UINT32_C(0x7f800000)",
+        "exp_one": "UINT64_C(0x0010000000000000)" if double else "UINT32_C(0x00800000)",
         "x_order": ", ".join(_state_order(controller)),
         "r_order": ", ".join(f"{c.name}_ref" for c in controller.chains),
         "u_order": ", ".join(f"u_{c.name}" for c in controller.chains),

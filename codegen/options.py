@@ -11,9 +11,11 @@ __all__ = ["DEFAULT_CFLAGS", "REALS", "FORMULATIONS", "CodegenOptions"]
 DEFAULT_CFLAGS = "-std=c99 -O2 -Wall -Wextra -Werror -pedantic"
 #: Choices of ``CodegenOptions.real``.
 REALS = ("double", "float")
-#: Choices of ``CodegenOptions.formulation``: "mx" = map over chains, vector ops over RBF nodes
-#: (loops in C, compact); "sx" = CasADi's fully unrolled scalar code (for comparison).
-FORMULATIONS = ("mx", "sx")
+#: Choices of ``CodegenOptions.formulation``: "chains" = CasADi's code of one chain's step per
+#: chain structure, called by the wrapper in a loop over the chains (no copies of mapped outputs,
+#: no null checks: the wrapper passes every buffer); "mx" = one MX step function that ``map``s
+#: the chain function over the chains; "sx" = CasADi's fully unrolled scalar code (comparison).
+FORMULATIONS = ("chains", "mx", "sx")
 
 
 def _env_cflags() -> tuple[str, ...]:
@@ -29,7 +31,7 @@ class CodegenOptions:
 
     real: str = "double"
     casadi_int: str = "int"
-    formulation: str = "mx"
+    formulation: str = "chains"
     cc: str = field(default_factory=lambda: os.environ.get("NNBS_CC", "cc"))
     cflags: tuple[str, ...] = field(default_factory=_env_cflags)
 

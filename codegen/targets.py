@@ -75,8 +75,8 @@ def cross_compile(src_dir, name: str, build_dir, target: str = "cortex-m4") -> S
     stack, function = max(frames)
     nm = subprocess.run([_tool(target, "nm"), "-u", *map(str, objects)], capture_output=True,
                         text=True, check=True).stdout
-    undefined = sorted({line.split()[-1] for line in nm.splitlines() if line.strip().startswith("U ")}
-                       - {f"nnbs_{name}_eval"})
+    undefined = sorted(s for s in {line.split()[-1] for line in nm.splitlines() if line.strip().startswith("U ")}
+                       if not s.startswith(f"nnbs_{name}_"))          # defined in the other object
     return SizeReport(target, text, data, bss, stack, function, tuple(undefined))
 
 

@@ -213,17 +213,11 @@ class Controller:
         r = ca.MX.sym("r", self.nr)
         w = ca.MX.sym("w", self.layout.nw)
         u_parts, w_parts, order = [], [], []
-        for group in self._structure_groups():
-            first = self.chains[group[0]]
-            n, m = first.order, len(group)
-            chain_fun = self._chain_step(first, Ts)
-            weights = [k for j in group for b in self.layout.blocks if b.chain == j
-                       for k in range(b.start, b.start + b.size)]
-            params = ca.DM(np.array([[*c.K, *c.g_min, *c.beta, *c.xi, *c.eta]
-                                     for c in (self.chains[j] for j in group)]).T)
+        for chain_fun, group, weights, params in self._chain_groups(Ts):
+            n, m = self.chains[group[0]].order, len(group)
             states = [s for j in group for s in self.chains[j].states]
             _, u_g, w_g = chain_fun.map(m)(ca.reshape(x[states], n, m), r[group].T,
-                                        ca.reshape(w[weights], len(weights) // m, m), params)
+                                        ca.reshape(w[weights], len(weights) // m, m), ca.DM(params.T))
             u_parts.append(u_g.T)
             w_parts.append(ca.vec(w_g))
             order.append((group, weights))
@@ -234,6 +228,21 @@ class Controller:
             w_next = w_next[list(np.argsort([k for _, weights in order for k in weights]))]
         return ca.Function(name, [x, r, w], [u, w_next], ["x", "r", "w"], ["u", "w_next"],
                            {"cse": True})
+
+    def _chain_groups(self, Ts: float) -> list[tuple[ca.Function, list[int], list[int], np.ndarray]]:
+        """The pieces of :meth:`step_mx`, one per structure group: ``(chain Function of
+        :meth:`_chain_step`, chain indices, their weight indices (chain-major), parameter rows
+        (one per chain: ``[K, g_min, beta, xi, eta]``, 5n))``. Code generation loops over the
+        chains with these instead of a ``map`` (no copies of the mapped outputs)."""
+        out = []
+        for group in self._structure_groups():
+            chain_fun = self._chain_step(self.chains[group[0]], Ts)
+            weights = [k for j in group for b in self.layout.blocks if b.chain == j
+                       for k in range(b.start, b.start + b.size)]
+            params = np.array([[*c.K, *c.g_min, *c.beta, *c.xi, *c.eta]
+                               for c in (self.chains[j] for j in group)])
+            out.append((chain_fun, group, weights, params))
+        return out
 
     def _structure_groups(self) -> list[list[int]]:
         """Chain indices grouped by structure (order, NN inputs, bases), in order of first use."""

@@ -10,8 +10,8 @@ import pytest
 
 from codegen.binding import StepError
 from codegen.build import build, compile_program
-from codegen.csource import silence_unused_parameters, to_single_precision
-from codegen.generate import check_name
+from codegen.csource import drop_null_checks, silence_unused_parameters, to_single_precision
+from codegen.generate import check_name, generate
 from codegen.options import CodegenOptions
 from codegen.targets import ToolchainMissing, cross_compile
 from validation.problem import build_problem
@@ -180,3 +180,31 @@ def test_c_source_transforms():
     assert "expf(a[0]) > fmaxf(1.f, 2.5e-3f)" in single
     with pytest.raises(ValueError, match="double"):
         to_single_precision(src)
+
+
+def test_drop_null_checks():
+    src = "  a01=arg[0]? arg[0][12] : 0;\n  if (res[2]!=0) res[2][39]=a01;\n  w=arg[1]? arg[1] : casadi_zeros;\n"
+    assert drop_null_checks(src) == "  a01=arg[0][12];\n  res[2][39]=a01;\n  w=arg[1]? arg[1] : casadi_zeros;\n"
+
+
+@pytest.mark.parametrize("real", REALS)
+def test_chain_loop_equals_mapped_step(problem, tmp_path, real):
+    """The default formulation (chain function called per chain by the wrapper, no null checks)
+    gives bit for bit the u and weights of the mapped MX step ("mx")."""
+    libs = {}
+    for formulation in ("chains", "mx"):
+        out = tmp_path / formulation
+        generate(problem.controller, problem.Ts, problem.w0, variant_name(real), out,
+                 CodegenOptions(real=real, formulation=formulation))
+        libs[formulation] = load(build(out, variant_name(real), out / "lib"), variant_name(real))
+    text = (tmp_path / "chains" / f"nnbs_{variant_name(real)}_eval.c").read_text()
+    assert "? arg[" not in text and "!=0) res[" not in text
+    X, R, W = random_points(problem, 200, seed=11)
+    for x, r, w in zip(X, R, W):
+        outs = []
+        for lib in libs.values():
+            lib.weights = w
+            outs.append((lib.step_status(x, r), lib.weights))
+        (code_a, u_a), w_a = outs[0]
+        (code_b, u_b), w_b = outs[1]
+        assert code_a == code_b and np.array_equal(u_a, u_b) and np.array_equal(w_a, w_b)

@@ -95,3 +95,57 @@ def test_rejects_bad_inputs(options):
         compiled.run(replace(compiled.problem, x0=np.zeros(3)))
     with pytest.raises(ValueError, match="compiler"):
         CompileOptions(compiler="no-such-cc-nnbs")
+
+
+def test_run_from_k0_continues_a_long_run(options):
+    """Two 0.3 s runs, the second from sample k0 = 300 on the end state of the first, equal the
+    0.6 s run bit for bit; and the CasADi VM on the same shifted grid (``sampled_result`` with
+    ``k0``) gives the same result."""
+    from validation.simulate import horizon_function, sampled_result
+    long = compile_horizon(short(T=0.6), options).run()
+    part = compile_horizon(short(T=0.3), options)
+    first = part.run()
+    k0 = part.problem.samples
+    second = part.run(replace(part.problem, x0=first.x[-1], w0=first.w[-1]), k0=k0)
+    assert second.t[0] == long.t[k0] and np.array_equal(second.t, long.t[k0:])
+    assert np.array_equal(second.t_w, long.t_w[len(first.t_w) - 1:])
+    for name in ("x", "r", "u", "Uz", "z", "G_hat"):
+        assert np.array_equal(getattr(second, name), getattr(long, name)[k0:]), name
+    assert np.array_equal(second.w, long.w[len(first.w) - 1:])
+    p = replace(part.problem, x0=first.x[-1], w0=first.w[-1])
+    fun, d = horizon_function(p)
+    t = (k0 + np.arange(p.samples)) * p.Ts
+    s_blocks, y = fun(np.concatenate([p.x0, p.w0]), t[None, :])
+    assert_same(second, sampled_result(p, np.array(s_blocks), np.array(y).T, d, k0=k0), tol=0)
+    with pytest.raises(ValueError, match="k0"):
+        part.run(k0=-1)
+
+
+def test_sample_parts_equal_the_sample_function(options):
+    """The fast path's sample function on the time features is the CasADi sample function."""
+    from validation.fastpath import sample_parts
+    from validation.simulate import sampled_step_function
+    p = build_problem(short())
+    full = sampled_step_function(p)
+    sample, features = sample_parts(p)
+    rng = np.random.default_rng(1)
+    for t in (0.0, 0.0123, 7.5, 3599.999):
+        s = np.concatenate([0.1 * rng.standard_normal(p.plant.nx), p.w0 + 0.01 * rng.standard_normal(p.w0.size)])
+        for a, b in zip(sample(s, features(t)), full(s, t)):
+            assert np.array_equal(np.array(a), np.array(b))
+
+
+def test_batch_chunks_reuse_buffers_safely(options, monkeypatch):
+    """Many chunks (pipelined, buffers reused): a reducing ``collect`` and one that keeps views
+    of the trajectories both give every run's own result."""
+    import validation.fastpath as fastpath
+    compiled = compile_horizon(short(T=0.05), options)
+    problems = [replace(compiled.problem, x0=np.full(8, 0.002 * k)) for k in range(9)]
+    expected = [compiled.run(p) for p in problems]
+    monkeypatch.setattr(fastpath, "CHUNK_BYTES", 1)           # one run per chunk
+    for threads in (1, 2):
+        finals = compiled.run_batch(problems, threads, collect=lambda r: r.x[-1].copy())
+        kept = compiled.run_batch(problems, threads, collect=lambda r: r.x)   # views stay alive
+        for e, f, k in zip(expected, finals, kept):
+            assert np.array_equal(f, e.x[-1]) and np.array_equal(k, e.x)
+        assert compiled.batch_stats["chunks"] == -(-9 // threads) and compiled.batch_stats["c_s"] > 0

@@ -100,6 +100,24 @@ def test_soak_segments_chain_exactly(scenario):
         np.testing.assert_allclose(a.rmse, b.rmse, rtol=1e-12)
 
 
+def test_soak_equals_the_casadi_run(scenario):
+    """The soak (fast path from k0, segments of 2 s) gives the weight norms and window
+    statistics of one CasADi virtual-machine run of 6 s, bit for bit (snapshots: every sample
+    in the soak, every 3rd in the 6 s run)."""
+    from validation.scenario import parse_scenario
+    from validation.simulate import simulate_sampled
+    data = scenario.to_dict()
+    data["simulation"]["T"] = 6.0
+    ref = simulate_sampled(build_problem(parse_scenario(data)))
+    result = soak(scenario, 6.0, segment=2.0)
+    assert result.segments == 3 and result.samples == 6000 and result.status == "ok"
+    assert np.array_equal(result.t_w[::3], ref.t_w)
+    assert np.array_equal(result.w_norm[::3], np.linalg.norm(np.ascontiguousarray(ref.w.T), axis=0))
+    inside = (ref.t >= result.first.start) & (ref.t < result.first.end)
+    np.testing.assert_array_equal(result.first.g_max, ref.G_hat[inside].max(axis=0))
+    np.testing.assert_allclose(result.first.rmse, np.sqrt(np.mean(ref.error[inside] ** 2, axis=0)), rtol=1e-12)
+
+
 def test_check_faults_command_with_short_soak(tmp_path, capsys):
     """``nnbs check-faults`` end to end, soak shortened to CI_SOAK_SECONDS."""
     parser = argparse.ArgumentParser()

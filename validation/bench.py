@@ -226,9 +226,13 @@ def _row_batch(cfg: BenchConfig) -> dict:
         table = {}
         for n in cfg.batch_runs:
             problems = [replace(compiled.problem, x0=0.05 * rng.standard_normal(8)) for _ in range(n)]
+            compiled.run_batch(problems, 1, collect=lambda r: r.status)   # warm-up: pooled buffers
             for threads in cfg.threads:
                 wall = _best(lambda: compiled.run_batch(problems, threads, collect=lambda r: r.status), 1)
-                table[f"{n}x{threads}"] = {"runs": n, "threads": threads, "wall_s": wall, "runs_per_s": n / wall}
+                stats = compiled.batch_stats     # where the time went (C calls, Python, CPU)
+                table[f"{n}x{threads}"] = {"runs": n, "threads": threads, "wall_s": wall, "runs_per_s": n / wall,
+                                           "c_s": stats["c_s"], "python_s": stats["python_s"],
+                                           "cpu_s": stats["cpu_s"], "cores_used": stats["cpu_s"] / stats["wall_s"]}
     return {"T": cfg.batch_T, "table": table}
 
 
@@ -334,8 +338,22 @@ def _goals(rows: dict) -> list[tuple[str, bool | None, str]]:
         big = sizes[-1]
         speed = batch[f"{big}x2"]["runs_per_s"] / batch[f"{big}x1"]["runs_per_s"]
         goals.append(("batch: 2 threads >= 1.7x 1 thread", speed >= 1.7,
-                      f"{speed:.2f}x at {big} runs (Python post-processing of each run holds the GIL)"))
+                      f"{speed:.2f}x at {big} runs" + _batch_cause(batch[f"{big}x1"], batch[f"{big}x2"])))
     return goals
+
+
+def _batch_cause(one: dict, two: dict) -> str:
+    """What the measured batch figures say limits 2 threads vs 1 (from ``run_batch``'s stats)."""
+    if "c_s" not in one or "c_s" not in two:
+        return ""
+    c_speed = one["c_s"] / max(two["c_s"], 1e-12)
+    text = (f" (C calls {1e3 * one['c_s']:.0f} -> {1e3 * two['c_s']:.0f} ms = {c_speed:.2f}x; Python assembling "
+            f"results {1e3 * two['python_s']:.0f} ms, serial; process used {two['cores_used']:.2f} cores")
+    if c_speed < 1.7 and two["cores_used"] < 1.7:
+        text += ": the 2 C threads kept fewer than 2 cores busy inside run_batch"
+    elif two["python_s"] > 0.5 * two["wall_s"]:
+        text += ": Python assembly of the results dominates"
+    return text + ")"
 
 
 def format_table(report: dict) -> str:

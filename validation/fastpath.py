@@ -1,7 +1,12 @@
 """Compiled fast path of the sampled-data closed loop (SPEC 4/6) and a threaded batch API.
 
 One sample of the loop (plant RK4 + controller step, :func:`validation.simulate.sampled_step_function`)
-is generated as C by CasADi; a small C driver compiled into the same library runs the N-sample
+is generated as C by CasADi, with its time-only parts (references, disturbances: sin/cos of
+``t``) split off by ``casadi.extract_parametric`` into a *feature* Function of ``t`` that is
+evaluated once per time grid (by CasADi, vectorised over the samples) and shared by every run of a
+batch; the C sample function reads the features of its sample instead of ``t`` (the same
+operations on the same numbers: results are bit for bit those of the CasADi virtual machine).
+CasADi's null-pointer tests are dropped from the C (the driver passes every buffer). A small C driver compiled into the same library runs the N-sample
 recursion (the loop :func:`~validation.simulate.horizon_function` expresses as a nested
 ``mapaccum``) writing every sample's outputs straight into the caller's numpy buffers, and runs
 many such runs on a pool of POSIX threads inside one ``ctypes`` call (``ctypes`` releases the GIL).
@@ -19,7 +24,10 @@ Libraries are kept in-process and on disk under :attr:`CompileOptions.cache_dir`
 
 **Batch.** :meth:`CompiledHorizon.run_batch` hands chunks of runs to the C driver, which splits
 each chunk over ``threads`` POSIX threads (each with its own work arrays); Python then only
-slices the output buffers into results (no CasADi call per run). Why not CasADi's
+slices the output buffers into results (views, no copies; no CasADi call per run; one vectorised
+divergence check per chunk). Output buffers are pooled per horizon and reused once no result
+refers to them: on the development VM a fresh page cost ~20 us, so fresh buffers for every chunk
+cost as much as the simulation and serialised the threads. Why not CasADi's
 ``Function.map(n, "thread")``: measured, with full trajectories its single-threaded output
 conversion (``DM`` -> numpy, ~40 MB per run) dominated and 2 threads gave 1.0x; and CasADi's
 nested ``mapaccum`` C copies the 168-entry state and the outputs at every level of nesting
@@ -33,6 +41,7 @@ import json
 import os
 import shutil
 import subprocess
+import sys
 import tempfile
 import threading
 import time
@@ -43,16 +52,17 @@ from typing import Any, Callable, Sequence
 import casadi as ca
 import numpy as np
 
+from codegen.csource import drop_null_checks
 from codegen.files import write_json_atomic
 from .problem import Problem, build_problem, initial_weights
 from .scenario import Scenario
 from .simulate import (SimulationResult, _mark_divergence, block_length, sampled_step_function)
 
 __all__ = ["CompileOptions", "CompiledHorizon", "structure_key", "compile_horizon",
-           "simulate_fast", "simulate_batch"]
+           "simulate_fast", "simulate_batch", "sample_parts"]
 
 #: Bumped whenever the generated library's interface changes (invalidates the disk cache).
-CACHE_FORMAT = 2
+CACHE_FORMAT = 3
 #: Name of the generated one-sample C function (CasADi names its entry points after it) and of
 #: the C file (CasADi prefixes the file-level helpers, e.g. ``nnbs_horizon_casadi_int_size``).
 ENTRY = "nnbs_sample"
@@ -60,20 +70,22 @@ SOURCE = "nnbs_horizon"
 #: Bytes of output buffers per batch chunk (runs go to C in chunks this size: small enough that
 #: the allocator reuses the buffers instead of page-faulting fresh ones in every chunk).
 CHUNK_BYTES = 16 << 20
+#: Output-buffer sets kept per compiled horizon for reuse (see ``CompiledHorizon._buffers``).
+POOL_SIZE = 2
 
-#: The C driver appended to CasADi's code of the sample function ``nnbs_sample(s, t) -> (s_next,
+#: The C driver appended to CasADi's code of the sample function ``nnbs_sample(s, e) -> (s_next,
 #: y)``. ``nnbs_fast_batch`` runs ``runs`` horizons of ``N`` samples from the initial states
-#: ``s0`` (runs x ns) on the time grid ``t`` (N + 1) on ``threads`` threads: run i writes ``y`` (ny x (N + 1), column k = sample
-#: k, column N = the outputs at ``t_N`` with the final state) to ``y + i (N + 1) ny`` and the
-#: state at the end of every block of ``d`` samples to ``s_blocks + i (N / d) ns``.
+#: ``s0`` (runs x ns) with the time features ``e`` ((N + 1) x ne, row k = sample k) on ``threads`` threads: run i writes ``y`` (ny x (N + 1), column k = sample
+#: k, column N = the outputs at ``t_N`` with the final state) to ``y + i (N + 1) ny``, and its
+#: initial state and the state at the end of every block of ``d`` samples to ``s_blocks + i (N / d + 1) ns``.
 DRIVER = r"""
 #include <pthread.h>
 #include <stdlib.h>
 #include <string.h>
 
 typedef struct {
-  int runs, threads, index, N, d, ns, ny, status;
-  const casadi_real *s0, *t;
+  int runs, threads, index, N, d, ns, ny, ne, status;
+  const casadi_real *s0, *e;
   casadi_real *s_blocks, *y;
 } nnbs_fast_job;
 
@@ -81,16 +93,17 @@ static int nnbs_fast_run(const nnbs_fast_job *job, int i, const casadi_real **ar
                          casadi_int *iw, casadi_real *w, casadi_real *s) {
   const int N = job->N, d = job->d, ns = job->ns, ny = job->ny;
   casadi_real *cur = s, *next = s + ns, *swap, *y = job->y + (size_t)i * (size_t)(N + 1) * ny;
-  casadi_real *blocks = job->s_blocks + (size_t)i * (size_t)(N / d) * ns;
+  casadi_real *blocks = job->s_blocks + (size_t)i * (size_t)(N / d + 1) * ns;
   int k;
   memcpy(cur, job->s0 + (size_t)i * ns, sizeof(casadi_real) * ns);
+  memcpy(blocks, cur, sizeof(casadi_real) * ns);
   for (k = 0; k < N; ++k) {
-    arg[0] = cur; arg[1] = job->t + k; res[0] = next; res[1] = y + (size_t)k * ny;
+    arg[0] = cur; arg[1] = job->e + (size_t)k * job->ne; res[0] = next; res[1] = y + (size_t)k * ny;
     if (ENTRY(arg, res, iw, w, 0)) return 1;
     swap = cur; cur = next; next = swap;
-    if ((k + 1) % d == 0) memcpy(blocks + (size_t)((k + 1) / d - 1) * ns, cur, sizeof(casadi_real) * ns);
+    if ((k + 1) % d == 0) memcpy(blocks + (size_t)((k + 1) / d) * ns, cur, sizeof(casadi_real) * ns);
   }
-  arg[0] = cur; arg[1] = job->t + N; res[0] = 0; res[1] = y + (size_t)N * ny;
+  arg[0] = cur; arg[1] = job->e + (size_t)N * job->ne; res[0] = next; res[1] = y + (size_t)N * ny;
   return ENTRY(arg, res, iw, w, 0);
 }
 
@@ -110,14 +123,14 @@ static void *nnbs_fast_worker(void *p) {
   return 0;
 }
 
-int nnbs_fast_batch(int runs, int threads, const casadi_real *s0, const casadi_real *t, int N, int d,
-                    int ns, int ny, casadi_real *s_blocks, casadi_real *y) {
+int nnbs_fast_batch(int runs, int threads, const casadi_real *s0, const casadi_real *e, int ne, int N,
+                    int d, int ns, int ny, casadi_real *s_blocks, casadi_real *y) {
   nnbs_fast_job job;
   pthread_t pool[64];
   void *ctx[64][2];
   int k, started = 0;
-  job.runs = runs; job.N = N; job.d = d; job.ns = ns; job.ny = ny; job.status = 0;
-  job.s0 = s0; job.t = t; job.s_blocks = s_blocks; job.y = y;
+  job.runs = runs; job.N = N; job.d = d; job.ns = ns; job.ny = ny; job.ne = ne; job.status = 0;
+  job.s0 = s0; job.e = e; job.s_blocks = s_blocks; job.y = y;
   if (threads < 1) threads = 1;
   if (threads > 64) threads = 64;
   if (threads > runs) threads = runs > 0 ? runs : 1;
@@ -191,37 +204,51 @@ class _Library:
             raise RuntimeError(f"{path}: casadi_int is {int_size()} bytes, expected {ctypes.sizeof(_Int)}")
         self._batch = lib.nnbs_fast_batch
         c_int = ctypes.c_int
-        self._batch.argtypes = [c_int, c_int, _RealPtr, _RealPtr, c_int, c_int, c_int, c_int,
+        self._batch.argtypes = [c_int, c_int, _RealPtr, _RealPtr, c_int, c_int, c_int, c_int, c_int,
                                 _RealPtr, _RealPtr]
         self._batch.restype = c_int
 
-    def __call__(self, s0: np.ndarray, t: np.ndarray, d: int, s_blocks: np.ndarray, y: np.ndarray,
+    def __call__(self, s0: np.ndarray, e: np.ndarray, d: int, s_blocks: np.ndarray, y: np.ndarray,
                  threads: int) -> None:
-        """Run ``len(s0)`` horizons of ``len(t) - 1`` samples (C-contiguous float64 buffers
-        ``s0`` (runs, ns), ``s_blocks`` (runs, N/d, ns), ``y`` (runs, N + 1, ny)) on ``threads``
-        threads; the GIL is released during the call."""
+        """Run ``len(s0)`` horizons of ``len(e) - 1`` samples (C-contiguous float64 buffers
+        ``s0`` (runs, ns), time features ``e`` (N + 1, ne), ``s_blocks`` (runs, N/d + 1, ns), ``y``
+        (runs, N + 1, ny)) on ``threads`` threads; the GIL is released during the call."""
         runs, ns = s0.shape
         ptr = lambda a: a.ctypes.data_as(_RealPtr)
-        status = self._batch(runs, threads, ptr(s0), ptr(t), len(t) - 1, d, ns, y.shape[2],
+        status = self._batch(runs, threads, ptr(s0), ptr(e), e.shape[1], len(e) - 1, d, ns, y.shape[2],
                              ptr(s_blocks), ptr(y))
         if status:
             raise RuntimeError(f"{self.path}: nnbs_fast_batch() returned {status}")
 
 
+def sample_parts(problem: Problem) -> tuple[ca.Function, ca.Function]:
+    """:func:`~validation.simulate.sampled_step_function` split by ``casadi.extract_parametric``
+    into ``(sample (s, e) -> (s_next, y), features (t) -> e)``: ``e`` are the largest
+    subexpressions that depend on ``t`` only (references, disturbances), the same operations,
+    so ``sample(s, features(t))`` equals ``sampled_step_function(problem)(s, t)`` bit for bit."""
+    full = sampled_step_function(problem)
+    s, t = full.sx_in()
+    outs, symbols, parametric = ca.extract_parametric(full.call([s, t]), t)
+    e, e_expr = ca.vertcat(*symbols), ca.vertcat(*parametric)
+    if e.numel() == 0:                       # no time-only terms: one unused feature
+        e, e_expr = ca.SX.sym("e_unused"), ca.SX(1, 1)
+    sample = ca.Function(ENTRY, [s, e], outs, ["s", "e"], full.name_out(), {"cse": True})
+    return sample, ca.Function("features", [t], [e_expr], ["t"], ["e"])
+
+
 def _compile(problem: Problem, options: CompileOptions, so_path: Path) -> None:
-    """Generate the sample C code of ``problem`` plus :data:`DRIVER` and compile it to
-    ``so_path`` atomically."""
-    sample = sampled_step_function(problem)
-    args = [ca.SX.sym(sample.name_in(k), sample.sparsity_in(k)) for k in range(sample.n_in())]
-    sample = ca.Function(ENTRY, args, sample.call(args), {"cse": True})  # a fixed C entry name
+    """Generate the sample C code of ``problem`` (:func:`sample_parts`) plus :data:`DRIVER` and
+    compile it to ``so_path`` atomically."""
+    sample, _ = sample_parts(problem)
     so_path.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=so_path.parent, prefix=".build-") as tmp:
         source = Path(tmp) / f"{SOURCE}.c"
-        gen = ca.CodeGenerator(source.name, {"with_header": False})
+        # static_aux: CasADi's helpers (casadi_sq, ...) file-local, so the compiler inlines them
+        gen = ca.CodeGenerator(source.name, {"with_header": False, "static_aux": True})
         gen.add(sample)
         gen.generate(str(Path(tmp)) + os.sep)
         driver = DRIVER.replace("ENTRY_WORK", f"{ENTRY}_work").replace("ENTRY", ENTRY)
-        source.write_text(source.read_text() + driver)
+        source.write_text(drop_null_checks(source.read_text()) + driver)
         target = Path(tmp) / so_path.name
         cmd = [options.compiler, *options.flags, "-shared", "-fPIC", "-pthread", "-o", str(target),
                str(source), "-lm"]
@@ -239,18 +266,49 @@ class CompiledHorizon:
     compiling in this process (0.0 when loaded from the cache); ``block_length``: samples per
     weight snapshot."""
 
-    def __init__(self, problem: Problem, key: str, library: _Library, compile_time: float) -> None:
+    def __init__(self, problem: Problem, key: str, library: _Library, compile_time: float,
+                 features: ca.Function) -> None:
         self.problem = problem
         self.key = key
         self.compile_time = compile_time
         self._lib = library
-        N = problem.samples
-        self.block_length = d = block_length(N)
-        self._t = np.ascontiguousarray(np.arange(N + 1) * problem.Ts)
-        self._t.setflags(write=False)
-        self._t_w = np.concatenate([[0.0], self._t[d:N + 1:d]])
+        self._features = features
+        self._features_map: ca.Function | None = None
+        self.block_length = block_length(problem.samples)
+        self._grids: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self._ns = problem.plant.nx + problem.controller.layout.nw
         self._ny = _output_rows(problem)
+        #: Of the last :meth:`run_batch`: ``c_s`` seconds in the C calls (summed over chunks),
+        #: ``python_s`` seconds assembling and collecting results (overlaps the C of the next
+        #: chunk), ``wall_s``, ``cpu_s`` (process CPU time, all threads), ``chunks``.
+        self.batch_stats: dict[str, float] = {}
+        self._pool: list[list[np.ndarray]] = []     # output buffers of earlier runs (see _buffers)
+        self._pool_lock = threading.Lock()
+
+    def _grid(self, k0: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(t, t_w, e)`` of the run starting at sample ``k0``: sample times ``(k0 + k) Ts``
+        (N + 1), weight-snapshot times (N/d + 1) and time features (N + 1, ne), read-only; the
+        last few grids are kept."""
+        grid = self._grids.get(k0)
+        if grid is None:
+            N, d = self.problem.samples, self.block_length
+            t = (k0 + np.arange(N + 1)) * self.problem.Ts
+            if self._features_map is None:
+                self._features_map = self._features.map(N + 1)
+            # evaluated straight into numpy memory (CasADi's column-major (ne, N + 1) output is
+            # the row-major (N + 1, ne) table)
+            e = np.empty((N + 1, self._features.nnz_out(0)))
+            buf, evaluate = self._features_map.buffer()
+            buf.set_arg(0, memoryview(t))
+            buf.set_res(0, memoryview(e.reshape(-1)))
+            evaluate()
+            t_w = np.concatenate([t[:1], t[d::d]])
+            for a in (t, t_w, e):
+                a.setflags(write=False)
+            if len(self._grids) >= 4:
+                self._grids.pop(next(iter(self._grids)))
+            grid = self._grids[k0] = (t, t_w, e)
+        return grid
 
     @property
     def library_path(self) -> Path:
@@ -273,41 +331,91 @@ class CompiledHorizon:
             s0[i, :x0.size], s0[i, x0.size:] = x0, w0
         return s0
 
-    def _run_chunk(self, problems: Sequence[Problem], threads: int) -> list[SimulationResult]:
+    def _run_chunk(self, problems: Sequence[Problem], threads: int, k0: int = 0) -> list[SimulationResult]:
         """One C call for ``problems``, then the results (views of the output buffers)."""
+        buffers, wall = self._simulate_chunk(problems, threads, k0)
+        try:
+            return self._results(problems, buffers, wall, k0)
+        finally:
+            self._recycle(buffers)
+
+    def _simulate_chunk(self, problems: Sequence[Problem], threads: int, k0: int,
+                        buffers: list | None = None):
+        """The C part of a chunk (releases the GIL): ``([s_blocks, y], seconds per run)``;
+        ``buffers``: a free ``[s_blocks, y]`` of at least this many runs to write into (fresh
+        memory costs a page fault per 4 KiB, as much as the simulation on this machine)."""
         start = time.perf_counter()
-        N, d = self.problem.samples, self.block_length
+        N, d, n = self.problem.samples, self.block_length, len(problems)
         s0 = self._initial_states(problems)
-        s_blocks = np.empty((len(problems), N // d, self._ns))
-        y = np.empty((len(problems), N + 1, self._ny))
-        self._lib(s0, self._t, d, s_blocks, y, threads)
-        per_run = (time.perf_counter() - start) / max(1, len(problems))
+        if buffers is None or len(buffers[0]) < n:
+            buffers = self._buffers(n)
+        s_blocks, y = buffers[0][:n], buffers[1][:n]
+        self._lib(s0, self._grid(k0)[2], d, s_blocks, y, threads)
+        return buffers, (time.perf_counter() - start) / max(1, n)
+
+    def _buffers(self, n: int) -> list[np.ndarray]:
+        """Output buffers ``[s_blocks, y]`` for ``n`` runs: a pooled set that no result refers to
+        any more (checked now), else fresh ones. Fresh memory costs a page fault per 4 KiB, which
+        on the development VM cost as much as the simulation; the pool keeps the last
+        :data:`POOL_SIZE` sets (at most that many chunks of :data:`CHUNK_BYTES`)."""
+        with self._pool_lock:
+            for k, buffers in enumerate(self._pool):
+                if len(buffers[0]) >= n and _unreferenced(buffers):
+                    return self._pool.pop(k)
+        N, d = self.problem.samples, self.block_length
+        return [np.empty((n, N // d + 1, self._ns)), np.empty((n, N + 1, self._ny))]
+
+    def _recycle(self, buffers: list[np.ndarray]) -> None:
+        """Offer ``buffers`` to the pool (reused only once no result refers to them)."""
+        with self._pool_lock:
+            self._pool.append(buffers)
+            del self._pool[:-POOL_SIZE]
+
+    def _results(self, problems: Sequence[Problem], buffers, per_run: float, k0: int) -> list[SimulationResult]:
+        """The results of a chunk from its C buffers: one vectorised divergence check for the
+        whole chunk, and :func:`~validation.simulate._mark_divergence` only for runs that fail it."""
+        n = len(problems)
+        s_blocks, y = buffers[0][:n], buffers[1][:n]
+        nx = self.problem.plant.nx
+        bounds = np.array([p.divergence_bound for p in problems])
+        x = y[:, :, :nx]
+        # max |x| per run without temporaries; NaN propagates through max/min and fails "<="
+        with np.errstate(invalid="ignore"):
+            ok = np.maximum(x.max(axis=(1, 2)), -x.min(axis=(1, 2))) <= bounds          # (runs,)
         results = []
         for i, p in enumerate(problems):
-            result = self._result(p, s_blocks[i], y[i])
+            result = self._result(p, s_blocks[i], y[i], k0, scan=not ok[i])
             result.wall_time = per_run
             results.append(result)
         return results
 
-    def _result(self, problem: Problem, s_blocks: np.ndarray, y: np.ndarray) -> SimulationResult:
-        """What :func:`~validation.simulate.sampled_result` assembles, from the C buffers:
-        ``s_blocks`` (N/d, ns) block-end states, ``y`` (N + 1, ny) outputs incl. ``t = T``."""
+    def _result(self, problem: Problem, s_blocks: np.ndarray, y: np.ndarray, k0: int = 0,
+                scan: bool = True) -> SimulationResult:
+        """What :func:`~validation.simulate.sampled_result` assembles, from the C buffers (views,
+        no copies): ``s_blocks`` (N/d + 1, ns) initial and block-end states, ``y`` (N + 1, ny)
+        outputs incl. ``t = T``;
+        ``scan``: look for divergence (False when the caller has checked the whole chunk)."""
         nx, c = problem.plant.nx, problem.controller
-        sizes = {"x": nx, "r": c.nr, "u": c.nu, "Uz": c.nu, "z": c.nsteps, "G_hat": c.nsteps}
+        t, t_w, _ = self._grid(k0)
         cols, start = {}, 0
-        for name, size in sizes.items():
+        for name, size in (("x", nx), ("r", c.nr), ("u", c.nu), ("Uz", c.nu), ("z", c.nsteps),
+                           ("G_hat", c.nsteps)):
             cols[name] = y[:, start:start + size]
             start += size
-        w = np.empty((s_blocks.shape[0] + 1, c.layout.nw))
-        w[0], w[1:] = problem.w0, s_blocks[:, nx:]
-        result = SimulationResult(problem, "sampled", self._t, t_w=self._t_w, w=w, Ts=problem.Ts, **cols)
-        _mark_divergence(result)
+        result = SimulationResult(problem, "sampled", t, t_w=t_w, w=s_blocks[:, nx:], Ts=problem.Ts, **cols)
+        if scan:
+            _mark_divergence(result)
         return result
 
-    def run(self, problem: Problem | None = None) -> SimulationResult:
+    def run(self, problem: Problem | None = None, k0: int = 0) -> SimulationResult:
         """Simulate ``problem`` (default: :attr:`problem`; it must have this structure, e.g. from
-        :meth:`for_scenario` or ``dataclasses.replace(problem, x0=..., w0=...)``)."""
-        return self._run_chunk([self.problem if problem is None else problem], 1)[0]
+        :meth:`for_scenario` or ``dataclasses.replace(problem, x0=..., w0=...)``) from sample
+        ``k0`` on: time grid ``t_k = (k0 + k) Ts``, ``k = 0..N`` (``x0``, ``w0`` are the state at
+        ``t_{k0}``; a run of N samples from ``k0`` continues one that ended there, bit for bit)."""
+        k0 = int(k0)
+        if k0 < 0:
+            raise ValueError(f"k0 = {k0}: must be >= 0 (first sample index)")
+        return self._run_chunk([self.problem if problem is None else problem], 1, k0)[0]
 
     def run_batch(self, problems: Sequence[Problem], threads: int = 1,
                   collect: Callable[[SimulationResult], Any] | None = None) -> list:
@@ -318,13 +426,44 @@ class CompiledHorizon:
         if threads < 1:
             raise ValueError(f"threads = {threads}: must be >= 1")
         collect = collect or (lambda result: result)
+        start, cpu = time.perf_counter(), time.process_time()
+        stats = self.batch_stats = {"c_s": 0.0, "python_s": 0.0}
         N = self.problem.samples
-        per_run = 8 * ((N + 1) * self._ny + (N // self.block_length) * self._ns)
+        per_run = 8 * ((N + 1) * self._ny + (N // self.block_length + 1) * self._ns)
         chunk = max(threads, CHUNK_BYTES // per_run)
+        chunks = [problems[k:k + chunk] for k in range(0, len(problems), chunk)]
         out: list = []
-        for k in range(0, len(problems), chunk):
-            out.extend(collect(r) for r in self._run_chunk(problems[k:k + chunk], threads))
+        stats["chunks"] = len(chunks)
+
+        def simulate(part, buffers=None):
+            t0 = time.perf_counter()
+            done = self._simulate_chunk(part, threads, 0, buffers)
+            stats["c_s"] += time.perf_counter() - t0
+            return done
+
+        def finish(part, buffers, per_run):
+            t0 = time.perf_counter()
+            out.extend(collect(r) for r in self._results(part, buffers, per_run, 0))
+            stats["python_s"] += time.perf_counter() - t0
+
+        # chunk by chunk: C (GIL released, ``threads`` threads), then Python assembles and
+        # collects that chunk's results. A chunk's buffers go back to the pool and are reused
+        # once no result refers to them any more (a reducing ``collect``). (Overlapping the
+        # Python of chunk k with the C of chunk k + 1 was slower on 2 cores: the third runnable
+        # thread made the short-lived C worker threads share one core for whole chunks.)
+        for part in chunks:
+            buffers, per_run = simulate(part)
+            finish(part, buffers, per_run)
+            self._recycle(buffers)
+            del buffers
+        stats.update(wall_s=time.perf_counter() - start, cpu_s=time.process_time() - cpu)
         return out
+
+
+def _unreferenced(buffers: list) -> bool:
+    """True when nothing but the list ``buffers`` refers to its arrays (no result views
+    survive): a reference from the list, one from ``getrefcount``'s argument."""
+    return all(sys.getrefcount(buffers[i]) == 2 for i in range(len(buffers)))
 
 
 def _output_rows(problem: Problem) -> int:
@@ -356,7 +495,8 @@ def compile_horizon(scenario: Scenario, options: CompileOptions | None = None) -
             write_json_atomic(so_path.with_suffix(".json"),
                               {"key": key, "scenario": scenario.to_dict(), "options":
                                {"compiler": options.compiler, "flags": list(options.flags)}})
-        compiled = CompiledHorizon(problem, key, _Library(so_path), compile_time)
+        compiled = CompiledHorizon(problem, key, _Library(so_path), compile_time,
+                                   sample_parts(problem)[1])
         _MEMORY[key] = compiled
         return compiled
 

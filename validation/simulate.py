@@ -180,17 +180,20 @@ def simulate_sampled(problem: Problem) -> SimulationResult:
     return result
 
 
-def sampled_result(problem: Problem, s_blocks: np.ndarray, y: np.ndarray, d: int) -> SimulationResult:
+def sampled_result(problem: Problem, s_blocks: np.ndarray, y: np.ndarray, d: int,
+                   k0: int = 0) -> SimulationResult:
     """Assemble the result of one horizon evaluation: ``s_blocks`` (ns, N/d) states ``[x; w]`` at
-    the block ends, ``y`` (N, ny) per-sample outputs, block length ``d``."""
+    the block ends, ``y`` (N, ny) per-sample outputs, block length ``d``; ``k0``: index of the
+    first sample (the horizon ran on ``t_k = (k0 + k) Ts``; the appended last row, the outputs
+    at ``t_N``, is evaluated there)."""
     N, Ts, nx = problem.samples, problem.Ts, problem.plant.nx
-    t = np.arange(N + 1) * Ts
+    t = (int(k0) + np.arange(N + 1)) * Ts
     s_end = s_blocks[:, -1]
     cols = _split_outputs(problem, y)
     last = _diagnostics(problem, t[-1:], s_end[None, :nx], s_end[None, nx:])
     x = np.vstack([cols["x"], s_end[None, :nx]])
     arrays = {k: np.vstack([cols[k], last[k]]) for k in ("r", "u", "Uz", "z", "G_hat")}
-    t_w = np.concatenate([[0.0], t[d::d]])
+    t_w = np.concatenate([t[:1], t[d::d]])
     w = np.vstack([problem.w0[None, :], s_blocks[nx:, :].T])
     result = SimulationResult(problem, "sampled", t, x, t_w=t_w, w=w, Ts=Ts, **arrays)
     _mark_divergence(result)

@@ -1,10 +1,11 @@
 """Soak: the sampled-data loop of a scenario (SPEC 4/6) run for a long time, in segments.
 
-The horizon is cut into segments of at most :data:`SEGMENT` seconds. Each segment is one
-evaluation of :func:`validation.simulate.horizon_function` (plant RK4 + controller step, nested
-``mapaccum``) on the absolute sample times ``t_k = k Ts`` of that segment, started from the state
-``[x; w]`` the previous segment ended with, so the chain of segments is the same recursion as one
-long run (bit for bit: tested). Only statistics are kept, not trajectories:
+The horizon is cut into segments of at most :data:`SEGMENT` seconds. Each segment is one run of
+the compiled fast path (:meth:`validation.fastpath.CompiledHorizon.run` with ``k0``: plant RK4 +
+controller step in C, bit for bit the CasADi recursion of
+:func:`validation.simulate.horizon_function`) on the absolute sample times ``t_k = k Ts`` of that
+segment, started from the state ``[x; w]`` the previous segment ended with, so the chain of
+segments is the same recursion as one long run (bit for bit: tested). Only statistics are kept, not trajectories:
 
 * the weight norm ``||w||_2`` at every weight snapshot (every ``block_length`` samples, 50 ms for
   100 s segments at 1 kHz) -> its maximum over time;
@@ -18,20 +19,19 @@ not above ``(1 + RMSE_TOLERANCE)`` x first-window RMSE per channel, and no G^ dr
 every step moves by at most ``G_DRIFT_TOLERANCE`` relative, the floor fraction by at most
 ``FLOOR_DRIFT_TOLERANCE`` absolute).
 
-The compiled fast path (:mod:`validation.fastpath`) always starts its time grid at 0, so it cannot
-run a segment at ``t0 > 0``; this module uses the CasADi virtual machine (about 2 s per 100 s of
-simulated time at 1 kHz, about 75 s for one hour).
+The weight norms of a diverged segment are kept up to the divergence. One hour at 1 kHz takes a
+few seconds (the CasADi virtual machine took about 75 s).
 """
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .problem import Problem, build_problem
+from .fastpath import CompiledHorizon, CompileOptions, compile_horizon
+from .problem import Problem
 from .scenario import Scenario, parse_scenario
-from .simulate import horizon_function, sampled_result
 
 __all__ = ["SEGMENT", "WINDOW", "RMSE_TOLERANCE", "G_DRIFT_TOLERANCE", "FLOOR_DRIFT_TOLERANCE",
            "WEIGHT_NORM_BOUND", "WindowStats", "SoakResult", "soak", "soak_checks"]
@@ -129,30 +129,32 @@ class SoakResult:
         return float(self.t_w[int(np.argmax(np.nan_to_num(self.w_norm, nan=np.inf)))])
 
 
-def _with_horizon(scenario: Scenario, T: float) -> Problem:
+def _with_horizon(scenario: Scenario, T: float) -> Scenario:
     data = scenario.to_dict()
     data["simulation"]["T"] = T
-    return build_problem(parse_scenario(data, f"{scenario.name} (soak segment of {T:g} s)"))
+    return parse_scenario(data, f"{scenario.name} (soak segment of {T:g} s)")
 
 
 def soak(scenario: Scenario, duration: float = 3600.0, window_start: float = 2.0,
-         segment: float = SEGMENT) -> SoakResult:
+         segment: float = SEGMENT, options: CompileOptions | None = None) -> SoakResult:
     """Run ``scenario``'s sampled loop for ``duration`` s (segments of at most ``segment`` s;
     ``duration`` and ``segment`` multiples of ``Ts``) and collect the statistics of the module
     docstring. Stops early, with ``status = "diverged"``, at the first non-finite or
-    out-of-bound state."""
+    out-of-bound state. ``options``: how the fast path compiles (default
+    :class:`~validation.fastpath.CompileOptions`)."""
     start_wall = time.perf_counter()
     Ts = scenario.simulation.Ts
     total, per_segment = int(round(duration / Ts)), int(round(min(segment, duration) / Ts))
     window = min(WINDOW, (duration - window_start) / 2)
     if window <= 0:
         raise ValueError(f"soak: duration = {duration:g} s must exceed window_start = {window_start:g} s")
-    horizons: dict[int, tuple[Problem, object, int]] = {}
+    horizons: dict[int, tuple[Problem, CompiledHorizon]] = {}
 
-    def horizon(n: int) -> tuple[Problem, object, int]:
+    def horizon(n: int) -> tuple[Problem, CompiledHorizon]:
         if n not in horizons:
-            p = _with_horizon(scenario, n * Ts)
-            horizons[n] = (p, *horizon_function(p))
+            sc = _with_horizon(scenario, n * Ts)
+            compiled = compile_horizon(sc, options)
+            horizons[n] = compiled.for_scenario(sc), compiled
         return horizons[n]
 
     problem = horizon(per_segment)[0]
@@ -165,20 +167,19 @@ def soak(scenario: Scenario, duration: float = 3600.0, window_start: float = 2.0
     samples, segments, status, status_time = 0, 0, "ok", None
     while samples < total:
         n = min(per_segment, total - samples)
-        p, fun, d = horizon(n)
-        t = np.arange(samples, samples + n) * Ts          # absolute sample times, s
-        s_blocks, y = (np.array(a) for a in fun(state, t[None, :]))
-        seg = sampled_result(p, s_blocks, y.T, d)          # its own clock starts at 0
+        p, compiled = horizon(n)
+        # absolute sample times t_k = k Ts, k = samples .. samples + n
+        seg = compiled.run(replace(p, x0=state[:nx], w0=state[nx:]), k0=samples)
         rows = min(n, len(seg.t))                          # drop the appended row N (next segment)
         for acc in (first, last):
-            acc.add(t[:rows], seg.error[:rows], seg.G_hat[:rows], floors)
-        t_w.append((samples + np.arange(1, s_blocks.shape[1] + 1) * d) * Ts)
-        w_norm.append(np.linalg.norm(s_blocks[nx:, :], axis=0))
+            acc.add(seg.t[:rows], seg.error[:rows], seg.G_hat[:rows], floors)
+        t_w.append(seg.t_w[1:])
+        w_norm.append(np.linalg.norm(np.ascontiguousarray(seg.w[1:].T), axis=0))  # summation order of the (nw, M) layout
         samples, segments = samples + rows, segments + 1
         if seg.status != "ok":
-            status, status_time = seg.status, float(t[0] + seg.status_time)
+            status, status_time = seg.status, float(seg.status_time)
             break
-        state = s_blocks[:, -1]
+        state = np.concatenate([seg.x[-1], seg.w[-1]])     # the state at t_{samples}
     steps = tuple(f"{c.name}.{i + 1}" for c in ctrl.chains for i in range(c.order))
     return SoakResult(scenario.name, duration, Ts, first.stats(), last.stats(), np.concatenate(t_w),
                       np.concatenate(w_norm), tuple(problem.channel_names), steps, status,

@@ -223,17 +223,17 @@ def _cmd_codegen(args) -> int:
     if args.target is None:
         return 0
     with tempfile.TemporaryDirectory(prefix="nnbs-build-") as tmp:
+        build(out, name, Path(tmp) / "host")
+        ns = step_time_ns(out, name, Path(tmp) / "host")
         if args.target == "host":
-            build(out, name, tmp)
-            ns = step_time_ns(out, name, tmp)
             print(f"host: built libnnbs_{name}.so, {ns:.0f} ns/step")
             return 0
         try:
-            report = cross_compile(out, name, tmp, args.target)
+            report = cross_compile(out, name, Path(tmp) / args.target, args.target)
         except ToolchainMissing as exc:
             print(f"nnbs codegen: {exc}")
             return 1
-    print(format_size_table([(f"{name} ({args.real})", report, None)]))
+    print(format_size_table([(f"{name} ({args.real})", report, ns)]))
     return 0
 
 

@@ -29,17 +29,14 @@ extern "C" {
 #endif
 
 /* Add prefix to internal symbols */
-#define casadi_c0 CASADI_PREFIX(c0)
-#define casadi_copy CASADI_PREFIX(copy)
 #define casadi_f0 CASADI_PREFIX(f0)
-#define casadi_f1 CASADI_PREFIX(f1)
-#define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_fmax CASADI_PREFIX(fmax)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
+#define casadi_s3 CASADI_PREFIX(s3)
+#define casadi_s4 CASADI_PREFIX(s4)
 #define casadi_sq CASADI_PREFIX(sq)
-#define casadi_zeros CASADI_PREFIX(zeros)
 
 /* Symbol visibility in DLLs */
 #ifndef CASADI_SYMBOL_EXPORT
@@ -67,17 +64,6 @@ static casadi_real casadi_fmax(casadi_real x, casadi_real y) {
 #endif
 }
 
-static void casadi_copy(const casadi_real* x, casadi_int n, casadi_real* y) {
-  casadi_int i;
-  if (y) {
-    if (x) {
-      for (i=0; i<n; ++i) *y++ = *x++;
-    } else {
-      for (i=0; i<n; ++i) *y++ = 0.;
-    }
-  }
-}
-
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void nnbs_quadrotor_eval_casadi_version(int* major, int* minor, int* patch) {
   *major = 3;
@@ -87,22 +73,14 @@ CASADI_SYMBOL_EXPORT void nnbs_quadrotor_eval_casadi_version(int* major, int* mi
 CASADI_SYMBOL_EXPORT int nnbs_quadrotor_eval_casadi_int_size(void) { return (int) sizeof(casadi_int); }
 CASADI_SYMBOL_EXPORT int nnbs_quadrotor_eval_casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
-static const casadi_int casadi_s0[3] = {8, 1, 1};
-static const casadi_int casadi_s1[3] = {4, 1, 1};
-static const casadi_int casadi_s2[3] = {160, 1, 1};
+static const casadi_int casadi_s0[3] = {2, 1, 1};
+static const casadi_int casadi_s1[3] = {1, 1, 1};
+static const casadi_int casadi_s2[3] = {40, 1, 1};
+static const casadi_int casadi_s3[3] = {10, 1, 1};
+static const casadi_int casadi_s4[3] = {20, 1, 1};
 
-static const casadi_real casadi_c0[40] = 
-  {10., 8., 1.0000000000000001e-01, 5.0000000000000000e-01, 2.0000000000000001e-01, 2.0000000000000001e-01, 2.0000000000000001e-01, 2.0000000000000001e-01,
-  1.0000000000000000e-02, 1.0000000000000000e-02, 10., 8., 1.0000000000000001e-01, 3., 2.0000000000000001e-01, 2.0000000000000001e-01,
-  2.0000000000000001e-01, 2.0000000000000001e-01, 1.0000000000000000e-02, 1.0000000000000000e-02, 10., 8., 1.0000000000000001e-01, 4.,
-  2.0000000000000001e-01, 2.0000000000000001e-01, 2.0000000000000001e-01, 2.0000000000000001e-01, 1.0000000000000000e-02, 1.0000000000000000e-02, 10., 8.,
-  1.0000000000000001e-01, 3., 2.0000000000000001e-01, 2.0000000000000001e-01, 2.0000000000000001e-01, 2.0000000000000001e-01, 1.0000000000000000e-02, 1.0000000000000000e-02};
-
-static const casadi_real casadi_zeros[160] = 
-  {0.};
-
-/* chain_z:(xs[2],r,w[40],p[10])->(theta[20],u,w_next[40]) */
-static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+/* nnbs_quadrotor_chain0:(xs[2],r,w[40],p[10])->(theta[20],u,w_next[40]) */
+static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw;
   (void)w;
   (void)mem;
@@ -113,17 +91,17 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a48, a49, a50, a51, a52, a53, a54, a55, a56, a57, a58, a59;
   casadi_real a60, a61, a62;
   a00=-1.2500000000000000e-01;
-  a01=arg[0]? arg[0][0] : 0;
+  a01=arg[0][0];
   a02=-2.;
   a03=(a01-a02);
   a03=casadi_sq(a03);
-  a04=arg[0]? arg[0][1] : 0;
+  a04=arg[0][1];
   a02=(a04-a02);
   a02=casadi_sq(a02);
   a03=(a03+a02);
   a03=(a00*a03);
   a03=exp(a03);
-  if (res[0]!=0) res[0][0]=a03;
+  res[0][0]=a03;
   a02=-1.5000000000000000e+00;
   a05=(a01-a02);
   a05=casadi_sq(a05);
@@ -132,7 +110,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a05=(a05+a02);
   a05=(a00*a05);
   a05=exp(a05);
-  if (res[0]!=0) res[0][1]=a05;
+  res[0][1]=a05;
   a02=-1.;
   a06=(a01-a02);
   a06=casadi_sq(a06);
@@ -141,7 +119,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a06=(a06+a02);
   a06=(a00*a06);
   a06=exp(a06);
-  if (res[0]!=0) res[0][2]=a06;
+  res[0][2]=a06;
   a02=-5.0000000000000000e-01;
   a07=(a01-a02);
   a07=casadi_sq(a07);
@@ -150,13 +128,13 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a07=(a07+a02);
   a07=(a00*a07);
   a07=exp(a07);
-  if (res[0]!=0) res[0][3]=a07;
+  res[0][3]=a07;
   a02=casadi_sq(a01);
   a08=casadi_sq(a04);
   a02=(a02+a08);
   a02=(a00*a02);
   a02=exp(a02);
-  if (res[0]!=0) res[0][4]=a02;
+  res[0][4]=a02;
   a08=5.0000000000000000e-01;
   a09=(a01-a08);
   a09=casadi_sq(a09);
@@ -165,7 +143,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a09=(a09+a08);
   a09=(a00*a09);
   a09=exp(a09);
-  if (res[0]!=0) res[0][5]=a09;
+  res[0][5]=a09;
   a08=1.;
   a10=(a01-a08);
   a10=casadi_sq(a10);
@@ -174,7 +152,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a10=(a10+a11);
   a10=(a00*a10);
   a10=exp(a10);
-  if (res[0]!=0) res[0][6]=a10;
+  res[0][6]=a10;
   a11=1.5000000000000000e+00;
   a12=(a01-a11);
   a12=casadi_sq(a12);
@@ -183,7 +161,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a12=(a12+a11);
   a12=(a00*a12);
   a12=exp(a12);
-  if (res[0]!=0) res[0][7]=a12;
+  res[0][7]=a12;
   a11=2.;
   a13=(a01-a11);
   a13=casadi_sq(a13);
@@ -192,108 +170,108 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a13=(a13+a11);
   a00=(a00*a13);
   a00=exp(a00);
-  if (res[0]!=0) res[0][8]=a00;
-  if (res[0]!=0) res[0][9]=a08;
-  if (res[0]!=0) res[0][10]=a03;
-  if (res[0]!=0) res[0][11]=a05;
-  if (res[0]!=0) res[0][12]=a06;
-  if (res[0]!=0) res[0][13]=a07;
-  if (res[0]!=0) res[0][14]=a02;
-  if (res[0]!=0) res[0][15]=a09;
-  if (res[0]!=0) res[0][16]=a10;
-  if (res[0]!=0) res[0][17]=a12;
-  if (res[0]!=0) res[0][18]=a00;
-  if (res[0]!=0) res[0][19]=a08;
-  a13=arg[2]? arg[2][20] : 0;
+  res[0][8]=a00;
+  res[0][9]=a08;
+  res[0][10]=a03;
+  res[0][11]=a05;
+  res[0][12]=a06;
+  res[0][13]=a07;
+  res[0][14]=a02;
+  res[0][15]=a09;
+  res[0][16]=a10;
+  res[0][17]=a12;
+  res[0][18]=a00;
+  res[0][19]=a08;
+  a13=arg[2][20];
   a11=(a13*a03);
-  a14=arg[2]? arg[2][21] : 0;
+  a14=arg[2][21];
   a15=(a14*a05);
   a11=(a11+a15);
-  a15=arg[2]? arg[2][22] : 0;
+  a15=arg[2][22];
   a16=(a15*a06);
   a11=(a11+a16);
-  a16=arg[2]? arg[2][23] : 0;
+  a16=arg[2][23];
   a17=(a16*a07);
   a11=(a11+a17);
-  a17=arg[2]? arg[2][24] : 0;
+  a17=arg[2][24];
   a18=(a17*a02);
   a11=(a11+a18);
-  a18=arg[2]? arg[2][25] : 0;
+  a18=arg[2][25];
   a19=(a18*a09);
   a11=(a11+a19);
-  a19=arg[2]? arg[2][26] : 0;
+  a19=arg[2][26];
   a20=(a19*a10);
   a11=(a11+a20);
-  a20=arg[2]? arg[2][27] : 0;
+  a20=arg[2][27];
   a21=(a20*a12);
   a11=(a11+a21);
-  a21=arg[2]? arg[2][28] : 0;
+  a21=arg[2][28];
   a22=(a21*a00);
   a11=(a11+a22);
-  a22=arg[2]? arg[2][29] : 0;
+  a22=arg[2][29];
   a11=(a11+a22);
-  a23=arg[3]? arg[3][1] : 0;
-  a24=arg[2]? arg[2][0] : 0;
+  a23=arg[3][1];
+  a24=arg[2][0];
   a25=(a24*a03);
-  a26=arg[2]? arg[2][1] : 0;
+  a26=arg[2][1];
   a27=(a26*a05);
   a25=(a25+a27);
-  a27=arg[2]? arg[2][2] : 0;
+  a27=arg[2][2];
   a28=(a27*a06);
   a25=(a25+a28);
-  a28=arg[2]? arg[2][3] : 0;
+  a28=arg[2][3];
   a29=(a28*a07);
   a25=(a25+a29);
-  a29=arg[2]? arg[2][4] : 0;
+  a29=arg[2][4];
   a30=(a29*a02);
   a25=(a25+a30);
-  a30=arg[2]? arg[2][5] : 0;
+  a30=arg[2][5];
   a31=(a30*a09);
   a25=(a25+a31);
-  a31=arg[2]? arg[2][6] : 0;
+  a31=arg[2][6];
   a32=(a31*a10);
   a25=(a25+a32);
-  a32=arg[2]? arg[2][7] : 0;
+  a32=arg[2][7];
   a33=(a32*a12);
   a25=(a25+a33);
-  a33=arg[2]? arg[2][8] : 0;
+  a33=arg[2][8];
   a34=(a33*a00);
   a25=(a25+a34);
-  a34=arg[2]? arg[2][9] : 0;
+  a34=arg[2][9];
   a25=(a25+a34);
-  a35=arg[3]? arg[3][0] : 0;
-  a36=arg[1]? arg[1][0] : 0;
+  a35=arg[3][0];
+  a36=arg[1][0];
   a01=(a01-a36);
   a35=(a35*a01);
   a25=(a25+a35);
-  a35=arg[3]? arg[3][2] : 0;
-  a36=arg[2]? arg[2][10] : 0;
+  a35=arg[3][2];
+  a36=arg[2][10];
   a37=(a36*a03);
-  a38=arg[2]? arg[2][11] : 0;
+  a38=arg[2][11];
   a39=(a38*a05);
   a37=(a37+a39);
-  a39=arg[2]? arg[2][12] : 0;
+  a39=arg[2][12];
   a40=(a39*a06);
   a37=(a37+a40);
-  a40=arg[2]? arg[2][13] : 0;
+  a40=arg[2][13];
   a41=(a40*a07);
   a37=(a37+a41);
-  a41=arg[2]? arg[2][14] : 0;
+  a41=arg[2][14];
   a42=(a41*a02);
   a37=(a37+a42);
-  a42=arg[2]? arg[2][15] : 0;
+  a42=arg[2][15];
   a43=(a42*a09);
   a37=(a37+a43);
-  a43=arg[2]? arg[2][16] : 0;
+  a43=arg[2][16];
   a44=(a43*a10);
   a37=(a37+a44);
-  a44=arg[2]? arg[2][17] : 0;
+  a44=arg[2][17];
   a45=(a44*a12);
   a37=(a37+a45);
-  a45=arg[2]? arg[2][18] : 0;
+  a45=arg[2][18];
   a46=(a45*a00);
   a37=(a37+a46);
-  a46=arg[2]? arg[2][19] : 0;
+  a46=arg[2][19];
   a37=(a37+a46);
   a47=(a35<a37);
   a48=(a47?a37:0);
@@ -304,34 +282,34 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a25=(a04+a25);
   a23=(a23*a25);
   a11=(a11+a23);
-  a23=arg[3]? arg[3][3] : 0;
-  a48=arg[2]? arg[2][30] : 0;
+  a23=arg[3][3];
+  a48=arg[2][30];
   a47=(a48*a03);
-  a49=arg[2]? arg[2][31] : 0;
+  a49=arg[2][31];
   a50=(a49*a05);
   a47=(a47+a50);
-  a50=arg[2]? arg[2][32] : 0;
+  a50=arg[2][32];
   a51=(a50*a06);
   a47=(a47+a51);
-  a51=arg[2]? arg[2][33] : 0;
+  a51=arg[2][33];
   a52=(a51*a07);
   a47=(a47+a52);
-  a52=arg[2]? arg[2][34] : 0;
+  a52=arg[2][34];
   a53=(a52*a02);
   a47=(a47+a53);
-  a53=arg[2]? arg[2][35] : 0;
+  a53=arg[2][35];
   a54=(a53*a09);
   a47=(a47+a54);
-  a54=arg[2]? arg[2][36] : 0;
+  a54=arg[2][36];
   a55=(a54*a10);
   a47=(a47+a55);
-  a55=arg[2]? arg[2][37] : 0;
+  a55=arg[2][37];
   a56=(a55*a12);
   a47=(a47+a56);
-  a56=arg[2]? arg[2][38] : 0;
+  a56=arg[2][38];
   a57=(a56*a00);
   a47=(a47+a57);
-  a57=arg[2]? arg[2][39] : 0;
+  a57=arg[2][39];
   a47=(a47+a57);
   a58=(a23<a47);
   a59=(a58?a47:0);
@@ -340,80 +318,80 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a59=(a59+a58);
   a11=(a11/a59);
   a59=(-a11);
-  if (res[1]!=0) res[1][0]=a59;
+  res[1][0]=a59;
   a59=1.0000000000000000e-03;
-  a58=arg[3]? arg[3][6] : 0;
+  a58=arg[3][6];
   a60=(a03*a01);
-  a61=arg[3]? arg[3][8] : 0;
+  a61=arg[3][8];
   a62=(a61*a24);
   a60=(a60-a62);
   a60=(a58*a60);
   a60=(a59*a60);
   a24=(a24+a60);
-  if (res[2]!=0) res[2][0]=a24;
+  res[2][0]=a24;
   a24=(a05*a01);
   a60=(a61*a26);
   a24=(a24-a60);
   a24=(a58*a24);
   a24=(a59*a24);
   a26=(a26+a24);
-  if (res[2]!=0) res[2][1]=a26;
+  res[2][1]=a26;
   a26=(a06*a01);
   a24=(a61*a27);
   a26=(a26-a24);
   a26=(a58*a26);
   a26=(a59*a26);
   a27=(a27+a26);
-  if (res[2]!=0) res[2][2]=a27;
+  res[2][2]=a27;
   a27=(a07*a01);
   a26=(a61*a28);
   a27=(a27-a26);
   a27=(a58*a27);
   a27=(a59*a27);
   a28=(a28+a27);
-  if (res[2]!=0) res[2][3]=a28;
+  res[2][3]=a28;
   a28=(a02*a01);
   a27=(a61*a29);
   a28=(a28-a27);
   a28=(a58*a28);
   a28=(a59*a28);
   a29=(a29+a28);
-  if (res[2]!=0) res[2][4]=a29;
+  res[2][4]=a29;
   a29=(a09*a01);
   a28=(a61*a30);
   a29=(a29-a28);
   a29=(a58*a29);
   a29=(a59*a29);
   a30=(a30+a29);
-  if (res[2]!=0) res[2][5]=a30;
+  res[2][5]=a30;
   a30=(a10*a01);
   a29=(a61*a31);
   a30=(a30-a29);
   a30=(a58*a30);
   a30=(a59*a30);
   a31=(a31+a30);
-  if (res[2]!=0) res[2][6]=a31;
+  res[2][6]=a31;
   a31=(a12*a01);
   a30=(a61*a32);
   a31=(a31-a30);
   a31=(a58*a31);
   a31=(a59*a31);
   a32=(a32+a31);
-  if (res[2]!=0) res[2][7]=a32;
+  res[2][7]=a32;
   a32=(a00*a01);
   a31=(a61*a33);
   a32=(a32-a31);
   a32=(a58*a32);
   a32=(a59*a32);
   a33=(a33+a32);
-  if (res[2]!=0) res[2][8]=a33;
+  res[2][8]=a33;
   a33=(a61*a34);
   a33=(a01-a33);
   a58=(a58*a33);
   a58=(a59*a58);
   a34=(a34+a58);
-  if (res[2]!=0) res[2][9]=a34;
-  a34=arg[3]? arg[3][4] : 0;
+  res[2][9]=a34;
+  a34=arg[3][4];
   a58=(a03*a04);
   a58=(a58*a01);
   a33=(a61*a36);
@@ -513,132 +491,132 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a58=(a58-a61);
   a58=(a59*a58);
   a36=(a36+a58);
-  if (res[2]!=0) res[2][10]=a36;
+  res[2][10]=a36;
   a36=(a35*a05);
   a36=(a37?a36:0);
   a33=(a33-a36);
   a33=(a59*a33);
   a38=(a38+a33);
-  if (res[2]!=0) res[2][11]=a38;
+  res[2][11]=a38;
   a38=(a35*a06);
   a38=(a37?a38:0);
   a32=(a32-a38);
   a32=(a59*a32);
   a39=(a39+a32);
-  if (res[2]!=0) res[2][12]=a39;
+  res[2][12]=a39;
   a39=(a35*a07);
   a39=(a37?a39:0);
   a31=(a31-a39);
   a31=(a59*a31);
   a40=(a40+a31);
-  if (res[2]!=0) res[2][13]=a40;
+  res[2][13]=a40;
   a40=(a35*a02);
   a40=(a37?a40:0);
   a30=(a30-a40);
   a30=(a59*a30);
   a41=(a41+a30);
-  if (res[2]!=0) res[2][14]=a41;
+  res[2][14]=a41;
   a41=(a35*a09);
   a41=(a37?a41:0);
   a29=(a29-a41);
   a29=(a59*a29);
   a42=(a42+a29);
-  if (res[2]!=0) res[2][15]=a42;
+  res[2][15]=a42;
   a42=(a35*a10);
   a42=(a37?a42:0);
   a28=(a28-a42);
   a28=(a59*a28);
   a43=(a43+a28);
-  if (res[2]!=0) res[2][16]=a43;
+  res[2][16]=a43;
   a43=(a35*a12);
   a43=(a37?a43:0);
   a27=(a27-a43);
   a27=(a59*a27);
   a44=(a44+a27);
-  if (res[2]!=0) res[2][17]=a44;
+  res[2][17]=a44;
   a44=(a35*a00);
   a44=(a37?a44:0);
   a26=(a26-a44);
   a26=(a59*a26);
   a45=(a45+a26);
-  if (res[2]!=0) res[2][18]=a45;
+  res[2][18]=a45;
   a37=(a37?a35:0);
   a34=(a34-a37);
   a34=(a59*a34);
   a46=(a46+a34);
-  if (res[2]!=0) res[2][19]=a46;
-  a46=arg[3]? arg[3][7] : 0;
+  res[2][19]=a46;
+  a46=arg[3][7];
   a34=(a03*a25);
-  a37=arg[3]? arg[3][9] : 0;
+  a37=arg[3][9];
   a35=(a37*a13);
   a34=(a34-a35);
   a34=(a46*a34);
   a34=(a59*a34);
   a13=(a13+a34);
-  if (res[2]!=0) res[2][20]=a13;
+  res[2][20]=a13;
   a13=(a05*a25);
   a34=(a37*a14);
   a13=(a13-a34);
   a13=(a46*a13);
   a13=(a59*a13);
   a14=(a14+a13);
-  if (res[2]!=0) res[2][21]=a14;
+  res[2][21]=a14;
   a14=(a06*a25);
   a13=(a37*a15);
   a14=(a14-a13);
   a14=(a46*a14);
   a14=(a59*a14);
   a15=(a15+a14);
-  if (res[2]!=0) res[2][22]=a15;
+  res[2][22]=a15;
   a15=(a07*a25);
   a14=(a37*a16);
   a15=(a15-a14);
   a15=(a46*a15);
   a15=(a59*a15);
   a16=(a16+a15);
-  if (res[2]!=0) res[2][23]=a16;
+  res[2][23]=a16;
   a16=(a02*a25);
   a15=(a37*a17);
   a16=(a16-a15);
   a16=(a46*a16);
   a16=(a59*a16);
   a17=(a17+a16);
-  if (res[2]!=0) res[2][24]=a17;
+  res[2][24]=a17;
   a17=(a09*a25);
   a16=(a37*a18);
   a17=(a17-a16);
   a17=(a46*a17);
   a17=(a59*a17);
   a18=(a18+a17);
-  if (res[2]!=0) res[2][25]=a18;
+  res[2][25]=a18;
   a18=(a10*a25);
   a17=(a37*a19);
   a18=(a18-a17);
   a18=(a46*a18);
   a18=(a59*a18);
   a19=(a19+a18);
-  if (res[2]!=0) res[2][26]=a19;
+  res[2][26]=a19;
   a19=(a12*a25);
   a18=(a37*a20);
   a19=(a19-a18);
   a19=(a46*a19);
   a19=(a59*a19);
   a20=(a20+a19);
-  if (res[2]!=0) res[2][27]=a20;
+  res[2][27]=a20;
   a20=(a00*a25);
   a19=(a37*a21);
   a20=(a20-a19);
   a20=(a46*a20);
   a20=(a59*a20);
   a21=(a21+a20);
-  if (res[2]!=0) res[2][28]=a21;
+  res[2][28]=a21;
   a21=(a37*a22);
   a21=(a25-a21);
   a46=(a46*a21);
   a46=(a59*a46);
   a22=(a22+a46);
-  if (res[2]!=0) res[2][29]=a22;
-  a22=arg[3]? arg[3][5] : 0;
+  res[2][29]=a22;
+  a22=arg[3][5];
   a46=(a03*a11);
   a46=(a46*a25);
   a21=(a37*a48);
@@ -718,212 +696,151 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a46=(a46+a03);
   a46=(a59*a46);
   a48=(a48-a46);
-  if (res[2]!=0) res[2][30]=a48;
+  res[2][30]=a48;
   a05=(a23*a05);
   a05=(-a05);
   a05=(a47?a05:0);
   a21=(a21+a05);
   a21=(a59*a21);
   a49=(a49-a21);
-  if (res[2]!=0) res[2][31]=a49;
+  res[2][31]=a49;
   a06=(a23*a06);
   a06=(-a06);
   a06=(a47?a06:0);
   a20=(a20+a06);
   a20=(a59*a20);
   a50=(a50-a20);
-  if (res[2]!=0) res[2][32]=a50;
+  res[2][32]=a50;
   a07=(a23*a07);
   a07=(-a07);
   a07=(a47?a07:0);
   a19=(a19+a07);
   a19=(a59*a19);
   a51=(a51-a19);
-  if (res[2]!=0) res[2][33]=a51;
+  res[2][33]=a51;
   a02=(a23*a02);
   a02=(-a02);
   a02=(a47?a02:0);
   a18=(a18+a02);
   a18=(a59*a18);
   a52=(a52-a18);
-  if (res[2]!=0) res[2][34]=a52;
+  res[2][34]=a52;
   a09=(a23*a09);
   a09=(-a09);
   a09=(a47?a09:0);
   a17=(a17+a09);
   a17=(a59*a17);
   a53=(a53-a17);
-  if (res[2]!=0) res[2][35]=a53;
+  res[2][35]=a53;
   a10=(a23*a10);
   a10=(-a10);
   a10=(a47?a10:0);
   a16=(a16+a10);
   a16=(a59*a16);
   a54=(a54-a16);
-  if (res[2]!=0) res[2][36]=a54;
+  res[2][36]=a54;
   a12=(a23*a12);
   a12=(-a12);
   a12=(a47?a12:0);
   a15=(a15+a12);
   a15=(a59*a15);
   a55=(a55-a15);
-  if (res[2]!=0) res[2][37]=a55;
+  res[2][37]=a55;
   a00=(a23*a00);
   a00=(-a00);
   a00=(a47?a00:0);
   a14=(a14+a00);
   a14=(a59*a14);
   a56=(a56-a14);
-  if (res[2]!=0) res[2][38]=a56;
+  res[2][38]=a56;
   a23=(-a23);
   a47=(a47?a23:0);
   a22=(a22+a47);
   a59=(a59*a22);
   a57=(a57-a59);
-  if (res[2]!=0) res[2][39]=a57;
+  res[2][39]=a57;
   return 0;
 }
 
-/* map4_chain_z:(xs[2x4],r[1x4],w[40x4],p[10x4])->(theta[20x4],u[1x4],w_next[40x4]) */
-static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  (void)mem;
-  casadi_int i;
-  casadi_real* *res1;
-  const casadi_real* *arg1;
-  arg1 = arg+4;
-  for (i=0; i<4; ++i) arg1[i]=arg[i];
-  res1 = res+3;
-  for (i=0; i<3; ++i) res1[i]=res[i];
-  for (i=0; i<4; ++i) {
-    if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
-    if (arg1[0]) arg1[0]+=2;
-    if (arg1[1]) arg1[1]+=1;
-    if (arg1[2]) arg1[2]+=40;
-    if (arg1[3]) arg1[3]+=10;
-    if (res1[0]) res1[0]+=20;
-    if (res1[1]) res1[1]+=1;
-    if (res1[2]) res1[2]+=40;
-  }
-  return 0;
-}
-
-/* nnbs_quadrotor_eval:(x[8],r[4],w[160])->(u[4],w_next[160]) */
-static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  (void)mem;
-  casadi_real **res1=res+2, *w1=w+63, *w4=w+67, *w5=w+71;
-  const casadi_real **arg1=arg+3, *wr0, *wr2, *wr3;
-  /* #0: @0 = input[0][0] */
-  wr0 = arg[0] ? arg[0] : casadi_zeros;
-  /* #1: @0 = reshape(@0) */
-  /* #2: @1 = input[1][0] */
-  casadi_copy(arg[1], 4, w1);
-  /* #3: @1 = @1' */
-  /* #4: @2 = input[2][0] */
-  wr2 = arg[2] ? arg[2] : casadi_zeros;
-  /* #5: @2 = reshape(@2) */
-  /* #6: @3 = 
-  [[10, 10, 10, 10], 
-   [8, 8, 8, 8], 
-   [0.1, 0.1, 0.1, 0.1], 
-   [0.5, 3, 4, 3], 
-   [0.2, 0.2, 0.2, 0.2], 
-   [0.2, 0.2, 0.2, 0.2], 
-   [0.2, 0.2, 0.2, 0.2], 
-   [0.2, 0.2, 0.2, 0.2], 
-   [0.01, 0.01, 0.01, 0.01], 
-   [0.01, 0.01, 0.01, 0.01]] */
-  wr3 = casadi_c0;
-  /* #7: {NULL, @4, @5} = map4_chain_z(@0, @1, @2, @3) */
-  arg1[0]=wr0;
-  arg1[1]=w1;
-  arg1[2]=wr2;
-  arg1[3]=wr3;
-  res1[0]=0;
-  res1[1]=w4;
-  res1[2]=w5;
-  if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  /* #8: output[0][0] = @4 */
-  casadi_copy(w4, 4, res[0]);
-  /* #9: output[1][0] = @5 */
-  casadi_copy(w5, 160, res[1]);
-  return 0;
-}
-
-CASADI_SYMBOL_EXPORT int nnbs_quadrotor_eval(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+CASADI_SYMBOL_EXPORT int nnbs_quadrotor_chain0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
   return casadi_f0(arg, res, iw, w, mem);
 }
 
-CASADI_SYMBOL_EXPORT int nnbs_quadrotor_eval_checkout(void) {
+CASADI_SYMBOL_EXPORT int nnbs_quadrotor_chain0_checkout(void) {
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT void nnbs_quadrotor_eval_release(int mem) {
+CASADI_SYMBOL_EXPORT void nnbs_quadrotor_chain0_release(int mem) {
   (void)mem;
 }
 
-CASADI_SYMBOL_EXPORT void nnbs_quadrotor_eval_incref(void) {
+CASADI_SYMBOL_EXPORT void nnbs_quadrotor_chain0_incref(void) {
 }
 
-CASADI_SYMBOL_EXPORT void nnbs_quadrotor_eval_decref(void) {
+CASADI_SYMBOL_EXPORT void nnbs_quadrotor_chain0_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int nnbs_quadrotor_eval_n_in(void) { return 3;}
+CASADI_SYMBOL_EXPORT casadi_int nnbs_quadrotor_chain0_n_in(void) { return 4;}
 
-CASADI_SYMBOL_EXPORT casadi_int nnbs_quadrotor_eval_n_out(void) { return 2;}
+CASADI_SYMBOL_EXPORT casadi_int nnbs_quadrotor_chain0_n_out(void) { return 3;}
 
-CASADI_SYMBOL_EXPORT casadi_real nnbs_quadrotor_eval_default_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT casadi_real nnbs_quadrotor_chain0_default_in(casadi_int i) {
   switch (i) {
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nnbs_quadrotor_eval_name_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nnbs_quadrotor_chain0_name_in(casadi_int i) {
   switch (i) {
-    case 0: return "x";
+    case 0: return "xs";
     case 1: return "r";
     case 2: return "w";
+    case 3: return "p";
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const char* nnbs_quadrotor_eval_name_out(casadi_int i) {
+CASADI_SYMBOL_EXPORT const char* nnbs_quadrotor_chain0_name_out(casadi_int i) {
   switch (i) {
-    case 0: return "u";
-    case 1: return "w_next";
+    case 0: return "theta";
+    case 1: return "u";
+    case 2: return "w_next";
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nnbs_quadrotor_eval_sparsity_in(casadi_int i) {
+CASADI_SYMBOL_EXPORT const casadi_int* nnbs_quadrotor_chain0_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
+    case 1: return casadi_s1;
+    case 2: return casadi_s2;
+    case 3: return casadi_s3;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* nnbs_quadrotor_chain0_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s4;
     case 1: return casadi_s1;
     case 2: return casadi_s2;
     default: return 0;
   }
 }
 
-CASADI_SYMBOL_EXPORT const casadi_int* nnbs_quadrotor_eval_sparsity_out(casadi_int i) {
-  switch (i) {
-    case 0: return casadi_s1;
-    case 1: return casadi_s2;
-    default: return 0;
-  }
-}
-
-CASADI_SYMBOL_EXPORT int nnbs_quadrotor_eval_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 11;
-  if (sz_res) *sz_res = 8;
+CASADI_SYMBOL_EXPORT int nnbs_quadrotor_chain0_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 4;
+  if (sz_res) *sz_res = 3;
   if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 231;
+  if (sz_w) *sz_w = 0;
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int nnbs_quadrotor_eval_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 11*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 8*sizeof(casadi_real*);
+CASADI_SYMBOL_EXPORT int nnbs_quadrotor_chain0_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 3*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 231*sizeof(casadi_real);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;
 }
 

@@ -17,24 +17,24 @@ extern "C" {
 #define casadi_int int
 #endif
 
-int nnbs_quadrotor_f32_eval(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int nnbs_quadrotor_f32_eval_checkout(void);
-void nnbs_quadrotor_f32_eval_release(int mem);
-void nnbs_quadrotor_f32_eval_incref(void);
-void nnbs_quadrotor_f32_eval_decref(void);
-casadi_int nnbs_quadrotor_f32_eval_n_in(void);
-casadi_int nnbs_quadrotor_f32_eval_n_out(void);
-casadi_real nnbs_quadrotor_f32_eval_default_in(casadi_int i);
-const char* nnbs_quadrotor_f32_eval_name_in(casadi_int i);
-const char* nnbs_quadrotor_f32_eval_name_out(casadi_int i);
-const casadi_int* nnbs_quadrotor_f32_eval_sparsity_in(casadi_int i);
-const casadi_int* nnbs_quadrotor_f32_eval_sparsity_out(casadi_int i);
-int nnbs_quadrotor_f32_eval_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int nnbs_quadrotor_f32_eval_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define nnbs_quadrotor_f32_eval_SZ_ARG 11
-#define nnbs_quadrotor_f32_eval_SZ_RES 8
-#define nnbs_quadrotor_f32_eval_SZ_IW 0
-#define nnbs_quadrotor_f32_eval_SZ_W 231
+int nnbs_quadrotor_f32_chain0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int nnbs_quadrotor_f32_chain0_checkout(void);
+void nnbs_quadrotor_f32_chain0_release(int mem);
+void nnbs_quadrotor_f32_chain0_incref(void);
+void nnbs_quadrotor_f32_chain0_decref(void);
+casadi_int nnbs_quadrotor_f32_chain0_n_in(void);
+casadi_int nnbs_quadrotor_f32_chain0_n_out(void);
+casadi_real nnbs_quadrotor_f32_chain0_default_in(casadi_int i);
+const char* nnbs_quadrotor_f32_chain0_name_in(casadi_int i);
+const char* nnbs_quadrotor_f32_chain0_name_out(casadi_int i);
+const casadi_int* nnbs_quadrotor_f32_chain0_sparsity_in(casadi_int i);
+const casadi_int* nnbs_quadrotor_f32_chain0_sparsity_out(casadi_int i);
+int nnbs_quadrotor_f32_chain0_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int nnbs_quadrotor_f32_chain0_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define nnbs_quadrotor_f32_chain0_SZ_ARG 4
+#define nnbs_quadrotor_f32_chain0_SZ_RES 3
+#define nnbs_quadrotor_f32_chain0_SZ_IW 0
+#define nnbs_quadrotor_f32_chain0_SZ_W 0
 void nnbs_quadrotor_f32_eval_casadi_version(int* major, int* minor, int* patch);
 int nnbs_quadrotor_f32_eval_casadi_int_size(void);
 int nnbs_quadrotor_f32_eval_casadi_real_size(void);
