@@ -1,6 +1,7 @@
 """Targets: cross-compile for a microcontroller and report sizes; time a step on the host."""
 from __future__ import annotations
 
+import re
 import shutil
 import subprocess
 from dataclasses import dataclass
@@ -11,7 +12,8 @@ from .generate import TEMPLATES, check_name, source_files
 from .options import CodegenOptions
 
 __all__ = ["TARGETS", "REFERENCE_TEXT_BYTES", "REFERENCE_NS_PER_STEP", "ToolchainMissing",
-           "SizeReport", "cross_compile", "step_time_ns", "step_timing", "format_size_table"]
+           "SizeReport", "StackUse", "cross_compile", "step_stack_use", "step_time_ns", "step_timing",
+           "format_size_table"]
 
 #: Cross-compilers and flags per target name.
 TARGETS = {
@@ -113,3 +115,55 @@ def format_size_table(rows: list[tuple[str, SizeReport, float | None]]) -> str:
                      f"{rep.text / REFERENCE_TEXT_BYTES:.2f}x | {ns_text} | {ns_ratio} | "
                      f"{' '.join(rep.undefined) or '-'} |")
     return "\n".join(lines)
+
+
+_NODE = re.compile(r'node: \{ title: "([^"]+)" label: "[^"]*\\n(\d+) bytes \((\w+)\)')
+_EDGE = re.compile(r'edge: \{ sourcename: "([^"]+)" targetname: "([^"]+)"')
+
+
+@dataclass(frozen=True)
+class StackUse:
+    """Worst-case stack of ``step``: ``bytes`` along the deepest call ``chain`` (frames from
+    ``-fstack-usage``, graph from ``-fcallgraph-info``); ``external``: library callees, whose
+    stack is not counted."""
+
+    bytes: int
+    chain: tuple[str, ...]
+    external: tuple[str, ...]
+
+    def __str__(self) -> str:
+        return (f"{self.bytes} B via {' -> '.join(self.chain)}; library calls not counted: "
+                f"{', '.join(self.external) or '-'}")
+
+
+def step_stack_use(src_dir, name: str, build_dir, cc: str, flags) -> StackUse:
+    """Compile controller ``name`` of ``src_dir`` with ``cc`` and ``flags`` and return the worst-case
+    stack of ``nnbs_<name>_step``. Raises ``ValueError`` on dynamic stack use or recursion."""
+    src, build_dir = Path(src_dir), Path(build_dir)
+    build_dir.mkdir(parents=True, exist_ok=True)
+    frames: dict[str, int] = {}
+    edges: dict[str, set[str]] = {}
+    for source in source_files(name):
+        obj = build_dir / source.replace(".c", ".o")
+        _run([cc, *flags, "-fstack-usage", "-fcallgraph-info=su", "-I", str(src), "-c",
+              str(src / source), "-o", str(obj)])
+        graph = obj.with_suffix(".ci").read_text()
+        for fn, size, kind in _NODE.findall(graph):
+            if kind != "static":
+                raise ValueError(f"{fn}: stack use is {kind}, not static")
+            frames[fn] = int(size)
+        for a, b in _EDGE.findall(graph):
+            edges.setdefault(a, set()).add(b)
+    external: set[str] = set()
+
+    def deepest(fn: str, seen: tuple[str, ...]) -> tuple[int, tuple[str, ...]]:
+        if fn in seen:
+            raise ValueError(f"recursion: {' -> '.join(seen + (fn,))}")
+        if fn not in frames:
+            external.add(fn)
+            return 0, ()
+        best = max((deepest(g, seen + (fn,)) for g in sorted(edges.get(fn, ()))), default=(0, ()))
+        return frames[fn] + best[0], (fn,) + best[1]
+
+    size, chain = deepest(f"nnbs_{name}_step", ())
+    return StackUse(size, chain, tuple(sorted(external)))

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import os
-import re
 import shutil
 import subprocess
 from pathlib import Path
@@ -10,9 +9,8 @@ from pathlib import Path
 import pytest
 
 from codegen.build import compile_program
-from codegen.generate import source_files
 from codegen.options import DEFAULT_CFLAGS, CodegenOptions
-from codegen.targets import TARGETS
+from codegen.targets import TARGETS, step_stack_use
 from validation.problem import build_problem
 from validation.scenario import load_scenario
 from validation.verify import generate_variant, variant_name
@@ -96,38 +94,6 @@ def test_fuzz_catches_a_broken_guard(sources, tmp_path):
 # ------------------------------------------------------------------------------------------------
 # Stack use of step: the deepest call chain of the -fcallgraph-info graph (frames from -fstack-usage)
 # ------------------------------------------------------------------------------------------------
-_NODE = re.compile(r'node: \{ title: "([^"]+)" label: "[^"]*\\n(\d+) bytes \((\w+)\)')
-_EDGE = re.compile(r'edge: \{ sourcename: "([^"]+)" targetname: "([^"]+)"')
-
-
-def _stack_of(cc: str, flags, src: Path, name: str, build_dir: Path) -> tuple[int, list[str], set[str]]:
-    """(bytes, call chain, library callees) of the deepest stack path from ``nnbs_<name>_step``."""
-    build_dir.mkdir(parents=True, exist_ok=True)
-    frames, edges = {}, {}
-    for source in source_files(name):
-        obj = build_dir / source.replace(".c", ".o")
-        subprocess.run([cc, *flags, "-fstack-usage", "-fcallgraph-info=su", "-I", str(src), "-c",
-                        str(src / source), "-o", str(obj)], check=True, capture_output=True)
-        graph = obj.with_suffix(".ci").read_text()
-        for fn, size, kind in _NODE.findall(graph):
-            assert kind == "static", f"{fn}: stack use is {kind}, not static"
-            frames[fn] = int(size)
-        for a, b in _EDGE.findall(graph):
-            edges.setdefault(a, set()).add(b)
-    external: set[str] = set()
-
-    def deepest(fn: str, seen: tuple[str, ...]) -> tuple[int, list[str]]:
-        assert fn not in seen, f"recursion: {seen + (fn,)}"
-        if fn not in frames:
-            external.add(fn)
-            return 0, []
-        best = max((deepest(g, seen + (fn,)) for g in edges.get(fn, ())), default=(0, []))
-        return frames[fn] + best[0], [fn] + best[1]
-
-    size, chain = deepest(f"nnbs_{name}_step", ())
-    return size, chain, external
-
-
 @pytest.mark.parametrize("target", ["host", "cortex-m4"])
 @pytest.mark.parametrize("real", REALS)
 def test_step_stack_use(sources, tmp_path, target, real):
@@ -139,7 +105,7 @@ def test_step_stack_use(sources, tmp_path, target, real):
         cc, flags = TARGETS[target]
         if shutil.which(cc) is None:
             pytest.skip(f"{cc} not found: install it (Debian: gcc-arm-none-eabi) for the {target} stack figure")
-    size, chain, external = _stack_of(cc, flags, sources[real], variant_name(real), tmp_path)
-    print(f"{target} {real}: max stack of step {size} B via {' -> '.join(chain)}; "
-          f"library calls not counted: {', '.join(sorted(external)) or '-'}")
-    assert size <= 1024
+    use = step_stack_use(sources[real], variant_name(real), tmp_path, cc, flags)
+    print(f"{target} {real}: max stack of step {use}")
+    assert use.chain[0] == f"nnbs_{variant_name(real)}_step" and len(use.chain) >= 2
+    assert use.bytes <= 1024

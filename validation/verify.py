@@ -23,9 +23,10 @@ from codegen.binding import load
 from codegen.build import build
 from codegen.generate import generate
 from codegen.options import CodegenOptions
-from codegen.targets import TARGETS, ToolchainMissing, cross_compile, format_size_table, step_time_ns
-
 from codegen.files import write_text_atomic
+from codegen.targets import (TARGETS, ToolchainMissing, cross_compile, format_size_table,
+                             step_stack_use, step_time_ns)
+
 from .problem import Problem, build_problem
 from .reference import ReferenceController, chains_from_scenario
 from .scenario import load_scenario
@@ -233,7 +234,12 @@ def _cmd_codegen(args) -> int:
         except ToolchainMissing as exc:
             print(f"nnbs codegen: {exc}")
             return 1
+        options = CodegenOptions(real=args.real)
+        stacks = {"host": step_stack_use(out, name, Path(tmp) / "stack-host", options.cc, options.cflags),
+                  args.target: step_stack_use(out, name, Path(tmp) / "stack-target", *TARGETS[args.target])}
     print(format_size_table([(f"{name} ({args.real})", report, ns)]))
+    for target, use in stacks.items():
+        print(f"max stack of step ({target}): {use}")
     return 0
 
 
