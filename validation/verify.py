@@ -22,7 +22,7 @@ import numpy as np
 from codegen.binding import load
 from codegen.build import build
 from codegen.generate import generate
-from codegen.options import CodegenOptions
+from codegen.options import FORMULATIONS, CodegenOptions
 from codegen.files import write_text_atomic
 from codegen.targets import (TARGETS, ToolchainMissing, cross_compile, format_size_table,
                              step_stack_use, step_time_ns)
@@ -63,10 +63,12 @@ def variant_name(real: str) -> str:
     return CONTROLLER_NAME if real == "double" else f"{CONTROLLER_NAME}_f32"
 
 
-def generate_variant(problem: Problem, out_dir, real: str = "double") -> list[Path]:
-    """Generate the C sources of ``problem``'s controller in precision ``real`` into ``out_dir``."""
+def generate_variant(problem: Problem, out_dir, real: str = "double",
+                     formulation: str = "chains") -> list[Path]:
+    """Generate the C sources of ``problem``'s controller in precision ``real`` and CasADi
+    ``formulation`` (see :data:`codegen.options.FORMULATIONS`) into ``out_dir``."""
     return generate(problem.controller, problem.Ts, problem.w0, variant_name(real), out_dir,
-                    CodegenOptions(real=real))
+                    CodegenOptions(real=real, formulation=formulation))
 
 
 def _rel(a: np.ndarray, b: np.ndarray) -> float:
@@ -219,7 +221,7 @@ def _cmd_codegen(args) -> int:
     problem = build_problem(load_scenario(args.scenario))
     out = Path(args.out)
     name = variant_name(args.real)
-    for path in generate_variant(problem, out, args.real):
+    for path in generate_variant(problem, out, args.real, args.formulation):
         print(f"wrote {path}")
     if args.target is None:
         return 0
@@ -259,6 +261,9 @@ def add_codegen_parser(subparsers) -> None:
     p.add_argument("--out", required=True, help="output folder of the C sources")
     p.add_argument("--real", choices=("double", "float"), default="double",
                    help="nnbs_real; the controller is named quadrotor (double) or quadrotor_f32 (float)")
+    p.add_argument("--formulation", choices=FORMULATIONS, default="chains",
+                   help="CasADi graph of the step: chains (one function per chain, the default), "
+                        "mx (mapped over chains) or sx (fully unrolled)")
     p.add_argument("--target", choices=("host", *TARGETS), default=None,
                    help="also compile: host (shared library + ns/step) or a cross target (sizes)")
     p.set_defaults(func=_cmd_codegen)
