@@ -27,3 +27,12 @@ def test_own_plant_example_runs_and_tracks(tmp_path, monkeypatch):
     assert namespace["result"].status == "ok"
     assert channel["rmse"] < 0.05            # 0.5 m reference amplitude
     assert (tmp_path / "out" / "my-plant" / "fig2_outputs.png").exists()
+
+
+def test_embedded_c_example_runs(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    namespace: dict = {}
+    exec(compile(_blocks("python")[1], "README C example", "exec"), namespace)
+    u = namespace["u"]
+    assert u[0] == pytest.approx(0.486 * 9.81, rel=1e-12) and list(u[1:]) == [0.0, 0.0, 0.0]
+    assert namespace["ctrl"].weights.shape == (160,)
