@@ -14,24 +14,12 @@ from codegen.csource import drop_null_checks, silence_unused_parameters, to_sing
 from codegen.generate import check_name, generate
 from codegen.options import CodegenOptions
 from codegen.targets import ToolchainMissing, cross_compile
-from validation.problem import build_problem
 from validation.reference import ReferenceController, chains_from_scenario
-from validation.scenario import load_scenario
 from validation.verify import generate_variant, random_points, variant_name
 from codegen.binding import load
 
 REPO = Path(__file__).resolve().parents[1]
 REALS = ("double", "float")
-
-
-@pytest.fixture(scope="module")
-def scenario():
-    return load_scenario("paper")
-
-
-@pytest.fixture(scope="module")
-def problem(scenario):
-    return build_problem(scenario)
 
 
 @pytest.fixture(scope="module")

@@ -14,17 +14,11 @@ from codegen.build import build
 from validation.faults import (FAULT_TIME, Fault, FaultLoop, add_check_faults_parser, assess,
                                paper_faults)
 from validation.problem import build_problem
-from validation.scenario import load_scenario
 from validation.soak import soak
 from validation.verify import generate_variant, variant_name
 
 #: Soak length in CI (the full hour is ``nnbs check-faults``).
 CI_SOAK_SECONDS = 120.0
-
-
-@pytest.fixture(scope="module")
-def scenario():
-    return load_scenario("paper")
 
 
 @pytest.fixture(scope="module")

@@ -10,7 +10,7 @@ from validation.verify import (Check, _same_2_digits, add_codegen_parser, add_ve
                                format_checks, run_c_in_loop)
 from validation.simulate import simulate_sampled
 
-from test_codegen import compiled, problem, scenario, sources  # noqa: F401 (fixtures)
+from test_codegen import compiled, sources  # noqa: F401 (fixtures)
 
 
 def _parser():
