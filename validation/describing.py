@@ -91,6 +91,7 @@ class ChannelDescribing:
         ax.set_xlim(-left, 0.25 * left)
         ax.set_ylim(-0.6 * left, 0.6 * left)
         ax.set_title(f"describing function, {self.name}" + (f", Ts = {self.Ts:g} s" if self.Ts else ""), fontsize=9)
+        plt.gcf().suptitle(f"Nyquist curve of the loop seen by the dead-zone at {self.name}, and -1/N(A)")
         plt.savefig(path, dpi=100)
         plt.close("all")
         return str(path)
