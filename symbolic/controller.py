@@ -198,7 +198,14 @@ class Controller:
             raise ValueError(f"Controller.step: Ts = {Ts}: must be finite and > 0 (seconds)")
         x, r, w = self._sym
         e = self._expr
-        return ca.Function("step", [x, r, w], [e["u"], w + Ts * e["w_dot"]],
+        w_next = []
+        for j, i, theta, z, drive, G_raw in self._updates:
+            chain = self.chains[j]
+            V = w[self.layout.block(j, i + 1, "V").slice]
+            W = w[self.layout.block(j, i + 1, "W").slice]
+            w_next += _weight_update(theta, z, drive, V, W, G_raw, chain.g_min[i], chain.beta[i],
+                                     chain.xi[i], chain.eta[i], self.projection, Ts)
+        return ca.Function("step", [x, r, w], [e["u"], ca.vertcat(*w_next)],
                            ["x", "r", "w"], ["u", "w_next"], {"cse": True})
 
     def step_mx(self, Ts: float, name: str = "step") -> ca.Function:
@@ -287,16 +294,12 @@ class Controller:
         u = command
         w_next = []
         for i in range(n):                                                     # eq. (22)
-            # the same operations in the same order as :meth:`step` (bit-identical: the 20 s
-            # closed loop amplifies rounding differences beyond 1e-9)
-            theta, z = thetas[i], zs[i]
+            # :func:`_weight_update`, as in :meth:`step`: the same operations in the same order
+            # (bit-identical: the 20 s closed loop amplifies rounding differences beyond 1e-9)
             V, W = VW[i]
             drive = xs[i + 1] if i < n - 1 else u
-            W_dot = beta[i] * (theta * drive * z - eta[i] * W)
-            if self.projection:
-                W_dot = _project_scalar(W_dot, theta, graws[i], g_min[i])
-            V_dot = xi[i] * (theta * z - eta[i] * V)
-            w_next += [V + Ts * V_dot, W + Ts * W_dot]
+            w_next += _weight_update(thetas[i], zs[i], drive, V, W, graws[i], g_min[i], beta[i],
+                                     xi[i], eta[i], self.projection, Ts)
         # Theta first: CasADi orders the algorithm depth-first by output, so every exp comes
         # before the sums (few values live across the calls; the caller leaves it unused)
         return ca.Function(f"chain_{chain.name}", [xs_sym, r, w, p],
@@ -306,6 +309,7 @@ class Controller:
     def _laws(self, x, r, w) -> dict:
         """Eqs. (7), (11), (17), (22) for every chain, as SX expressions."""
         out = {k: [] for k in ("u", "z", "alpha", "F_hat", "G_hat", "w_dot")}
+        updates = []
         for j, chain in enumerate(self.chains):
             xs = [x[s] for s in chain.states]
             n = chain.order
@@ -332,15 +336,15 @@ class Controller:
                     out["u"].append(command)
             u_j = out["u"][-1]
             for i in range(n):                                                 # eq. (22)
-                theta, z = thetas[i], zs[i]
                 V = w[self.layout.block(j, i + 1, "V").slice]
                 W = w[self.layout.block(j, i + 1, "W").slice]
                 drive = xs[i + 1] if i < n - 1 else u_j
-                W_dot = chain.beta[i] * (theta * drive * z - chain.eta[i] * W)
-                if self.projection:
-                    W_dot = _project(W_dot, theta, graws[i], chain.g_min[i])
-                V_dot = chain.xi[i] * (theta * z - chain.eta[i] * V)
-                out["w_dot"] += [V_dot, W_dot]
+                updates.append((j, i, thetas[i], zs[i], drive, graws[i]))
+                out["w_dot"] += _weight_update(thetas[i], zs[i], drive, V, W, graws[i], chain.g_min[i],
+                                               chain.beta[i], chain.xi[i], chain.eta[i], self.projection)
+        #: per step ``(chain, step, Theta, z, drive, W^T Theta)``: :meth:`step` builds its Euler
+        #: update from these (``Ts`` inside the scalar factors, see :func:`_weight_update`)
+        self._updates = updates
         return {k: ca.vertcat(*v) if v else ca.SX(0, 1) for k, v in out.items()}
 
 
@@ -365,19 +369,31 @@ def _theta_scalar(basis: RBFBasis, X):
     return ca.vertcat(*theta)
 
 
-def _project_scalar(W_dot, theta, G_raw, g_min):
-    """:func:`_project` with the selection on the scalar step along ``Theta`` (zero when not
-    active) instead of on the vector: the same values bit for bit (``W_dot - 0 Theta = W_dot``)."""
-    tt = ca.dot(theta, theta)
-    along = ca.dot(W_dot, theta)
-    active = ca.logic_and(ca.logic_and(G_raw <= g_min, along < 0), tt >= 1e-12)
-    return W_dot - ca.if_else(active, along / ca.fmax(tt, 1e-12), 0.0) * theta
+def _weight_update(theta, z, drive, V, W, G_raw, g_min, beta, xi, eta, projection: bool, Ts=None):
+    """Eq. (22) (with the SPEC 6 projection when ``projection``: when ``W^T Theta <= g_min`` and
+    ``W_dot`` would lower it, its component along ``Theta`` is removed) for one step,
+    factored so that every per-weight operation is a scaled sum of ``Theta`` and the weights:
+    ``V_dot = (xi z) Theta - (xi eta) V``, ``W_dot = (beta drive z - s) Theta - (beta eta) W`` with
+    the projection's step along ``Theta`` ``s = along / Theta.Theta`` when active, else 0, where
+    ``along = W_dot_free . Theta = (beta drive z) Theta.Theta - (beta eta) W^T Theta`` is scalar
+    (``G_raw = W^T Theta``). The same math as ``beta (Theta drive z - eta W)`` followed by
+    ``W_dot - (W_dot.Theta / Theta.Theta) Theta``, up to rounding. ``Ts`` None: ``[V_dot, W_dot]``; else the forward-Euler
+    ``[V + Ts V_dot, W + Ts W_dot]`` with ``Ts`` applied to the scalar factors. Scalars (floats
+    or SX) ``g_min, beta, xi, eta``: :meth:`Controller.step` and :meth:`Controller._chain_step`
+    both build their update here, so the operations and their order are the same (bit-identical)."""
+    c_V, d_V = xi * z, xi * eta
+    c_W, d_W = (beta * drive) * z, beta * eta
+    if projection:
+        tt = ca.dot(theta, theta)
+        along = c_W * tt - d_W * G_raw
+        active = ca.logic_and(ca.logic_and(G_raw <= g_min, along < 0), tt >= 1e-12)
+        c_W = c_W - ca.if_else(active, along / ca.fmax(tt, 1e-12), 0.0)
+    if Ts is None:
+        return [c_V * theta - d_V * V, c_W * theta - d_W * W]
+    # w + (Ts w_dot) with Ts inside the scalar factors. (Ts xi) z, not Ts (xi z): CasADi folds
+    # constant * (constant * x), so this is the order the step (constant gains) and the chain
+    # Function (gains as parameters) share. Not folded further into (1 - Ts d) W + (Ts c) Theta:
+    # at the G^ floor the projection switches on W^T Theta <= g_min every sample, which
+    # amplifies that rounding change to ~1e-8 in the 20 s closed loop (this form: ~1e-14)
+    return [V + (((Ts * xi) * z) * theta - (Ts * d_V) * V), W + ((Ts * c_W) * theta - (Ts * d_W) * W)]
 
-
-def _project(W_dot, theta, G_raw, g_min: float):
-    """SPEC 6 projection: when ``W^T Theta <= g_min`` and ``W_dot`` would lower it, remove the
-    component of ``W_dot`` along ``Theta`` (skipped when ``Theta.Theta < 1e-12``)."""
-    tt = ca.dot(theta, theta)
-    along = ca.dot(W_dot, theta)
-    active = ca.logic_and(ca.logic_and(G_raw <= g_min, along < 0), tt >= 1e-12)
-    return ca.if_else(active, W_dot - (along / ca.fmax(tt, 1e-12)) * theta, W_dot)

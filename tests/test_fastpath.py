@@ -64,6 +64,15 @@ def test_cache_in_process_and_on_disk(options):
     assert not list(options.cache_dir.glob(".build-*"))              # no build leftovers
 
 
+def test_cache_key_follows_the_controller_code(options, monkeypatch):
+    """A change to the code that builds the sample function (symbolic, simulate, ...) must not
+    reuse a library compiled from the old code."""
+    from validation import fastpath
+    before = structure_key(short(), options)
+    monkeypatch.setattr(fastpath, "code_fingerprint", lambda: "edited controller")
+    assert structure_key(short(), options) != before
+
+
 def test_batch_equals_individual_runs(options):
     scenarios = [short(x0=[0.02 * k, 0, 0.01 * k, 0, 0, 0, -0.01 * k, 0], v0_bias=[0.0, -2.38383 + 0.1 * k],
                        name=f"run{k}") for k in range(3)]

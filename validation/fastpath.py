@@ -18,7 +18,9 @@ outputs at ``t = T``) comes from C as well. Results are the same
 :meth:`~validation.scenario.Scenario.to_dict` without the numbers that enter at run time (initial
 state ``simulation.x0``, initial bias weights ``w0_bias``/``v0_bias``) or only after the run
 (``name``, ``description``, ``divergence_bound``, ``continuous``), plus ``Ts``, ``T``, the CasADi
-version and the compiler flags. Scenarios that differ only in those numbers share one library.
+version, the compiler flags and a fingerprint of the code that builds the sample function (the
+sources of ``symbolic`` and of the validation modules it goes through), so a changed controller
+never reuses a stale library. Scenarios that differ only in those numbers share one library.
 Libraries are kept in-process and on disk under :attr:`CompileOptions.cache_dir` (default
 ``$NNBS_CACHE``, else ``~/.cache/nnbs``), written atomically (compile to a temporary name, rename).
 
@@ -36,6 +38,7 @@ nested ``mapaccum`` C copies the 168-entry state and the outputs at every level 
 from __future__ import annotations
 
 import ctypes
+import functools
 import hashlib
 import json
 import os
@@ -173,6 +176,20 @@ _RUNTIME_SIMULATION = ("x0", "divergence_bound", "continuous")
 _RUNTIME_CHANNEL = ("w0_bias", "v0_bias")
 
 
+@functools.lru_cache(maxsize=1)
+def code_fingerprint() -> str:
+    """Hex SHA-256 of the sources that define the compiled sample function: every module of
+    ``symbolic``, and ``validation.problem``, ``validation.simulate`` and this module."""
+    import symbolic
+    here = Path(__file__).resolve().parent
+    files = sorted(Path(symbolic.__file__).resolve().parent.glob("*.py"))
+    files += [here / "problem.py", here / "simulate.py", Path(__file__).resolve()]
+    digest = hashlib.sha256()
+    for path in files:
+        digest.update(path.name.encode() + b"\0" + path.read_bytes())
+    return digest.hexdigest()
+
+
 def structure_key(scenario: Scenario, options: CompileOptions) -> str:
     """Hex SHA-256 of everything the compiled horizon depends on (see the module docstring)."""
     data = scenario.to_dict()
@@ -184,7 +201,8 @@ def structure_key(scenario: Scenario, options: CompileOptions) -> str:
         for name in _RUNTIME_CHANNEL:
             channel.pop(name)
     data["key"] = {"Ts": scenario.simulation.Ts, "T": scenario.simulation.T, "format": CACHE_FORMAT,
-                   "casadi": ca.__version__, "compiler": options.compiler, "flags": list(options.flags)}
+                   "casadi": ca.__version__, "compiler": options.compiler, "flags": list(options.flags),
+                   "code": code_fingerprint()}
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
 
 

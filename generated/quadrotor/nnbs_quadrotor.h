@@ -45,7 +45,7 @@ typedef struct {
   const casadi_real *arg[NNBS_QUADROTOR_AT_LEAST_1(4)];
   casadi_real *res[NNBS_QUADROTOR_AT_LEAST_1(3)];
   casadi_int iw[NNBS_QUADROTOR_AT_LEAST_1(0)];
-  casadi_real work[NNBS_QUADROTOR_AT_LEAST_1(63)];
+  casadi_real work[NNBS_QUADROTOR_AT_LEAST_1(64)];
 } nnbs_quadrotor_state;
 
 /* Weights := the initial weights of the configuration; last good command := 0. */
