@@ -199,12 +199,9 @@ class Controller:
         x, r, w = self._sym
         e = self._expr
         w_next = []
-        for j, i, theta, z, drive, G_raw in self._updates:
-            chain = self.chains[j]
-            V = w[self.layout.block(j, i + 1, "V").slice]
-            W = w[self.layout.block(j, i + 1, "W").slice]
-            w_next += _weight_update(theta, z, drive, V, W, G_raw, chain.g_min[i], chain.beta[i],
-                                     chain.xi[i], chain.eta[i], self.projection, Ts)
+        for chain, (laws, xs, VW) in zip(self.chains, self._chain_parts):
+            w_next += _chain_weight_updates(laws, xs, VW, chain.g_min, chain.beta, chain.xi,
+                                            chain.eta, self.projection, Ts)
         return ca.Function("step", [x, r, w], [e["u"], ca.vertcat(*w_next)],
                            ["x", "r", "w"], ["u", "w_next"], {"cse": True})
 
@@ -275,98 +272,71 @@ class Controller:
         xs = [xs_sym[i] for i in range(n)]
         starts = np.cumsum([0] + [2 * s for s in sizes])
         VW = [(w[a:a + s], w[a + s:a + 2 * s]) for a, s in zip(starts, sizes)]
-        zs, thetas, graws, ghats = [], [], [], []
-        z = xs[0] - r                                                          # eq. (7)
-        for i in range(n):
-            zs.append(z)
-            theta = _theta_scalar(chain.basis[i], _nn_input(chain, i, xs, zs, r))  # eq. (19)
-            V, W = VW[i]
-            F_hat = ca.dot(V, theta)
-            G_raw = ca.dot(W, theta)
-            G_hat = ca.if_else(G_raw > g_min[i], G_raw, g_min[i])              # SPEC 4: floor
-            bracket = -F_hat - K[i] * z
-            if self.coupling and i >= 1:
-                bracket = bracket - ghats[i - 1] * zs[i - 1]
-            command = bracket / G_hat                                          # eq. (11) / (17)
-            thetas.append(theta); graws.append(G_raw); ghats.append(G_hat)
-            if i < n - 1:
-                z = xs[i + 1] - command                                        # eq. (7)
-        u = command
-        w_next = []
-        for i in range(n):                                                     # eq. (22)
-            # :func:`_weight_update`, as in :meth:`step`: the same operations in the same order
-            # (bit-identical: the 20 s closed loop amplifies rounding differences beyond 1e-9)
-            V, W = VW[i]
-            drive = xs[i + 1] if i < n - 1 else u
-            w_next += _weight_update(thetas[i], zs[i], drive, V, W, graws[i], g_min[i], beta[i],
-                                     xi[i], eta[i], self.projection, Ts)
+        laws = _chain_laws(chain, xs, r, VW, K, g_min, self.coupling)
+        w_next = _chain_weight_updates(laws, xs, VW, g_min, beta, xi, eta, self.projection, Ts)
         # Theta first: CasADi orders the algorithm depth-first by output, so every exp comes
         # before the sums (few values live across the calls; the caller leaves it unused)
         return ca.Function(f"chain_{chain.name}", [xs_sym, r, w, p],
-                           [ca.vertcat(*thetas), u, ca.vertcat(*w_next)],
+                           [ca.vertcat(*laws["theta"]), laws["u"], ca.vertcat(*w_next)],
                            ["xs", "r", "w", "p"], ["theta", "u", "w_next"], {"cse": True})
 
     def _laws(self, x, r, w) -> dict:
         """Eqs. (7), (11), (17), (22) for every chain, as SX expressions."""
         out = {k: [] for k in ("u", "z", "alpha", "F_hat", "G_hat", "w_dot")}
-        updates = []
+        #: per chain ``(laws, xs, VW)``: :meth:`step` builds its Euler update from these
+        self._chain_parts = []
         for j, chain in enumerate(self.chains):
             xs = [x[s] for s in chain.states]
-            n = chain.order
-            zs, thetas, graws, ghats = [], [], [], []
-            z = xs[0] - r[j]                                                   # eq. (7)
-            for i in range(n):
-                zs.append(z)
-                theta = chain.basis[i](_nn_input(chain, i, xs, zs, r[j]))     # eq. (19)
-                V = w[self.layout.block(j, i + 1, "V").slice]
-                W = w[self.layout.block(j, i + 1, "W").slice]
-                F_hat = ca.dot(V, theta)
-                G_raw = ca.dot(W, theta)
-                G_hat = ca.fmax(G_raw, chain.g_min[i])                         # SPEC 4: floor
-                bracket = -F_hat - chain.K[i] * z
-                if self.coupling and i >= 1:
-                    bracket = bracket - ghats[i - 1] * zs[i - 1]
-                command = bracket / G_hat                                      # eq. (11) / (17)
-                thetas.append(theta); graws.append(G_raw); ghats.append(G_hat)
-                out["F_hat"].append(F_hat); out["G_hat"].append(G_hat); out["z"].append(z)
-                if i < n - 1:
-                    out["alpha"].append(command)
-                    z = xs[i + 1] - command                                    # eq. (7)
-                else:
-                    out["u"].append(command)
-            u_j = out["u"][-1]
-            for i in range(n):                                                 # eq. (22)
-                V = w[self.layout.block(j, i + 1, "V").slice]
-                W = w[self.layout.block(j, i + 1, "W").slice]
-                drive = xs[i + 1] if i < n - 1 else u_j
-                updates.append((j, i, thetas[i], zs[i], drive, graws[i]))
-                out["w_dot"] += _weight_update(thetas[i], zs[i], drive, V, W, graws[i], chain.g_min[i],
-                                               chain.beta[i], chain.xi[i], chain.eta[i], self.projection)
-        #: per step ``(chain, step, Theta, z, drive, W^T Theta)``: :meth:`step` builds its Euler
-        #: update from these (``Ts`` inside the scalar factors, see :func:`_weight_update`)
-        self._updates = updates
+            VW = [(w[self.layout.block(j, i, "V").slice], w[self.layout.block(j, i, "W").slice])
+                  for i in range(1, chain.order + 1)]
+            laws = _chain_laws(chain, xs, r[j], VW, chain.K, chain.g_min, self.coupling)
+            for key in ("z", "alpha", "F_hat", "G_hat"):
+                out[key] += laws[key]
+            out["u"].append(laws["u"])
+            out["w_dot"] += _chain_weight_updates(laws, xs, VW, chain.g_min, chain.beta, chain.xi,
+                                                  chain.eta, self.projection)
+            self._chain_parts.append((laws, xs, VW))
         return {k: ca.vertcat(*v) if v else ca.SX(0, 1) for k, v in out.items()}
 
 
-def _theta_vectorized(basis: RBFBasis, X):
-    """``Theta(X)`` of eq. (6) as vector operations over the nodes (the same arithmetic as
-    :meth:`RBFBasis.__call__`: ``exp(-sum((X - c_k)^2) / (2 b_k^2))``, bias entry last)."""
-    diff = ca.repmat(X, 1, basis.nodes) - ca.DM(basis.centres.T)               # (dim, l)
-    theta = ca.exp(-ca.sum1(diff * diff) / ca.DM(2.0 * basis.widths * basis.widths).T).T
-    return ca.vertcat(theta, 1.0) if basis.bias else theta
+def _chain_laws(chain: ChainController, xs: list, r, VW: list, K, g_min, coupling: bool) -> dict:
+    """Eqs. (7), (11), (17) for one chain: ``xs`` its states, ``r`` its reference, ``VW`` the
+    ``(V_i, W_i)`` weights per step, ``K``/``g_min`` per step (numbers or SX). Returns per step
+    ``z``, ``theta``, ``F_hat``, ``G_raw`` (``W^T Theta``), ``G_hat`` (floored), ``alpha`` (steps
+    1..n-1) and the command ``u``."""
+    laws = {k: [] for k in ("z", "theta", "F_hat", "G_raw", "G_hat", "alpha")}
+    z = xs[0] - r                                                              # eq. (7)
+    for i in range(chain.order):
+        laws["z"].append(z)
+        theta = chain.basis[i](_nn_input(chain, i, xs, laws["z"], r))         # eq. (19)
+        V, W = VW[i]
+        F_hat, G_raw = ca.dot(V, theta), ca.dot(W, theta)
+        G_hat = ca.if_else(G_raw > g_min[i], G_raw, g_min[i])                  # SPEC 4: floor
+        bracket = -F_hat - K[i] * z
+        if coupling and i >= 1:
+            bracket = bracket - laws["G_hat"][i - 1] * laws["z"][i - 1]
+        command = bracket / G_hat                                              # eq. (11) / (17)
+        for key, value in (("theta", theta), ("F_hat", F_hat), ("G_raw", G_raw), ("G_hat", G_hat)):
+            laws[key].append(value)
+        if i < chain.order - 1:
+            laws["alpha"].append(command)
+            z = xs[i + 1] - command                                            # eq. (7)
+    laws["u"] = command
+    return laws
 
 
-def _theta_scalar(basis: RBFBasis, X):
-    """``Theta(X)`` of eq. (6) as scalar SX: the arithmetic of :meth:`RBFBasis.__call__`, except
-    that ``-(.) / (2 b_k^2)`` is one product with ``-1 / (2 b_k^2)`` (exact when ``2 b_k^2`` is a
-    power of 2, as in "paper"; within an ulp of the exponent otherwise)."""
-    theta = []
-    for c, b in zip(basis.centres, basis.widths):
-        diff = X - ca.DM(c)
-        theta.append(ca.exp(ca.dot(diff, diff) * (-1.0 / (2.0 * b * b))))
-    if basis.bias:
-        theta.append(1.0)
-    return ca.vertcat(*theta)
+def _chain_weight_updates(laws: dict, xs: list, VW: list, g_min, beta, xi, eta, projection: bool,
+                          Ts=None) -> list:
+    """Eq. (22) for every step of one chain (see :func:`_weight_update`): ``[V_1, W_1, ...]``
+    rates (``Ts`` None) or forward-Euler next weights; the drive is ``x_{i+1}``, or ``u`` at the
+    last step."""
+    n = len(VW)
+    out = []
+    for i in range(n):
+        drive = xs[i + 1] if i < n - 1 else laws["u"]
+        out += _weight_update(laws["theta"][i], laws["z"][i], drive, *VW[i], laws["G_raw"][i],
+                              g_min[i], beta[i], xi[i], eta[i], projection, Ts)
+    return out
 
 
 def _weight_update(theta, z, drive, V, W, G_raw, g_min, beta, xi, eta, projection: bool, Ts=None):

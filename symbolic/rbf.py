@@ -60,7 +60,7 @@ class RBFBasis:
         theta = []
         for c, b in zip(self.centres, self.widths):
             diff = X - ca.DM(c)
-            theta.append(ca.exp(-ca.dot(diff, diff) / (2.0 * b * b)))
+            theta.append(ca.exp(ca.dot(diff, diff) * (-1.0 / (2.0 * b * b))))
         if self.bias:
             theta.append(1.0)
         return ca.vertcat(*theta)
