@@ -124,8 +124,8 @@ def _chain_wrapper(controller, chains, name: str, real: str) -> dict[str, str]:
     maxn, maxp = max(order), max(len(p) for p in params)
     states = [list(controller.chains[j].states) + [0] * (maxn - order[j]) for j in range(nu)]
     lit = lambda v: _literal(v, real)
-    tables = [f"/* Per chain j (chain j tracks r[j], commands u[j]): its states in x, its first weight in w,",
-              f" * its parameters [K; g_min; beta; xi; eta] (one per step). */",
+    tables = ["/* Per chain j (chain j tracks r[j], commands u[j]): its states in x, its first weight in w,",
+              " * its parameters [K; g_min; beta; xi; eta] (one per step). */",
               f"static const int nnbs_{name}_states[NNBS_{NAME}_NU][{maxn}] = "
               + _c_array(states, lambda row: _c_array(row, str)) + ";",
               f"static const int nnbs_{name}_w_at[NNBS_{NAME}_NU] = {_c_array(w_at, str)};",

@@ -9,7 +9,6 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from .deadzone import DeadZone
 from .plant import Chain, StrictFeedbackPlant
 
 __all__ = ["CHANNELS", "QuadrotorParameters", "quadrotor_f_g", "quadrotor_plant"]

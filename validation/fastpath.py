@@ -363,7 +363,7 @@ class CompiledHorizon:
         ``buffers``: a free ``[s_blocks, y]`` of at least this many runs to write into (fresh
         memory costs a page fault per 4 KiB, as much as the simulation on this machine)."""
         start = time.perf_counter()
-        N, d, n = self.problem.samples, self.block_length, len(problems)
+        d, n = self.block_length, len(problems)
         s0 = self._initial_states(problems)
         if buffers is None or len(buffers[0]) < n:
             buffers = self._buffers(n)

@@ -32,7 +32,6 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-import casadi as ca
 import numpy as np
 
 from codegen.binding import CompiledController, load
@@ -43,7 +42,7 @@ from .metrics import settling_time
 from .problem import build_problem
 from .scenario import Scenario, load_scenario, parse_scenario
 from .soak import soak, soak_checks
-from .simulate import plant_step_function
+from .simulate import PlantStepper, references
 from .verify import generate_variant, variant_name
 
 __all__ = ["FAULT_TIME", "BAND_START", "WEIGHT_GROWTH", "KINDS", "Fault", "paper_faults",
@@ -139,15 +138,15 @@ class FaultLoop:
         self.problem = problem = build_problem(scenario)
         N = problem.samples
         self.t = np.arange(N + 1) * problem.Ts
-        self.R = np.array(problem.reference.map(N + 1)(self.t[None, :])).T
-        self._plant = plant_step_function(problem)
-        self._disturbed: dict[float, ca.Function] = {}
+        self.R = references(problem, self.t)
+        self._plant = PlantStepper(problem)
+        self._disturbed: dict[float, PlantStepper] = {}
 
-    def _plant_for(self, fault: Fault | None) -> ca.Function:
+    def _plant_for(self, fault: Fault | None) -> PlantStepper:
         if fault is None or fault.kind != "disturbance_step":
             return self._plant
         if fault.factor not in self._disturbed:
-            self._disturbed[fault.factor] = plant_step_function(build_problem(_scaled_disturbance(self.scenario, fault.factor)))
+            self._disturbed[fault.factor] = PlantStepper(build_problem(_scaled_disturbance(self.scenario, fault.factor)))
         return self._disturbed[fault.factor]
 
     def run(self, fault: Fault | None = None) -> FaultRun:
@@ -156,12 +155,8 @@ class FaultLoop:
         N, nx, nu = p.samples, p.plant.nx, p.controller.nu
         X, U, Ua = np.empty((N + 1, nx)), np.empty((N + 1, nu)), np.empty((N + 1, nu))
         codes, w_norm = np.empty(N + 1, dtype=int), np.empty(N + 1)
-        nominal, faulted = self._plant.buffer(), self._plant_for(fault).buffer()
-        x, ua, tk, x_next = np.array(p.x0, dtype=float), np.zeros(nu), np.zeros(1), np.zeros(nx)
-        for buffer, _ in (nominal, faulted):
-            for i, array in enumerate((x, ua, tk)):
-                buffer.set_arg(i, memoryview(array))
-            buffer.set_res(0, memoryview(x_next))
+        nominal, faulted = self._plant, self._plant_for(fault)
+        x, ua = np.array(p.x0, dtype=float), np.zeros(nu)
         nan_x = np.full(nx, np.nan)
         c.init()
         for k in range(N + 1):
@@ -175,9 +170,7 @@ class FaultLoop:
                 ua[fault.channel] = held
             Ua[k] = ua
             if k < N:
-                tk[0] = self.t[k]
-                (faulted if active else nominal)[1]()
-                x[:] = x_next
+                x = (faulted if active else nominal)(x, ua, self.t[k])
         return FaultRun(fault, self.t, X[:, p.plant.output_states] - self.R, U, Ua, codes, w_norm,
                         tuple(p.channel_names))
 

@@ -19,7 +19,7 @@ from .problem import Problem
 
 __all__ = ["SimulationResult", "simulate_sampled", "simulate_continuous", "simulate", "sampled_result",
            "horizon_function", "sampled_step_function", "closed_loop_ode", "rk4_step", "block_length",
-           "plant_step_function", "first_bad_sample"]
+           "plant_step_function", "first_bad_sample", "PlantStepper", "references"]
 
 #: Most weight snapshots kept per run (the full weight history of a 10 kHz run is ~250 MB).
 MAX_WEIGHT_RECORDS = 2000
@@ -108,6 +108,30 @@ def plant_step_function(problem: Problem) -> ca.Function:
     return ca.Function("plant_step", [x, u, t], [x_next], ["x", "u", "t"], ["x_next"])
 
 
+class PlantStepper:
+    """``step(x_k, u_k, t_k) -> x_{k+1}`` of :func:`plant_step_function` through CasADi's
+    low-overhead buffer interface, for Python loops over samples (a compiled controller in the
+    loop). Returns a new array (nx,) per call."""
+
+    def __init__(self, problem: Problem) -> None:
+        self._x, self._u = np.zeros(problem.plant.nx), np.zeros(problem.controller.nu)
+        self._t, self._next = np.zeros(1), np.zeros(problem.plant.nx)
+        self._buffer, self._eval = plant_step_function(problem).buffer()
+        for i, array in enumerate((self._x, self._u, self._t)):
+            self._buffer.set_arg(i, memoryview(array))
+        self._buffer.set_res(0, memoryview(self._next))
+
+    def __call__(self, x, u, t: float) -> np.ndarray:
+        self._x[:], self._u[:], self._t[0] = x, u, t
+        self._eval()
+        return self._next.copy()
+
+
+def references(problem: Problem, t: np.ndarray) -> np.ndarray:
+    """The references ``r(t)`` (K, nr) at the times ``t`` (K,) s."""
+    return np.array(problem.reference.map(len(t))(np.asarray(t)[None, :])).T.reshape(len(t), -1)
+
+
 def sampled_step_function(problem: Problem) -> ca.Function:
     """One sample of the loop: ``(s_k = [x_k; w_k], t_k) -> (s_{k+1}, y_k)`` with
     ``y_k = [x_k; r_k; u_k; Uz_k; z_k; G_hat_k]``."""
@@ -161,7 +185,7 @@ def _split_outputs(problem: Problem, y: np.ndarray) -> dict[str, np.ndarray]:
 def _diagnostics(problem: Problem, t: np.ndarray, x: np.ndarray, w: np.ndarray) -> dict:
     """``r, u, Uz, z, G_hat`` at the samples of ``t`` (K,), ``x`` (K, nx), ``w`` (K, nw)."""
     K = len(t)
-    r = np.array(problem.reference.map(K)(t[None, :])).T.reshape(K, -1)
+    r = references(problem, t)
     u, z, _, _, G_hat = problem.controller.control.map(K)(x.T, r.T, w.T)
     u = np.array(u).T
     Uz = np.array(problem.plant.deadzones.map(K)(u.T)).T

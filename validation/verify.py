@@ -16,7 +16,6 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import casadi as ca
 import numpy as np
 
 from codegen.binding import load
@@ -30,7 +29,7 @@ from codegen.targets import (TARGETS, ToolchainMissing, cross_compile, format_si
 from .problem import Problem, build_problem
 from .reference import ReferenceController, chains_from_scenario
 from .scenario import load_scenario
-from .simulate import SimulationResult, plant_step_function, simulate_sampled
+from .simulate import PlantStepper, SimulationResult, references, simulate_sampled
 
 __all__ = ["CONTROLLER_NAME", "Check", "generate_variant", "random_points", "run_c_in_loop",
            "verify", "format_checks", "demo_verify", "add_verify_parser", "add_codegen_parser"]
@@ -121,22 +120,17 @@ def run_c_in_loop(problem: Problem, compiled) -> SimulationResult:
     start = time.perf_counter()
     N, Ts = problem.samples, problem.Ts
     t = np.arange(N + 1) * Ts
-    R = np.array(problem.reference.map(N + 1)(t[None, :])).T
+    R = references(problem, t)
     X, U = np.empty((N + 1, problem.plant.nx)), np.empty((N + 1, problem.controller.nu))
     Wh = np.empty((N + 1, problem.controller.layout.nw))
-    x, u, tk, x_next = np.array(problem.x0, dtype=float), np.zeros(problem.controller.nu), np.zeros(1), np.zeros_like(X[0])
-    buffer, advance = plant_step_function(problem).buffer()      # low-overhead CasADi evaluation
-    for i, array in enumerate((x, u, tk)):
-        buffer.set_arg(i, memoryview(array))
-    buffer.set_res(0, memoryview(x_next))
+    plant = PlantStepper(problem)
+    x = np.array(problem.x0, dtype=float)
     compiled.init()
     for k in range(N + 1):
         X[k], Wh[k] = x, compiled.weights
-        U[k] = u[:] = compiled.step(x, R[k])
+        U[k] = compiled.step(x, R[k])
         if k < N:
-            tk[0] = t[k]
-            advance()
-            x[:] = x_next
+            x = plant(x, U[k], t[k])
     _, z, _, _, G_hat = problem.controller.control.map(N + 1)(X.T, R.T, Wh.T)
     Uz = np.array(problem.plant.deadzones.map(N + 1)(U.T)).T
     result = SimulationResult(problem, f"C {compiled.real}", t, X, R, U, Uz, np.array(z).T,
