@@ -3,8 +3,8 @@ import os
 
 import pytest
 
-from validation.problem import build_problem
-from validation.scenario import load_scenario
+from validation.scenarios.quadrotor import build_problem
+from validation.scenarios.schema import load_scenario
 
 
 @pytest.fixture(scope="session")

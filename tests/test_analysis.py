@@ -9,11 +9,11 @@ import pytest
 
 from symbolic import DeadZone
 from symbolic.linearize import OperatingPoint, linearize_loop, linearize_plant, trim_command
-from validation.analysis import add_analyze_parser, analyze
-from validation.baselines import design_pd
-from validation.describing import DeadZoneNonlinearity, first_harmonic
-from validation.problem import build_problem
-from validation.scenario import load_scenario
+from validation.analysis.report import add_analyze_parser, analyze
+from validation.analysis.baselines import design_pd
+from validation.analysis.describing import DeadZoneNonlinearity, first_harmonic
+from validation.scenarios.quadrotor import build_problem
+from validation.scenarios.schema import load_scenario
 
 
 @pytest.fixture(scope="module")

@@ -7,7 +7,7 @@ import json
 
 import pytest
 
-from validation import bench
+from validation.bench import runner as bench
 
 TINY = bench.BenchConfig(quick=True, loop_T=0.05, batch_T=0.05, batch_runs=(1, 3), harness_steps=1000, repeats=1)
 

@@ -6,7 +6,7 @@ import sys
 import numpy as np
 import pytest
 
-from validation.scenario import scenario_path
+from validation.scenarios.schema import scenario_path
 
 
 def _nnbs(*args, cwd):

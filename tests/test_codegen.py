@@ -14,8 +14,8 @@ from codegen.csource import drop_null_checks, silence_unused_parameters, to_sing
 from codegen.generate import check_name, generate
 from codegen.options import CodegenOptions
 from codegen.targets import ToolchainMissing, cross_compile
-from validation.reference import ReferenceController, chains_from_scenario
-from validation.verify import generate_variant, random_points, variant_name
+from validation.oracle.reference import ReferenceController, chains_from_scenario
+from validation.checks.verify import generate_variant, random_points, variant_name
 from codegen.binding import load
 
 REPO = Path(__file__).resolve().parents[1]

@@ -8,9 +8,9 @@ import pytest
 
 from codegen.generate import generate
 from codegen.options import CodegenOptions
-from validation.fastpath import CompileOptions, simulate_fast
-from validation.simulate import simulate_sampled
-from validation.verify import generate_variant, variant_name
+from validation.sim.fast.horizon import CompileOptions, simulate_fast
+from validation.sim.sampled import simulate_sampled
+from validation.checks.verify import generate_variant, variant_name
 
 ARRAYS = ("t", "x", "r", "u", "Uz", "z", "G_hat", "t_w", "w")
 

@@ -1,4 +1,4 @@
-"""validation.fastpath: the compiled horizon and the batch API reproduce the sampled-data run
+"""validation.sim.fast.horizon: the compiled horizon and the batch API reproduce the sampled-data run
 (simulate_sampled to 1e-12, the numpy reference to 1e-8) on a short horizon; the cache keys."""
 from __future__ import annotations
 
@@ -7,11 +7,11 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from validation import reference
-from validation.fastpath import CompileOptions, compile_horizon, simulate_batch, simulate_fast, structure_key
-from validation.problem import build_problem
-from validation.scenario import load_scenario, parse_scenario
-from validation.simulate import simulate_sampled
+from validation.oracle import reference
+from validation.sim.fast.horizon import (CompileOptions, compile_horizon, simulate_batch, simulate_fast, structure_key)
+from validation.scenarios.quadrotor import build_problem
+from validation.scenarios.schema import load_scenario, parse_scenario
+from validation.sim.sampled import simulate_sampled
 
 FIELDS = ("t", "x", "r", "u", "Uz", "z", "G_hat", "t_w", "w")
 
@@ -67,7 +67,7 @@ def test_cache_in_process_and_on_disk(options):
 def test_cache_key_follows_the_controller_code(options, monkeypatch):
     """A change to the code that builds the sample function (symbolic, simulate, ...) must not
     reuse a library compiled from the old code."""
-    from validation import fastpath
+    from validation.sim.fast import horizon as fastpath
     before = structure_key(short(), options)
     monkeypatch.setattr(fastpath, "code_fingerprint", lambda: "edited controller")
     assert structure_key(short(), options) != before
@@ -110,7 +110,7 @@ def test_run_from_k0_continues_a_long_run(options):
     """Two 0.3 s runs, the second from sample k0 = 300 on the end state of the first, equal the
     0.6 s run bit for bit; and the CasADi VM on the same shifted grid (``sampled_result`` with
     ``k0``) gives the same result."""
-    from validation.simulate import horizon_function, sampled_result
+    from validation.sim.sampled import horizon_function, sampled_result
     long = compile_horizon(short(T=0.6), options).run()
     part = compile_horizon(short(T=0.3), options)
     first = part.run()
@@ -132,8 +132,8 @@ def test_run_from_k0_continues_a_long_run(options):
 
 def test_sample_parts_equal_the_sample_function(options):
     """The fast path's sample function on the time features is the CasADi sample function."""
-    from validation.fastpath import sample_parts
-    from validation.simulate import sampled_step_function
+    from validation.sim.fast.horizon import sample_parts
+    from validation.sim.sampled import sampled_step_function
     p = build_problem(short())
     full = sampled_step_function(p)
     sample, features = sample_parts(p)
@@ -147,7 +147,7 @@ def test_sample_parts_equal_the_sample_function(options):
 def test_batch_chunks_reuse_buffers_safely(options, monkeypatch):
     """Many chunks (pipelined, buffers reused): a reducing ``collect`` and one that keeps views
     of the trajectories both give every run's own result."""
-    import validation.fastpath as fastpath
+    import validation.sim.fast.horizon as fastpath
     compiled = compile_horizon(short(T=0.05), options)
     problems = [replace(compiled.problem, x0=np.full(8, 0.002 * k)) for k in range(9)]
     expected = [compiled.run(p) for p in problems]

@@ -1,4 +1,4 @@
-"""validation.faults and validation.soak: faults in the closed loop with the C controller, soak,
+"""validation.checks.faults and validation.checks.soak: faults in the closed loop with the C controller, soak,
 and ``nnbs check-faults`` (with a shortened soak)."""
 from __future__ import annotations
 
@@ -11,11 +11,10 @@ import pytest
 
 from codegen.binding import load
 from codegen.build import build
-from validation.faults import (FAULT_TIME, Fault, FaultLoop, add_check_faults_parser, assess,
-                               paper_faults)
-from validation.problem import build_problem
-from validation.soak import soak
-from validation.verify import generate_variant, variant_name
+from validation.checks.faults import (FAULT_TIME, Fault, FaultLoop, add_check_faults_parser, assess, paper_faults)
+from validation.scenarios.quadrotor import build_problem
+from validation.checks.soak import soak
+from validation.checks.verify import generate_variant, variant_name
 
 #: Soak length in CI (the full hour is ``nnbs check-faults``).
 CI_SOAK_SECONDS = 120.0
@@ -98,8 +97,8 @@ def test_soak_equals_the_casadi_run(scenario):
     """The soak (fast path from k0, segments of 2 s) gives the weight norms and window
     statistics of one CasADi virtual-machine run of 6 s, bit for bit (snapshots: every sample
     in the soak, every 3rd in the 6 s run)."""
-    from validation.scenario import parse_scenario
-    from validation.simulate import simulate_sampled
+    from validation.scenarios.schema import parse_scenario
+    from validation.sim.sampled import simulate_sampled
     data = scenario.to_dict()
     data["simulation"]["T"] = 6.0
     ref = simulate_sampled(build_problem(parse_scenario(data)))

@@ -11,9 +11,9 @@ import pytest
 from codegen.build import compile_program
 from codegen.options import DEFAULT_CFLAGS, CodegenOptions
 from codegen.targets import TARGETS, step_stack_use
-from validation.problem import build_problem
-from validation.scenario import load_scenario
-from validation.verify import generate_variant, variant_name
+from validation.scenarios.quadrotor import build_problem
+from validation.scenarios.schema import load_scenario
+from validation.checks.verify import generate_variant, variant_name
 
 FUZZ = Path(__file__).resolve().parent / "c" / "fuzz.c"
 REALS = ("double", "float")

@@ -9,10 +9,10 @@ import pytest
 
 from symbolic import ChainController, Chain, Controller, DeadZone, RBFBasis, StrictFeedbackPlant
 from symbolic.linearize import OperatingPoint, linearize_loop, trim_command, deadzone_slopes
-from validation.problem import build_problem
-from validation.scenario import load_scenario
-from validation.simulate import simulate_sampled
-from validation.stability import max_stable_Ts
+from validation.scenarios.quadrotor import build_problem
+from validation.scenarios.schema import load_scenario
+from validation.sim.sampled import simulate_sampled
+from validation.analysis.stability import max_stable_Ts
 
 
 def _hover(problem):

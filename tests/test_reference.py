@@ -1,4 +1,4 @@
-"""Hand-computed checks of the numpy reference implementation (validation/reference.py)."""
+"""Hand-computed checks of the numpy reference implementation (validation/oracle/reference.py)."""
 from __future__ import annotations
 
 import math
@@ -7,19 +7,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from validation.reference import (
-    RefBasis,
-    RefChain,
-    ReferenceController,
-    chains_from_scenario,
-    deadzone,
-    deadzone_decomposition,
-    initial_weights,
-    quadrotor_f_g,
-    quadrotor_rhs,
-    rbf,
-    simulate_sampled,
-)
+from validation.oracle.reference import (RefBasis, RefChain, ReferenceController, chains_from_scenario, deadzone, deadzone_decomposition, initial_weights, quadrotor_f_g, quadrotor_rhs, rbf, simulate_sampled)
 
 # s_r = 2, s_l = 3, h_r = 0.5, h_l = 0.4
 DZ = (2.0, 3.0, 0.5, 0.4)
@@ -222,7 +210,7 @@ def test_divergence_reported():
 
 
 def test_paper_scenario_start_is_hover_feedforward():
-    scenario = pytest.importorskip("validation.scenario")
+    scenario = pytest.importorskip("validation.scenarios.schema")
     sc = scenario.load_scenario("paper")
     chains = chains_from_scenario(sc)
     ctrl = ReferenceController(chains, projection=sc.projection, coupling=sc.coupling)

@@ -1,4 +1,4 @@
-"""Tests of validation.scenario: the shipped scenarios hold the SPEC numbers, and bad configs are
+"""Tests of validation.scenarios.schema: the shipped scenarios hold the SPEC numbers, and bad configs are
 rejected with a message naming the field and the rule."""
 import copy
 import json
@@ -15,8 +15,7 @@ try:
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
-from validation.scenario import (ChannelConfig, NetworkConfig, Scenario, ScenarioError, Sinusoid,
-                                 load_scenario, parse_scenario, scenario_names, scenario_path)
+from validation.scenarios.schema import (ChannelConfig, NetworkConfig, Scenario, ScenarioError, Sinusoid, load_scenario, parse_scenario, scenario_names, scenario_path)
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -400,10 +399,10 @@ def test_frozen():
 
 
 def test_no_casadi_import():
-    code = ("import sys, validation.scenario; "
+    code = ("import sys, validation.scenarios.schema; "
             "bad = [m for m in sys.modules if m == 'casadi' or m.startswith(('symbolic', 'casadi.'))]; "
             "others = [m for m in sys.modules if m.startswith('validation.') "
-            "and m not in ('validation.scenario',)]; "
+            "and m not in ('validation.scenarios', 'validation.scenarios.schema')]; "
             "assert not bad and not others, (bad, others)")
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT,
                    env={"PYTHONPATH": str(ROOT), "PATH": ""})

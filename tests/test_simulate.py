@@ -3,10 +3,11 @@ the paper's headline behaviour (SPEC 6)."""
 import numpy as np
 import pytest
 
-from validation import reference
-from validation.problem import build_problem
-from validation.scenario import load_scenario
-from validation.simulate import simulate_continuous, simulate_sampled
+from validation.oracle import reference
+from validation.scenarios.quadrotor import build_problem
+from validation.scenarios.schema import load_scenario
+from validation.sim.continuous import simulate_continuous
+from validation.sim.sampled import simulate_sampled
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,4 @@
-"""validation.verify: C in the closed loop; the verify and codegen command-line parsers."""
+"""validation.checks.verify: C in the closed loop; the verify and codegen command-line parsers."""
 from __future__ import annotations
 
 import argparse
@@ -6,9 +6,8 @@ import argparse
 import numpy as np
 import pytest
 
-from validation.verify import (Check, _same_2_digits, add_codegen_parser, add_verify_parser,
-                               format_checks, run_c_in_loop)
-from validation.simulate import simulate_sampled
+from validation.checks.verify import (Check, _same_2_digits, add_codegen_parser, add_verify_parser, format_checks, run_c_in_loop)
+from validation.sim.sampled import simulate_sampled
 
 from test_codegen import compiled, sources  # noqa: F401 (fixtures)
 

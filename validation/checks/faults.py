@@ -2,7 +2,7 @@
 
 The loop is the sampled-data loop of SPEC 4/6 (controller at ``t_k = k Ts``, zero-order hold, one
 RK4 plant step per sample), with the compiled C controller (:mod:`codegen`) computing ``u`` as in
-:func:`validation.verify.run_c_in_loop`, and one fault injected:
+:func:`validation.checks.verify.run_c_in_loop`, and one fault injected:
 
 * ``sensor_dropout``: every measured state is NaN on ``[start, start + duration)``; the C guard
   (SPEC 7) rejects those samples (code -1): the weights stay, the last good command is held.
@@ -38,12 +38,13 @@ from codegen.binding import CompiledController, load
 from codegen.build import build
 
 from codegen.files import write_json_atomic, write_text_atomic
-from .metrics import settling_time
-from .problem import build_problem
-from .scenario import Scenario, load_scenario, parse_scenario
-from .soak import soak, soak_checks
-from .simulate import PlantStepper, references
-from .verify import generate_variant, variant_name
+from validation.sim.metrics import settling_time
+from validation.scenarios.quadrotor import build_problem
+from validation.scenarios.schema import Scenario, load_scenario, parse_scenario
+from validation.checks.soak import soak, soak_checks
+from validation.sim.plant import PlantStepper
+from validation.sim.results import references
+from validation.checks.verify import generate_variant, variant_name
 
 __all__ = ["FAULT_TIME", "BAND_START", "WEIGHT_GROWTH", "KINDS", "Fault", "paper_faults",
            "FaultRun", "FaultLoop", "FaultReport", "assess", "check_faults", "format_report",

@@ -1,6 +1,6 @@
 """``nnbs bench``: the performance table of issue 5, every row measured in one run.
 
-Each row runs in its own Python subprocess (``python -m validation.bench --row NAME``), so that
+Each row runs in its own Python subprocess (``python -m validation.bench.runner --row NAME``), so that
 its peak memory is that process's peak resident set size (``resource.getrusage(RUSAGE_SELF)
 .ru_maxrss``, which includes the interpreter and imports: compare with the ``imports`` row).
 Timings are wall-clock on a shared machine; compare ratios, not absolute figures.
@@ -59,7 +59,7 @@ FULL = BenchConfig(quick=False, loop_T=20.0, batch_T=20.0)
 # ------------------------------------------------------------------------------------------------
 def _scenario(T: float | None = None):
     """The "paper" scenario, with horizon ``T`` (s) if given."""
-    from .scenario import load_scenario, parse_scenario
+    from validation.scenarios.schema import load_scenario, parse_scenario
     sc = load_scenario(SCENARIO)
     if T is None or T == sc.simulation.T:
         return sc
@@ -91,7 +91,7 @@ def _row_imports(cfg: BenchConfig) -> dict:
 
 
 def _row_step_numpy(cfg: BenchConfig) -> dict:
-    from .reference import ReferenceController, chains_from_scenario, initial_weights, references
+    from validation.oracle.reference import (ReferenceController, chains_from_scenario, initial_weights, references)
     sc = _scenario()
     ctrl = ReferenceController(chains_from_scenario(sc), projection=sc.projection, coupling=sc.coupling)
     x, r, w = [0.01] * 8, references(sc, 0.3), initial_weights(sc)
@@ -100,7 +100,7 @@ def _row_step_numpy(cfg: BenchConfig) -> dict:
 
 def _row_step_casadi(cfg: BenchConfig) -> dict:
     import numpy as np
-    from .problem import build_problem
+    from validation.scenarios.quadrotor import build_problem
     p = build_problem(_scenario())
     step = p.controller.step(p.Ts)
     x, r = np.full(8, 0.01), np.array(p.reference(0.3)).ravel()
@@ -110,7 +110,7 @@ def _row_step_casadi(cfg: BenchConfig) -> dict:
 def _exp_count() -> int:
     """``exp`` operations in one controller step (counted in the CasADi graph)."""
     import casadi as ca
-    from .problem import build_problem
+    from validation.scenarios.quadrotor import build_problem
     p = build_problem(_scenario())
     f = p.controller.step(p.Ts)
     return sum(f.instruction_id(k) == ca.OP_EXP for k in range(f.n_instructions()))
@@ -120,7 +120,7 @@ def _generate_controller(out_dir: Path, real: str) -> tuple[list[Path], float]:
     """SPEC 7 sources of the "paper" controller via ``codegen.generate``; (paths, seconds)."""
     from codegen.generate import generate
     from codegen.options import CodegenOptions
-    from .problem import build_problem
+    from validation.scenarios.quadrotor import build_problem
     p = build_problem(_scenario())
     start = time.perf_counter()
     paths = generate(p.controller, p.Ts, p.w0, CONTROLLER, out_dir, CodegenOptions(real=real))
@@ -171,7 +171,7 @@ def _loop_row(T: float, run: Callable[[], object], repeats: int = 1) -> dict:
 
 
 def _row_loop_python(cfg: BenchConfig) -> dict:
-    from .reference import simulate_sampled
+    from validation.oracle.reference import simulate_sampled
     sc = _scenario(cfg.loop_T)
     return _loop_row(cfg.loop_T, lambda: simulate_sampled(sc))
 
@@ -181,8 +181,8 @@ def _row_loop_iosys(cfg: BenchConfig) -> dict:
     update is one sample of the loop (CasADi ``sampled_step_function``), like for like."""
     import control as ct
     import numpy as np
-    from .problem import build_problem
-    from .simulate import sampled_step_function
+    from validation.scenarios.quadrotor import build_problem
+    from validation.sim.sampled import sampled_step_function
     p = build_problem(_scenario(cfg.loop_T))
     sample = sampled_step_function(p)
     system = ct.nlsys(lambda t, s, u, params: np.array(sample(s, t)[0]).ravel(), None, inputs=0,
@@ -193,8 +193,8 @@ def _row_loop_iosys(cfg: BenchConfig) -> dict:
 
 
 def _row_loop_integrator(cfg: BenchConfig) -> dict:
-    from .problem import build_problem
-    from .simulate import simulate_continuous
+    from validation.scenarios.quadrotor import build_problem
+    from validation.sim.continuous import simulate_continuous
     p = build_problem(_scenario(cfg.loop_T))
     row = _loop_row(cfg.loop_T, lambda: simulate_continuous(p))
     row["method"] = f"CVODES {p.continuous.method}, continuous-time loop"
@@ -202,7 +202,7 @@ def _row_loop_integrator(cfg: BenchConfig) -> dict:
 
 
 def _row_loop_fast(cfg: BenchConfig) -> dict:
-    from .fastpath import CompileOptions, compile_horizon, simulate_fast
+    from validation.sim.fast.horizon import CompileOptions, compile_horizon, simulate_fast
     sc = _scenario()
     with tempfile.TemporaryDirectory(prefix="nnbs-bench-cache-") as cache:
         options = CompileOptions(cache_dir=Path(cache))
@@ -218,7 +218,7 @@ def _row_batch(cfg: BenchConfig) -> dict:
     from dataclasses import replace
 
     import numpy as np
-    from .fastpath import CompileOptions, compile_horizon
+    from validation.sim.fast.horizon import CompileOptions, compile_horizon
     sc = _scenario(cfg.batch_T)
     with tempfile.TemporaryDirectory(prefix="nnbs-bench-cache-") as cache:
         compiled = compile_horizon(sc, CompileOptions(cache_dir=Path(cache)))
@@ -256,7 +256,7 @@ def _child(name: str, cfg: BenchConfig) -> dict:
 
 def _run_row(name: str, cfg: BenchConfig) -> dict:
     """Row ``name`` in a fresh subprocess (its peak RSS is that process's)."""
-    cmd = [sys.executable, "-m", "validation.bench", "--row", name, "--config", json.dumps(asdict(cfg))]
+    cmd = [sys.executable, "-m", "validation.bench.runner", "--row", name, "--config", json.dumps(asdict(cfg))]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode:
         return {"missing": f"row process failed: {proc.stderr.strip().splitlines()[-1:]}"}
@@ -385,7 +385,7 @@ def format_table(report: dict) -> str:
     for name, label in (("loop_python", "Python per-step loop, numpy reference"),
                         ("loop_iosys", "python-control input_output_response (discrete nlsys, dt = Ts)"),
                         ("loop_integrator", "CasADi integrator (CVODES, continuous-time loop)"),
-                        ("loop_fast", "fast path (compiled horizon, validation.fastpath)")):
+                        ("loop_fast", "fast path (compiled horizon, validation.sim.fast.horizon)")):
         row = _row(rows, name)
         if "rtf" not in row:
             lines.append((label, _missing(row) or "not measured", "", "", "", ""))
@@ -455,7 +455,7 @@ def add_bench_parser(subparsers) -> argparse.ArgumentParser:
 
 def _child_main(argv: list[str]) -> int:
     """Entry point of a row subprocess: prints the row as one JSON line."""
-    parser = argparse.ArgumentParser(prog="python -m validation.bench")
+    parser = argparse.ArgumentParser(prog="python -m validation.bench.runner")
     parser.add_argument("--row", choices=tuple(ROWS), required=True)
     parser.add_argument("--config", required=True, help="BenchConfig as JSON")
     args = parser.parse_args(argv)

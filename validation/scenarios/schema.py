@@ -39,7 +39,7 @@ N_STATES = 8                                    #: x = [z, z', phi, phi', theta,
 CENTRES = ("diagonal", "grid", "explicit")      #: RBF centre generators (SPEC 3)
 NN_INPUTS = ("chain_states", "leading_states", "errors")   #: NN input choices (SPEC 4)
 METHODS = ("bdf", "adams")                     #: CVODES multistep methods (SPEC 6)
-_DIR = pathlib.Path(__file__).with_name("scenarios")
+_DIR = pathlib.Path(__file__).parent
 
 
 class ScenarioError(ValueError):

@@ -2,9 +2,9 @@
 and the numpy reference, at random points and in the 20 s sampled-data closed loop.
 
 (1) random points over the operating region (states, references, weights): compiled C (double,
-float) vs ``Controller.step`` vs :class:`validation.reference.ReferenceController`; (2) the
+float) vs ``Controller.step`` vs :class:`validation.oracle.reference.ReferenceController`; (2) the
 closed loop with the compiled C controller in the loop (plant advanced by RK4 exactly as
-:func:`validation.simulate.simulate_sampled` does) vs the all-Python run; (3) the float build
+:func:`validation.sim.sampled.simulate_sampled` does) vs the all-Python run; (3) the float build
 vs the double build along the loop. Relative errors are normwise per sample:
 ``max_k ||a_k - b_k||_inf / ||b_k||_inf``.
 """
@@ -26,10 +26,13 @@ from codegen.files import write_text_atomic
 from codegen.targets import (TARGETS, ToolchainMissing, cross_compile, format_size_table,
                              step_stack_use, step_time_ns)
 
-from .problem import Problem, build_problem
-from .reference import ReferenceController, chains_from_scenario
-from .scenario import load_scenario
-from .simulate import PlantStepper, SimulationResult, references, simulate_sampled
+from validation.problem import Problem
+from validation.scenarios.quadrotor import build_problem
+from validation.oracle.reference import ReferenceController, chains_from_scenario
+from validation.scenarios.schema import load_scenario
+from validation.sim.plant import PlantStepper
+from validation.sim.results import SimulationResult, references
+from validation.sim.sampled import simulate_sampled
 
 __all__ = ["CONTROLLER_NAME", "Check", "generate_variant", "random_points", "run_c_in_loop",
            "verify", "format_checks", "demo_verify", "add_verify_parser", "add_codegen_parser"]

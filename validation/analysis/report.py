@@ -17,13 +17,13 @@ import numpy as np
 from symbolic.linearize import (DEADZONE_SLOPES, ClosedLoopJacobians, OperatingPoint,
                                 linearize_loop, linearize_plant, trim_command)
 
-from .baselines import (design_lqr, design_pd, format_comparison, simulate_state_feedback,
-                        trial_from_result)
-from .describing import describing_analysis
+from validation.analysis.baselines import (design_lqr, design_pd, format_comparison, simulate_state_feedback, trial_from_result)
+from validation.analysis.describing import describing_analysis
 from codegen.files import write_json_atomic, write_text_atomic
-from .problem import Problem, build_problem
-from .simulate import simulate_sampled
-from .stability import eigen, input_margins, max_stable_Ts, sample_time_sweep
+from validation.problem import Problem
+from validation.scenarios.quadrotor import build_problem
+from validation.sim.sampled import simulate_sampled
+from validation.analysis.stability import eigen, input_margins, max_stable_Ts, sample_time_sweep
 
 __all__ = ["LQR_STATE_SCALE", "LQR_INPUT_SCALE", "CHECK_SAMPLES", "Analysis", "analyze",
            "add_analyze_parser", "demo_analysis"]
@@ -286,7 +286,7 @@ def analyze(problem: Problem, *, deadzone: str = "mean", Ts_grid=None, Ts_checks
 
 
 def _cmd_analyze(args) -> int:
-    from .scenario import load_scenario
+    from validation.scenarios.schema import load_scenario
     result = analyze(build_problem(load_scenario(args.scenario)), deadzone=args.deadzone,
                      simulate=not args.no_simulate)
     out = Path(args.out) / f"{result.problem.name}-analysis"
@@ -314,7 +314,7 @@ def add_analyze_parser(subparsers) -> argparse.ArgumentParser:
 def demo_analysis(out_dir: Path) -> str:
     """Analyse "paper" and "paper-literal" into ``out_dir/<name>-analysis``; return one headline
     line per scenario."""
-    from .scenario import load_scenario
+    from validation.scenarios.schema import load_scenario
     lines = []
     for name in ("paper", "paper-literal"):
         result = analyze(build_problem(load_scenario(name)))

@@ -18,8 +18,8 @@ def run_and_save(scenario, mode: str, out: Path):
     """Simulate ``scenario`` in ``mode``; write metrics.json, trajectory.npz and the figures to
     ``out/<scenario>-<mode>[-<rate>]/``. Returns ``(result, metrics)``."""
     from codegen.files import write_bytes_atomic, write_json_atomic
-    from .problem import build_problem
-    from .simulate import simulate
+    from validation.scenarios.quadrotor import build_problem
+    from validation.sim import simulate
 
     result = simulate(build_problem(scenario), mode)
     metrics = result.metrics()
@@ -33,8 +33,8 @@ def run_and_save(scenario, mode: str, out: Path):
 
 
 def _cmd_simulate(args) -> int:
-    from .metrics import format_table
-    from .scenario import load_scenario
+    from validation.sim.metrics import format_table
+    from validation.scenarios.schema import load_scenario
 
     scenario = load_scenario(args.scenario)
     if args.ts is not None:
@@ -57,10 +57,10 @@ DEMO_RUNS = (
 
 def _cmd_demo(args) -> int:
     from codegen.files import write_json_atomic, write_text_atomic
-    from .metrics import format_table
-    from .scenario import load_scenario
-    from .analysis import demo_analysis
-    from .verify import demo_verify
+    from validation.sim.metrics import format_table
+    from validation.scenarios.schema import load_scenario
+    from validation.analysis.report import demo_analysis
+    from validation.checks.verify import demo_verify
 
     out = Path(args.out)
     all_metrics = []
@@ -98,10 +98,10 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("demo", help="run the paper scenarios in every mode and print one summary")
     p.add_argument("--out", default="out", help="output folder (default: out)")
     p.set_defaults(func=_cmd_demo)
-    from .bench import add_bench_parser
-    from .analysis import add_analyze_parser
-    from .faults import add_check_faults_parser
-    from .verify import add_codegen_parser, add_verify_parser
+    from validation.bench.runner import add_bench_parser
+    from validation.analysis.report import add_analyze_parser
+    from validation.checks.faults import add_check_faults_parser
+    from validation.checks.verify import add_codegen_parser, add_verify_parser
     add_codegen_parser(sub)
     add_verify_parser(sub)
     add_bench_parser(sub)
@@ -111,7 +111,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from .scenario import ScenarioError
+    from validation.scenarios.schema import ScenarioError
 
     args = build_parser().parse_args(argv)
     try:
@@ -121,5 +121,3 @@ def main(argv: list[str] | None = None) -> int:
         return 2
 
 
-if __name__ == "__main__":
-    sys.exit(main())

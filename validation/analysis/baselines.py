@@ -17,8 +17,9 @@ import numpy as np
 
 from symbolic.linearize import LinearModel, zoh
 
-from .problem import Problem
-from .simulate import first_bad_sample, plant_step_function
+from validation.problem import Problem
+from validation.sim.results import first_bad_sample
+from validation.sim.plant import plant_step_function
 
 __all__ = ["StateFeedback", "design_lqr", "design_pd", "Trial", "simulate_state_feedback",
            "trial_from_result", "format_comparison"]
@@ -113,7 +114,7 @@ def simulate_state_feedback(problem: Problem, law: StateFeedback) -> Trial:
 
 
 def trial_from_result(result) -> Trial:
-    """A :class:`Trial` view of a :class:`~validation.simulate.SimulationResult` (the NN run)."""
+    """A :class:`Trial` view of a :class:`~validation.sim.results.SimulationResult` (the NN run)."""
     return Trial("NN", result.t, result.error, result.u, "ok" if result.status == "ok" else result.status)
 
 

@@ -1,21 +1,21 @@
 """Compiled fast path of the sampled-data closed loop (SPEC 4/6) and a threaded batch API.
 
-One sample of the loop (plant RK4 + controller step, :func:`validation.simulate.sampled_step_function`)
+One sample of the loop (plant RK4 + controller step, :func:`validation.sim.sampled.sampled_step_function`)
 is generated as C by CasADi, with its time-only parts (references, disturbances: sin/cos of
 ``t``) split off by ``casadi.extract_parametric`` into a *feature* Function of ``t`` that is
 evaluated once per time grid (by CasADi, vectorised over the samples) and shared by every run of a
 batch; the C sample function reads the features of its sample instead of ``t`` (the same
 operations on the same numbers: results are bit for bit those of the CasADi virtual machine).
 CasADi's null-pointer tests are dropped from the C (the driver passes every buffer). A small C driver compiled into the same library runs the N-sample
-recursion (the loop :func:`~validation.simulate.horizon_function` expresses as a nested
+recursion (the loop :func:`~validation.sim.sampled.horizon_function` expresses as a nested
 ``mapaccum``) writing every sample's outputs straight into the caller's numpy buffers, and runs
 many such runs on a pool of POSIX threads inside one ``ctypes`` call (``ctypes`` releases the GIL).
 The sample after the last one is evaluated too, so the last row of the result (the controller
 outputs at ``t = T``) comes from C as well. Results are the same
-:class:`~validation.simulate.SimulationResult` as :func:`~validation.simulate.simulate_sampled`.
+:class:`~validation.sim.results.SimulationResult` as :func:`~validation.sim.sampled.simulate_sampled`.
 
 **Cache.** A compiled horizon depends only on the *structure key* of a scenario: its
-:meth:`~validation.scenario.Scenario.to_dict` without the numbers that enter at run time (initial
+:meth:`~validation.scenarios.schema.Scenario.to_dict` without the numbers that enter at run time (initial
 state ``simulation.x0``, initial bias weights ``w0_bias``/``v0_bias``) or only after the run
 (``name``, ``description``, ``divergence_bound``, ``continuous``), plus ``Ts``, ``T``, the CasADi
 version, the compiler flags and a fingerprint of the code that builds the sample function (the
@@ -57,9 +57,11 @@ import numpy as np
 
 from codegen.csource import drop_null_checks
 from codegen.files import write_json_atomic
-from .problem import Problem, build_problem, initial_weights
-from .scenario import Scenario
-from .simulate import (SimulationResult, _mark_divergence, block_length, sampled_step_function)
+from validation.problem import Problem
+from validation.scenarios.quadrotor import build_problem, initial_weights
+from validation.scenarios.schema import Scenario
+from validation.sim.results import SimulationResult, mark_divergence, output_rows, split_outputs
+from validation.sim.sampled import block_length, sampled_step_function
 
 __all__ = ["CompileOptions", "CompiledHorizon", "structure_key", "compile_horizon",
            "simulate_fast", "simulate_batch", "sample_parts"]
@@ -81,73 +83,7 @@ POOL_SIZE = 2
 #: ``s0`` (runs x ns) with the time features ``e`` ((N + 1) x ne, row k = sample k) on ``threads`` threads: run i writes ``y`` (ny x (N + 1), column k = sample
 #: k, column N = the outputs at ``t_N`` with the final state) to ``y + i (N + 1) ny``, and its
 #: initial state and the state at the end of every block of ``d`` samples to ``s_blocks + i (N / d + 1) ns``.
-DRIVER = r"""
-#include <pthread.h>
-#include <stdlib.h>
-#include <string.h>
-
-typedef struct {
-  int runs, threads, index, N, d, ns, ny, ne, status;
-  const casadi_real *s0, *e;
-  casadi_real *s_blocks, *y;
-} nnbs_fast_job;
-
-static int nnbs_fast_run(const nnbs_fast_job *job, int i, const casadi_real **arg, casadi_real **res,
-                         casadi_int *iw, casadi_real *w, casadi_real *s) {
-  const int N = job->N, d = job->d, ns = job->ns, ny = job->ny;
-  casadi_real *cur = s, *next = s + ns, *swap, *y = job->y + (size_t)i * (size_t)(N + 1) * ny;
-  casadi_real *blocks = job->s_blocks + (size_t)i * (size_t)(N / d + 1) * ns;
-  int k;
-  memcpy(cur, job->s0 + (size_t)i * ns, sizeof(casadi_real) * ns);
-  memcpy(blocks, cur, sizeof(casadi_real) * ns);
-  for (k = 0; k < N; ++k) {
-    arg[0] = cur; arg[1] = job->e + (size_t)k * job->ne; res[0] = next; res[1] = y + (size_t)k * ny;
-    if (ENTRY(arg, res, iw, w, 0)) return 1;
-    swap = cur; cur = next; next = swap;
-    if ((k + 1) % d == 0) memcpy(blocks + (size_t)((k + 1) / d) * ns, cur, sizeof(casadi_real) * ns);
-  }
-  arg[0] = cur; arg[1] = job->e + (size_t)N * job->ne; res[0] = next; res[1] = y + (size_t)N * ny;
-  return ENTRY(arg, res, iw, w, 0);
-}
-
-static void *nnbs_fast_worker(void *p) {
-  nnbs_fast_job *job = (nnbs_fast_job *)((void **)p)[0];
-  int tid = (int)(size_t)((void **)p)[1], i, status = 0;
-  casadi_int sz_arg, sz_res, sz_iw, sz_w;
-  const casadi_real **arg; casadi_real **res, *w, *s; casadi_int *iw;
-  ENTRY_WORK(&sz_arg, &sz_res, &sz_iw, &sz_w);
-  arg = malloc(sizeof(*arg) * (sz_arg + 1)); res = malloc(sizeof(*res) * (sz_res + 1));
-  iw = malloc(sizeof(*iw) * (sz_iw + 1)); w = malloc(sizeof(*w) * (sz_w + 2 * job->ns));
-  if (!arg || !res || !iw || !w) status = 2;
-  s = w ? w + sz_w : 0;
-  for (i = tid; !status && i < job->runs; i += job->threads) status = nnbs_fast_run(job, i, arg, res, iw, w, s);
-  free((void *)arg); free(res); free(iw); free(w);
-  if (status) job->status = status;
-  return 0;
-}
-
-int nnbs_fast_batch(int runs, int threads, const casadi_real *s0, const casadi_real *e, int ne, int N,
-                    int d, int ns, int ny, casadi_real *s_blocks, casadi_real *y) {
-  nnbs_fast_job job;
-  pthread_t pool[64];
-  void *ctx[64][2];
-  int k, started = 0;
-  job.runs = runs; job.N = N; job.d = d; job.ns = ns; job.ny = ny; job.ne = ne; job.status = 0;
-  job.s0 = s0; job.e = e; job.s_blocks = s_blocks; job.y = y;
-  if (threads < 1) threads = 1;
-  if (threads > 64) threads = 64;
-  if (threads > runs) threads = runs > 0 ? runs : 1;
-  job.threads = threads;
-  for (k = 0; k < threads; ++k) { ctx[k][0] = &job; ctx[k][1] = (void *)(size_t)k; }
-  for (k = 1; k < threads; ++k) {
-    if (pthread_create(&pool[k], 0, nnbs_fast_worker, ctx[k]) == 0) ++started;
-    else { job.status = 3; break; }
-  }
-  nnbs_fast_worker(ctx[0]);
-  for (k = 1; k <= started; ++k) pthread_join(pool[k], 0);
-  return job.status;
-}
-"""
+DRIVER = (Path(__file__).with_name("driver.c")).read_text()
 
 
 def _default_cache_dir() -> Path:
@@ -179,11 +115,11 @@ _RUNTIME_CHANNEL = ("w0_bias", "v0_bias")
 @functools.lru_cache(maxsize=1)
 def code_fingerprint() -> str:
     """Hex SHA-256 of the sources that define the compiled sample function: every module of
-    ``symbolic``, and ``validation.problem``, ``validation.simulate`` and this module."""
+    ``symbolic``, and ``validation.problem``, ``validation.sim`` and this module."""
     import symbolic
-    here = Path(__file__).resolve().parent
+    sim = Path(__file__).resolve().parents[1]
     files = sorted(Path(symbolic.__file__).resolve().parent.glob("*.py"))
-    files += [here / "problem.py", here / "simulate.py", Path(__file__).resolve()]
+    files += [sim.parent / "problem.py", *sorted(sim.glob("*.py")), Path(__file__).resolve()]
     digest = hashlib.sha256()
     for path in files:
         digest.update(path.name.encode() + b"\0" + path.read_bytes())
@@ -240,7 +176,7 @@ class _Library:
 
 
 def sample_parts(problem: Problem) -> tuple[ca.Function, ca.Function]:
-    """:func:`~validation.simulate.sampled_step_function` split by ``casadi.extract_parametric``
+    """:func:`~validation.sim.sampled.sampled_step_function` split by ``casadi.extract_parametric``
     into ``(sample (s, e) -> (s_next, y), features (t) -> e)``: ``e`` are the largest
     subexpressions that depend on ``t`` only (references, disturbances), the same operations,
     so ``sample(s, features(t))`` equals ``sampled_step_function(problem)(s, t)`` bit for bit."""
@@ -295,7 +231,7 @@ class CompiledHorizon:
         self.block_length = block_length(problem.samples)
         self._grids: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self._ns = problem.plant.nx + problem.controller.layout.nw
-        self._ny = _output_rows(problem)
+        self._ny = output_rows(problem)
         #: Of the last :meth:`run_batch`: ``c_s`` seconds in the C calls (summed over chunks),
         #: ``python_s`` seconds assembling and collecting results (overlaps the C of the next
         #: chunk), ``wall_s``, ``cpu_s`` (process CPU time, all threads), ``chunks``.
@@ -391,7 +327,7 @@ class CompiledHorizon:
 
     def _results(self, problems: Sequence[Problem], buffers, per_run: float, k0: int) -> list[SimulationResult]:
         """The results of a chunk from its C buffers: one vectorised divergence check for the
-        whole chunk, and :func:`~validation.simulate._mark_divergence` only for runs that fail it."""
+        whole chunk, and :func:`~validation.sim.results.mark_divergence` only for runs that fail it."""
         n = len(problems)
         s_blocks, y = buffers[0][:n], buffers[1][:n]
         nx = self.problem.plant.nx
@@ -409,20 +345,15 @@ class CompiledHorizon:
 
     def _result(self, problem: Problem, s_blocks: np.ndarray, y: np.ndarray, k0: int = 0,
                 scan: bool = True) -> SimulationResult:
-        """What :func:`~validation.simulate.sampled_result` assembles, from the C buffers (views,
+        """What :func:`~validation.sim.sampled.sampled_result` assembles, from the C buffers (views,
         no copies): ``s_blocks`` (N/d + 1, ns) initial and block-end states, ``y`` (N + 1, ny)
         outputs incl. ``t = T``;
         ``scan``: look for divergence (False when the caller has checked the whole chunk)."""
-        nx, c = problem.plant.nx, problem.controller
         t, t_w, _ = self._grid(k0)
-        cols, start = {}, 0
-        for name, size in (("x", nx), ("r", c.nr), ("u", c.nu), ("Uz", c.nu), ("z", c.nsteps),
-                           ("G_hat", c.nsteps)):
-            cols[name] = y[:, start:start + size]
-            start += size
-        result = SimulationResult(problem, "sampled", t, t_w=t_w, w=s_blocks[:, nx:], Ts=problem.Ts, **cols)
+        cols = split_outputs(problem, y)
+        result = SimulationResult(problem, "sampled", t, t_w=t_w, w=s_blocks[:, problem.plant.nx:], Ts=problem.Ts, **cols)
         if scan:
-            _mark_divergence(result)
+            mark_divergence(result)
         return result
 
     def run(self, problem: Problem | None = None, k0: int = 0) -> SimulationResult:
@@ -484,12 +415,6 @@ def _unreferenced(buffers: list) -> bool:
     return all(sys.getrefcount(buffers[i]) == 2 for i in range(len(buffers)))
 
 
-def _output_rows(problem: Problem) -> int:
-    """Rows of the stacked per-sample output ``[x; r; u; Uz; z; G_hat]``."""
-    c = problem.controller
-    return problem.plant.nx + c.nr + 2 * c.nu + 2 * c.nsteps
-
-
 _MEMORY: dict[str, CompiledHorizon] = {}
 _LOCK = threading.Lock()
 
@@ -520,7 +445,7 @@ def compile_horizon(scenario: Scenario, options: CompileOptions | None = None) -
 
 
 def simulate_fast(scenario: Scenario, options: CompileOptions | None = None) -> SimulationResult:
-    """:func:`~validation.simulate.simulate_sampled` of ``scenario`` through the compiled horizon
+    """:func:`~validation.sim.sampled.simulate_sampled` of ``scenario`` through the compiled horizon
     (compiled on first use; ``wall_time`` excludes compilation)."""
     compiled = compile_horizon(scenario, options)
     return compiled.run(compiled.for_scenario(scenario))

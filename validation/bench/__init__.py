@@ -1,0 +1,1 @@
+"""``nnbs bench``: the benchmark rows, each measured in a subprocess, and their report."""

@@ -1,0 +1,1 @@
+"""The ``nnbs`` command line: one module per command; argparse, messages and files live only here."""

@@ -1,0 +1,20 @@
+"""Closed-loop simulation of a :class:`~validation.problem.Problem`: sampled-data (CasADi
+``mapaccum``), continuous-time (CVODES) and the compiled fast path (:mod:`validation.sim.fast`)."""
+from __future__ import annotations
+
+from validation.problem import Problem
+
+from .continuous import simulate_continuous
+from .results import SimulationResult
+from .sampled import simulate_sampled
+
+__all__ = ["SimulationResult", "simulate", "simulate_sampled", "simulate_continuous"]
+
+
+def simulate(problem: Problem, mode: str = "sampled") -> SimulationResult:
+    """Run ``mode`` "sampled" or "continuous"."""
+    if mode == "sampled":
+        return simulate_sampled(problem)
+    if mode == "continuous":
+        return simulate_continuous(problem)
+    raise ValueError(f"mode = {mode!r}: must be 'sampled' or 'continuous'")

@@ -1,0 +1,50 @@
+"""The plant advanced by one sample: dead-zone, then one classical RK4 step with the dead-zone
+output held (zero-order hold)."""
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from validation.problem import Problem
+
+__all__ = ["rk4_step", "plant_step_function", "PlantStepper"]
+
+
+def rk4_step(dynamics_uz: ca.Function, x, uz, t, Ts: float):
+    """One classical RK4 step of ``x' = dynamics_uz(x, uz, t)`` over ``[t, t + Ts]``, ``uz`` held."""
+    k1 = dynamics_uz(x, uz, t)
+    k2 = dynamics_uz(x + Ts / 2 * k1, uz, t + Ts / 2)
+    k3 = dynamics_uz(x + Ts / 2 * k2, uz, t + Ts / 2)
+    k4 = dynamics_uz(x + Ts * k3, uz, t + Ts)
+    return x + Ts / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
+def plant_step_function(problem: Problem) -> ca.Function:
+    """``(x_k, u_k, t_k) -> x_{k+1}``: the dead-zone, then one RK4 step of the plant over one
+    sample with ``Uz`` held (zero-order hold)."""
+    x = ca.SX.sym("x", problem.plant.nx)
+    u = ca.SX.sym("u", problem.controller.nu)
+    t = ca.SX.sym("t")
+    x_next = rk4_step(problem.plant.dynamics_uz, x, problem.plant.deadzones(u), t, problem.Ts)
+    return ca.Function("plant_step", [x, u, t], [x_next], ["x", "u", "t"], ["x_next"])
+
+
+class PlantStepper:
+    """``step(x_k, u_k, t_k) -> x_{k+1}`` of :func:`plant_step_function` through CasADi's
+    low-overhead buffer interface, for Python loops over samples (a compiled controller in the
+    loop). Returns a new array (nx,) per call."""
+
+    def __init__(self, problem: Problem) -> None:
+        self._x, self._u = np.zeros(problem.plant.nx), np.zeros(problem.controller.nu)
+        self._t, self._next = np.zeros(1), np.zeros(problem.plant.nx)
+        self._buffer, self._eval = plant_step_function(problem).buffer()
+        for i, array in enumerate((self._x, self._u, self._t)):
+            self._buffer.set_arg(i, memoryview(array))
+        self._buffer.set_res(0, memoryview(self._next))
+
+    def __call__(self, x, u, t: float) -> np.ndarray:
+        self._x[:], self._u[:], self._t[0] = x, u, t
+        self._eval()
+        return self._next.copy()
+
+

@@ -1,0 +1,88 @@
+"""The sampled-data closed loop (controller at ``t_k = k Ts``, zero-order hold, one RK4 plant step
+per sample, forward-Euler weight step); the whole horizon is one CasADi ``mapaccum`` recursion
+evaluated in a single call."""
+from __future__ import annotations
+
+import math
+import time
+import casadi as ca
+import numpy as np
+
+from validation.problem import Problem
+
+from .plant import plant_step_function
+from .results import MAX_WEIGHT_RECORDS, SimulationResult, diagnostics, mark_divergence, split_outputs
+
+__all__ = ["sampled_step_function", "block_length", "horizon_function", "simulate_sampled", "sampled_result"]
+
+
+def sampled_step_function(problem: Problem) -> ca.Function:
+    """One sample of the loop: ``(s_k = [x_k; w_k], t_k) -> (s_{k+1}, y_k)`` with
+    ``y_k = [x_k; r_k; u_k; Uz_k; z_k; G_hat_k]``."""
+    plant, ctrl = problem.plant, problem.controller
+    nx = plant.nx
+    s = ca.SX.sym("s", nx + ctrl.layout.nw)
+    t = ca.SX.sym("t")
+    x, w = s[:nx], s[nx:]
+    r = problem.reference(t)
+    u, w_next = ctrl.step(problem.Ts)(x, r, w)
+    _, z, _, _, G_hat = ctrl.control(x, r, w)
+    uz = plant.deadzones(u)
+    x_next = plant_step_function(problem)(x, u, t)
+    return ca.Function("sample", [s, t], [ca.vertcat(x_next, w_next), ca.vertcat(x, r, u, uz, z, G_hat)],
+                       ["s", "t"], ["s_next", "y"], {"cse": True})
+
+
+def block_length(N: int) -> int:
+    """Samples per weight snapshot: the largest divisor of N not above ``ceil(N / MAX_WEIGHT_RECORDS)``."""
+    d = max(1, math.ceil(N / MAX_WEIGHT_RECORDS))
+    while N % d:
+        d -= 1
+    return d
+
+
+def horizon_function(problem: Problem) -> tuple[ca.Function, int]:
+    """The N-sample recursion as one Function ``(s_0, t_row (1, N)) -> (s at block ends (ns, N/d),
+    y (ny, N))`` (nested ``mapaccum``), and the block length ``d``."""
+    N = problem.samples
+    d = block_length(N)
+    block = sampled_step_function(problem).mapaccum("block", d)
+    s0 = ca.MX.sym("s0", block.size1_in(0))
+    tb = ca.MX.sym("t", 1, d)
+    s_all, y = block(s0, tb)
+    last = ca.Function("block_last", [s0, tb], [s_all[:, -1], y])
+    return last.mapaccum("horizon", N // d), d
+
+
+def simulate_sampled(problem: Problem) -> SimulationResult:
+    """The sampled-data closed loop of SPEC 4/6 over ``[0, T]``; arrays have N + 1 rows
+    (the controller outputs of the last row are computed but never applied)."""
+    start = time.perf_counter()
+    horizon, d = horizon_function(problem)
+    t = np.arange(problem.samples) * problem.Ts
+    s_blocks, y = horizon(np.concatenate([problem.x0, problem.w0]), t[None, :])
+    result = sampled_result(problem, np.array(s_blocks), np.array(y).T, d)
+    result.wall_time = time.perf_counter() - start
+    return result
+
+
+def sampled_result(problem: Problem, s_blocks: np.ndarray, y: np.ndarray, d: int,
+                   k0: int = 0) -> SimulationResult:
+    """Assemble the result of one horizon evaluation: ``s_blocks`` (ns, N/d) states ``[x; w]`` at
+    the block ends, ``y`` (N, ny) per-sample outputs, block length ``d``; ``k0``: index of the
+    first sample (the horizon ran on ``t_k = (k0 + k) Ts``; the appended last row, the outputs
+    at ``t_N``, is evaluated there)."""
+    N, Ts, nx = problem.samples, problem.Ts, problem.plant.nx
+    t = (int(k0) + np.arange(N + 1)) * Ts
+    s_end = s_blocks[:, -1]
+    cols = split_outputs(problem, y)
+    last = diagnostics(problem, t[-1:], s_end[None, :nx], s_end[None, nx:])
+    x = np.vstack([cols["x"], s_end[None, :nx]])
+    arrays = {k: np.vstack([cols[k], last[k]]) for k in ("r", "u", "Uz", "z", "G_hat")}
+    t_w = np.concatenate([t[:1], t[d::d]])
+    w = np.vstack([problem.w0[None, :], s_blocks[nx:, :].T])
+    result = SimulationResult(problem, "sampled", t, x, t_w=t_w, w=w, Ts=Ts, **arrays)
+    mark_divergence(result)
+    return result
+
+
