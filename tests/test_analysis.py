@@ -1,5 +1,4 @@
 """validation.describing, validation.baselines, validation.analysis (outputs into tmp_path)."""
-import argparse
 import dataclasses as dc
 import json
 import math
@@ -9,7 +8,8 @@ import pytest
 
 from symbolic import DeadZone
 from symbolic.linearize import OperatingPoint, linearize_loop, linearize_plant, trim_command
-from validation.analysis.report import add_analyze_parser, analyze
+from validation.analysis.report import analyze
+from validation.cli.main import build_parser
 from validation.analysis.baselines import design_pd
 from validation.analysis.describing import DeadZoneNonlinearity, first_harmonic
 from validation.scenarios.quadrotor import build_problem
@@ -69,8 +69,7 @@ def test_analyze_with_simulation_short_horizon(paper):
 
 
 def test_analyze_cli_writes_outputs(tmp_path, capsys):
-    parser = argparse.ArgumentParser()
-    add_analyze_parser(parser.add_subparsers())
+    parser = build_parser()
     args = parser.parse_args(["analyze", "--scenario", "paper", "--out", str(tmp_path), "--no-simulate"])
     assert args.func(args) == 0
     out = tmp_path / "paper-analysis"

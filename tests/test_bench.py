@@ -1,13 +1,13 @@
 """validation.bench: rows run in subprocesses and report time and peak memory, the table prints
-every section, and ``nnbs bench`` (via add_bench_parser) writes bench.json atomically."""
+every section, and ``nnbs bench`` (via the CLI) writes bench.json atomically."""
 from __future__ import annotations
 
-import argparse
 import json
 
 import pytest
 
 from validation.bench import runner as bench
+from validation.cli.main import build_parser
 
 TINY = bench.BenchConfig(quick=True, loop_T=0.05, batch_T=0.05, batch_runs=(1, 3), harness_steps=1000, repeats=1)
 
@@ -48,8 +48,7 @@ def test_cli_writes_bench_json(tmp_path, monkeypatch, capsys, report):
         seen["cfg"] = cfg
         return report
     monkeypatch.setattr(bench, "run_bench", fake_run)
-    parser = argparse.ArgumentParser(prog="nnbs")
-    bench.add_bench_parser(parser.add_subparsers(dest="command", required=True))
+    parser = build_parser()
     args = parser.parse_args(["bench", "--quick", "--out", str(tmp_path)])
     assert args.func(args) == 0
     assert seen["cfg"] is bench.QUICK

@@ -50,3 +50,13 @@ def test_bad_scenario_file_is_rejected_before_any_work(short_scenario, tmp_path)
 def test_unknown_scenario_name_lists_the_shipped_ones(tmp_path):
     proc = _nnbs("simulate", "--scenario", "nope", cwd=tmp_path)
     assert proc.returncode == 2 and "paper" in proc.stderr
+
+
+def test_cli_choices_match_the_library():
+    """The CLI keeps a few choice lists itself (so ``--help`` imports no CasADi); they must equal
+    the library's."""
+    from codegen.options import FORMULATIONS
+    from symbolic.linearize import DEADZONE_SLOPES
+    from validation.cli import analyze, codegen
+    assert tuple(codegen.FORMULATIONS) == tuple(FORMULATIONS)
+    assert tuple(analyze.DEADZONE_SLOPES) == tuple(DEADZONE_SLOPES)

@@ -2,7 +2,6 @@
 and ``nnbs check-faults`` (with a shortened soak)."""
 from __future__ import annotations
 
-import argparse
 import json
 import math
 
@@ -11,7 +10,8 @@ import pytest
 
 from codegen.binding import load
 from codegen.build import build
-from validation.checks.faults import (FAULT_TIME, Fault, FaultLoop, add_check_faults_parser, assess, paper_faults)
+from validation.cli.main import build_parser
+from validation.checks.faults import (FAULT_TIME, Fault, FaultLoop, assess, paper_faults)
 from validation.scenarios.quadrotor import build_problem
 from validation.checks.soak import soak
 from validation.checks.verify import generate_variant, variant_name
@@ -113,8 +113,7 @@ def test_soak_equals_the_casadi_run(scenario):
 
 def test_check_faults_command_with_short_soak(tmp_path, capsys):
     """``nnbs check-faults`` end to end, soak shortened to CI_SOAK_SECONDS."""
-    parser = argparse.ArgumentParser()
-    add_check_faults_parser(parser.add_subparsers())
+    parser = build_parser()
     args = parser.parse_args(["check-faults", "--scenario", "paper", "--out", str(tmp_path),
                               "--soak-seconds", str(CI_SOAK_SECONDS)])
     code = args.func(args)

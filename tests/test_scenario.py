@@ -1,6 +1,5 @@
 """Tests of validation.scenarios.schema: the shipped scenarios hold the SPEC numbers, and bad configs are
 rejected with a message naming the field and the rule."""
-import copy
 import json
 import math
 import subprocess

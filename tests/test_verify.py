@@ -1,23 +1,19 @@
 """validation.checks.verify: C in the closed loop; the verify and codegen command-line parsers."""
 from __future__ import annotations
 
-import argparse
 
 import numpy as np
 import pytest
 
-from validation.checks.verify import (Check, _same_2_digits, add_codegen_parser, add_verify_parser, format_checks, run_c_in_loop)
+from validation.checks.verify import Check, _same_2_digits, format_checks, run_c_in_loop
+from validation.cli.main import build_parser
 from validation.sim.sampled import simulate_sampled
 
 from test_codegen import compiled, sources  # noqa: F401 (fixtures)
 
 
 def _parser():
-    parser = argparse.ArgumentParser(prog="nnbs")
-    sub = parser.add_subparsers(dest="command", required=True)
-    add_verify_parser(sub)
-    add_codegen_parser(sub)
-    return parser
+    return build_parser()
 
 
 def test_c_in_the_loop_matches_python_and_float_matches_double(problem, compiled):

@@ -6,7 +6,6 @@ margins at each plant input; the dead-zone describing function; LQR and PD basel
 Conventions (dead-zone slope, G^ floor, sampled model): :mod:`symbolic.linearize`."""
 from __future__ import annotations
 
-import argparse
 import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,12 +20,10 @@ from validation.analysis.baselines import (design_lqr, design_pd, format_compari
 from validation.analysis.describing import describing_analysis
 from codegen.files import write_json_atomic, write_text_atomic
 from validation.problem import Problem
-from validation.scenarios.quadrotor import build_problem
 from validation.sim.sampled import simulate_sampled
 from validation.analysis.stability import eigen, input_margins, max_stable_Ts, sample_time_sweep
 
-__all__ = ["LQR_STATE_SCALE", "LQR_INPUT_SCALE", "CHECK_SAMPLES", "Analysis", "analyze",
-           "add_analyze_parser", "demo_analysis"]
+__all__ = ["LQR_STATE_SCALE", "LQR_INPUT_SCALE", "CHECK_SAMPLES", "Analysis", "analyze"]
 
 #: LQR (Bryson) scales per chain: output and rate (m or rad, m/s or rad/s) ...
 LQR_STATE_SCALE = (3e-4, 3e-2)
@@ -283,41 +280,3 @@ def analyze(problem: Problem, *, deadzone: str = "mean", Ts_grid=None, Ts_checks
     }
     comparison = format_comparison(rows, problem.output_units, problem.input_units) if rows else ""
     return Analysis(problem, data, loop, sweep, margins, describing, eig, comparison)
-
-
-def _cmd_analyze(args) -> int:
-    from validation.scenarios.schema import load_scenario
-    result = analyze(build_problem(load_scenario(args.scenario)), deadzone=args.deadzone,
-                     simulate=not args.no_simulate)
-    out = Path(args.out) / f"{result.problem.name}-analysis"
-    result.write(out)
-    print("\n".join(result.summary_lines()))
-    print(f"wrote {out}/ (analysis.json, analysis.md, figures)")
-    return 0
-
-
-def add_analyze_parser(subparsers) -> argparse.ArgumentParser:
-    """Register ``nnbs analyze --scenario S [--out DIR] [--deadzone exact|mean|steepest]
-    [--no-simulate]``."""
-    p = subparsers.add_parser("analyze", help="linearised stability analysis at hover, Ts limit, "
-                                              "margins, describing function, LQR/PD baselines")
-    p.add_argument("--scenario", default="paper", help="paper | paper-literal | FILE.toml")
-    p.add_argument("--out", default="out", help="output folder (default: out)")
-    p.add_argument("--deadzone", choices=DEADZONE_SLOPES, default="mean",
-                   help="dead-zone slope for a command in the dead band (default: mean)")
-    p.add_argument("--no-simulate", action="store_true",
-                   help="linear analysis only: skip the scenario run, the Ts checks and the baselines")
-    p.set_defaults(func=_cmd_analyze)
-    return p
-
-
-def demo_analysis(out_dir: Path) -> str:
-    """Analyse "paper" and "paper-literal" into ``out_dir/<name>-analysis``; return one headline
-    line per scenario."""
-    from validation.scenarios.schema import load_scenario
-    lines = []
-    for name in ("paper", "paper-literal"):
-        result = analyze(build_problem(load_scenario(name)))
-        result.write(Path(out_dir) / f"{name}-analysis")
-        lines.append(result.headline())
-    return "\n".join(lines)

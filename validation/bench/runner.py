@@ -26,7 +26,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Callable
 
-__all__ = ["BenchConfig", "QUICK", "FULL", "run_bench", "format_table", "add_bench_parser"]
+__all__ = ["BenchConfig", "QUICK", "FULL", "run_bench", "format_table"]
 
 #: Scenario of every row.
 SCENARIO = "paper"
@@ -426,31 +426,6 @@ def format_table(report: dict) -> str:
     lines = [(g, "met" if ok else ("missed" if ok is False else "n/a"), fig) for g, ok, fig in _goals(rows)]
     out += ["Goals (issue 5)", *_table(("goal", "status", "measured"), lines)]
     return "\n".join(out)
-
-
-# ------------------------------------------------------------------------------------------------
-# CLI
-# ------------------------------------------------------------------------------------------------
-def _cmd_bench(args: argparse.Namespace) -> int:
-    from codegen.files import write_json_atomic
-    cfg = QUICK if args.quick else FULL
-    report = run_bench(cfg, progress=lambda name: print(f"bench: {name}", file=sys.stderr, flush=True))
-    report["table"] = format_table(report)
-    path = write_json_atomic(Path(args.out) / "bench.json", report)
-    print(report["table"])
-    print(f"wrote {path} ({report['bench_wall_s']:.0f} s)")
-    return 0
-
-
-def add_bench_parser(subparsers) -> argparse.ArgumentParser:
-    """Register ``nnbs bench [--quick] [--out DIR]`` on an ``add_subparsers()`` object."""
-    p = subparsers.add_parser("bench", help="measure the fast path, the controller step and the "
-                              "alternatives side by side; write bench.json and print the table")
-    p.add_argument("--quick", action="store_true", help="shorter horizons for the slow rows and "
-                   "the batch runs (< 2 min instead of < 10 min)")
-    p.add_argument("--out", default="out", help="folder of bench.json (default: out)")
-    p.set_defaults(func=_cmd_bench)
-    return p
 
 
 def _child_main(argv: list[str]) -> int:

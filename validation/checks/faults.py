@@ -26,9 +26,7 @@ sensor dropout.
 """
 from __future__ import annotations
 
-import argparse
 import math
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -37,18 +35,16 @@ import numpy as np
 from codegen.binding import CompiledController, load
 from codegen.build import build
 
-from codegen.files import write_json_atomic, write_text_atomic
 from validation.sim.metrics import settling_time
 from validation.scenarios.quadrotor import build_problem
-from validation.scenarios.schema import Scenario, load_scenario, parse_scenario
+from validation.scenarios.schema import Scenario, parse_scenario
 from validation.checks.soak import soak, soak_checks
 from validation.sim.plant import PlantStepper
 from validation.sim.results import references
 from validation.checks.verify import generate_variant, variant_name
 
 __all__ = ["FAULT_TIME", "BAND_START", "WEIGHT_GROWTH", "KINDS", "Fault", "paper_faults",
-           "FaultRun", "FaultLoop", "FaultReport", "assess", "check_faults", "format_report",
-           "add_check_faults_parser"]
+           "FaultRun", "FaultLoop", "FaultReport", "assess", "check_faults", "format_report", "report_json"]
 
 #: Onset of every fault, s (see the module docstring).
 FAULT_TIME = 15.0
@@ -274,7 +270,7 @@ def format_report(scenario: Scenario, reports: list[FaultReport], soak_result) -
     return "\n".join(lines)
 
 
-def _report_json(scenario: Scenario, reports: list[FaultReport], soak_result) -> dict:
+def report_json(scenario: Scenario, reports: list[FaultReport], soak_result) -> dict:
     def window(w) -> dict:
         return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in vars(w).items()}
     return {
@@ -291,32 +287,3 @@ def _report_json(scenario: Scenario, reports: list[FaultReport], soak_result) ->
                  "steps": list(soak_result.step_names), "wall_time_s": soak_result.wall_time,
                  "checks": [{"check": n, "value": v, "ok": ok} for n, v, ok in soak_checks(soak_result)]},
     }
-
-
-def _cmd_check_faults(args: argparse.Namespace) -> int:
-    scenario = load_scenario(args.scenario)
-    with tempfile.TemporaryDirectory(prefix="nnbs-faults-") as tmp:
-        reports, soak_result = check_faults(scenario, tmp, args.soak_seconds)
-    text = format_report(scenario, reports, soak_result)
-    ok = all(r.ok for r in reports) and all(passed for _, _, passed in soak_checks(soak_result))
-    print(text)
-    out = Path(args.out)
-    stem = f"check-faults-{scenario.name}"
-    write_text_atomic(out / f"{stem}.md", text + "\n")
-    write_json_atomic(out / f"{stem}.json", _report_json(scenario, reports, soak_result))
-    print(f"wrote {out / stem}.md and .json")
-    if not ok:
-        print("nnbs check-faults: a check FAILED")
-    return 0 if ok else 1
-
-
-def add_check_faults_parser(subparsers) -> None:
-    """Add ``check-faults --scenario S [--out DIR] [--soak-seconds S]`` to an argparse
-    subparsers object."""
-    p = subparsers.add_parser("check-faults", help="faults in the loop (sensor dropout, stuck "
-                              "actuator, disturbance step) and a long soak; prints the table")
-    p.add_argument("--scenario", default="paper", help="paper | paper-literal | FILE.toml")
-    p.add_argument("--out", default="out", help="folder of check-faults-<scenario>.md/.json (default: out)")
-    p.add_argument("--soak-seconds", type=float, default=3600.0,
-                   help="simulated seconds of the soak (default 3600: 3.6 M samples at 1 kHz)")
-    p.set_defaults(func=_cmd_check_faults)

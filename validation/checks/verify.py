@@ -11,7 +11,6 @@ vs the double build along the loop. Relative errors are normwise per sample:
 from __future__ import annotations
 
 import math
-import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,21 +20,17 @@ import numpy as np
 from codegen.binding import load
 from codegen.build import build
 from codegen.generate import generate
-from codegen.options import FORMULATIONS, CodegenOptions
-from codegen.files import write_text_atomic
-from codegen.targets import (TARGETS, ToolchainMissing, cross_compile, format_size_table,
-                             step_stack_use, step_time_ns)
+from codegen.options import CodegenOptions
 
 from validation.problem import Problem
 from validation.scenarios.quadrotor import build_problem
 from validation.oracle.reference import ReferenceController, chains_from_scenario
-from validation.scenarios.schema import load_scenario
 from validation.sim.plant import PlantStepper
 from validation.sim.results import SimulationResult, references
 from validation.sim.sampled import simulate_sampled
 
 __all__ = ["CONTROLLER_NAME", "Check", "generate_variant", "random_points", "run_c_in_loop",
-           "verify", "format_checks", "demo_verify", "add_verify_parser", "add_codegen_parser"]
+           "verify", "format_checks"]
 
 #: Name of the controller a scenario builds (the quadrotor); the float variant appends "_f32".
 CONTROLLER_NAME = "quadrotor"
@@ -189,78 +184,3 @@ def verify(scenario, work_dir, points: int = 10_000) -> list[Check]:
         generate_variant(problem, src, real)
         compiled[real] = load(build(src, variant_name(real)), variant_name(real))
     return _point_checks(problem, scenario, compiled, points) + _loop_checks(problem, compiled)
-
-
-def _run_verify(scenario, work_dir, points: int) -> tuple[str, bool]:
-    checks = verify(scenario, work_dir, points)
-    return format_checks(checks), all(c.ok for c in checks)
-
-
-def demo_verify(out_dir: Path) -> str:
-    """Verify scenario "paper" (sources and libraries under ``out_dir/verify``); writes and
-    returns the table text."""
-    table, ok = _run_verify(load_scenario("paper"), Path(out_dir) / "verify", 10_000)
-    text = table + ("\n" if ok else "\nverify: a bound FAILED\n")
-    write_text_atomic(Path(out_dir) / "verify.md", text)
-    return text
-
-
-def _cmd_verify(args) -> int:
-    with tempfile.TemporaryDirectory(prefix="nnbs-verify-") as tmp:
-        table, ok = _run_verify(load_scenario(args.scenario), args.work or tmp, args.points)
-    print(table)
-    if not ok:
-        print("nnbs verify: a bound failed")
-    return 0 if ok else 1
-
-
-def _cmd_codegen(args) -> int:
-    problem = build_problem(load_scenario(args.scenario))
-    out = Path(args.out)
-    name = variant_name(args.real)
-    for path in generate_variant(problem, out, args.real, args.formulation):
-        print(f"wrote {path}")
-    if args.target is None:
-        return 0
-    with tempfile.TemporaryDirectory(prefix="nnbs-build-") as tmp:
-        build(out, name, Path(tmp) / "host")
-        ns = step_time_ns(out, name, Path(tmp) / "host")
-        if args.target == "host":
-            print(f"host: built libnnbs_{name}.so, {ns:.0f} ns/step")
-            return 0
-        try:
-            report = cross_compile(out, name, Path(tmp) / args.target, args.target)
-        except ToolchainMissing as exc:
-            print(f"nnbs codegen: {exc}")
-            return 1
-        options = CodegenOptions(real=args.real)
-        stacks = {"host": step_stack_use(out, name, Path(tmp) / "stack-host", options.cc, options.cflags),
-                  args.target: step_stack_use(out, name, Path(tmp) / "stack-target", *TARGETS[args.target])}
-    print(format_size_table([(f"{name} ({args.real})", report, ns)]))
-    for target, use in stacks.items():
-        print(f"max stack of step ({target}): {use}")
-    return 0
-
-
-def add_verify_parser(subparsers) -> None:
-    """Add ``verify --scenario S [--points N] [--work DIR]`` to an argparse subparsers object."""
-    p = subparsers.add_parser("verify", help="compiled C vs CasADi vs numpy; C in the loop; float vs double")
-    p.add_argument("--scenario", default="paper", help="paper | paper-literal | FILE.toml")
-    p.add_argument("--points", type=int, default=10_000, help="random points (default 10000)")
-    p.add_argument("--work", default=None, help="keep sources and libraries here (default: temporary)")
-    p.set_defaults(func=_cmd_verify)
-
-
-def add_codegen_parser(subparsers) -> None:
-    """Add ``codegen --scenario S --out DIR [--real float] [--target host|cortex-m4]``."""
-    p = subparsers.add_parser("codegen", help="generate the embedded C controller (and compile for a target)")
-    p.add_argument("--scenario", default="paper", help="paper | paper-literal | FILE.toml")
-    p.add_argument("--out", required=True, help="output folder of the C sources")
-    p.add_argument("--real", choices=("double", "float"), default="double",
-                   help="nnbs_real; the controller is named quadrotor (double) or quadrotor_f32 (float)")
-    p.add_argument("--formulation", choices=FORMULATIONS, default="chains",
-                   help="CasADi graph of the step: chains (one function per chain, the default), "
-                        "mx (mapped over chains) or sx (fully unrolled)")
-    p.add_argument("--target", choices=("host", *TARGETS), default=None,
-                   help="also compile: host (shared library + ns/step) or a cross target (sizes)")
-    p.set_defaults(func=_cmd_codegen)
