@@ -8,6 +8,7 @@ where ``size`` is that step's basis size (nodes, plus one for a bias basis, whic
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 import casadi as ca
@@ -26,8 +27,8 @@ class ChainController:
     """Design of one chain's controller (order ``n = len(states)``).
 
     ``states``: indices into ``x`` of ``x_{j,1}..x_{j,n}``. ``K``, ``g_min``, ``beta``, ``xi``,
-    ``eta``: one value per step (gain > 0, G^ floor >= 0, rates >= 0). ``basis``: one
-    :class:`RBFBasis` per step. ``inputs``: the NN input ``X_i`` of step i: ``"chain_states"``
+    ``eta``: one value per step, or one number for every step (gain > 0, G^ floor >= 0, rates
+    >= 0). ``basis``: one :class:`RBFBasis` per step, or one shared by every step. ``inputs``: the NN input ``X_i`` of step i: ``"chain_states"``
     (``x_{j,1..n}``), ``"leading_states"`` (``x_{j,1..i}``) or ``"errors"`` (``z_1..z_i``);
     ``include_reference`` appends ``r``. The basis dimension must match.
     """
@@ -49,7 +50,8 @@ class ChainController:
             raise ValueError(f"ChainController[{self.name}].states: needs at least one state")
         for fname, low, strict in (("K", 0.0, True), ("g_min", 0.0, False), ("beta", 0.0, False),
                                    ("xi", 0.0, False), ("eta", 0.0, False)):
-            values = tuple(float(v) for v in getattr(self, fname))
+            raw = getattr(self, fname)
+            values = (float(raw),) * n if isinstance(raw, numbers.Real) else tuple(float(v) for v in raw)
             if len(values) != n:
                 raise ValueError(f"ChainController[{self.name}].{fname}: needs {n} values "
                                  f"(one per step), got {len(values)}")
@@ -59,7 +61,8 @@ class ChainController:
                                      f"and {'>' if strict else '>='} {low}")
             object.__setattr__(self, fname, values)
         object.__setattr__(self, "states", tuple(int(s) for s in self.states))
-        object.__setattr__(self, "basis", tuple(self.basis))
+        object.__setattr__(self, "basis", (self.basis,) * n if isinstance(self.basis, RBFBasis)
+                           else tuple(self.basis))
         if len(self.basis) != n:
             raise ValueError(f"ChainController[{self.name}].basis: needs {n} bases, got {len(self.basis)}")
         if self.inputs not in NN_INPUTS:
@@ -115,10 +118,17 @@ class WeightLayout:
         self.blocks: tuple[WeightBlock, ...] = tuple(blocks)
         self.nw: int = start
         self._index = {(b.chain, b.step, b.kind): b for b in self.blocks}
+        self._names = {c.name: j for j, c in enumerate(chains)}
 
-    def block(self, chain: int, step: int, kind: str) -> WeightBlock:
-        """The block of ``kind`` ("V" or "W") of 1-based ``step`` of 0-based ``chain``."""
-        return self._index[(chain, step, kind)]
+    def block(self, chain: int | str, step: int, kind: str) -> WeightBlock:
+        """The block of ``kind`` ("V" or "W") of 1-based ``step`` of ``chain`` (0-based index or
+        chain name)."""
+        index = self._names.get(chain, chain) if isinstance(chain, str) else chain
+        block = self._index.get((index, step, kind))
+        if block is None:
+            raise KeyError(f"weight block {(chain, step, kind)!r}: no such block (chains "
+                           f"{list(self._names)} or 0..{len(self._names) - 1}, steps from 1, kind 'V' or 'W')")
+        return block
 
     def unpack(self, w) -> dict[tuple[int, int, str], np.ndarray]:
         """Split a weight vector (nw,) into ``{(chain, step, kind): array}``."""
@@ -127,12 +137,18 @@ class WeightLayout:
             raise ValueError(f"weight vector has {w.size} entries, layout needs {self.nw}")
         return {(b.chain, b.step, b.kind): w[b.slice].copy() for b in self.blocks}
 
-    def pack(self, parts: dict[tuple[int, int, str], object]) -> np.ndarray:
-        """Assemble a weight vector (nw,) from ``{(chain, step, kind): array}``; missing blocks are 0."""
+    def pack(self, parts) -> np.ndarray:
+        """Assemble a weight vector (nw,) from ``{(chain, step, kind): values}`` (chain: 0-based
+        index or name; values: one number for the whole block or ``size`` numbers); missing
+        blocks are 0."""
         w = np.zeros(self.nw)
         for key, values in parts.items():
-            block = self._index[key]
-            w[block.slice] = np.broadcast_to(np.asarray(values, dtype=float), (block.size,))
+            block = self.block(*key)
+            try:
+                w[block.slice] = np.broadcast_to(np.asarray(values, dtype=float), (block.size,))
+            except ValueError:
+                raise ValueError(f"weights {key!r}: need one number or {block.size} (the block's "
+                                 f"size), got {np.size(values)}") from None
         return w
 
     def labels(self) -> list[str]:
@@ -190,6 +206,19 @@ class Controller:
             ["x", "r", "w"], ["u", "z", "alpha", "F_hat", "G_hat"], opts)
         self.adaptation = ca.Function("adaptation", [x, r, w], [e["w_dot"]],
                                       ["x", "r", "w"], ["w_dot"], opts)
+
+    def floor_weights(self) -> np.ndarray:
+        """Initial weights (nw,) with every ``G^`` on its floor: the bias entry of each ``W_i``
+        equals ``g_min_i`` (so ``G^(0) = g_min``), everything else 0; all zero for steps without
+        a bias basis."""
+        parts = {}
+        for j, chain in enumerate(self.chains):
+            for i, basis in enumerate(chain.basis, start=1):
+                if basis.bias:
+                    block = np.zeros(basis.size)
+                    block[-1] = chain.g_min[i - 1]
+                    parts[(j, i, "W")] = block
+        return self.layout.pack(parts)
 
     def step(self, Ts: float) -> ca.Function:
         """Sampled-data step (SPEC 4): ``u`` from the current weights, then one forward-Euler

@@ -16,16 +16,19 @@ __all__ = ["DeadZone", "deadzone", "deadzone_decomposition"]
 @dataclass(frozen=True)
 class DeadZone:
     """Dead-zone parameters: slopes ``s_r``, ``s_l`` (output per input unit) and breakpoints
-    ``h_r``, ``h_l`` (input units), all finite and > 0."""
+    ``h_r``, ``h_l`` (input units), all finite and > 0; each may instead be a runtime parameter
+    (a CasADi SX symbol of the plant's ``p``), checked when its value is given."""
 
-    s_r: float
-    s_l: float
-    h_r: float
-    h_l: float
+    s_r: float | ca.SX
+    s_l: float | ca.SX
+    h_r: float | ca.SX
+    h_l: float | ca.SX
 
     def __post_init__(self) -> None:
         for field in ("s_r", "s_l", "h_r", "h_l"):
             value = getattr(self, field)
+            if isinstance(value, ca.SX) and value.is_symbolic():
+                continue
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ValueError(
                     f"DeadZone.{field} = {value!r}: must be a finite number > 0 "

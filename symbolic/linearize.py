@@ -112,12 +112,21 @@ def _dm(f) -> np.ndarray:
     return np.array(ca.DM(f), dtype=float)
 
 
+def _numeric(plant: StrictFeedbackPlant) -> StrictFeedbackPlant:
+    """``plant`` if it has no runtime parameters left (see :meth:`StrictFeedbackPlant.bind`)."""
+    if plant.np:
+        raise ValueError(f"linearisation needs numbers: bind the plant's {plant.np} runtime "
+                         "parameters first (StrictFeedbackPlant.bind, Problem.bound_plant)")
+    return plant
+
+
 def trim_command(plant: StrictFeedbackPlant, x) -> np.ndarray:
     """Command ``u`` (nu,) holding the last equation of every chain at rest at ``x``, without
     disturbances: ``Uz_j = -f_{j,n}(x) / g_{j,n}(x)``, inverted through the dead-zone
     (``Uz / s_r + h_r`` if positive, ``Uz / s_l - h_l`` if negative, 0 if zero, i.e. in the band).
     The other equations of the chains must already be at rest at ``x`` (true at hover)."""
     x = np.asarray(x, dtype=float)
+    _numeric(plant)
     fn = ca.Function("fg", [plant.x], [ca.vertcat(*[c.f[-1] for c in plant.chains]),
                                        ca.vertcat(*[c.g[-1] for c in plant.chains])])
     f, g = (_dm(v).reshape(-1) for v in fn(x))
@@ -135,7 +144,7 @@ def deadzone_slopes(plant: StrictFeedbackPlant, u, deadzone: str = "mean") -> np
         raise ValueError(f"deadzone = {deadzone!r}: must be one of {DEADZONE_SLOPES}")
     u = np.asarray(u, dtype=float).reshape(-1)
     usym = ca.SX.sym("u", plant.nu)
-    jac = ca.Function("dUz", [usym], [ca.jacobian(plant.deadzones(usym), usym)])
+    jac = ca.Function("dUz", [usym], [ca.jacobian(plant.deadzones(usym, _numeric(plant).p), usym)])
     slopes = np.diag(_dm(jac(u))).copy()
     for j, chain in enumerate(plant.chains):
         dz = chain.deadzone
@@ -150,9 +159,9 @@ def plant_jacobians(plant: StrictFeedbackPlant, point: OperatingPoint,
     (nx, nu), from ``dynamics_uz`` (eq. (1)) and :func:`deadzone_slopes` at the trim command;
     ``deadzone=None`` gives ``B = d xdot / d uz`` (input after the dead-zone)."""
     x, uz = plant.x, ca.SX.sym("uz", plant.nu)
-    xdot = plant.dynamics_uz(x, uz, plant.t)
+    xdot = plant.dynamics_uz(x, uz, plant.t, _numeric(plant).p)
     jac = ca.Function("plant_jac", [x, uz, plant.t], [ca.jacobian(xdot, x), ca.jacobian(xdot, uz)])
-    uz0 = _dm(plant.deadzones(point.u)).reshape(-1)
+    uz0 = _dm(plant.deadzones(point.u, ca.DM(0, 1))).reshape(-1)
     A, Buz = (_dm(m) for m in jac(point.x, uz0, point.t))
     if deadzone is None:
         return A, Buz

@@ -8,6 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import casadi as ca
+import numpy as np
 
 from .deadzone import DeadZone, deadzone
 
@@ -18,7 +19,8 @@ __all__ = ["Chain", "StrictFeedbackPlant"]
 class Chain:
     """One chain: ``states`` (indices into x of ``x_{j,1}..x_{j,n}``); ``f``, ``g``: CasADi
     expressions of the plant's ``x`` (one per equation); ``delta``: expressions of the plant's
-    ``t`` (one per equation, 0 for none); ``deadzone`` on the chain's input ``u_j``."""
+    ``t`` (one per equation, 0 for none); ``deadzone`` on the chain's input ``u_j``. Any of them
+    may use the plant's runtime parameters ``p`` (see :class:`StrictFeedbackPlant`)."""
 
     states: tuple[int, ...]
     f: tuple
@@ -39,18 +41,26 @@ class Chain:
 
 
 class StrictFeedbackPlant:
-    """Plant (1) over the symbols ``x`` (SX, nx) and ``t`` (SX scalar) used in the chains'
-    expressions. Every state belongs to exactly one chain.
+    """Plant (1) over the symbols ``x`` (SX, nx), ``t`` (SX scalar) and the runtime parameters
+    ``p`` (SX column of named scalar symbols, e.g. ``ca.vertcat(ca.SX.sym("m"), ...)``; default
+    none) used in the chains' expressions and dead-zones. Every state belongs to exactly one chain.
 
-    Functions: ``dynamics(x, u, t) -> xdot`` (dead-zones applied to ``u``) and
-    ``dynamics_uz(x, uz, t) -> xdot`` (``uz``: dead-zone outputs). ``deadzones(u) -> uz``.
+    Functions (``p``: the parameter values, ``np`` entries in the order of :attr:`parameter_names`):
+    ``dynamics(x, u, t, p) -> xdot`` (dead-zones applied to ``u``), ``dynamics_uz(x, uz, t, p) ->
+    xdot`` (``uz``: dead-zone outputs) and ``deadzones(u, p) -> uz``.
     """
 
-    def __init__(self, x: ca.SX, t: ca.SX, chains) -> None:
+    def __init__(self, x: ca.SX, t: ca.SX, chains, p: ca.SX | None = None) -> None:
         self.x, self.t = x, t
+        self.p = ca.SX(0, 1) if p is None else ca.vec(ca.SX(p))
         self.chains: tuple[Chain, ...] = tuple(chains)
         self.nx = x.numel()
         self.nu = len(self.chains)
+        if not all(self.p[k].is_symbolic() for k in range(self.p.numel())):
+            raise ValueError("StrictFeedbackPlant.p: must be a column of scalar symbols (ca.SX.sym)")
+        names = self.parameter_names
+        if len(set(names)) != len(names):
+            raise ValueError(f"StrictFeedbackPlant.p: parameter names {names} must be distinct")
         used = sorted(s for c in self.chains for s in c.states)
         if used != list(range(self.nx)):
             raise ValueError(f"StrictFeedbackPlant.chains: state indices {used} must cover 0..{self.nx - 1} once each")
@@ -62,11 +72,42 @@ class StrictFeedbackPlant:
                 drive = x[chain.states[i + 1]] if i < chain.order - 1 else uz[j]
                 xdot[s] = chain.f[i] + chain.g[i] * drive + chain.delta[i]
         xdot = ca.vertcat(*xdot)
-        self.dynamics_uz = ca.Function("dynamics_uz", [x, uz, t], [xdot], ["x", "uz", "t"], ["xdot"])
+        P = self.p
+        self.dynamics_uz = ca.Function("dynamics_uz", [x, uz, t, P], [xdot], ["x", "uz", "t", "p"], ["xdot"])
         uz_of_u = ca.vertcat(*[deadzone(u[j], c.deadzone) for j, c in enumerate(self.chains)])
-        self.deadzones = ca.Function("deadzones", [u], [uz_of_u], ["u"], ["uz"])
-        self.dynamics = ca.Function("dynamics", [x, u, t], [self.dynamics_uz(x, uz_of_u, t)],
-                                    ["x", "u", "t"], ["xdot"])
+        self.deadzones = ca.Function("deadzones", [u, P], [uz_of_u], ["u", "p"], ["uz"])
+        self.dynamics = ca.Function("dynamics", [x, u, t, P], [self.dynamics_uz(x, uz_of_u, t, P)],
+                                    ["x", "u", "t", "p"], ["xdot"])
+
+    def bind(self, values) -> "StrictFeedbackPlant":
+        """The same plant with its parameters ``p`` replaced by the numbers ``values`` (np,):
+        every expression and dead-zone becomes numeric, for linearisation and analysis (its
+        Functions keep the ``p`` input, now empty)."""
+        values = np.asarray(values, dtype=float).reshape(-1)
+        if values.size != self.np:
+            raise ValueError(f"StrictFeedbackPlant.bind: {values.size} values for {self.np} parameters")
+        if self.np == 0:
+            return self
+
+        def num(expr):
+            expr = ca.substitute(ca.SX(expr), self.p, ca.DM(values))
+            return float(ca.evalf(expr)) if expr.is_constant() else expr
+
+        chains = [Chain(c.states, tuple(num(e) for e in c.f), tuple(num(e) for e in c.g),
+                        tuple(num(e) for e in c.delta),
+                        DeadZone(*(num(getattr(c.deadzone, k)) for k in ("s_r", "s_l", "h_r", "h_l"))),
+                        c.name) for c in self.chains]
+        return StrictFeedbackPlant(self.x, self.t, chains)
+
+    @property
+    def parameter_names(self) -> tuple[str, ...]:
+        """Names of the runtime parameters ``p`` (the symbols' names), in order."""
+        return tuple(self.p[k].name() for k in range(self.p.numel()))
+
+    @property
+    def np(self) -> int:
+        """Number of runtime parameters."""
+        return self.p.numel()
 
     @property
     def output_states(self) -> list[int]:

@@ -19,7 +19,8 @@ CHANNELS = ("z", "phi", "theta", "psi")
 
 @dataclass(frozen=True)
 class QuadrotorParameters:
-    """Physical parameters, SI units (defaults: SPEC 5, the Mokhtari/Benallegue table)."""
+    """Physical parameters, SI units (defaults: SPEC 5, the Mokhtari/Benallegue table); each may
+    be a runtime parameter (a CasADi SX symbol)."""
 
     m: float = 0.486          # kg
     g: float = 9.81           # m/s^2
@@ -52,12 +53,13 @@ def quadrotor_f_g(x, p: QuadrotorParameters) -> tuple[list, list]:
     return f, g
 
 
-def quadrotor_plant(p: QuadrotorParameters, deadzones, disturbances=None) -> StrictFeedbackPlant:
+def quadrotor_plant(p: QuadrotorParameters, deadzones, disturbances=None, parameters=None) -> StrictFeedbackPlant:
     """The quadrotor as a :class:`StrictFeedbackPlant`: four order-2 chains, first steps
     ``x_{2j}' = x_{2j+1}`` exactly, ``delta_j(t)`` on the second equation.
 
     ``deadzones``: four :class:`DeadZone`; ``disturbances``: ``None`` or a callable
-    ``j, t -> expression`` giving ``delta_j(t)``.
+    ``j, t -> expression`` giving ``delta_j(t)``; ``parameters``: the runtime parameter symbols
+    (SX column) that ``p``, ``deadzones`` and ``disturbances`` use, if any.
     """
     x = ca.SX.sym("x", 8)
     t = ca.SX.sym("t")
@@ -66,4 +68,4 @@ def quadrotor_plant(p: QuadrotorParameters, deadzones, disturbances=None) -> Str
     for j, name in enumerate(CHANNELS):
         delta = disturbances(j, t) if disturbances is not None else 0
         chains.append(Chain((2 * j, 2 * j + 1), (0, f[j]), (1, g[j]), (0, delta), deadzones[j], name))
-    return StrictFeedbackPlant(x, t, chains)
+    return StrictFeedbackPlant(x, t, chains, parameters)

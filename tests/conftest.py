@@ -7,6 +7,10 @@ from validation.scenarios.quadrotor import build_problem
 from validation.scenarios.schema import load_scenario
 
 
+#: C names of the "paper" controller (the scenario names it "quadrotor"; float appends "_f32").
+C_NAMES = {"double": "quadrotor", "float": "quadrotor_f32"}
+
+
 @pytest.fixture(scope="session")
 def scenario():
     """The shipped "paper" scenario."""

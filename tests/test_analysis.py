@@ -46,15 +46,15 @@ def test_asymmetric_describing_function_matches_first_harmonic(A):
 def test_pd_matched_to_nn_loop_reproduces_its_gains(paper):
     """At w0 the NN law is linear state feedback; a PD placing the same poles has the same gains."""
     x0 = np.zeros(8)
-    point = OperatingPoint(x0, np.zeros(4), paper.w0, trim_command(paper.plant, x0))
-    loop = linearize_loop(paper.plant, paper.controller, point)
+    point = OperatingPoint(x0, np.zeros(4), paper.w0, trim_command(paper.bound_plant, x0))
+    loop = linearize_loop(paper.bound_plant, paper.controller, point)
     A = loop.continuous().A
     omega, zeta = [], []
     for j in range(4):
         ev = np.linalg.eigvals(A[2 * j:2 * j + 2, 2 * j:2 * j + 2])
         omega.append(np.sqrt(np.prod(ev).real))
         zeta.append(-ev.sum().real / (2 * omega[-1]))
-    pd = design_pd(linearize_plant(paper.plant, point), [(0, 1), (2, 3), (4, 5), (6, 7)], point.u, omega, zeta)
+    pd = design_pd(linearize_plant(paper.bound_plant, point), [(0, 1), (2, 3), (4, 5), (6, 7)], point.u, omega, zeta)
     assert pd.K == pytest.approx(-loop.K["Kx"], rel=1e-9, abs=1e-9)
 
 

@@ -15,7 +15,9 @@ from codegen.generate import check_name, generate
 from codegen.options import CodegenOptions
 from codegen.targets import ToolchainMissing, cross_compile
 from validation.oracle.reference import ReferenceController, chains_from_scenario
-from validation.checks.verify import generate_variant, random_points, variant_name
+from conftest import C_NAMES
+from validation.checks.loop import generate_variant
+from validation.checks.verify import random_points
 from codegen.binding import load
 
 REPO = Path(__file__).resolve().parents[1]
@@ -32,7 +34,7 @@ def sources(problem, tmp_path_factory):
 @pytest.fixture(scope="module")
 def compiled(sources, tmp_path_factory):
     root = tmp_path_factory.mktemp("lib")
-    return {real: load(build(sources[real], variant_name(real), root / real), variant_name(real))
+    return {real: load(build(sources[real], C_NAMES[real], root / real), C_NAMES[real])
             for real in REALS}
 
 
@@ -97,7 +99,7 @@ def test_c_harness_golden_and_two_instances(problem, scenario, sources, tmp_path
         rows = ",\n".join("  {" + ", ".join(repr(float(v)) for v in row) + "}" for row in a)
         text.append(f"static const double {name}[{a.shape[0]}][{a.shape[1]}] = {{\n{rows}\n}};")
     (tmp_path / "golden.h").write_text("\n".join(text) + "\n")
-    exe = compile_program([REPO / "tests" / "c" / "harness.c"], sources[real], variant_name(real),
+    exe = compile_program([REPO / "tests" / "c" / "harness.c"], sources[real], C_NAMES[real],
                           tmp_path / "harness", extra_flags=("-I", str(tmp_path)))
     run = subprocess.run([str(exe)], capture_output=True, text=True)
     assert run.returncode == 0 and run.stdout.strip().endswith("PASS"), run.stdout
@@ -113,7 +115,7 @@ def test_float_sources_are_single_precision(sources):
 
 def _cross(sources, real, tmp_path):
     try:
-        return cross_compile(sources[real], variant_name(real), tmp_path)
+        return cross_compile(sources[real], C_NAMES[real], tmp_path)
     except ToolchainMissing as exc:
         pytest.skip(str(exc))
 
@@ -131,7 +133,7 @@ def test_cortex_m4_warning_free_and_sizes(sources, tmp_path, real):
 
 def test_regeneration_is_byte_identical(problem, tmp_path):
     for real in REALS:
-        committed = REPO / "generated" / variant_name(real)
+        committed = REPO / "generated" / C_NAMES[real]
         fresh = generate_variant(problem, tmp_path / real, real)
         assert sorted(p.name for p in fresh) == sorted(p.name for p in committed.iterdir())
         for path in fresh:
@@ -182,10 +184,10 @@ def test_chain_loop_equals_mapped_step(problem, tmp_path, real):
     libs = {}
     for formulation in ("chains", "mx"):
         out = tmp_path / formulation
-        generate(problem.controller, problem.Ts, problem.w0, variant_name(real), out,
+        generate(problem.controller, problem.Ts, problem.w0, C_NAMES[real], out,
                  CodegenOptions(real=real, formulation=formulation))
-        libs[formulation] = load(build(out, variant_name(real), out / "lib"), variant_name(real))
-    text = (tmp_path / "chains" / f"nnbs_{variant_name(real)}_eval.c").read_text()
+        libs[formulation] = load(build(out, C_NAMES[real], out / "lib"), C_NAMES[real])
+    text = (tmp_path / "chains" / f"nnbs_{C_NAMES[real]}_eval.c").read_text()
     assert "? arg[" not in text and "!=0) res[" not in text
     X, R, W = random_points(problem, 200, seed=11)
     for x, r, w in zip(X, R, W):

@@ -10,7 +10,8 @@ from codegen.generate import generate
 from codegen.options import CodegenOptions
 from validation.sim.fast.horizon import CompileOptions, simulate_fast
 from validation.sim.sampled import simulate_sampled
-from validation.checks.verify import generate_variant, variant_name
+from conftest import C_NAMES
+from validation.checks.loop import generate_variant
 
 ARRAYS = ("t", "x", "r", "u", "Uz", "z", "G_hat", "t_w", "w")
 
@@ -25,9 +26,9 @@ def test_sampled_simulation_repeats_bitwise(problem):
     _same_arrays(simulate_sampled(problem), simulate_sampled(problem))
 
 
-def test_fast_path_repeats_bitwise(scenario, tmp_path):
+def test_fast_path_repeats_bitwise(problem, tmp_path):
     options = CompileOptions(cache_dir=tmp_path)
-    _same_arrays(simulate_fast(scenario, options), simulate_fast(scenario, options))
+    _same_arrays(simulate_fast(problem, options), simulate_fast(problem, options))
 
 
 def _snapshot(folder: Path) -> dict[str, bytes]:
@@ -46,7 +47,7 @@ def _generate_failing_at(problem, out: Path, failing_replace, failing_call: int)
     ``os.replace`` raising on its ``failing_call``-th call (1-based)."""
     failing_replace(failing_call)
     with pytest.raises(OSError, match="injected"):
-        generate(problem.controller, 2 * problem.Ts, problem.w0, variant_name("double"), out,
+        generate(problem.controller, 2 * problem.Ts, problem.w0, C_NAMES["double"], out,
                  CodegenOptions())
 
 

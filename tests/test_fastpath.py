@@ -1,5 +1,6 @@
 """validation.sim.fast.horizon: the compiled horizon and the batch API reproduce the sampled-data run
-(simulate_sampled to 1e-12, the numpy reference to 1e-8) on a short horizon; the cache keys."""
+(simulate_sampled exactly, the numpy reference to 1e-8) on a short horizon; the cache keys; runtime
+parameters (one compile for many plant variants)."""
 from __future__ import annotations
 
 from dataclasses import replace
@@ -8,7 +9,8 @@ import numpy as np
 import pytest
 
 from validation.oracle import reference
-from validation.sim.fast.horizon import (CompileOptions, compile_horizon, simulate_batch, simulate_fast, structure_key)
+from validation.sim.fast import horizon as fastpath
+from validation.sim.fast.horizon import CompileOptions, compile_horizon, simulate_batch, simulate_fast
 from validation.scenarios.quadrotor import build_problem
 from validation.scenarios.schema import load_scenario, parse_scenario
 from validation.sim.sampled import simulate_sampled
@@ -30,6 +32,10 @@ def short(T: float = 0.3, x0=None, v0_bias=None, name=None, K=None):
     return parse_scenario(data)
 
 
+def problem(**kw):
+    return build_problem(short(**kw))
+
+
 @pytest.fixture(scope="session")
 def options(tmp_path_factory):
     return CompileOptions(cache_dir=tmp_path_factory.mktemp("nnbs-cache"))
@@ -43,49 +49,75 @@ def assert_same(result, expected, tol=1e-12):
 
 def test_fast_path_equals_simulate_sampled_and_numpy_reference(options):
     sc = short()
-    result = simulate_fast(sc, options)
-    assert_same(result, simulate_sampled(build_problem(sc)))
+    result = simulate_fast(build_problem(sc), options)
+    assert_same(result, simulate_sampled(build_problem(sc)), tol=0)
     ref = reference.simulate_sampled(sc)
     np.testing.assert_allclose(result.x, ref["x"], rtol=0, atol=1e-8)
     np.testing.assert_allclose(result.u[:-1], ref["u"], rtol=0, atol=1e-8)
     np.testing.assert_allclose(result.w[-1], ref["w"], rtol=0, atol=1e-8)
 
 
-def test_cache_in_process_and_on_disk(options):
-    sc = short()
-    first = compile_horizon(sc, options)
-    assert compile_horizon(sc, options) is first                    # in-process
+def test_cache_in_process_and_on_disk(options, monkeypatch):
+    monkeypatch.setattr(fastpath, "_LIBRARIES", {})       # as in a fresh process (other tests
+    monkeypatch.setattr(fastpath, "_HORIZONS", {})        # loaded the same library elsewhere)
+    first = compile_horizon(problem(), options)
+    assert compile_horizon(first.problem, options) is first                      # in-process
+    assert compile_horizon(problem(), options) is first                          # same structure
     assert first.library_path.parent == options.cache_dir and first.library_path.exists()
     assert first.library_path.with_suffix(".json").exists()
-    # run-time numbers do not change the key; structure and horizon do
-    assert structure_key(short(x0=[0.1] + [0.0] * 7, name="other"), options) == first.key
-    assert structure_key(short(K=[9.0, 8.0]), options) != first.key
-    assert structure_key(short(T=0.4), options) != first.key
+    # run-time numbers (x0, name, horizon) do not change the library; structure does
+    assert compile_horizon(problem(x0=[0.1] + [0.0] * 7, name="other"), options) is first
+    assert compile_horizon(problem(T=0.4), options).key == first.key
+    assert compile_horizon(problem(K=[9.0, 8.0]), options).key != first.key
     assert not list(options.cache_dir.glob(".build-*"))              # no build leftovers
 
 
-def test_cache_key_follows_the_controller_code(options, monkeypatch):
-    """A change to the code that builds the sample function (symbolic, simulate, ...) must not
-    reuse a library compiled from the old code."""
-    from validation.sim.fast import horizon as fastpath
-    before = structure_key(short(), options)
-    monkeypatch.setattr(fastpath, "code_fingerprint", lambda: "edited controller")
-    assert structure_key(short(), options) != before
+def test_library_key_is_the_same_in_a_fresh_process(options):
+    """The key hashes the serialized CasADi Functions, so another process finds the library."""
+    import subprocess
+    import sys
+    code = ("from validation.sim.fast.horizon import CompileOptions, library_key, sample_parts; "
+            "from validation.scenarios import load_scenario; "
+            "from validation.scenarios.quadrotor import build_problem; "
+            f"o = CompileOptions(cache_dir={str(options.cache_dir)!r}); "
+            "print(library_key(*sample_parts(build_problem(load_scenario('paper'))), o))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == compile_horizon(build_problem(load_scenario("paper")), options).key
 
 
 def test_batch_equals_individual_runs(options):
-    scenarios = [short(x0=[0.02 * k, 0, 0.01 * k, 0, 0, 0, -0.01 * k, 0], v0_bias=[0.0, -2.38383 + 0.1 * k],
-                       name=f"run{k}") for k in range(3)]
+    problems = [problem(x0=[0.02 * k, 0, 0.01 * k, 0, 0, 0, -0.01 * k, 0],
+                        v0_bias=[0.0, -2.38383 + 0.1 * k], name=f"run{k}") for k in range(3)]
     for threads in (1, 2):
-        results = simulate_batch(scenarios, threads=threads, options=options)
-        for sc, result in zip(scenarios, results):
-            assert result.problem.name == sc.name
-            assert_same(result, simulate_sampled(build_problem(sc)))
-    assert len({id(compile_horizon(sc, options)) for sc in scenarios}) == 1   # one library
+        results = simulate_batch(problems, threads=threads, options=options)
+        for p, result in zip(problems, results):
+            assert result.problem is p
+            assert_same(result, simulate_sampled(p), tol=0)
+    assert len({id(compile_horizon(p, options)) for p in problems}) == 1   # one library
+
+
+def test_hundred_masses_compile_once_and_equal_fresh_runs(options, monkeypatch):
+    """A batch of 100 "paper" runs with 100 masses: one compile, and every run equals a fresh
+    ``simulate_sampled`` of a scenario file with that mass, exactly."""
+    base = load_scenario("paper").to_dict()
+    base["simulation"]["T"] = 0.05
+    masses = np.linspace(0.3, 0.7, 100)
+    nominal = build_problem(parse_scenario(base))
+    monkeypatch.setattr(fastpath, "COMPILE_COUNT", [0])
+    monkeypatch.setattr(fastpath, "_LIBRARIES", {})
+    fresh_cache = CompileOptions(cache_dir=options.cache_dir / "masses")
+    results = simulate_batch([nominal.with_parameters({"plant.m": m}) for m in masses], threads=2,
+                             options=fresh_cache)
+    assert fastpath.COMPILE_COUNT[0] == 1
+    for m, result in zip(masses, results):
+        data = load_scenario("paper").to_dict()
+        data["simulation"]["T"], data["plant"]["m"] = 0.05, float(m)
+        assert_same(result, simulate_sampled(build_problem(parse_scenario(data))), tol=0)
+    assert len({float(r.x[-1, 1]) for r in results}) == 100          # the mass matters
 
 
 def test_run_batch_collect_and_divergence(options):
-    compiled = compile_horizon(short(), options)
+    compiled = compile_horizon(problem(), options)
     problems = [replace(compiled.problem, x0=np.full(8, 0.01 * k)) for k in range(4)]
     finals = compiled.run_batch(problems, threads=2, collect=lambda r: r.x[-1])
     for p, final in zip(problems, finals):
@@ -97,11 +129,11 @@ def test_run_batch_collect_and_divergence(options):
 
 
 def test_rejects_bad_inputs(options):
-    compiled = compile_horizon(short(), options)
+    compiled = compile_horizon(problem(), options)
     with pytest.raises(ValueError, match="threads"):
         compiled.run_batch([compiled.problem], threads=0)
-    with pytest.raises(ValueError, match="entries"):
-        compiled.run(replace(compiled.problem, x0=np.zeros(3)))
+    with pytest.raises(ValueError, match="does not fit"):
+        compiled.run(problem(T=0.2))
     with pytest.raises(ValueError, match="compiler"):
         CompileOptions(compiler="no-such-cc-nnbs")
 
@@ -111,8 +143,8 @@ def test_run_from_k0_continues_a_long_run(options):
     0.6 s run bit for bit; and the CasADi VM on the same shifted grid (``sampled_result`` with
     ``k0``) gives the same result."""
     from validation.sim.sampled import horizon_function, sampled_result
-    long = compile_horizon(short(T=0.6), options).run()
-    part = compile_horizon(short(T=0.3), options)
+    long = compile_horizon(problem(T=0.6), options).run()
+    part = compile_horizon(problem(T=0.3), options)
     first = part.run()
     k0 = part.problem.samples
     second = part.run(replace(part.problem, x0=first.x[-1], w0=first.w[-1]), k0=k0)
@@ -124,8 +156,9 @@ def test_run_from_k0_continues_a_long_run(options):
     p = replace(part.problem, x0=first.x[-1], w0=first.w[-1])
     fun, d = horizon_function(p)
     t = (k0 + np.arange(p.samples)) * p.Ts
-    s_blocks, y = fun(np.concatenate([p.x0, p.w0]), t[None, :])
-    assert_same(second, sampled_result(p, np.array(s_blocks), np.array(y).T, d, k0=k0), tol=0)
+    s_blocks, y = fun(np.concatenate([p.x0, p.w0, p.p]), t[None, :])
+    ns = p.plant.nx + p.w0.size
+    assert_same(second, sampled_result(p, np.array(s_blocks)[:ns], np.array(y).T, d, k0=k0), tol=0)
     with pytest.raises(ValueError, match="k0"):
         part.run(k0=-1)
 
@@ -140,15 +173,14 @@ def test_sample_parts_equal_the_sample_function(options):
     rng = np.random.default_rng(1)
     for t in (0.0, 0.0123, 7.5, 3599.999):
         s = np.concatenate([0.1 * rng.standard_normal(p.plant.nx), p.w0 + 0.01 * rng.standard_normal(p.w0.size)])
-        for a, b in zip(sample(s, features(t)), full(s, t)):
+        for a, b in zip(sample(s, features(t), p.p), full(s, t, p.p)):
             assert np.array_equal(np.array(a), np.array(b))
 
 
 def test_batch_chunks_reuse_buffers_safely(options, monkeypatch):
     """Many chunks (pipelined, buffers reused): a reducing ``collect`` and one that keeps views
     of the trajectories both give every run's own result."""
-    import validation.sim.fast.horizon as fastpath
-    compiled = compile_horizon(short(T=0.05), options)
+    compiled = compile_horizon(problem(T=0.05), options)
     problems = [replace(compiled.problem, x0=np.full(8, 0.002 * k)) for k in range(9)]
     expected = [compiled.run(p) for p in problems]
     monkeypatch.setattr(fastpath, "CHUNK_BYTES", 1)           # one run per chunk

@@ -11,27 +11,27 @@ import pytest
 from codegen.binding import load
 from codegen.build import build
 from validation.cli.main import build_parser
-from validation.checks.faults import (FAULT_TIME, Fault, FaultLoop, assess, paper_faults)
-from validation.scenarios.quadrotor import build_problem
+from validation.checks.faults import FAULT_TIME, Fault, assess, paper_faults, run_fault
 from validation.checks.soak import soak
-from validation.checks.verify import generate_variant, variant_name
+from conftest import C_NAMES
+from validation.checks.loop import generate_variant
 
 #: Soak length in CI (the full hour is ``nnbs check-faults``).
 CI_SOAK_SECONDS = 120.0
 
 
 @pytest.fixture(scope="module")
-def loop(scenario, tmp_path_factory):
+def compiled(problem, tmp_path_factory):
     root = tmp_path_factory.mktemp("faults")
-    src = generate_variant(build_problem(scenario), root / "src")[0].parent
-    return FaultLoop(scenario, load(build(src, variant_name("double"), root / "lib"), variant_name("double")))
+    src = generate_variant(problem, root / "src")[0].parent
+    return load(build(src, C_NAMES["double"], root / "lib"), C_NAMES["double"])
 
 
 @pytest.fixture(scope="module")
-def runs(loop):
+def runs(problem, compiled):
     """{None: fault-free run, fault kind: faulted run}."""
-    out = {None: loop.run(None)}
-    out.update({f.kind: loop.run(f) for f in paper_faults()})
+    out = {None: run_fault(problem, compiled)}
+    out.update({f.kind: run_fault(problem, compiled, f) for f in paper_faults(problem)})
     return out
 
 
@@ -74,18 +74,18 @@ def test_stuck_actuator_freezes_one_channel(runs):
     assert not np.array_equal(run.u[k0:k1, 0], run.u_applied[k0:k1, 0])
 
 
-def test_fault_is_validated():
+def test_fault_is_validated(problem):
     with pytest.raises(ValueError, match="kind"):
         Fault("x", "bit_flip", 1.0, 1.0)
     with pytest.raises(ValueError, match="> 0"):
         Fault("x", "sensor_dropout", 1.0, 0.0)
-    step = paper_faults()[2]
+    step = paper_faults(problem)[2]
     assert math.isinf(step.end) and step.recovery_from == FAULT_TIME
 
 
-def test_soak_segments_chain_exactly(scenario):
+def test_soak_segments_chain_exactly(problem):
     """Two 10 s segments give the same weights (bit for bit) as one 20 s segment."""
-    two, one = soak(scenario, 20.0, segment=10.0), soak(scenario, 20.0)
+    two, one = soak(problem, 20.0, segment=10.0), soak(problem, 20.0)
     assert two.segments == 2 and one.segments == 1 and two.samples == one.samples == 20_000
     assert np.array_equal(two.t_w[::2], one.t_w) and np.array_equal(two.w_norm[::2], one.w_norm)
     for a, b in ((two.first, one.first), (two.last, one.last)):
@@ -93,16 +93,14 @@ def test_soak_segments_chain_exactly(scenario):
         np.testing.assert_allclose(a.rmse, b.rmse, rtol=1e-12)
 
 
-def test_soak_equals_the_casadi_run(scenario):
+def test_soak_equals_the_casadi_run(problem):
     """The soak (fast path from k0, segments of 2 s) gives the weight norms and window
     statistics of one CasADi virtual-machine run of 6 s, bit for bit (snapshots: every sample
     in the soak, every 3rd in the 6 s run)."""
-    from validation.scenarios.schema import parse_scenario
+    from dataclasses import replace
     from validation.sim.sampled import simulate_sampled
-    data = scenario.to_dict()
-    data["simulation"]["T"] = 6.0
-    ref = simulate_sampled(build_problem(parse_scenario(data)))
-    result = soak(scenario, 6.0, segment=2.0)
+    ref = simulate_sampled(replace(problem, T=6.0))
+    result = soak(problem, 6.0, segment=2.0)
     assert result.segments == 3 and result.samples == 6000 and result.status == "ok"
     assert np.array_equal(result.t_w[::3], ref.t_w)
     assert np.array_equal(result.w_norm[::3], np.linalg.norm(np.ascontiguousarray(ref.w.T), axis=0))

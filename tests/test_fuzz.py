@@ -13,7 +13,8 @@ from codegen.options import DEFAULT_CFLAGS, CodegenOptions
 from codegen.targets import TARGETS, step_stack_use
 from validation.scenarios.quadrotor import build_problem
 from validation.scenarios.schema import load_scenario
-from validation.checks.verify import generate_variant, variant_name
+from conftest import C_NAMES
+from validation.checks.loop import generate_variant
 
 FUZZ = Path(__file__).resolve().parent / "c" / "fuzz.c"
 REALS = ("double", "float")
@@ -40,7 +41,7 @@ def _gcc() -> str:
 
 
 def _fuzz_exe(src, real, out, flags) -> Path:
-    return compile_program([FUZZ], src, variant_name(real), out, CodegenOptions(cc=_gcc(), cflags=WARNINGS), flags)
+    return compile_program([FUZZ], src, C_NAMES[real], out, CodegenOptions(cc=_gcc(), cflags=WARNINGS), flags)
 
 
 def _run(cmd, env=None) -> subprocess.CompletedProcess:
@@ -105,7 +106,7 @@ def test_step_stack_use(sources, tmp_path, target, real):
         cc, flags = TARGETS[target]
         if shutil.which(cc) is None:
             pytest.skip(f"{cc} not found: install it (Debian: gcc-arm-none-eabi) for the {target} stack figure")
-    use = step_stack_use(sources[real], variant_name(real), tmp_path, cc, flags)
+    use = step_stack_use(sources[real], C_NAMES[real], tmp_path, cc, flags)
     print(f"{target} {real}: max stack of step {use}")
-    assert use.chain[0] == f"nnbs_{variant_name(real)}_step" and len(use.chain) >= 2
+    assert use.chain[0] == f"nnbs_{C_NAMES[real]}_step" and len(use.chain) >= 2
     assert use.bytes <= 1024

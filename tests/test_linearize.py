@@ -17,16 +17,16 @@ from validation.analysis.stability import max_stable_Ts
 
 def _hover(problem):
     x0 = np.zeros(problem.plant.nx)
-    return OperatingPoint(x0, np.zeros(problem.controller.nr), problem.w0, trim_command(problem.plant, x0))
+    return OperatingPoint(x0, np.zeros(problem.controller.nr), problem.w0, trim_command(problem.bound_plant, x0))
 
 
 def test_trim_is_hover_thrust():
     p = build_problem(load_scenario("paper"))
-    u = trim_command(p.plant, np.zeros(8))
-    dz = p.plant.chains[0].deadzone
+    u = trim_command(p.bound_plant, np.zeros(8))
+    dz = p.bound_plant.chains[0].deadzone
     assert u[0] == pytest.approx(0.486 * 9.81 / dz.s_r + dz.h_r)
     assert np.all(u[1:] == 0)
-    assert deadzone_slopes(p.plant, u, "exact").tolist() == [dz.s_r, 0, 0, 0]
+    assert deadzone_slopes(p.bound_plant, u, "exact").tolist() == [dz.s_r, 0, 0, 0]
 
 
 @pytest.mark.parametrize("name", ["paper", "paper-literal"])
@@ -37,9 +37,9 @@ def test_exact_jacobian_matches_numerical_linearize(name):
     point = _hover(p)
     u_ctrl = np.array(p.controller.control(point.x, point.r, point.w)[0]).reshape(-1)
     point = dc.replace(point, u=u_ctrl)
-    loop = linearize_loop(p.plant, p.controller, point, deadzone="exact")
+    loop = linearize_loop(p.bound_plant, p.controller, point, deadzone="exact")
     x, r, w = ca.SX.sym("x", 8), ca.DM(point.r), ca.DM(point.w)
-    f = ca.Function("f", [x], [p.plant.dynamics(x, p.controller.control(x, r, w)[0], 0)])
+    f = ca.Function("f", [x], [p.plant.dynamics(x, p.controller.control(x, r, w)[0], 0, p.p)])
     sys = control.nlsys(lambda t, x, u, params: np.array(f(x)).reshape(-1), None,
                         states=8, inputs=0, outputs=8)
     A_num = control.linearize(sys, np.zeros(8), np.zeros(0)).A
@@ -71,7 +71,7 @@ def test_max_stable_Ts_matches_simulation_both_sides():
                 for c in sc.channels)
     sc = dc.replace(sc, channels=chs)
     p = build_problem(sc)
-    Ts = max_stable_Ts(linearize_loop(p.plant, p.controller, _hover(p)))
+    Ts = max_stable_Ts(linearize_loop(p.bound_plant, p.controller, _hover(p)))
     assert 1e-3 < Ts < 5e-3
     below = simulate_sampled(dc.replace(build_problem(sc.with_sample_time(0.9 * Ts)), T=3.0))
     above = simulate_sampled(dc.replace(build_problem(sc.with_sample_time(1.1 * Ts)), T=3.0))
@@ -97,7 +97,7 @@ def test_per_channel_loops_carry_the_mimo_poles():
     """At hover the chains decouple: the four per-channel closed loops hold exactly the MIMO poles,
     and each is a named StateSpace with r_j in, y_j and u_j out."""
     p = build_problem(load_scenario("paper"))
-    loop = linearize_loop(p.plant, p.controller, _hover(p))
+    loop = linearize_loop(p.bound_plant, p.controller, _hover(p))
     for Ts in (None, p.Ts):
         mimo = loop.continuous() if Ts is None else loop.sampled(Ts)
         per_channel = np.concatenate([loop.channel(j, Ts).poles() for j in range(4)])

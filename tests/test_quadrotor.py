@@ -58,7 +58,7 @@ def test_plant_rhs_with_deadzone_and_disturbance():
     x = np.array([0, 0.1, 0, 0, 0, 0, 0, 0.0])
     u = np.array([5.0, 0.2, -1.0, 0.0])
     t = 0.3
-    xdot = np.array(plant.dynamics(x, u, t)).ravel()
+    xdot = np.array(plant.dynamics(x, u, t, [])).ravel()
     d = 3 * math.sin(0.6)
     uz = [5.0 - 0.001, 0.2 - 0.001, 2.0 * (-1.0 + 0.4), 0.0]
     expected = [0.1, -6.354e-4 / 0.486 * 0.1 - 9.81 + uz[0] / 0.486 + d,

@@ -401,7 +401,7 @@ def test_no_casadi_import():
     code = ("import sys, validation.scenarios.schema; "
             "bad = [m for m in sys.modules if m == 'casadi' or m.startswith(('symbolic', 'casadi.'))]; "
             "others = [m for m in sys.modules if m.startswith('validation.') "
-            "and m not in ('validation.scenarios', 'validation.scenarios.schema')]; "
+            "and m not in ('validation.scenarios', 'validation.scenarios.schema', 'validation.options')]; "
             "assert not bad and not others, (bad, others)")
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT,
                    env={"PYTHONPATH": str(ROOT), "PATH": ""})

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from validation.checks.verify import Check, _same_2_digits, format_checks, run_c_in_loop
+from validation.checks.loop import run_c_in_loop
+from validation.checks.verify import Check, _same_2_digits, format_checks
 from validation.cli.main import build_parser
 from validation.sim.sampled import simulate_sampled
 
@@ -18,8 +19,8 @@ def _parser():
 
 def test_c_in_the_loop_matches_python_and_float_matches_double(problem, compiled):
     py = simulate_sampled(problem)
-    c = run_c_in_loop(problem, compiled["double"])
-    f = run_c_in_loop(problem, compiled["float"])
+    c = run_c_in_loop(problem, compiled["double"]).result()
+    f = run_c_in_loop(problem, compiled["float"]).result()
     assert c.status == py.status == f.status == "ok"
     assert np.max(np.abs(c.x - py.x)) <= 1e-9
     for a, b in ((f.u, c.u), (f.x, c.x)):

@@ -1,40 +1,222 @@
-"""Turn a validated :class:`~validation.scenarios.schema.Scenario` into the symbolic objects a
-simulation needs (plant, controller, reference), collected in a :class:`Problem`.
+"""The closed-loop :class:`Problem`: the one input of every stage (simulation, fast path and
+batch, verify, faults, soak, analysis, baselines, code generation, bench).
 
-A user with their own plant builds a :class:`Problem` directly from ``symbolic`` objects.
+A scenario file is one way to make a ``Problem`` (:func:`validation.scenarios.load_problem`);
+Python is another, with the same power: build the plant and controller from :mod:`symbolic`
+and give everything else or take the defaults.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+import re
+from dataclasses import dataclass, field, replace
+from typing import Any, Mapping
 
 import casadi as ca
 import numpy as np
 
 from symbolic import Controller, StrictFeedbackPlant
-from validation.scenarios.schema import ContinuousConfig
 
-__all__ = ["Problem"]
+from validation.options import ContinuousOptions
+
+__all__ = ["Problem", "ProblemError", "ContinuousOptions"]
+
+#: Problem names become file and folder names (and, with ``_`` for ``-``/``.``, C identifiers).
+NAME_PATTERN = r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}"
+
+
+class ProblemError(ValueError):
+    """An invalid :class:`Problem` field: ``Problem.<field> = <value>: <rule>``."""
+
+
+def _fail(field_name: str, value: Any, rule: str) -> ProblemError:
+    text = repr(value)
+    return ProblemError(f"Problem.{field_name} = {text if len(text) <= 80 else text[:77] + '...'}: {rule}")
+
+
+def _positive(name: str, value: Any) -> float:
+    if not (isinstance(value, (int, float, np.floating, np.integer)) and not isinstance(value, bool)
+            and math.isfinite(value) and value > 0):
+        raise _fail(name, value, "must be a finite number > 0")
+    return float(value)
+
+
+def _reference_function(reference: Any, plant: StrictFeedbackPlant, nr: int) -> ca.Function:
+    """``reference`` as a Function ``(t, p) -> r (nr,)``: given as such, as a Function of ``t``
+    alone, as a CasADi expression of the plant's ``t`` (and ``p``), or as numbers (constant)."""
+    t, p = ca.SX.sym("t"), ca.SX.sym("p", plant.np)
+    if isinstance(reference, ca.Function) and reference.name() == "reference" \
+            and reference.name_in() == ["t", "p"] and reference.size_in(1) == (plant.np, 1) \
+            and reference.size_out(0) == (nr, 1):
+        return reference                      # already normalised (e.g. by dataclasses.replace)
+    if isinstance(reference, ca.Function):
+        if reference.n_in() not in (1, 2) or reference.n_out() != 1:
+            raise _fail("reference", reference, "a Function must map t (s) -> r, or (t, p) -> r, "
+                        "with p the plant's parameters")
+        if reference.n_in() == 2 and reference.size_in(1) != (plant.np, 1):
+            raise _fail("reference", reference, f"its second input must be the plant's {plant.np} "
+                        f"parameters, not {reference.size_in(1)}")
+        r = reference(t) if reference.n_in() == 1 else reference(t, p)
+    elif isinstance(reference, (ca.SX, ca.MX, ca.DM, int, float, list, tuple, np.ndarray)) \
+            and not isinstance(reference, bool):
+        if isinstance(reference, ca.MX):
+            raise _fail("reference", reference, "must be SX (the plant's symbols), not MX")
+        try:
+            expr = ca.SX(reference) if not isinstance(reference, (list, tuple, np.ndarray)) \
+                else ca.vertcat(*[ca.SX(v) for v in np.ravel(np.asarray(reference, dtype=object))])
+        except (NotImplementedError, TypeError, ValueError, RuntimeError):
+            raise _fail("reference", reference, "must be numbers or CasADi SX expressions") from None
+        r = ca.substitute(ca.substitute(expr, plant.t, t), plant.p, p)
+        free = ca.symvar(r)
+        if any(not (ca.depends_on(t, v) or ca.depends_on(p, v)) for v in free):
+            raise _fail("reference", reference, "an expression may use only the plant's t and p")
+    else:
+        raise _fail("reference", reference, "must be a CasADi Function t -> r (or (t, p) -> r), "
+                    "an SX expression of the plant's t and p, or numbers (not a Python callable)")
+    r = ca.vec(r)
+    if r.numel() != nr:
+        raise _fail("reference", reference, f"must give {nr} values (one per chain), not {r.numel()}")
+    return ca.Function("reference", [t, p], [r], ["t", "p"], ["r"])
 
 
 @dataclass(frozen=True, eq=False)
 class Problem:
-    """A closed-loop problem. ``reference``: CasADi Function ``t (s) -> r (nr,)``; ``x0`` (nx,),
-    ``w0`` (nw,) initial state and weights; ``Ts`` sample time and ``T`` horizon (s); any
-    ``|x_i| > divergence_bound`` counts as diverged; ``continuous``: integrator settings.
-    ``output_units``/``input_units``: one label per chain, for tables and figures."""
+    """A closed-loop problem: the plant (1) with its dead-zones, the controller (11), (17), (22),
+    the references and the horizon; everything but ``plant``, ``controller``, ``reference`` and
+    ``T`` has a default. Checked when made (:class:`ProblemError` names the field).
 
-    name: str
+    ``reference``: see :func:`_reference_function` (stored as the Function ``(t, p) -> r``).
+    ``T``: horizon, s. ``Ts``: sample time of the sampled-data loop, s (default 1 ms).
+    ``parameters``: the value of every runtime parameter of the plant (names: the plant's
+    ``parameter_names``; they enter the simulations as inputs, so changing them never
+    recompiles). ``x0`` (nx,): initial state (default 0). ``w0``: initial weights: ``"floor"``
+    (default: every G^ starts on its floor, see :meth:`symbolic.Controller.floor_weights`),
+    ``"zero"``, an array (nw,) or a mapping ``{(chain name or index, step, "V"|"W"): values}``
+    (missing blocks 0). ``divergence_bound``: any ``|x_i|`` above it ends a run as diverged.
+    ``continuous``: CVODES settings. ``output_units``/``input_units``: one label per chain.
+    ``controller_name``: prefix of the generated C files and symbols (default: from ``name``).
+    """
+
     plant: StrictFeedbackPlant
     controller: Controller
-    reference: ca.Function
-    x0: np.ndarray
-    w0: np.ndarray
-    Ts: float
+    reference: Any
     T: float
-    divergence_bound: float
-    continuous: ContinuousConfig
-    output_units: tuple[str, ...]
-    input_units: tuple[str, ...]
+    Ts: float = 1e-3
+    name: str = "problem"
+    parameters: Mapping[str, float] = field(default_factory=dict)
+    x0: Any = None
+    w0: Any = "floor"
+    divergence_bound: float = 1e3
+    continuous: ContinuousOptions = field(default_factory=ContinuousOptions)
+    output_units: tuple[str, ...] | None = None
+    input_units: tuple[str, ...] | None = None
+    controller_name: str | None = None
+
+    def __post_init__(self) -> None:
+        set_ = lambda k, v: object.__setattr__(self, k, v)      # noqa: E731 (frozen dataclass)
+        if not isinstance(self.plant, StrictFeedbackPlant):
+            raise _fail("plant", self.plant, "must be a symbolic.StrictFeedbackPlant")
+        if not isinstance(self.controller, Controller):
+            raise _fail("controller", self.controller, "must be a symbolic.Controller")
+        c, plant = self.controller, self.plant
+        if c.nx != plant.nx or c.nu != plant.nu:
+            raise _fail("controller", self.controller, f"is for nx = {c.nx}, nu = {c.nu}; the plant "
+                        f"has nx = {plant.nx}, nu = {plant.nu}")
+        if not isinstance(self.name, str) or not re.fullmatch(NAME_PATTERN, self.name):
+            raise _fail("name", self.name, "must be 1-64 letters, digits, '_', '.', '-' (it names files)")
+        set_("T", _positive("T", self.T))
+        set_("Ts", _positive("Ts", self.Ts))
+        if self.Ts > self.T:
+            raise _fail("Ts", self.Ts, f"must be <= T = {self.T:g} s")
+        set_("divergence_bound", _positive("divergence_bound", self.divergence_bound))
+        if not isinstance(self.continuous, ContinuousOptions):
+            raise _fail("continuous", self.continuous, "must be a validation.options.ContinuousOptions")
+        set_("parameters", self._checked_parameters(self.parameters))
+        set_("reference", _reference_function(self.reference, plant, c.nr))
+        set_("x0", self._vector("x0", self.x0, plant.nx, "state"))
+        set_("w0", self._weights(self.w0))
+        for key in ("output_units", "input_units"):
+            units = getattr(self, key)
+            units = ("",) * c.nr if units is None else tuple(units)
+            if len(units) != c.nr or not all(isinstance(u, str) for u in units):
+                raise _fail(key, getattr(self, key), f"must be {c.nr} strings (one per chain)")
+            set_(key, units)
+        cname = self.controller_name or re.sub(r"[^a-z0-9_]", "_", self.name.lower())
+        if not re.fullmatch(r"[a-z][a-z0-9_]{0,47}", cname):
+            raise _fail("controller_name", cname, "must be a lower-case C identifier of at most 48 "
+                        "characters starting with a letter (it prefixes every generated symbol)")
+        set_("controller_name", cname)
+        self._check_initial_floor()
+
+    # -- checks ----------------------------------------------------------------------------
+    def _checked_parameters(self, values: Mapping[str, float]) -> dict[str, float]:
+        names = self.plant.parameter_names
+        if not isinstance(values, Mapping):
+            raise _fail("parameters", values, "must be a mapping name -> value")
+        missing = [n for n in names if n not in values]
+        unknown = [n for n in values if n not in names]
+        if missing or unknown:
+            raise _fail("parameters", dict(values), f"must give exactly the plant's parameters "
+                        f"{list(names)}" + (f"; missing {missing}" if missing else "")
+                        + (f"; unknown {unknown}" if unknown else ""))
+        out = {}
+        for n in names:
+            v = values[n]
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) \
+                    or not math.isfinite(v):
+                raise _fail(f"parameters[{n!r}]", v, "must be a finite number")
+            out[n] = float(v)
+        return out
+
+    def _vector(self, name: str, value: Any, n: int, what: str) -> np.ndarray:
+        if value is None:
+            return np.zeros(n)
+        try:
+            arr = np.array(value, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            raise _fail(name, value, f"must be {n} numbers ({what})") from None
+        if arr.size != n or not np.all(np.isfinite(arr)):
+            raise _fail(name, value, f"must be {n} finite numbers ({what}), got {arr.size}")
+        arr.setflags(write=False)
+        return arr
+
+    def _weights(self, value: Any) -> np.ndarray:
+        layout = self.controller.layout
+        if isinstance(value, str):
+            if value not in ("floor", "zero"):
+                raise _fail("w0", value, "must be 'floor', 'zero', an array or a mapping "
+                            "{(chain, step, 'V'|'W'): values}")
+            w = self.controller.floor_weights() if value == "floor" else np.zeros(layout.nw)
+        elif isinstance(value, Mapping):
+            try:
+                w = layout.pack(value)
+            except (KeyError, ValueError, TypeError) as exc:
+                raise _fail("w0", dict(value), str(exc).strip('"')) from None
+        else:
+            return self._vector("w0", value, layout.nw, "weights, see Controller.layout")
+        return self._vector("w0", w, layout.nw, "weights")
+
+    def _check_initial_floor(self) -> None:
+        """(11) and (17) divide by G^ = max(W^T Theta, g_min): it must be > 0 at the start."""
+        r0 = self.reference(0.0, self.p)
+        G = np.array(self.controller.control(self.x0, r0, self.w0)[4]).reshape(-1)
+        steps = [(ch.name, i + 1) for ch in self.controller.chains for i in range(ch.order)]
+        for (chain, step), g in zip(steps, G):
+            if not g > 0:
+                raise _fail("w0", f"G^ of {chain} step {step} = {g:g}", "G^(0) = max(W^T Theta, "
+                            "g_min) must be > 0, or (11)/(17) divide by zero at start-up: raise "
+                            "that step's g_min or its initial W (e.g. w0='floor' with a bias basis)")
+
+    # -- derived ---------------------------------------------------------------------------
+    @property
+    def p(self) -> np.ndarray:
+        """Parameter values (np,) in the plant's order."""
+        return np.array([self.parameters[n] for n in self.plant.parameter_names], dtype=float)
+
+    @property
+    def bound_plant(self) -> StrictFeedbackPlant:
+        """The plant with this problem's parameter values in place of its symbols (for analysis)."""
+        return self.plant.bind(self.p)
 
     @property
     def channel_names(self) -> list[str]:
@@ -44,3 +226,12 @@ class Problem:
     def samples(self) -> int:
         """Number of controller samples ``N = round(T / Ts)``."""
         return int(round(self.T / self.Ts))
+
+    def with_parameters(self, values: Mapping[str, float]) -> Problem:
+        """A copy with some parameter values changed (same symbols: a compiled horizon of this
+        problem runs it without recompiling)."""
+        unknown = [n for n in values if n not in self.parameters]
+        if unknown:
+            raise _fail("parameters", dict(values), f"unknown {unknown}; the plant's parameters "
+                        f"are {list(self.parameters)}")
+        return replace(self, parameters={**self.parameters, **values})

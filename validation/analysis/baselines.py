@@ -94,12 +94,12 @@ def simulate_state_feedback(problem: Problem, law: StateFeedback) -> Trial:
     ``x(t_k)``, ``r(t_k)``, held; dead-zone; one RK4 plant step per sample (one ``mapaccum``)."""
     plant = problem.plant
     x, t = ca.SX.sym("x", plant.nx), ca.SX.sym("t")
-    r = problem.reference(t)
+    r = problem.reference(t, problem.p)
     x_ref = ca.SX.zeros(plant.nx)
     for j, s in enumerate(plant.output_states):
         x_ref[s] = r[j]
     u = ca.DM(law.u_trim) + ca.DM(law.K) @ (x_ref - x)
-    x_next = plant_step_function(problem)(x, u, t)
+    x_next = plant_step_function(problem)(x, u, t, problem.p)
     step = ca.Function("baseline_step", [x, t], [x_next, ca.vertcat(x, r, u)])
     N = problem.samples
     times = np.arange(N + 1) * problem.Ts

@@ -190,7 +190,7 @@ def _check(problem: Problem, loop: ClosedLoopJacobians, Ts: float, samples: int)
     simulation (horizon ``min(T, samples Ts)``) at sample time ``Ts``."""
     T = min(problem.T, samples * Ts)
     result = simulate_sampled(dataclasses.replace(problem, Ts=Ts, T=T))
-    cycles = [a for c in describing_analysis(loop, [c.deadzone for c in problem.plant.chains], Ts)
+    cycles = [a for c in describing_analysis(loop, [c.deadzone for c in problem.bound_plant.chains], Ts)
               for a, _ in c.cycles]
     return {"Ts": Ts, "T": T, "radius": float(max(abs(np.linalg.eigvals(loop.sampled(Ts).A)))),
             "df_amplitude": min(cycles, default=None), "status": result.status,
@@ -227,7 +227,7 @@ def analyze(problem: Problem, *, deadzone: str = "mean", Ts_grid=None, Ts_checks
     (scenario run, checks, baselines)."""
     if deadzone not in DEADZONE_SLOPES:
         raise ValueError(f"deadzone = {deadzone!r}: must be one of {DEADZONE_SLOPES}")
-    plant, ctrl = problem.plant, problem.controller
+    plant, ctrl = problem.bound_plant, problem.controller
     x0 = np.zeros(plant.nx)
     point = OperatingPoint(x0, np.zeros(ctrl.nr), problem.w0, trim_command(plant, x0))
     inputs = tuple(f"u{j + 1}" for j in range(plant.nu))

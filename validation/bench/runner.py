@@ -68,6 +68,14 @@ def _scenario(T: float | None = None):
     return parse_scenario(data, f"{SCENARIO} with T = {T:g} s")
 
 
+def _problem(T: float | None = None):
+    """The problem of the "paper" scenario, with horizon ``T`` (s) if given."""
+    from dataclasses import replace
+    from validation.scenarios import load_problem
+    problem = load_problem(SCENARIO)
+    return problem if T is None else replace(problem, T=T)
+
+
 def _best(fn: Callable[[], object], repeats: int) -> float:
     """Best wall time (s) of ``repeats`` calls of ``fn``."""
     times = []
@@ -100,18 +108,16 @@ def _row_step_numpy(cfg: BenchConfig) -> dict:
 
 def _row_step_casadi(cfg: BenchConfig) -> dict:
     import numpy as np
-    from validation.scenarios.quadrotor import build_problem
-    p = build_problem(_scenario())
+    p = _problem()
     step = p.controller.step(p.Ts)
-    x, r = np.full(8, 0.01), np.array(p.reference(0.3)).ravel()
+    x, r = np.full(8, 0.01), np.array(p.reference(0.3, p.p)).ravel()
     return {"us": 1e6 * _per_call(lambda: step(x, r, p.w0), cfg.repeats)}
 
 
 def _exp_count() -> int:
     """``exp`` operations in one controller step (counted in the CasADi graph)."""
     import casadi as ca
-    from validation.scenarios.quadrotor import build_problem
-    p = build_problem(_scenario())
+    p = _problem()
     f = p.controller.step(p.Ts)
     return sum(f.instruction_id(k) == ca.OP_EXP for k in range(f.n_instructions()))
 
@@ -120,8 +126,7 @@ def _generate_controller(out_dir: Path, real: str) -> tuple[list[Path], float]:
     """SPEC 7 sources of the "paper" controller via ``codegen.generate``; (paths, seconds)."""
     from codegen.generate import generate
     from codegen.options import CodegenOptions
-    from validation.scenarios.quadrotor import build_problem
-    p = build_problem(_scenario())
+    p = _problem()
     start = time.perf_counter()
     paths = generate(p.controller, p.Ts, p.w0, CONTROLLER, out_dir, CodegenOptions(real=real))
     return paths, time.perf_counter() - start
@@ -181,11 +186,10 @@ def _row_loop_iosys(cfg: BenchConfig) -> dict:
     update is one sample of the loop (CasADi ``sampled_step_function``), like for like."""
     import control as ct
     import numpy as np
-    from validation.scenarios.quadrotor import build_problem
     from validation.sim.sampled import sampled_step_function
-    p = build_problem(_scenario(cfg.loop_T))
+    p = _problem(cfg.loop_T)
     sample = sampled_step_function(p)
-    system = ct.nlsys(lambda t, s, u, params: np.array(sample(s, t)[0]).ravel(), None, inputs=0,
+    system = ct.nlsys(lambda t, s, u, params: np.array(sample(s, t, p.p)[0]).ravel(), None, inputs=0,
                       states=sample.size1_in(0), dt=p.Ts, name="sampled_loop")
     t = np.arange(p.samples + 1) * p.Ts
     s0 = np.concatenate([p.x0, p.w0])
@@ -193,9 +197,8 @@ def _row_loop_iosys(cfg: BenchConfig) -> dict:
 
 
 def _row_loop_integrator(cfg: BenchConfig) -> dict:
-    from validation.scenarios.quadrotor import build_problem
     from validation.sim.continuous import simulate_continuous
-    p = build_problem(_scenario(cfg.loop_T))
+    p = _problem(cfg.loop_T)
     row = _loop_row(cfg.loop_T, lambda: simulate_continuous(p))
     row["method"] = f"CVODES {p.continuous.method}, continuous-time loop"
     return row
@@ -203,11 +206,11 @@ def _row_loop_integrator(cfg: BenchConfig) -> dict:
 
 def _row_loop_fast(cfg: BenchConfig) -> dict:
     from validation.sim.fast.horizon import CompileOptions, compile_horizon, simulate_fast
-    sc = _scenario()
+    p = _problem()
     with tempfile.TemporaryDirectory(prefix="nnbs-bench-cache-") as cache:
         options = CompileOptions(cache_dir=Path(cache))
-        compiled = compile_horizon(sc, options)
-        row = _loop_row(sc.simulation.T, lambda: simulate_fast(sc, options), repeats=cfg.repeats)
+        compiled = compile_horizon(p, options)
+        row = _loop_row(p.T, lambda: simulate_fast(p, options), repeats=cfg.repeats)
         lib = compiled.library_path
         row.update(compile_s=compiled.compile_time, per_sample_ns=1e9 * row["wall_s"] / compiled.problem.samples)
         row["library_bytes"] = lib.stat().st_size
@@ -219,9 +222,8 @@ def _row_batch(cfg: BenchConfig) -> dict:
 
     import numpy as np
     from validation.sim.fast.horizon import CompileOptions, compile_horizon
-    sc = _scenario(cfg.batch_T)
     with tempfile.TemporaryDirectory(prefix="nnbs-bench-cache-") as cache:
-        compiled = compile_horizon(sc, CompileOptions(cache_dir=Path(cache)))
+        compiled = compile_horizon(_problem(cfg.batch_T), CompileOptions(cache_dir=Path(cache)))
         rng = np.random.default_rng(0)
         table = {}
         for n in cfg.batch_runs:

@@ -1,8 +1,7 @@
 """Faults in the closed loop with the generated C controller, and ``nnbs check-faults``.
 
-The loop is the sampled-data loop of SPEC 4/6 (controller at ``t_k = k Ts``, zero-order hold, one
-RK4 plant step per sample), with the compiled C controller (:mod:`codegen`) computing ``u`` as in
-:func:`validation.checks.verify.run_c_in_loop`, and one fault injected:
+The loop is :func:`validation.checks.loop.run_c_in_loop` (the sampled-data loop with the compiled
+C controller computing ``u``) with one fault injected through its hook:
 
 * ``sensor_dropout``: every measured state is NaN on ``[start, start + duration)``; the C guard
   (SPEC 7) rejects those samples (code -1): the weights stay, the last good command is held.
@@ -10,7 +9,8 @@ RK4 plant step per sample), with the compiled C controller (:mod:`codegen`) comp
   just before ``start``, on ``[start, start + duration)``; the controller does not know (it keeps
   adapting with the command it computed).
 * ``disturbance_step``: the disturbance of every chain is multiplied by ``factor`` from ``start``
-  on (``duration = inf``: a step, it never ends).
+  on (``duration = inf``: a step, it never ends): every plant parameter named
+  ``*.disturbance.*`` (the amplitudes a scenario file gives) is scaled.
 
 **Recovery.** The pre-fault error band of channel j is ``band_j = max |e_j|`` over
 ``[BAND_START, start)``; the recovery time is the time from the end of the fault (its onset for a
@@ -28,23 +28,19 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
-from codegen.binding import CompiledController, load
-from codegen.build import build
+from codegen.binding import CompiledController
 
-from validation.sim.metrics import settling_time
-from validation.scenarios.quadrotor import build_problem
-from validation.scenarios.schema import Scenario, parse_scenario
+from validation.checks.loop import CLoopRun, LoopHook, compiled_controller, run_c_in_loop
 from validation.checks.soak import soak, soak_checks
-from validation.sim.plant import PlantStepper
-from validation.sim.results import references
-from validation.checks.verify import generate_variant, variant_name
+from validation.problem import Problem
+from validation.sim.metrics import settling_time
 
 __all__ = ["FAULT_TIME", "BAND_START", "WEIGHT_GROWTH", "KINDS", "Fault", "paper_faults",
-           "FaultRun", "FaultLoop", "FaultReport", "assess", "check_faults", "format_report", "report_json"]
+           "disturbance_parameters", "FaultRun", "run_fault", "FaultReport", "assess", "check_faults",
+           "format_report", "report_json"]
 
 #: Onset of every fault, s (see the module docstring).
 FAULT_TIME = 15.0
@@ -89,12 +85,19 @@ class Fault:
         return self.start <= t < self.end
 
 
-def paper_faults(start: float = FAULT_TIME) -> tuple[Fault, ...]:
-    """The three faults of issue 6: 50 ms of NaN samples, thrust u1 stuck for 0.5 s, the
-    disturbance doubled from ``start`` on."""
-    return (Fault("sensor dropout (all states NaN, 50 ms)", "sensor_dropout", start, 0.05),
-            Fault("stuck actuator (u1 frozen, 0.5 s)", "stuck_actuator", start, 0.5, channel=0),
-            Fault("disturbance step (x2, to the end)", "disturbance_step", start, math.inf, factor=2.0))
+def disturbance_parameters(problem: Problem) -> list[str]:
+    """The problem's parameters that scale its disturbances (named ``*.disturbance.*``)."""
+    return [n for n in problem.parameters if ".disturbance." in n]
+
+
+def paper_faults(problem: Problem, start: float = FAULT_TIME) -> tuple[Fault, ...]:
+    """The three standard faults: 50 ms of NaN samples, input 1 stuck for 0.5 s, the
+    disturbance doubled from ``start`` on (only when ``problem`` has disturbance parameters)."""
+    faults = (Fault("sensor dropout (all states NaN, 50 ms)", "sensor_dropout", start, 0.05),
+              Fault("stuck actuator (u1 frozen, 0.5 s)", "stuck_actuator", start, 0.5, channel=0))
+    if disturbance_parameters(problem):
+        faults += (Fault("disturbance step (x2, to the end)", "disturbance_step", start, math.inf, factor=2.0),)
+    return faults
 
 
 @dataclass(eq=False)
@@ -118,58 +121,40 @@ class FaultRun:
                     and np.all(np.isfinite(self.w_norm)))
 
 
-def _scaled_disturbance(scenario: Scenario, factor: float) -> Scenario:
-    data = scenario.to_dict()
-    for channel in data["channel"]:
-        for key in ("offset", "sin", "cos"):
-            channel["disturbance"][key] *= factor
-    return parse_scenario(data, f"{scenario.name} (disturbance x{factor:g})")
+class _FaultHook(LoopHook):
+    """:class:`~validation.checks.loop.LoopHook` of one :class:`Fault` (see the module docstring)."""
+
+    def __init__(self, problem: Problem, fault: Fault) -> None:
+        self.fault = fault
+        self._p = None
+        if fault.kind == "disturbance_step":
+            names = disturbance_parameters(problem)
+            if not names:
+                raise ValueError(f"Fault {fault.name!r}: problem {problem.name!r} has no disturbance "
+                                 "parameters (named *.disturbance.*) to scale")
+            self._p = problem.with_parameters({n: fault.factor * problem.parameters[n] for n in names}).p
+
+    def measure(self, t: float, x: np.ndarray) -> np.ndarray:
+        if self.fault.kind == "sensor_dropout" and self.fault.active(t):
+            return np.full_like(x, np.nan)
+        return x
+
+    def apply(self, t: float, u: np.ndarray, u_previous: np.ndarray) -> np.ndarray:
+        if self.fault.kind == "stuck_actuator" and self.fault.active(t):
+            u = u.copy()
+            u[self.fault.channel] = u_previous[self.fault.channel]
+        return u
+
+    def parameters(self, t: float) -> np.ndarray | None:
+        return self._p if self.fault.active(t) else None
 
 
-class FaultLoop:
-    """The closed loop of ``scenario`` with the compiled controller ``compiled``
-    (:class:`codegen.binding.CompiledController`); :meth:`run` injects one fault."""
-
-    def __init__(self, scenario: Scenario, compiled: CompiledController) -> None:
-        self.scenario, self.compiled = scenario, compiled
-        self.problem = problem = build_problem(scenario)
-        N = problem.samples
-        self.t = np.arange(N + 1) * problem.Ts
-        self.R = references(problem, self.t)
-        self._plant = PlantStepper(problem)
-        self._disturbed: dict[float, PlantStepper] = {}
-
-    def _plant_for(self, fault: Fault | None) -> PlantStepper:
-        if fault is None or fault.kind != "disturbance_step":
-            return self._plant
-        if fault.factor not in self._disturbed:
-            self._disturbed[fault.factor] = PlantStepper(build_problem(_scaled_disturbance(self.scenario, fault.factor)))
-        return self._disturbed[fault.factor]
-
-    def run(self, fault: Fault | None = None) -> FaultRun:
-        """The loop over ``[0, T]`` with ``fault`` (None: fault-free)."""
-        p, c = self.problem, self.compiled
-        N, nx, nu = p.samples, p.plant.nx, p.controller.nu
-        X, U, Ua = np.empty((N + 1, nx)), np.empty((N + 1, nu)), np.empty((N + 1, nu))
-        codes, w_norm = np.empty(N + 1, dtype=int), np.empty(N + 1)
-        nominal, faulted = self._plant, self._plant_for(fault)
-        x, ua = np.array(p.x0, dtype=float), np.zeros(nu)
-        nan_x = np.full(nx, np.nan)
-        c.init()
-        for k in range(N + 1):
-            active = fault is not None and fault.active(self.t[k])
-            X[k] = x
-            codes[k], U[k] = c.step_status(nan_x if active and fault.kind == "sensor_dropout" else x, self.R[k])
-            w_norm[k] = np.linalg.norm(c.weights)
-            held = ua[fault.channel] if fault is not None else 0.0
-            ua[:] = U[k]
-            if active and fault.kind == "stuck_actuator":
-                ua[fault.channel] = held
-            Ua[k] = ua
-            if k < N:
-                x = (faulted if active else nominal)(x, ua, self.t[k])
-        return FaultRun(fault, self.t, X[:, p.plant.output_states] - self.R, U, Ua, codes, w_norm,
-                        tuple(p.channel_names))
+def run_fault(problem: Problem, compiled: CompiledController, fault: Fault | None = None) -> FaultRun:
+    """The closed loop of ``problem`` over ``[0, T]`` with ``compiled`` and ``fault`` (None: fault-free)."""
+    run: CLoopRun = run_c_in_loop(problem, compiled, None if fault is None else _FaultHook(problem, fault))
+    after = np.vstack([run.w[1:], run.w_final[None, :]])              # weights after each step
+    return FaultRun(fault, run.t, run.error, run.u, run.u_applied, run.codes,
+                    np.linalg.norm(after, axis=1), tuple(problem.channel_names))
 
 
 @dataclass(frozen=True)
@@ -228,30 +213,25 @@ def assess(run: FaultRun, nominal: FaultRun) -> FaultReport:
                        run.channel_names, math.isfinite(f.end))
 
 
-def check_faults(scenario: Scenario, work_dir, soak_seconds: float = 3600.0,
+def check_faults(problem: Problem, work_dir, soak_seconds: float = 3600.0,
                  faults: tuple[Fault, ...] | None = None) -> tuple[list[FaultReport], object]:
-    """Generate and build the C controller of ``scenario`` under ``work_dir``, run the fault-free
+    """Generate and build the C controller of ``problem`` under ``work_dir``, run the fault-free
     loop and every fault of ``faults`` (default :func:`paper_faults`), and the soak of
     ``soak_seconds`` s. Returns ``(fault reports, SoakResult)``."""
-    problem = build_problem(scenario)
-    src = Path(work_dir) / "src"
-    generate_variant(problem, src, "double")
-    compiled = load(build(src, variant_name("double"), Path(work_dir) / "lib"), variant_name("double"))
-    loop = FaultLoop(scenario, compiled)
-    nominal = loop.run(None)
-    reports = [assess(loop.run(f), nominal) for f in (faults or paper_faults())]
-    return reports, soak(scenario, soak_seconds)
+    compiled = compiled_controller(problem, work_dir, "double")
+    nominal = run_fault(problem, compiled)
+    reports = [assess(run_fault(problem, compiled, f), nominal) for f in (faults or paper_faults(problem))]
+    return reports, soak(problem, soak_seconds)
 
 
 def _seconds(value: float | None) -> str:
     return "not within band by T" if value is None else f"{value:.3f} s"
 
 
-def format_report(scenario: Scenario, reports: list[FaultReport], soak_result) -> str:
+def format_report(problem: Problem, reports: list[FaultReport], soak_result) -> str:
     """The fault and soak tables (Markdown)."""
-    sim = scenario.simulation
-    lines = [f"Faults: scenario {scenario.name!r}, C controller (double) in the loop, {sim.T:g} s at "
-             f"{1 / sim.Ts / 1000:g} kHz; pre-fault band = max |e| over [{BAND_START:g}, onset) s; "
+    lines = [f"Faults: scenario {problem.name!r}, C controller (double) in the loop, {problem.T:g} s at "
+             f"{1 / problem.Ts / 1000:g} kHz; pre-fault band = max |e| over [{BAND_START:g}, onset) s; "
              "recovery = time from the end of the fault (onset of a step) until |e| is back in the "
              "band for good.", "",
              "| fault | window | finite | rejected samples | max ‖w‖₂ (fault-free) | "
@@ -270,11 +250,11 @@ def format_report(scenario: Scenario, reports: list[FaultReport], soak_result) -
     return "\n".join(lines)
 
 
-def report_json(scenario: Scenario, reports: list[FaultReport], soak_result) -> dict:
+def report_json(problem: Problem, reports: list[FaultReport], soak_result) -> dict:
     def window(w) -> dict:
         return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in vars(w).items()}
     return {
-        "scenario": scenario.name, "fault_time": FAULT_TIME, "band_start": BAND_START,
+        "scenario": problem.name, "fault_time": FAULT_TIME, "band_start": BAND_START,
         "faults": [{"name": r.name, "window": r.window, "finite": r.finite, "rejected": r.rejected,
                     "rejected_expected": r.rejected_expected, "max_w_norm": r.max_w_norm,
                     "nominal_max_w_norm": r.nominal_max_w_norm, "survived": r.survived, "ok": r.ok,

@@ -31,7 +31,6 @@ import numpy as np
 
 from validation.sim.fast.horizon import CompiledHorizon, CompileOptions, compile_horizon
 from validation.problem import Problem
-from validation.scenarios.schema import Scenario, parse_scenario
 
 __all__ = ["SEGMENT", "WINDOW", "RMSE_TOLERANCE", "G_DRIFT_TOLERANCE", "FLOOR_DRIFT_TOLERANCE",
            "WEIGHT_NORM_BOUND", "WindowStats", "SoakResult", "soak", "soak_checks"]
@@ -129,21 +128,15 @@ class SoakResult:
         return float(self.t_w[int(np.argmax(np.nan_to_num(self.w_norm, nan=np.inf)))])
 
 
-def _with_horizon(scenario: Scenario, T: float) -> Scenario:
-    data = scenario.to_dict()
-    data["simulation"]["T"] = T
-    return parse_scenario(data, f"{scenario.name} (soak segment of {T:g} s)")
-
-
-def soak(scenario: Scenario, duration: float = 3600.0, window_start: float = 2.0,
+def soak(problem: Problem, duration: float = 3600.0, window_start: float = 2.0,
          segment: float = SEGMENT, options: CompileOptions | None = None) -> SoakResult:
-    """Run ``scenario``'s sampled loop for ``duration`` s (segments of at most ``segment`` s;
+    """Run ``problem``'s sampled loop for ``duration`` s (segments of at most ``segment`` s;
     ``duration`` and ``segment`` multiples of ``Ts``) and collect the statistics of the module
     docstring. Stops early, with ``status = "diverged"``, at the first non-finite or
     out-of-bound state. ``options``: how the fast path compiles (default
     :class:`~validation.sim.fast.horizon.CompileOptions`)."""
     start_wall = time.perf_counter()
-    Ts = scenario.simulation.Ts
+    Ts = problem.Ts
     total, per_segment = int(round(duration / Ts)), int(round(min(segment, duration) / Ts))
     window = min(WINDOW, (duration - window_start) / 2)
     if window <= 0:
@@ -152,12 +145,10 @@ def soak(scenario: Scenario, duration: float = 3600.0, window_start: float = 2.0
 
     def horizon(n: int) -> tuple[Problem, CompiledHorizon]:
         if n not in horizons:
-            sc = _with_horizon(scenario, n * Ts)
-            compiled = compile_horizon(sc, options)
-            horizons[n] = compiled.for_scenario(sc), compiled
+            segment_problem = replace(problem, T=n * Ts)
+            horizons[n] = segment_problem, compile_horizon(segment_problem, options)
         return horizons[n]
 
-    problem = horizon(per_segment)[0]
     ctrl, nx = problem.controller, problem.plant.nx
     floors = np.array([g for chain in ctrl.chains for g in chain.g_min])
     first = _Accumulator(window_start, window_start + window, ctrl.nr, ctrl.nsteps)
@@ -181,7 +172,7 @@ def soak(scenario: Scenario, duration: float = 3600.0, window_start: float = 2.0
             break
         state = np.concatenate([seg.x[-1], seg.w[-1]])     # the state at t_{samples}
     steps = tuple(f"{c.name}.{i + 1}" for c in ctrl.chains for i in range(c.order))
-    return SoakResult(scenario.name, duration, Ts, first.stats(), last.stats(), np.concatenate(t_w),
+    return SoakResult(problem.name, duration, Ts, first.stats(), last.stats(), np.concatenate(t_w),
                       np.concatenate(w_norm), tuple(problem.channel_names), steps, status,
                       status_time, segments, samples, time.perf_counter() - start_wall)
 

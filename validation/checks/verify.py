@@ -1,39 +1,27 @@
-"""``nnbs verify`` and ``nnbs codegen``: the generated C controller against the CasADi Function
-and the numpy reference, at random points and in the 20 s sampled-data closed loop.
+"""The generated C controller of any :class:`~validation.problem.Problem` against the CasADi
+Function and the numpy reference, at random points and in the sampled-data closed loop.
 
 (1) random points over the operating region (states, references, weights): compiled C (double,
-float) vs ``Controller.step`` vs :class:`validation.oracle.reference.ReferenceController`; (2) the
-closed loop with the compiled C controller in the loop (plant advanced by RK4 exactly as
-:func:`validation.sim.sampled.simulate_sampled` does) vs the all-Python run; (3) the float build
-vs the double build along the loop. Relative errors are normwise per sample:
+float) vs ``Controller.step`` vs :class:`validation.oracle.reference.ReferenceController` (the
+numpy twin, given the controller's design numbers); (2) the closed loop with the compiled C
+controller in the loop (:func:`validation.checks.loop.run_c_in_loop`: the plant advanced by RK4
+exactly as :func:`validation.sim.sampled.simulate_sampled` does) vs the all-Python run; (3) the
+float build vs the double build along the loop. Relative errors are normwise per sample:
 ``max_k ||a_k - b_k||_inf / ||b_k||_inf``.
 """
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass
-from pathlib import Path
-
 import numpy as np
 
-from codegen.binding import load
-from codegen.build import build
-from codegen.generate import generate
-from codegen.options import CodegenOptions
-
+from validation.checks.loop import compiled_controller, run_c_in_loop
+from validation.oracle.reference import ReferenceController
 from validation.problem import Problem
-from validation.scenarios.quadrotor import build_problem
-from validation.oracle.reference import ReferenceController, chains_from_scenario
-from validation.sim.plant import PlantStepper
-from validation.sim.results import SimulationResult, references
 from validation.sim.sampled import simulate_sampled
 
-__all__ = ["CONTROLLER_NAME", "Check", "generate_variant", "random_points", "run_c_in_loop",
-           "verify", "format_checks"]
+__all__ = ["Check", "random_points", "verify", "format_checks"]
 
-#: Name of the controller a scenario builds (the quadrotor); the float variant appends "_f32".
-CONTROLLER_NAME = "quadrotor"
 #: Operating region of the random points: |x_i| <= 2, |r_j| <= 1, weights w0 +- 0.5.
 STATE_BOUND, REFERENCE_BOUND, WEIGHT_SPREAD = 2.0, 1.0, 0.5
 
@@ -53,19 +41,6 @@ class Check:
         if self.passed is not None:
             return self.passed
         return self.bound is None or (isinstance(self.value, float) and self.value <= self.bound)
-
-
-def variant_name(real: str) -> str:
-    """``quadrotor`` for double, ``quadrotor_f32`` for float."""
-    return CONTROLLER_NAME if real == "double" else f"{CONTROLLER_NAME}_f32"
-
-
-def generate_variant(problem: Problem, out_dir, real: str = "double",
-                     formulation: str = "chains") -> list[Path]:
-    """Generate the C sources of ``problem``'s controller in precision ``real`` and CasADi
-    ``formulation`` (see :data:`codegen.options.FORMULATIONS`) into ``out_dir``."""
-    return generate(problem.controller, problem.Ts, problem.w0, variant_name(real), out_dir,
-                    CodegenOptions(real=real, formulation=formulation))
 
 
 def _rel(a: np.ndarray, b: np.ndarray) -> float:
@@ -92,11 +67,11 @@ def _c_points(c, X, R, W) -> tuple[np.ndarray, np.ndarray]:
     return U, WN
 
 
-def _point_checks(problem: Problem, scenario, compiled: dict, n: int) -> list[Check]:
+def _point_checks(problem: Problem, compiled: dict, n: int) -> list[Check]:
     X, R, W = random_points(problem, n)
-    U_ca, W_ca = (np.array(a).T for a in problem.controller.step(problem.Ts).map(n)(X.T, R.T, W.T))
-    ref = ReferenceController(chains_from_scenario(scenario), projection=scenario.projection,
-                              coupling=scenario.coupling)
+    ctrl = problem.controller
+    U_ca, W_ca = (np.array(a).T for a in ctrl.step(problem.Ts).map(n)(X.T, R.T, W.T))
+    ref = ReferenceController(ctrl.chains, projection=ctrl.projection, coupling=ctrl.coupling)
     U_np, W_np = (np.array(a) for a in zip(*(ref.step(X[k], R[k], W[k], problem.Ts) for k in range(n))))
     U_c, W_c = _c_points(compiled["double"], X, R, W)
     U_f, W_f = _c_points(compiled["float"], X, R, W)
@@ -112,31 +87,6 @@ def _point_checks(problem: Problem, scenario, compiled: dict, n: int) -> list[Ch
     return checks
 
 
-def run_c_in_loop(problem: Problem, compiled) -> SimulationResult:
-    """The sampled-data closed loop of :func:`simulate_sampled` with the compiled controller
-    ``compiled`` (a :class:`codegen.binding.CompiledController`) computing ``u``."""
-    start = time.perf_counter()
-    N, Ts = problem.samples, problem.Ts
-    t = np.arange(N + 1) * Ts
-    R = references(problem, t)
-    X, U = np.empty((N + 1, problem.plant.nx)), np.empty((N + 1, problem.controller.nu))
-    Wh = np.empty((N + 1, problem.controller.layout.nw))
-    plant = PlantStepper(problem)
-    x = np.array(problem.x0, dtype=float)
-    compiled.init()
-    for k in range(N + 1):
-        X[k], Wh[k] = x, compiled.weights
-        U[k] = compiled.step(x, R[k])
-        if k < N:
-            x = plant(x, U[k], t[k])
-    _, z, _, _, G_hat = problem.controller.control.map(N + 1)(X.T, R.T, Wh.T)
-    Uz = np.array(problem.plant.deadzones.map(N + 1)(U.T)).T
-    result = SimulationResult(problem, f"C {compiled.real}", t, X, R, U, Uz, np.array(z).T,
-                              np.array(G_hat).T, t_w=t, w=Wh, Ts=Ts)
-    result.wall_time = time.perf_counter() - start
-    return result
-
-
 def _same_2_digits(a: float | None, b: float | None) -> bool:
     """``a`` equals ``b`` to 2 significant digits (|a - b| <= half a unit of the 2nd digit of b)."""
     if a is None or b is None:
@@ -146,7 +96,7 @@ def _same_2_digits(a: float | None, b: float | None) -> bool:
 
 def _loop_checks(problem: Problem, compiled: dict) -> list[Check]:
     py = simulate_sampled(problem)
-    runs = {real: run_c_in_loop(problem, compiled[real]) for real in ("double", "float")}
+    runs = {real: run_c_in_loop(problem, compiled[real]).result() for real in ("double", "float")}
     c, f = runs["double"], runs["float"]
     T = f"{problem.T:g} s loop"
     checks = [Check(f"{T}: C double in the loop, wall time (s)", f"{c.wall_time:.2f}"),
@@ -175,12 +125,7 @@ def format_checks(checks: list[Check]) -> str:
     return "\n".join(lines)
 
 
-def verify(scenario, work_dir, points: int = 10_000) -> list[Check]:
-    """All checks of the module docstring for ``scenario``; sources and libraries go to ``work_dir``."""
-    problem = build_problem(scenario)
-    compiled = {}
-    for real in ("double", "float"):
-        src = Path(work_dir) / variant_name(real)
-        generate_variant(problem, src, real)
-        compiled[real] = load(build(src, variant_name(real)), variant_name(real))
-    return _point_checks(problem, scenario, compiled, points) + _loop_checks(problem, compiled)
+def verify(problem: Problem, work_dir, points: int = 10_000) -> list[Check]:
+    """All checks of the module docstring for ``problem``; sources and libraries go to ``work_dir``."""
+    compiled = {real: compiled_controller(problem, work_dir, real) for real in ("double", "float")}
+    return _point_checks(problem, compiled, points) + _loop_checks(problem, compiled)

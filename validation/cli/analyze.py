@@ -15,10 +15,9 @@ DEADZONE_SLOPES = ("exact", "mean", "steepest")
 
 def run(args: argparse.Namespace) -> int:
     from validation.analysis.report import analyze
-    from validation.scenarios import load_scenario
-    from validation.scenarios.quadrotor import build_problem
+    from validation.scenarios import load_problem
 
-    result = analyze(build_problem(load_scenario(args.scenario)), deadzone=args.deadzone,
+    result = analyze(load_problem(args.scenario), deadzone=args.deadzone,
                      simulate=not args.no_simulate)
     out = Path(args.out) / f"{result.problem.name}-analysis"
     result.write(out)

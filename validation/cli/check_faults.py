@@ -15,18 +15,18 @@ def run(args: argparse.Namespace) -> int:
     from codegen.files import write_json_atomic, write_text_atomic
     from validation.checks.faults import check_faults, format_report, report_json
     from validation.checks.soak import soak_checks
-    from validation.scenarios import load_scenario
+    from validation.scenarios import load_problem
 
-    scenario = load_scenario(args.scenario)
+    problem = load_problem(args.scenario)
     with tempfile.TemporaryDirectory(prefix="nnbs-faults-") as tmp:
-        reports, soak_result = check_faults(scenario, tmp, args.soak_seconds)
-    text = format_report(scenario, reports, soak_result)
+        reports, soak_result = check_faults(problem, tmp, args.soak_seconds)
+    text = format_report(problem, reports, soak_result)
     ok = all(r.ok for r in reports) and all(passed for _, _, passed in soak_checks(soak_result))
     print(text)
     out = Path(args.out)
-    stem = f"check-faults-{scenario.name}"
+    stem = f"check-faults-{problem.name}"
     write_text_atomic(out / f"{stem}.md", text + "\n")
-    write_json_atomic(out / f"{stem}.json", report_json(scenario, reports, soak_result))
+    write_json_atomic(out / f"{stem}.json", report_json(problem, reports, soak_result))
     print(f"wrote {out / stem}.md and .json")
     if not ok:
         print("nnbs check-faults: a check FAILED")

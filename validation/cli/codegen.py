@@ -20,13 +20,12 @@ def run(args: argparse.Namespace) -> int:
     from codegen.options import CodegenOptions
     from codegen.targets import (TARGETS, ToolchainMissing, cross_compile, format_size_table,
                                  step_stack_use, step_time_ns)
-    from validation.checks.verify import generate_variant, variant_name
-    from validation.scenarios import load_scenario
-    from validation.scenarios.quadrotor import build_problem
+    from validation.checks.loop import generate_variant, variant_name
+    from validation.scenarios import load_problem
 
-    problem = build_problem(load_scenario(args.scenario))
+    problem = load_problem(args.scenario)
     out = Path(args.out)
-    name = variant_name(args.real)
+    name = variant_name(problem, args.real)
     for path in generate_variant(problem, out, args.real, args.formulation):
         print(f"wrote {path}")
     if args.target is None:
@@ -56,7 +55,7 @@ def add_parser(subparsers) -> None:
     add_scenario_argument(p)
     add_out_argument(p, None, "output folder of the C sources")
     p.add_argument("--real", choices=("double", "float"), default="double",
-                   help="nnbs_real; the controller is named quadrotor (double) or quadrotor_f32 (float)")
+                   help="nnbs_real; the float variant's name ends in _f32 (quadrotor, quadrotor_f32)")
     p.add_argument("--formulation", choices=FORMULATIONS, default="chains",
                    help="CasADi graph of the step: chains (one function per chain, the default), "
                         "mx (mapped over chains) or sx (fully unrolled)")

@@ -23,9 +23,9 @@ def _verify(out: Path) -> str:
     """Verify "paper" (sources and libraries under ``out/verify``); writes verify.md."""
     from codegen.files import write_text_atomic
     from validation.checks.verify import format_checks, verify
-    from validation.scenarios import load_scenario
+    from validation.scenarios import load_problem
 
-    checks = verify(load_scenario("paper"), out / "verify", 10_000)
+    checks = verify(load_problem("paper"), out / "verify", 10_000)
     text = format_checks(checks) + ("\n" if all(c.ok for c in checks) else "\nverify: a bound FAILED\n")
     write_text_atomic(out / "verify.md", text)
     return text
@@ -34,12 +34,11 @@ def _verify(out: Path) -> str:
 def _analysis(out: Path) -> str:
     """Analyse "paper" and "paper-literal" into ``out/<name>-analysis``; one headline per scenario."""
     from validation.analysis.report import analyze
-    from validation.scenarios import load_scenario
-    from validation.scenarios.quadrotor import build_problem
+    from validation.scenarios import load_problem
 
     lines = []
     for name in ("paper", "paper-literal"):
-        result = analyze(build_problem(load_scenario(name)))
+        result = analyze(load_problem(name))
         result.write(out / f"{name}-analysis")
         lines.append(result.headline())
     return "\n".join(lines)

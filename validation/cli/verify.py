@@ -12,10 +12,11 @@ __all__ = ["add_parser", "run"]
 
 def run(args: argparse.Namespace) -> int:
     from validation.checks.verify import format_checks, verify
-    from validation.scenarios import load_scenario
+    from validation.scenarios import load_problem
 
+    problem = load_problem(args.scenario)
     with tempfile.TemporaryDirectory(prefix="nnbs-verify-") as tmp:
-        checks = verify(load_scenario(args.scenario), args.work or tmp, args.points)
+        checks = verify(problem, args.work or tmp, args.points)
     print(format_checks(checks))
     ok = all(c.ok for c in checks)
     if not ok:

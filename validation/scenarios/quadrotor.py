@@ -13,12 +13,35 @@ from validation.problem import Problem
 
 from .schema import NetworkConfig, Scenario, Sinusoid
 
-__all__ = ["build_problem", "initial_weights", "sinusoid"]
+__all__ = ["SINUSOID_PARAMETERS", "DEADZONE_PARAMETERS", "build_problem", "initial_weights", "scenario_parameters", "sinusoid"]
 
 
-def sinusoid(s: Sinusoid, t):
-    """``offset + sin * sin(omega t) + cos * cos(omega t)`` as a CasADi expression of ``t``."""
-    return s.offset + s.sin * ca.sin(s.omega * t) + s.cos * ca.cos(s.omega * t)
+#: Sinusoid coefficients that are runtime parameters (``omega`` is structural: ``sin(omega t)``
+#: depends on time only, so the fast path evaluates it once per time grid).
+SINUSOID_PARAMETERS = ("offset", "sin", "cos")
+DEADZONE_PARAMETERS = ("s_r", "s_l", "h_r", "h_l")
+
+
+def sinusoid(s: Sinusoid, t, coefficients=None):
+    """``offset + sin * sin(omega t) + cos * cos(omega t)`` as a CasADi expression of ``t``;
+    ``coefficients``: ``{"offset": ..., "sin": ..., "cos": ...}`` replacing the numbers of ``s``
+    (e.g. parameter symbols)."""
+    c = coefficients or {k: getattr(s, k) for k in SINUSOID_PARAMETERS}
+    return c["offset"] + c["sin"] * ca.sin(s.omega * t) + c["cos"] * ca.cos(s.omega * t)
+
+
+def scenario_parameters(sc: Scenario) -> dict[str, float]:
+    """The runtime parameters of a scenario's problem, named by their dotted scenario keys
+    (``plant.m``, ``channel.z.deadzone.s_r``, ``channel.z.disturbance.sin``,
+    ``channel.z.reference.offset``, ...), with their values."""
+    values = {f"plant.{k}": float(v) for k, v in asdict(sc.plant).items()}
+    for ch in sc.channels:
+        values.update({f"channel.{ch.name}.deadzone.{k}": float(getattr(ch.deadzone, k))
+                       for k in DEADZONE_PARAMETERS})
+        for table in ("disturbance", "reference"):
+            values.update({f"channel.{ch.name}.{table}.{k}": float(getattr(getattr(ch, table), k))
+                           for k in SINUSOID_PARAMETERS})
+    return values
 
 
 def _basis(net: NetworkConfig, dim: int) -> RBFBasis:
@@ -33,10 +56,21 @@ def _basis(net: NetworkConfig, dim: int) -> RBFBasis:
 
 
 def build_problem(sc: Scenario) -> Problem:
-    """The quadrotor problem of a scenario: plant (31)-(34), controller per SPEC 4/6."""
-    params = QuadrotorParameters(**asdict(sc.plant))
-    deadzones = [DeadZone(**asdict(ch.deadzone)) for ch in sc.channels]
-    plant = quadrotor_plant(params, deadzones, lambda j, t: sinusoid(sc.channels[j].disturbance, t))
+    """The quadrotor problem of a scenario: plant (31)-(34), controller per SPEC 4/6; every
+    number of :func:`scenario_parameters` is a runtime parameter of the problem."""
+    values = scenario_parameters(sc)
+    sym = {name: ca.SX.sym(name) for name in values}
+    params = QuadrotorParameters(**{k: sym[f"plant.{k}"] for k in asdict(sc.plant)})
+    deadzones = [DeadZone(*(sym[f"channel.{ch.name}.deadzone.{k}"] for k in DEADZONE_PARAMETERS))
+                 for ch in sc.channels]
+
+    def coefficients(ch, table: str) -> dict:
+        return {k: sym[f"channel.{ch.name}.{table}.{k}"] for k in SINUSOID_PARAMETERS}
+
+    plant = quadrotor_plant(params, deadzones,
+                            lambda j, t: sinusoid(sc.channels[j].disturbance, t,
+                                                  coefficients(sc.channels[j], "disturbance")),
+                            ca.vertcat(*sym.values()))
     chains = []
     for j, ch in enumerate(sc.channels):
         dims = [nn_input_dim(sc.network.inputs, ch.order, i, sc.network.include_reference)
@@ -46,14 +80,13 @@ def build_problem(sc: Scenario) -> Problem:
             basis=tuple(_basis(sc.network, d) for d in dims), inputs=sc.network.inputs,
             include_reference=sc.network.include_reference, name=ch.name))
     controller = Controller(chains, plant.nx, projection=sc.projection, coupling=sc.coupling)
-    t = ca.SX.sym("t")
-    reference = ca.Function("reference", [t], [ca.vertcat(*[sinusoid(ch.reference, t) for ch in sc.channels])],
-                            ["t"], ["r"])
+    reference = ca.vertcat(*[sinusoid(ch.reference, plant.t, coefficients(ch, "reference"))
+                             for ch in sc.channels])
     return Problem(
-        name=sc.name, plant=plant, controller=controller, reference=reference,
-        x0=np.asarray(sc.simulation.x0, dtype=float), w0=initial_weights(sc, controller),
+        name=sc.name, plant=plant, controller=controller, reference=reference, parameters=values,
+        x0=sc.simulation.x0, w0=initial_weights(sc, controller),
         Ts=sc.simulation.Ts, T=sc.simulation.T, divergence_bound=sc.simulation.divergence_bound,
-        continuous=sc.simulation.continuous,
+        continuous=sc.simulation.continuous, controller_name="quadrotor",
         output_units=("m", "rad", "rad", "rad"), input_units=("N", "N m", "N m", "N m"))
 
 

@@ -20,6 +20,8 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
+from validation.options import METHODS, ContinuousOptions
+
 try:
     import tomllib
 except ModuleNotFoundError:  # Python 3.10
@@ -27,9 +29,9 @@ except ModuleNotFoundError:  # Python 3.10
 
 __all__ = [
     "ScenarioError", "Sinusoid", "DeadZoneConfig", "QuadrotorParams", "NetworkConfig",
-    "ChannelConfig", "ContinuousConfig", "SimulationConfig", "Scenario",
+    "ChannelConfig", "SimulationConfig", "Scenario",
     "load_scenario", "scenario_names", "scenario_path", "parse_scenario",
-    "MODEL", "CHANNEL_NAMES", "ORDER", "N_STATES", "CENTRES", "NN_INPUTS", "METHODS",
+    "MODEL", "CHANNEL_NAMES", "ORDER", "N_STATES", "CENTRES", "NN_INPUTS",
 ]
 
 MODEL = "quadrotor"                             #: the only plant a scenario file can name
@@ -38,7 +40,6 @@ ORDER = 2                                       #: order of every quadrotor chai
 N_STATES = 8                                    #: x = [z, z', phi, phi', theta, theta', psi, psi']
 CENTRES = ("diagonal", "grid", "explicit")      #: RBF centre generators (SPEC 3)
 NN_INPUTS = ("chain_states", "leading_states", "errors")   #: NN input choices (SPEC 4)
-METHODS = ("bdf", "adams")                     #: CVODES multistep methods (SPEC 6)
 _DIR = pathlib.Path(__file__).parent
 
 
@@ -143,18 +144,6 @@ class ChannelConfig:
 
 
 @dataclass(frozen=True)
-class ContinuousConfig:
-    """Continuous-time integration: ``method``, tolerances, ``max_steps`` per output interval,
-    output grid spacing ``output_dt`` (s)."""
-
-    method: str = "bdf"
-    rtol: float = 1e-6
-    atol: float = 1e-8
-    max_steps: int = 2000
-    output_dt: float = 1e-3
-
-
-@dataclass(frozen=True)
 class SimulationConfig:
     """Sample time ``Ts`` (s), horizon ``T`` (s), initial state ``x0`` (8,), divergence bound on
     every ``|x_i|``, and the continuous-time integrator settings."""
@@ -163,7 +152,7 @@ class SimulationConfig:
     T: float
     x0: tuple[float, ...] = (0.0,) * N_STATES
     divergence_bound: float = 1e3
-    continuous: ContinuousConfig = field(default_factory=ContinuousConfig)
+    continuous: ContinuousOptions = field(default_factory=ContinuousOptions)
 
 
 @dataclass(frozen=True)
@@ -387,12 +376,12 @@ _NETWORK: _Spec = {
 }
 _CONTROLLER: _Spec = {"projection": (_BOOL, False), "coupling": (_BOOL, False)}
 _CONTINUOUS: _Spec = {
-    "method": (_Choice(METHODS), ContinuousConfig.method),
-    "rtol": (_POS, ContinuousConfig.rtol),
-    "atol": (_POS, ContinuousConfig.atol),
+    "method": (_Choice(METHODS), ContinuousOptions.method),
+    "rtol": (_POS, ContinuousOptions.rtol),
+    "atol": (_POS, ContinuousOptions.atol),
     "max_steps": (_Num(1.0, integer=True, note="integrator steps per output interval"),
-                  ContinuousConfig.max_steps),
-    "output_dt": (_Num(0.0, True, note="s, and <= T"), ContinuousConfig.output_dt),
+                  ContinuousOptions.max_steps),
+    "output_dt": (_Num(0.0, True, note="s, and <= T"), ContinuousOptions.output_dt),
 }
 _SIMULATION: _Spec = {
     "Ts": (_Num(0.0, True, note="sample time, s, and < T"), _REQ),
@@ -400,7 +389,7 @@ _SIMULATION: _Spec = {
     "x0": (_Vec(_ANY_NUM, N_STATES, "initial state [z, z', phi, phi', theta, theta', psi, psi']"),
            SimulationConfig.x0),
     "divergence_bound": (_POS, SimulationConfig.divergence_bound),
-    "continuous": (_sub(_CONTINUOUS, ContinuousConfig), ContinuousConfig()),
+    "continuous": (_sub(_CONTINUOUS, ContinuousOptions), ContinuousOptions()),
 }
 _SINUSOID: _Spec = {k: (_ANY_NUM, 0.0) for k in ("offset", "sin", "cos", "omega")}
 _DZ_RULE = "dead-zone slopes and breakpoints are magnitudes, SPEC 2"

@@ -17,16 +17,17 @@ __all__ = ["CONTINUOUS_CHUNK", "closed_loop_ode", "simulate_continuous"]
 CONTINUOUS_CHUNK = 0.1
 
 
-def closed_loop_ode(problem: Problem) -> tuple[ca.SX, ca.SX, ca.SX]:
-    """Continuous-time closed loop: state ``s = [x; w]``, time ``t``, and ``s' = [plant(x, u, t);
-    w_dot]`` with ``u`` from (11), (17) and ``w_dot`` from (22) at ``r(t)``."""
+def closed_loop_ode(problem: Problem) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
+    """Continuous-time closed loop: state ``s = [x; w]``, time ``t``, parameters ``p`` and
+    ``s' = [plant(x, u, t, p); w_dot]`` with ``u`` from (11), (17) and ``w_dot`` from (22) at
+    ``r(t, p)``."""
     plant, ctrl = problem.plant, problem.controller
     s = ca.SX.sym("s", plant.nx + ctrl.layout.nw)
-    t = ca.SX.sym("t")
+    t, p = ca.SX.sym("t"), ca.SX.sym("p", plant.np)
     x, w = s[: plant.nx], s[plant.nx:]
-    r = problem.reference(t)
+    r = problem.reference(t, p)
     u = ctrl.control(x, r, w)[0]
-    return s, t, ca.vertcat(plant.dynamics(x, u, t), ctrl.adaptation(x, r, w))
+    return s, t, p, ca.vertcat(plant.dynamics(x, u, t, p), ctrl.adaptation(x, r, w))
 
 
 def simulate_continuous(problem: Problem) -> SimulationResult:
@@ -34,11 +35,11 @@ def simulate_continuous(problem: Problem) -> SimulationResult:
     "adams", rtol, atol, ``max_steps`` per output interval, output grid ``output_dt`` s)."""
     start = time.perf_counter()
     cfg = problem.continuous
-    s, t, ode = closed_loop_ode(problem)
+    s, t, p, ode = closed_loop_ode(problem)
     offset = ca.SX.sym("t_offset")
     per_chunk = max(1, int(round(CONTINUOUS_CHUNK / cfg.output_dt)))
     grid = np.arange(1, per_chunk + 1) * cfg.output_dt
-    dae = {"x": s, "p": offset, "t": t, "ode": ca.substitute(ode, t, t + offset)}
+    dae = {"x": s, "p": ca.vertcat(offset, p), "t": t, "ode": ca.substitute(ode, t, t + offset)}
     opts = {"abstol": cfg.atol, "reltol": cfg.rtol, "max_num_steps": cfg.max_steps,
             "linear_multistep_method": cfg.method, "newton_scheme": "direct"}
     if cfg.method == "adams":
@@ -50,7 +51,7 @@ def simulate_continuous(problem: Problem) -> SimulationResult:
     while len(times) - 1 < n_out:
         t0 = times[-1]
         try:
-            xf = np.array(integrator(x0=states[-1], p=t0)["xf"]).T
+            xf = np.array(integrator(x0=states[-1], p=np.concatenate([[t0], problem.p]))["xf"]).T
         except RuntimeError as exc:
             status, status_time = "stalled", t0
             message = f"CVODES ({cfg.method}) gave up after t = {t0:.6g} s: {str(exc).splitlines()[-1][:200]}"

@@ -79,7 +79,8 @@ def first_bad_sample(x: np.ndarray, bound: float) -> int | None:
 
 def references(problem: Problem, t: np.ndarray) -> np.ndarray:
     """The references ``r(t)`` (K, nr) at the times ``t`` (K,) s."""
-    return np.array(problem.reference.map(len(t))(np.asarray(t)[None, :])).T.reshape(len(t), -1)
+    K = len(t)
+    return np.array(problem.reference.map(K)(np.asarray(t)[None, :], problem.p)).T.reshape(K, -1)
 
 
 def output_layout(problem: Problem) -> tuple[tuple[str, int], ...]:
@@ -110,7 +111,7 @@ def diagnostics(problem: Problem, t: np.ndarray, x: np.ndarray, w: np.ndarray) -
     r = references(problem, t)
     u, z, _, _, G_hat = problem.controller.control.map(K)(x.T, r.T, w.T)
     u = np.array(u).T
-    Uz = np.array(problem.plant.deadzones.map(K)(u.T)).T
+    Uz = np.array(problem.plant.deadzones.map(K)(u.T, problem.p)).T
     return {"r": r, "u": u, "Uz": Uz, "z": np.array(z).T, "G_hat": np.array(G_hat).T}
 
 

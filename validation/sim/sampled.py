@@ -17,20 +17,21 @@ __all__ = ["sampled_step_function", "block_length", "horizon_function", "simulat
 
 
 def sampled_step_function(problem: Problem) -> ca.Function:
-    """One sample of the loop: ``(s_k = [x_k; w_k], t_k) -> (s_{k+1}, y_k)`` with
-    ``y_k = [x_k; r_k; u_k; Uz_k; z_k; G_hat_k]``."""
+    """One sample of the loop: ``(s_k = [x_k; w_k], t_k, p) -> (s_{k+1}, y_k)`` with the
+    stacked outputs ``y_k = [x_k; r_k; u_k; Uz_k; z_k; G_hat_k]`` (see
+    :func:`~validation.sim.results.output_layout`) and ``p`` the plant's runtime parameters."""
     plant, ctrl = problem.plant, problem.controller
     nx = plant.nx
     s = ca.SX.sym("s", nx + ctrl.layout.nw)
-    t = ca.SX.sym("t")
+    t, p = ca.SX.sym("t"), ca.SX.sym("p", plant.np)
     x, w = s[:nx], s[nx:]
-    r = problem.reference(t)
+    r = problem.reference(t, p)
     u, w_next = ctrl.step(problem.Ts)(x, r, w)
     _, z, _, _, G_hat = ctrl.control(x, r, w)
-    uz = plant.deadzones(u)
-    x_next = plant_step_function(problem)(x, u, t)
-    return ca.Function("sample", [s, t], [ca.vertcat(x_next, w_next), ca.vertcat(x, r, u, uz, z, G_hat)],
-                       ["s", "t"], ["s_next", "y"], {"cse": True})
+    uz = plant.deadzones(u, p)
+    x_next = plant_step_function(problem)(x, u, t, p)
+    return ca.Function("sample", [s, t, p], [ca.vertcat(x_next, w_next), ca.vertcat(x, r, u, uz, z, G_hat)],
+                       ["s", "t", "p"], ["s_next", "y"], {"cse": True})
 
 
 def block_length(N: int) -> int:
@@ -42,11 +43,18 @@ def block_length(N: int) -> int:
 
 
 def horizon_function(problem: Problem) -> tuple[ca.Function, int]:
-    """The N-sample recursion as one Function ``(s_0, t_row (1, N)) -> (s at block ends (ns, N/d),
-    y (ny, N))`` (nested ``mapaccum``), and the block length ``d``."""
+    """The N-sample recursion as one Function ``(s_0 = [x_0; w_0; p], t_row (1, N)) -> ([s; p] at
+    block ends (ns + np, N/d), y (ny, N))`` (nested ``mapaccum``; the parameters ride along in
+    the accumulated state), and the block length ``d``."""
     N = problem.samples
     d = block_length(N)
-    block = sampled_step_function(problem).mapaccum("block", d)
+    sample = sampled_step_function(problem)
+    sp, t = ca.SX.sym("sp", sample.size1_in(0) + problem.plant.np), ca.SX.sym("t")
+    ns = sample.size1_in(0)
+    s_next, y = sample(sp[:ns], t, sp[ns:])
+    carried = ca.Function("sample_p", [sp, t], [ca.vertcat(s_next, sp[ns:]), y], ["sp", "t"],
+                          ["sp_next", "y"], {"cse": True})
+    block = carried.mapaccum("block", d)
     s0 = ca.MX.sym("s0", block.size1_in(0))
     tb = ca.MX.sym("t", 1, d)
     s_all, y = block(s0, tb)
@@ -60,8 +68,9 @@ def simulate_sampled(problem: Problem) -> SimulationResult:
     start = time.perf_counter()
     horizon, d = horizon_function(problem)
     t = np.arange(problem.samples) * problem.Ts
-    s_blocks, y = horizon(np.concatenate([problem.x0, problem.w0]), t[None, :])
-    result = sampled_result(problem, np.array(s_blocks), np.array(y).T, d)
+    s_blocks, y = horizon(np.concatenate([problem.x0, problem.w0, problem.p]), t[None, :])
+    ns = problem.plant.nx + problem.controller.layout.nw
+    result = sampled_result(problem, np.array(s_blocks)[:ns], np.array(y).T, d)
     result.wall_time = time.perf_counter() - start
     return result
 

@@ -1,12 +1,12 @@
 /* C driver of the compiled fast path: appended to CasADi's code of the one-sample function
-   ENTRY(s, e) -> (s_next, y) (see validation/sim/fast/horizon.py); ENTRY is replaced by its name. */
+   ENTRY(s, e, p) -> (s_next, y) (see validation/sim/fast/horizon.py); ENTRY is replaced by its name. */
 #include <pthread.h>
 #include <stdlib.h>
 #include <string.h>
 
 typedef struct {
-  int runs, threads, index, N, d, ns, ny, ne, status;
-  const casadi_real *s0, *e;
+  int runs, threads, index, N, d, ns, np, ny, ne, status;
+  const casadi_real *s0, *p, *e;
   casadi_real *s_blocks, *y;
 } nnbs_fast_job;
 
@@ -15,16 +15,17 @@ static int nnbs_fast_run(const nnbs_fast_job *job, int i, const casadi_real **ar
   const int N = job->N, d = job->d, ns = job->ns, ny = job->ny;
   casadi_real *cur = s, *next = s + ns, *swap, *y = job->y + (size_t)i * (size_t)(N + 1) * ny;
   casadi_real *blocks = job->s_blocks + (size_t)i * (size_t)(N / d + 1) * ns;
+  const casadi_real *p = job->p + (size_t)i * job->np;
   int k;
   memcpy(cur, job->s0 + (size_t)i * ns, sizeof(casadi_real) * ns);
   memcpy(blocks, cur, sizeof(casadi_real) * ns);
   for (k = 0; k < N; ++k) {
-    arg[0] = cur; arg[1] = job->e + (size_t)k * job->ne; res[0] = next; res[1] = y + (size_t)k * ny;
+    arg[0] = cur; arg[1] = job->e + (size_t)k * job->ne; arg[2] = p; res[0] = next; res[1] = y + (size_t)k * ny;
     if (ENTRY(arg, res, iw, w, 0)) return 1;
     swap = cur; cur = next; next = swap;
     if ((k + 1) % d == 0) memcpy(blocks + (size_t)((k + 1) / d) * ns, cur, sizeof(casadi_real) * ns);
   }
-  arg[0] = cur; arg[1] = job->e + (size_t)N * job->ne; res[0] = next; res[1] = y + (size_t)N * ny;
+  arg[0] = cur; arg[1] = job->e + (size_t)N * job->ne; arg[2] = p; res[0] = next; res[1] = y + (size_t)N * ny;
   return ENTRY(arg, res, iw, w, 0);
 }
 
@@ -44,14 +45,15 @@ static void *nnbs_fast_worker(void *p) {
   return 0;
 }
 
-int nnbs_fast_batch(int runs, int threads, const casadi_real *s0, const casadi_real *e, int ne, int N,
-                    int d, int ns, int ny, casadi_real *s_blocks, casadi_real *y) {
+int nnbs_fast_batch(int runs, int threads, const casadi_real *s0, const casadi_real *p, int np,
+                    const casadi_real *e, int ne, int N, int d, int ns, int ny, casadi_real *s_blocks,
+                    casadi_real *y) {
   nnbs_fast_job job;
   pthread_t pool[64];
   void *ctx[64][2];
   int k, started = 0;
   job.runs = runs; job.N = N; job.d = d; job.ns = ns; job.ny = ny; job.ne = ne; job.status = 0;
-  job.s0 = s0; job.e = e; job.s_blocks = s_blocks; job.y = y;
+  job.np = np; job.s0 = s0; job.p = p; job.e = e; job.s_blocks = s_blocks; job.y = y;
   if (threads < 1) threads = 1;
   if (threads > 64) threads = 64;
   if (threads > runs) threads = runs > 0 ? runs : 1;

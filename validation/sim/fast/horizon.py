@@ -14,15 +14,14 @@ The sample after the last one is evaluated too, so the last row of the result (t
 outputs at ``t = T``) comes from C as well. Results are the same
 :class:`~validation.sim.results.SimulationResult` as :func:`~validation.sim.sampled.simulate_sampled`.
 
-**Cache.** A compiled horizon depends only on the *structure key* of a scenario: its
-:meth:`~validation.scenarios.schema.Scenario.to_dict` without the numbers that enter at run time (initial
-state ``simulation.x0``, initial bias weights ``w0_bias``/``v0_bias``) or only after the run
-(``name``, ``description``, ``divergence_bound``, ``continuous``), plus ``Ts``, ``T``, the CasADi
-version, the compiler flags and a fingerprint of the code that builds the sample function (the
-sources of ``symbolic`` and of the validation modules it goes through), so a changed controller
-never reuses a stale library. Scenarios that differ only in those numbers share one library.
-Libraries are kept in-process and on disk under :attr:`CompileOptions.cache_dir` (default
-``$NNBS_CACHE``, else ``~/.cache/nnbs``), written atomically (compile to a temporary name, rename).
+**Cache.** A compiled library depends only on the CasADi sample function (plant RK4 and
+controller step at ``Ts``; plant parameters, initial state and weights are its run-time inputs,
+the horizon ``N`` an argument of the driver): its key is the SHA-256 of the serialized sample and
+feature Functions, the driver's source, the CasADi version and the compiler and flags. So problems
+that differ only in parameter values, ``x0``, ``w0``, ``T``, ``name`` or ``divergence_bound``
+share one library, and a changed controller or plant can never reuse a stale one. Libraries are
+kept in-process and on disk under :attr:`CompileOptions.cache_dir` (default ``$NNBS_CACHE``, else
+``~/.cache/nnbs``), written atomically (compile to a temporary name, rename).
 
 **Batch.** :meth:`CompiledHorizon.run_batch` hands chunks of runs to the C driver, which splits
 each chunk over ``threads`` POSIX threads (each with its own work arrays); Python then only
@@ -38,9 +37,7 @@ nested ``mapaccum`` C copies the 168-entry state and the outputs at every level 
 from __future__ import annotations
 
 import ctypes
-import functools
 import hashlib
-import json
 import os
 import shutil
 import subprocess
@@ -48,7 +45,7 @@ import sys
 import tempfile
 import threading
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
@@ -58,16 +55,14 @@ import numpy as np
 from codegen.csource import drop_null_checks
 from codegen.files import write_json_atomic
 from validation.problem import Problem
-from validation.scenarios.quadrotor import build_problem, initial_weights
-from validation.scenarios.schema import Scenario
 from validation.sim.results import SimulationResult, mark_divergence, output_rows, split_outputs
 from validation.sim.sampled import block_length, sampled_step_function
 
-__all__ = ["CompileOptions", "CompiledHorizon", "structure_key", "compile_horizon",
-           "simulate_fast", "simulate_batch", "sample_parts"]
+__all__ = ["CompileOptions", "CompiledHorizon", "library_key", "compile_horizon",
+           "simulate_fast", "simulate_batch", "sample_parts", "COMPILE_COUNT"]
 
 #: Bumped whenever the generated library's interface changes (invalidates the disk cache).
-CACHE_FORMAT = 3
+CACHE_FORMAT = 4
 #: Name of the generated one-sample C function (CasADi names its entry points after it) and of
 #: the C file (CasADi prefixes the file-level helpers, e.g. ``nnbs_horizon_casadi_int_size``).
 ENTRY = "nnbs_sample"
@@ -78,11 +73,13 @@ CHUNK_BYTES = 16 << 20
 #: Output-buffer sets kept per compiled horizon for reuse (see ``CompiledHorizon._buffers``).
 POOL_SIZE = 2
 
-#: The C driver appended to CasADi's code of the sample function ``nnbs_sample(s, e) -> (s_next,
-#: y)``. ``nnbs_fast_batch`` runs ``runs`` horizons of ``N`` samples from the initial states
-#: ``s0`` (runs x ns) with the time features ``e`` ((N + 1) x ne, row k = sample k) on ``threads`` threads: run i writes ``y`` (ny x (N + 1), column k = sample
-#: k, column N = the outputs at ``t_N`` with the final state) to ``y + i (N + 1) ny``, and its
-#: initial state and the state at the end of every block of ``d`` samples to ``s_blocks + i (N / d + 1) ns``.
+#: The C driver appended to CasADi's code of the sample function ``nnbs_sample(s, e, p) ->
+#: (s_next, y)``. ``nnbs_fast_batch`` runs ``runs`` horizons of ``N`` samples from the initial
+#: states ``s0`` (runs x ns) with the parameters ``p`` (runs x np) and the time features ``e``
+#: ((N + 1) x ne, row k = sample k) on ``threads`` threads: run i writes ``y`` (ny x (N + 1),
+#: column k = sample k, column N = the outputs at ``t_N`` with the final state) to
+#: ``y + i (N + 1) ny``, and its initial state and the state at the end of every block of ``d``
+#: samples to ``s_blocks + i (N / d + 1) ns``.
 DRIVER = (Path(__file__).with_name("driver.c")).read_text()
 
 
@@ -107,39 +104,17 @@ class CompileOptions:
             raise ValueError(f"CompileOptions.compiler = {self.compiler!r}: not found on PATH")
 
 
-#: Scenario fields that are run-time inputs or post-processing only (not part of the key).
-_RUNTIME_SIMULATION = ("x0", "divergence_bound", "continuous")
-_RUNTIME_CHANNEL = ("w0_bias", "v0_bias")
+#: Libraries compiled by this process (the tests count compiles with it).
+COMPILE_COUNT = [0]
 
 
-@functools.lru_cache(maxsize=1)
-def code_fingerprint() -> str:
-    """Hex SHA-256 of the sources that define the compiled sample function: every module of
-    ``symbolic``, and ``validation.problem``, ``validation.sim`` and this module."""
-    import symbolic
-    sim = Path(__file__).resolve().parents[1]
-    files = sorted(Path(symbolic.__file__).resolve().parent.glob("*.py"))
-    files += [sim.parent / "problem.py", *sorted(sim.glob("*.py")), Path(__file__).resolve()]
+def library_key(sample: ca.Function, features: ca.Function, options: CompileOptions) -> str:
+    """Hex SHA-256 of everything a compiled library depends on (see the module docstring)."""
     digest = hashlib.sha256()
-    for path in files:
-        digest.update(path.name.encode() + b"\0" + path.read_bytes())
+    for part in (sample.serialize(), features.serialize(), DRIVER, str(CACHE_FORMAT), ca.__version__,
+                 options.compiler, *options.flags):
+        digest.update(part.encode() + b"\0")
     return digest.hexdigest()
-
-
-def structure_key(scenario: Scenario, options: CompileOptions) -> str:
-    """Hex SHA-256 of everything the compiled horizon depends on (see the module docstring)."""
-    data = scenario.to_dict()
-    for name in ("name", "description"):
-        data.pop(name)
-    for name in _RUNTIME_SIMULATION:
-        data["simulation"].pop(name)
-    for channel in data["channel"]:
-        for name in _RUNTIME_CHANNEL:
-            channel.pop(name)
-    data["key"] = {"Ts": scenario.simulation.Ts, "T": scenario.simulation.T, "format": CACHE_FORMAT,
-                   "casadi": ca.__version__, "compiler": options.compiler, "flags": list(options.flags),
-                   "code": code_fingerprint()}
-    return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
 
 
 _Int = ctypes.c_longlong  # casadi_int of the generated code (checked against *_casadi_int_size)
@@ -158,42 +133,44 @@ class _Library:
             raise RuntimeError(f"{path}: casadi_int is {int_size()} bytes, expected {ctypes.sizeof(_Int)}")
         self._batch = lib.nnbs_fast_batch
         c_int = ctypes.c_int
-        self._batch.argtypes = [c_int, c_int, _RealPtr, _RealPtr, c_int, c_int, c_int, c_int, c_int,
-                                _RealPtr, _RealPtr]
+        self._batch.argtypes = [c_int, c_int, _RealPtr, _RealPtr, c_int, _RealPtr, c_int, c_int, c_int,
+                                c_int, c_int, _RealPtr, _RealPtr]
         self._batch.restype = c_int
 
-    def __call__(self, s0: np.ndarray, e: np.ndarray, d: int, s_blocks: np.ndarray, y: np.ndarray,
-                 threads: int) -> None:
+    def __call__(self, s0: np.ndarray, p: np.ndarray, e: np.ndarray, d: int, s_blocks: np.ndarray,
+                 y: np.ndarray, threads: int) -> None:
         """Run ``len(s0)`` horizons of ``len(e) - 1`` samples (C-contiguous float64 buffers
-        ``s0`` (runs, ns), time features ``e`` (N + 1, ne), ``s_blocks`` (runs, N/d + 1, ns), ``y``
-        (runs, N + 1, ny)) on ``threads`` threads; the GIL is released during the call."""
+        ``s0`` (runs, ns), parameters ``p`` (runs, np), time features ``e`` (N + 1, ne),
+        ``s_blocks`` (runs, N/d + 1, ns), ``y`` (runs, N + 1, ny)) on ``threads`` threads; the
+        GIL is released during the call."""
         runs, ns = s0.shape
         ptr = lambda a: a.ctypes.data_as(_RealPtr)
-        status = self._batch(runs, threads, ptr(s0), ptr(e), e.shape[1], len(e) - 1, d, ns, y.shape[2],
-                             ptr(s_blocks), ptr(y))
+        p_buf = p if p.size else np.zeros((runs, 1))           # a valid pointer when np = 0
+        status = self._batch(runs, threads, ptr(s0), ptr(p_buf), p.shape[1], ptr(e), e.shape[1],
+                             len(e) - 1, d, ns, y.shape[2], ptr(s_blocks), ptr(y))
         if status:
             raise RuntimeError(f"{self.path}: nnbs_fast_batch() returned {status}")
 
 
 def sample_parts(problem: Problem) -> tuple[ca.Function, ca.Function]:
     """:func:`~validation.sim.sampled.sampled_step_function` split by ``casadi.extract_parametric``
-    into ``(sample (s, e) -> (s_next, y), features (t) -> e)``: ``e`` are the largest
+    into ``(sample (s, e, p) -> (s_next, y), features (t) -> e)``: ``e`` are the largest
     subexpressions that depend on ``t`` only (references, disturbances), the same operations,
-    so ``sample(s, features(t))`` equals ``sampled_step_function(problem)(s, t)`` bit for bit."""
+    so ``sample(s, features(t), p)`` equals ``sampled_step_function(problem)(s, t, p)`` bit for bit."""
     full = sampled_step_function(problem)
-    s, t = full.sx_in()
-    outs, symbols, parametric = ca.extract_parametric(full.call([s, t]), t)
+    s, t, p = full.sx_in()
+    outs, symbols, parametric = ca.extract_parametric(full.call([s, t, p]), t)
     e, e_expr = ca.vertcat(*symbols), ca.vertcat(*parametric)
     if e.numel() == 0:                       # no time-only terms: one unused feature
         e, e_expr = ca.SX.sym("e_unused"), ca.SX(1, 1)
-    sample = ca.Function(ENTRY, [s, e], outs, ["s", "e"], full.name_out(), {"cse": True})
+    sample = ca.Function(ENTRY, [s, e, p], outs, ["s", "e", "p"], full.name_out(), {"cse": True})
     return sample, ca.Function("features", [t], [e_expr], ["t"], ["e"])
 
 
-def _compile(problem: Problem, options: CompileOptions, so_path: Path) -> None:
-    """Generate the sample C code of ``problem`` (:func:`sample_parts`) plus :data:`DRIVER` and
+def _compile(sample: ca.Function, options: CompileOptions, so_path: Path) -> None:
+    """Generate the C code of the sample Function (:func:`sample_parts`) plus :data:`DRIVER` and
     compile it to ``so_path`` atomically."""
-    sample, _ = sample_parts(problem)
+    COMPILE_COUNT[0] += 1
     so_path.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=so_path.parent, prefix=".build-") as tmp:
         source = Path(tmp) / f"{SOURCE}.c"
@@ -213,10 +190,9 @@ def _compile(problem: Problem, options: CompileOptions, so_path: Path) -> None:
 
 
 class CompiledHorizon:
-    """The compiled N-sample loop of one scenario structure (see :func:`compile_horizon`).
+    """The compiled N-sample loop of one problem structure (see :func:`compile_horizon`).
 
-    ``problem``: the problem it was built for (its ``x0``, ``w0`` are the defaults of
-    :meth:`run`); ``key``: structure key; ``compile_time``: seconds spent generating and
+    ``problem``: the problem it was built for (the default of :meth:`run`); ``key``: library key; ``compile_time``: seconds spent generating and
     compiling in this process (0.0 when loaded from the cache); ``block_length``: samples per
     weight snapshot."""
 
@@ -268,22 +244,20 @@ class CompiledHorizon:
     def library_path(self) -> Path:
         return self._lib.path
 
-    def for_scenario(self, scenario: Scenario) -> Problem:
-        """The problem of ``scenario`` (same structure key) sharing this horizon's symbolic objects."""
-        sim = scenario.simulation
-        return replace(self.problem, name=scenario.name, x0=np.asarray(sim.x0, dtype=float),
-                       w0=initial_weights(scenario, self.problem.controller),
-                       divergence_bound=sim.divergence_bound, continuous=sim.continuous)
-
-    def _initial_states(self, problems: Sequence[Problem]) -> np.ndarray:
+    def _initial_states(self, problems: Sequence[Problem]) -> tuple[np.ndarray, np.ndarray]:
+        """``(s0 (runs, ns), p (runs, np))`` of ``problems``, which must fit this horizon."""
+        ref = self.problem
         s0 = np.empty((len(problems), self._ns))
+        P = np.empty((len(problems), ref.plant.np))
         for i, p in enumerate(problems):
-            x0, w0 = np.asarray(p.x0, dtype=float).ravel(), np.asarray(p.w0, dtype=float).ravel()
-            if x0.size + w0.size != self._ns:
-                raise ValueError(f"x0 and w0 have {x0.size + w0.size} entries together, the horizon "
-                                 f"needs {self._ns}")
-            s0[i, :x0.size], s0[i, x0.size:] = x0, w0
-        return s0
+            if (p.samples, p.Ts, p.plant.nx, p.controller.layout.nw, p.plant.np) != \
+                    (ref.samples, ref.Ts, ref.plant.nx, ref.controller.layout.nw, ref.plant.np):
+                raise ValueError(f"problem {p.name!r} does not fit this compiled horizon (N = "
+                                 f"{ref.samples}, Ts = {ref.Ts:g} s, nx = {ref.plant.nx}, nw = "
+                                 f"{ref.controller.layout.nw}, np = {ref.plant.np}): use compile_horizon(problem)")
+            s0[i, :ref.plant.nx], s0[i, ref.plant.nx:] = p.x0, p.w0
+            P[i] = p.p
+        return s0, P
 
     def _run_chunk(self, problems: Sequence[Problem], threads: int, k0: int = 0) -> list[SimulationResult]:
         """One C call for ``problems``, then the results (views of the output buffers)."""
@@ -300,11 +274,11 @@ class CompiledHorizon:
         memory costs a page fault per 4 KiB, as much as the simulation on this machine)."""
         start = time.perf_counter()
         d, n = self.block_length, len(problems)
-        s0 = self._initial_states(problems)
+        s0, P = self._initial_states(problems)
         if buffers is None or len(buffers[0]) < n:
             buffers = self._buffers(n)
         s_blocks, y = buffers[0][:n], buffers[1][:n]
-        self._lib(s0, self._grid(k0)[2], d, s_blocks, y, threads)
+        self._lib(s0, P, self._grid(k0)[2], d, s_blocks, y, threads)
         return buffers, (time.perf_counter() - start) / max(1, n)
 
     def _buffers(self, n: int) -> list[np.ndarray]:
@@ -358,7 +332,7 @@ class CompiledHorizon:
 
     def run(self, problem: Problem | None = None, k0: int = 0) -> SimulationResult:
         """Simulate ``problem`` (default: :attr:`problem`; it must have this structure, e.g. from
-        :meth:`for_scenario` or ``dataclasses.replace(problem, x0=..., w0=...)``) from sample
+        :meth:`~validation.problem.Problem.with_parameters` or ``dataclasses.replace(problem, x0=..., w0=...)``) from sample
         ``k0`` on: time grid ``t_k = (k0 + k) Ts``, ``k = 0..N`` (``x0``, ``w0`` are the state at
         ``t_{k0}``; a run of N samples from ``k0`` continues one that ended there, bit for bit)."""
         k0 = int(k0)
@@ -415,58 +389,80 @@ def _unreferenced(buffers: list) -> bool:
     return all(sys.getrefcount(buffers[i]) == 2 for i in range(len(buffers)))
 
 
-_MEMORY: dict[str, CompiledHorizon] = {}
+_LIBRARIES: dict[str, _Library] = {}
+_HORIZONS: dict[tuple[str, int], CompiledHorizon] = {}
+#: ``(plant, controller, reference, Ts, options)`` -> ``(library key, features)`` for the last few
+#: problems (a problem and its :meth:`~validation.problem.Problem.with_parameters` copies share
+#: those objects, so the sample Function is built and hashed once for all of them).
+_SYMBOLIC: dict[tuple, tuple[str, ca.Function, tuple]] = {}
 _LOCK = threading.Lock()
 
 
-def compile_horizon(scenario: Scenario, options: CompileOptions | None = None) -> CompiledHorizon:
-    """The compiled horizon of ``scenario``'s structure: from the in-process cache, else the disk
-    cache, else generated and compiled now (about 1-2 s with gcc -O2)."""
-    options = options or CompileOptions()
-    key = structure_key(scenario, options)
-    with _LOCK:
-        cached = _MEMORY.get(key)
-        if cached is not None:
-            return cached
-        problem = build_problem(scenario)
+def _library_for(problem: Problem, options: CompileOptions) -> tuple[str, ca.Function, float]:
+    """``(library key, features Function, compile seconds)`` of ``problem``: loaded from memory
+    or disk, else generated and compiled now (about 1-2 s with gcc -O2)."""
+    ident = (id(problem.plant), id(problem.controller), id(problem.reference), problem.Ts, options)
+    hit = _SYMBOLIC.get(ident)
+    if hit is not None:
+        key, features, _ = hit
+    else:
+        sample, features = sample_parts(problem)
+        key = library_key(sample, features, options)
+        if len(_SYMBOLIC) >= 16:
+            _SYMBOLIC.pop(next(iter(_SYMBOLIC)))
+        # the objects themselves are kept so that their ids are not reused while cached
+        _SYMBOLIC[ident] = (key, features, (problem.plant, problem.controller, problem.reference))
+    compile_time = 0.0
+    if key not in _LIBRARIES:
         so_path = options.cache_dir / f"nnbs_fast_{key[:32]}.so"
-        compile_time = 0.0
         if not so_path.exists():
             start = time.perf_counter()
-            _compile(problem, options, so_path)
+            _compile(sample_parts(problem)[0] if hit is not None else sample, options, so_path)
             compile_time = time.perf_counter() - start
             write_json_atomic(so_path.with_suffix(".json"),
-                              {"key": key, "scenario": scenario.to_dict(), "options":
+                              {"key": key, "problem": problem.name, "Ts": problem.Ts,
+                               "parameters": list(problem.parameters), "options":
                                {"compiler": options.compiler, "flags": list(options.flags)}})
-        compiled = CompiledHorizon(problem, key, _Library(so_path), compile_time,
-                                   sample_parts(problem)[1])
-        _MEMORY[key] = compiled
-        return compiled
+        _LIBRARIES[key] = _Library(so_path)
+    return key, features, compile_time
 
 
-def simulate_fast(scenario: Scenario, options: CompileOptions | None = None) -> SimulationResult:
-    """:func:`~validation.sim.sampled.simulate_sampled` of ``scenario`` through the compiled horizon
+def compile_horizon(problem: Problem, options: CompileOptions | None = None) -> CompiledHorizon:
+    """The compiled N-sample loop of ``problem``'s structure (its sample Function and ``N``): from
+    the in-process cache, else the disk cache, else generated and compiled now. Any problem with
+    the same plant, controller, references and ``Ts`` (e.g. other parameter values, ``x0``,
+    ``w0``) runs on it without recompiling."""
+    options = options or CompileOptions()
+    with _LOCK:
+        key, features, compile_time = _library_for(problem, options)
+        horizon = _HORIZONS.get((key, problem.samples))
+        if horizon is None:
+            horizon = CompiledHorizon(problem, key, _LIBRARIES[key], compile_time, features)
+            _HORIZONS[(key, problem.samples)] = horizon
+        return horizon
+
+
+def simulate_fast(problem: Problem, options: CompileOptions | None = None) -> SimulationResult:
+    """:func:`~validation.sim.sampled.simulate_sampled` of ``problem`` through the compiled horizon
     (compiled on first use; ``wall_time`` excludes compilation)."""
-    compiled = compile_horizon(scenario, options)
-    return compiled.run(compiled.for_scenario(scenario))
+    return compile_horizon(problem, options).run(problem)
 
 
-def simulate_batch(scenarios: Sequence[Scenario], threads: int = 1,
+def simulate_batch(problems: Sequence[Problem], threads: int = 1,
                    collect: Callable[[SimulationResult], Any] | None = None,
                    options: CompileOptions | None = None) -> list:
-    """Run many scenarios; those with the same :func:`structure_key` (differing only in
-    ``x0``, initial bias weights, name, divergence bound) share one compiled library and run on
-    ``threads`` threads. Returns ``collect(result)`` per scenario, in order."""
-    groups: dict[str, list[int]] = {}
-    compiled: dict[str, CompiledHorizon] = {}
-    for i, sc in enumerate(scenarios):
-        horizon = compile_horizon(sc, options)
-        compiled[horizon.key] = horizon
-        groups.setdefault(horizon.key, []).append(i)
-    out: list = [None] * len(scenarios)
-    for key, indices in groups.items():
-        horizon = compiled[key]
-        problems = [horizon.for_scenario(scenarios[i]) for i in indices]
-        for i, value in zip(indices, horizon.run_batch(problems, threads, collect)):
+    """Run many problems; those with the same structure (see :func:`compile_horizon`: e.g. one
+    problem's :meth:`~validation.problem.Problem.with_parameters` copies) share one compiled
+    library and run on ``threads`` threads. Returns ``collect(result)`` per problem, in order."""
+    groups: dict[int, list[int]] = {}
+    horizons: dict[int, CompiledHorizon] = {}
+    for i, problem in enumerate(problems):
+        horizon = compile_horizon(problem, options)
+        horizons[id(horizon)] = horizon
+        groups.setdefault(id(horizon), []).append(i)
+    out: list = [None] * len(problems)
+    for hid, indices in groups.items():
+        values = horizons[hid].run_batch([problems[i] for i in indices], threads, collect)
+        for i, value in zip(indices, values):
             out[i] = value
     return out

@@ -1,0 +1,129 @@
+"""A problem's C controller (generate, build, load) and the closed loop with it: the one runner behind ``nnbs verify`` (C against
+the CasADi loop), the faults of ``nnbs check-faults`` and anyone checking generated code.
+
+The loop is the sampled-data loop of :func:`validation.sim.sampled.simulate_sampled` (controller
+at ``t_k = k Ts``, zero-order hold, one RK4 plant step per sample), with ``u`` from the
+compiled controller (:class:`codegen.binding.CompiledController`). An optional :class:`LoopHook`
+changes what the controller measures, what reaches the plant and the plant's parameters, per
+sample (the fault injections of :mod:`validation.checks.faults`).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from codegen.binding import CompiledController
+from codegen.generate import generate
+from codegen.options import CodegenOptions
+from codegen.pipeline import build_and_load
+
+from validation.problem import Problem
+from validation.sim.plant import PlantStepper
+from validation.sim.results import SimulationResult, references
+
+__all__ = ["LoopHook", "CLoopRun", "run_c_in_loop", "compiled_controller", "generate_variant", "variant_name"]
+
+
+def variant_name(problem: Problem, real: str) -> str:
+    """C name of ``problem``'s controller: ``controller_name`` for double, ``+ "_f32"`` for float."""
+    return problem.controller_name if real == "double" else f"{problem.controller_name}_f32"
+
+
+def generate_variant(problem: Problem, out_dir, real: str = "double",
+                     formulation: str = "chains") -> list[Path]:
+    """Generate the C sources of ``problem``'s controller in precision ``real`` and CasADi
+    ``formulation`` (see :data:`codegen.options.FORMULATIONS`) into ``out_dir``."""
+    return generate(problem.controller, problem.Ts, problem.w0, variant_name(problem, real), out_dir,
+                    CodegenOptions(real=real, formulation=formulation))
+
+
+def compiled_controller(problem: Problem, work_dir, real: str = "double",
+                        formulation: str = "chains") -> CompiledController:
+    """Generate, build and load ``problem``'s C controller in precision ``real`` under
+    ``work_dir/<name>/``."""
+    return build_and_load(problem.controller, problem.Ts, problem.w0, variant_name(problem, real),
+                          work_dir, CodegenOptions(real=real, formulation=formulation))
+
+
+class LoopHook:
+    """Per-sample changes to the loop (the default changes nothing). ``measure``: the state the
+    controller sees; ``apply``: the command that reaches the plant, given the command and the
+    one applied at the previous sample; ``parameters``: the plant's parameter values (np,) on
+    the step from ``t``, or None for the problem's own."""
+
+    def measure(self, t: float, x: np.ndarray) -> np.ndarray:
+        return x
+
+    def apply(self, t: float, u: np.ndarray, u_previous: np.ndarray) -> np.ndarray:
+        return u
+
+    def parameters(self, t: float) -> np.ndarray | None:
+        return None
+
+
+@dataclass(eq=False)
+class CLoopRun:
+    """One run of :func:`run_c_in_loop` on the grid ``t`` (K,) s: states ``x`` (K, nx),
+    references ``r`` (K, nr), commands the controller returned ``u`` and those applied
+    ``u_applied`` (K, nu), step return codes ``codes`` (K,), weights ``w`` (K, nw) before each
+    step and ``w_final`` (nw,) after the last one."""
+
+    problem: Problem
+    real: str
+    t: np.ndarray
+    x: np.ndarray
+    r: np.ndarray
+    u: np.ndarray
+    u_applied: np.ndarray
+    codes: np.ndarray
+    w: np.ndarray
+    w_final: np.ndarray
+    wall_time: float
+
+    @property
+    def error(self) -> np.ndarray:
+        """Tracking errors ``y - r`` (K, nr)."""
+        return self.x[:, self.problem.plant.output_states] - self.r
+
+    def result(self) -> SimulationResult:
+        """The run as a :class:`SimulationResult` (``u``: the commands; ``Uz``: the dead-zone of
+        the applied commands; ``z``, ``G_hat`` from the CasADi functions at the C controller's
+        weights), comparable with ``simulate_sampled``."""
+        p, K = self.problem, len(self.t)
+        _, z, _, _, G_hat = p.controller.control.map(K)(self.x.T, self.r.T, self.w.T)
+        Uz = np.array(p.plant.deadzones.map(K)(self.u_applied.T, p.p)).T
+        result = SimulationResult(p, f"C {self.real}", self.t, self.x, self.r, self.u, Uz,
+                                  np.array(z).T, np.array(G_hat).T, t_w=self.t, w=self.w, Ts=p.Ts)
+        result.wall_time = self.wall_time
+        return result
+
+
+def run_c_in_loop(problem: Problem, compiled: CompiledController, hook: LoopHook | None = None) -> CLoopRun:
+    """The closed loop of ``problem`` over ``[0, T]`` with ``compiled`` computing ``u`` (after
+    ``init``), and ``hook``'s changes (see :class:`LoopHook`)."""
+    start = time.perf_counter()
+    hook = hook or LoopHook()
+    N, Ts, nx, nu = problem.samples, problem.Ts, problem.plant.nx, problem.controller.nu
+    t = np.arange(N + 1) * Ts
+    R = references(problem, t)
+    X, U, Ua = np.empty((N + 1, nx)), np.empty((N + 1, nu)), np.empty((N + 1, nu))
+    W, codes = np.empty((N + 1, problem.controller.layout.nw)), np.empty(N + 1, dtype=int)
+    steppers: dict[bytes, PlantStepper] = {}
+    x, ua = np.array(problem.x0, dtype=float), np.zeros(nu)
+    compiled.init()
+    for k in range(N + 1):
+        X[k], W[k] = x, compiled.weights
+        codes[k], U[k] = compiled.step_status(hook.measure(t[k], x), R[k])
+        ua = Ua[k] = hook.apply(t[k], U[k], ua)
+        if k < N:
+            p = hook.parameters(t[k])
+            p = problem.p if p is None else p
+            stepper = steppers.get(p.tobytes())
+            if stepper is None:
+                stepper = steppers[p.tobytes()] = PlantStepper(problem, p)
+            x = stepper(x, ua, t[k])
+    return CLoopRun(problem, compiled.real, t, X, R, U, Ua, codes, W, compiled.weights,
+                    time.perf_counter() - start)
