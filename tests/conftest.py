@@ -3,7 +3,7 @@ import os
 
 import pytest
 
-from validation.scenarios.quadrotor import build_problem
+from validation.scenarios.build import build_problem
 from validation.scenarios.schema import load_scenario
 
 

@@ -10,9 +10,9 @@ from symbolic import DeadZone
 from symbolic.linearize import OperatingPoint, linearize_loop, linearize_plant, trim_command
 from validation.analysis.report import analyze
 from validation.cli.main import build_parser
-from validation.analysis.baselines import design_pd
+from validation.analysis.baselines import design_pole_placement
 from validation.analysis.describing import DeadZoneNonlinearity, first_harmonic
-from validation.scenarios.quadrotor import build_problem
+from validation.scenarios.build import build_problem
 from validation.scenarios.schema import load_scenario
 
 
@@ -49,13 +49,10 @@ def test_pd_matched_to_nn_loop_reproduces_its_gains(paper):
     point = OperatingPoint(x0, np.zeros(4), paper.w0, trim_command(paper.bound_plant, x0))
     loop = linearize_loop(paper.bound_plant, paper.controller, point)
     A = loop.continuous().A
-    omega, zeta = [], []
-    for j in range(4):
-        ev = np.linalg.eigvals(A[2 * j:2 * j + 2, 2 * j:2 * j + 2])
-        omega.append(np.sqrt(np.prod(ev).real))
-        zeta.append(-ev.sum().real / (2 * omega[-1]))
-    pd = design_pd(linearize_plant(paper.bound_plant, point), [(0, 1), (2, 3), (4, 5), (6, 7)], point.u, omega, zeta)
-    assert pd.K == pytest.approx(-loop.K["Kx"], rel=1e-9, abs=1e-9)
+    chains = [(0, 1), (2, 3), (4, 5), (6, 7)]
+    poles = [np.linalg.eigvals(A[np.ix_(c, c)]) for c in chains]
+    pd = design_pole_placement(linearize_plant(paper.bound_plant, point), chains, point.u, poles)
+    assert pd.name == "PD" and pd.K == pytest.approx(-loop.K["Kx"], rel=1e-9, abs=1e-9)
 
 
 def test_analyze_with_simulation_short_horizon(paper):

@@ -11,7 +11,7 @@ import pytest
 from validation.oracle import reference
 from validation.sim.fast import horizon as fastpath
 from validation.sim.fast.horizon import CompileOptions, compile_horizon, simulate_batch, simulate_fast
-from validation.scenarios.quadrotor import build_problem
+from validation.scenarios.build import build_problem
 from validation.scenarios.schema import load_scenario, parse_scenario
 from validation.sim.sampled import simulate_sampled
 
@@ -78,7 +78,7 @@ def test_library_key_is_the_same_in_a_fresh_process(options):
     import sys
     code = ("from validation.sim.fast.horizon import CompileOptions, library_key, sample_parts; "
             "from validation.scenarios import load_scenario; "
-            "from validation.scenarios.quadrotor import build_problem; "
+            "from validation.scenarios.build import build_problem; "
             f"o = CompileOptions(cache_dir={str(options.cache_dir)!r}); "
             "print(library_key(*sample_parts(build_problem(load_scenario('paper'))), o))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

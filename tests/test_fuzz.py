@@ -11,7 +11,7 @@ import pytest
 from codegen.build import compile_program
 from codegen.options import DEFAULT_CFLAGS, CodegenOptions
 from codegen.targets import TARGETS, step_stack_use
-from validation.scenarios.quadrotor import build_problem
+from validation.scenarios.build import build_problem
 from validation.scenarios.schema import load_scenario
 from conftest import C_NAMES
 from validation.checks.loop import generate_variant

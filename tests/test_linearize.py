@@ -9,7 +9,7 @@ import pytest
 
 from symbolic import ChainController, Chain, Controller, DeadZone, RBFBasis, StrictFeedbackPlant
 from symbolic.linearize import OperatingPoint, linearize_loop, trim_command, deadzone_slopes
-from validation.scenarios.quadrotor import build_problem
+from validation.scenarios.build import build_problem
 from validation.scenarios.schema import load_scenario
 from validation.sim.sampled import simulate_sampled
 from validation.analysis.stability import max_stable_Ts
@@ -73,8 +73,8 @@ def test_max_stable_Ts_matches_simulation_both_sides():
     p = build_problem(sc)
     Ts = max_stable_Ts(linearize_loop(p.bound_plant, p.controller, _hover(p)))
     assert 1e-3 < Ts < 5e-3
-    below = simulate_sampled(dc.replace(build_problem(sc.with_sample_time(0.9 * Ts)), T=3.0))
-    above = simulate_sampled(dc.replace(build_problem(sc.with_sample_time(1.1 * Ts)), T=3.0))
+    below = simulate_sampled(dc.replace(build_problem(sc.replace({"simulation.Ts": 0.9 * Ts})), T=3.0))
+    above = simulate_sampled(dc.replace(build_problem(sc.replace({"simulation.Ts": 1.1 * Ts})), T=3.0))
     assert below.status == "ok" and above.status == "diverged"
 
 

@@ -107,16 +107,25 @@ def test_to_dict_round_trips(name):
     assert parse_scenario(json.loads(json.dumps(d))) == sc
 
 
-def test_with_sample_time():
+def test_replace_by_dotted_keys():
     sc = load_scenario("paper")
-    fast = sc.with_sample_time(1e-4)
+    fast = sc.replace({"simulation.Ts": 1e-4})
     assert fast.simulation.Ts == 1e-4 and fast.name == "paper"
     assert fast.simulation.T == sc.simulation.T and fast.channels == sc.channels
     assert sc.simulation.Ts == 1e-3                       # the original is untouched
     with pytest.raises(ScenarioError, match=r"simulation\.Ts"):
-        sc.with_sample_time(0)
+        sc.replace({"simulation.Ts": 0})
     with pytest.raises(ScenarioError, match=r"simulation\.Ts.*< T"):
-        sc.with_sample_time(20.0)
+        sc.replace({"simulation.Ts": 20.0})
+    other = sc.replace({"plant.m": 0.5, "channel.theta.deadzone.s_l": 2.5, "channel.z.K": [9.0, 8.0]})
+    assert other.plant.m == 0.5 and other.channels[2].deadzone.s_l == 2.5 and other.channels[0].K == (9.0, 8.0)
+    assert other.channels[1] == sc.channels[1]
+    for key, match in (("plant.mass", "names no field"), ("channel.yaw.K", "channel name of z, phi"),
+                       ("channel.z.deadzone", "names no field"), ("network.centres.x", "not a table")):
+        with pytest.raises(ScenarioError, match=match):
+            sc.replace({key: 1.0})
+    with pytest.raises(ScenarioError, match=r"plant\.m = -1"):
+        sc.replace({"plant.m": -1})
 
 
 def test_other_valid_configs():
@@ -134,7 +143,7 @@ def test_other_valid_configs():
 
     d = paper_dict()
     d["network"].update(inputs="errors", include_reference=True)
-    assert parse_scenario(d).network.input_dims() == (2, 3)
+    assert parse_scenario(d).network.input_dims(2) == (2, 3)
 
     d = paper_dict()                                      # g_min = 0 is fine when W_bias(0) > 0
     d["channel"][0]["g_min"] = [0.0, 0.0]
@@ -401,7 +410,7 @@ def test_no_casadi_import():
     code = ("import sys, validation.scenarios.schema; "
             "bad = [m for m in sys.modules if m == 'casadi' or m.startswith(('symbolic', 'casadi.'))]; "
             "others = [m for m in sys.modules if m.startswith('validation.') "
-            "and m not in ('validation.scenarios', 'validation.scenarios.schema', 'validation.options')]; "
+            "and m not in ('validation.scenarios', 'validation.scenarios.schema', 'validation.scenarios.plants', 'validation.options')]; "
             "assert not bad and not others, (bad, others)")
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT,
                    env={"PYTHONPATH": str(ROOT), "PATH": ""})

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from validation.oracle import reference
-from validation.scenarios.quadrotor import build_problem
+from validation.scenarios.build import build_problem
 from validation.scenarios.schema import load_scenario
 from validation.sim.continuous import simulate_continuous
 from validation.sim.sampled import simulate_sampled
@@ -42,7 +42,7 @@ def test_paper_literal_diverges_at_1khz_and_tracks_at_10khz():
     assert slow.diverged and slow.status_time < 0.1
     assert slow.metrics()["diverged_at"] == slow.status_time
     assert np.all(np.isfinite(slow.x)) and len(slow.t) < 100   # truncated at the divergence
-    fast = simulate_sampled(build_problem(sc.with_sample_time(1e-4)))
+    fast = simulate_sampled(build_problem(sc.replace({"simulation.Ts": 1e-4})))
     assert fast.status == "ok"
     assert all(c["rmse"] < 1e-2 for c in fast.metrics()["channels"].values())
 
@@ -55,7 +55,7 @@ CONTINUOUS_VS_10KHZ = np.array([1e-5, 1e-3] * 4)
 def test_continuous_agrees_with_sampled_10khz(paper_run):
     problem = build_problem(load_scenario("paper"))
     cont = simulate_continuous(problem)
-    fine = simulate_sampled(build_problem(load_scenario("paper").with_sample_time(1e-4)))
+    fine = simulate_sampled(build_problem(load_scenario("paper").replace({"simulation.Ts": 1e-4})))
     assert cont.status == "ok" and fine.status == "ok"
     assert cont.t == pytest.approx(fine.t[::10], abs=1e-12)
     dx_fine = np.max(np.abs(cont.x - fine.x[::10]), axis=0)   # 10 kHz samples on the 1 ms grid

@@ -95,6 +95,10 @@ class Problem:
     (missing blocks 0). ``divergence_bound``: any ``|x_i|`` above it ends a run as diverged.
     ``continuous``: CVODES settings. ``output_units``/``input_units``: one label per chain.
     ``controller_name``: prefix of the generated C files and symbols (default: from ``name``).
+    ``state_names``: one label per state (default: each chain's name with ``""``, ``"_dot"``,
+    ``"_ddot"``, ``"_d3"``, ... for its states). ``state_scale`` (nx,), ``input_scale`` (nu,):
+    typical excursions (state and input units) that weigh the LQR baseline of the analysis
+    (Bryson's rule); default: measured on the NN run itself.
     """
 
     plant: StrictFeedbackPlant
@@ -111,6 +115,9 @@ class Problem:
     output_units: tuple[str, ...] | None = None
     input_units: tuple[str, ...] | None = None
     controller_name: str | None = None
+    state_names: tuple[str, ...] | None = None
+    state_scale: Any = None
+    input_scale: Any = None
 
     def __post_init__(self) -> None:
         set_ = lambda k, v: object.__setattr__(self, k, v)      # noqa: E731 (frozen dataclass)
@@ -146,6 +153,22 @@ class Problem:
             raise _fail("controller_name", cname, "must be a lower-case C identifier of at most 48 "
                         "characters starting with a letter (it prefixes every generated symbol)")
         set_("controller_name", cname)
+        names = self.state_names
+        if names is None:
+            suffix = lambda i: ("", "_dot", "_ddot")[i] if i < 3 else f"_d{i}"      # noqa: E731
+            by_state = {s: ch.name + suffix(i) for ch in plant.chains for i, s in enumerate(ch.states)}
+            names = tuple(by_state[k] for k in range(plant.nx))
+        names = tuple(names)
+        if len(names) != plant.nx or not all(isinstance(n, str) for n in names):
+            raise _fail("state_names", self.state_names, f"must be {plant.nx} strings (one per state)")
+        set_("state_names", names)
+        for key, n in (("state_scale", plant.nx), ("input_scale", plant.nu)):
+            value = getattr(self, key)
+            if value is not None:
+                value = self._vector(key, value, n, "typical excursions")
+                if not np.all(value > 0):
+                    raise _fail(key, getattr(self, key), f"must be {n} numbers > 0")
+                set_(key, value)
         self._check_initial_floor()
 
     # -- checks ----------------------------------------------------------------------------

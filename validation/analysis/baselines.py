@@ -21,7 +21,7 @@ from validation.problem import Problem
 from validation.sim.results import first_bad_sample
 from validation.sim.plant import plant_step_function
 
-__all__ = ["StateFeedback", "design_lqr", "design_pd", "Trial", "simulate_state_feedback",
+__all__ = ["StateFeedback", "design_lqr", "design_pole_placement", "Trial", "simulate_state_feedback",
            "trial_from_result", "format_comparison"]
 
 
@@ -48,19 +48,21 @@ def design_lqr(plant: LinearModel, u_trim, state_scale, input_scale, Ts: float |
     return StateFeedback("LQR", np.asarray(K), np.asarray(u_trim, dtype=float))
 
 
-def design_pd(plant: LinearModel, chains, u_trim, omega, zeta: float = 0.7) -> StateFeedback:
-    """PD per chain of order 2, placing the channel's linearised poles at ``s^2 + 2 zeta w s + w^2``
-    (``omega`` rad/s and ``zeta``: one per chain, or a scalar ``zeta``). ``chains``: state index
-    pairs ``(output, rate)``."""
-    zeta = np.broadcast_to(np.asarray(zeta, dtype=float), (len(chains),))
+def design_pole_placement(plant: LinearModel, chains, u_trim, poles) -> StateFeedback:
+    """State feedback per chain placing the linearised chain's poles at ``poles[j]`` (one per
+    state of chain j, 1/s; Ackermann's formula on the chain's own block, input j). ``chains``:
+    the state indices of each chain. Named "PD" when every chain has order 2 (it is then a PD
+    law on the output and its rate)."""
     K = np.zeros(plant.B.shape[::-1])
-    for j, (i1, i2) in enumerate(chains):
-        a, b = plant.A[i2, i2], plant.B[i2, j]
-        if b == 0:
-            raise ValueError(f"design_pd: channel {j} has zero input gain at the operating point")
-        K[j, i1] = omega[j] ** 2 / (b * plant.A[i1, i2])
-        K[j, i2] = (2 * zeta[j] * omega[j] + a) / b
-    return StateFeedback("PD", K, np.asarray(u_trim, dtype=float))
+    for j, states in enumerate(chains):
+        idx = list(states)
+        A, B = plant.A[np.ix_(idx, idx)], plant.B[idx, j:j + 1]
+        if np.linalg.matrix_rank(control.ctrb(A, B)) < len(idx):
+            raise ValueError(f"design_pole_placement: chain {j} is not controllable from input {j} "
+                             "at the operating point")
+        K[j, idx] = np.asarray(control.acker(A, B, poles[j])).reshape(-1)
+    name = "PD" if all(len(s) == 2 for s in chains) else "pole placement"
+    return StateFeedback(name, K, np.asarray(u_trim, dtype=float))
 
 
 @dataclass(frozen=True, eq=False)

@@ -1,5 +1,5 @@
-"""``nnbs analyze``: linearised analysis of a scenario at hover (``x = 0``, ``r = 0``, trim command
-``u1 = m g / s_r1 + h_r``): plant poles and ranks; closed-loop eigenvalues with the weights frozen
+"""``nnbs analyze``: linearised analysis of a problem at ``x = 0``, ``r = 0`` with the trim command
+that holds the plant there (quadrotor: hover, ``u1 = m g / s_r1 + h_r``): plant poles and ranks; closed-loop eigenvalues with the weights frozen
 (initial ``w0`` and the weights at the end of the scenario run) and adaptive; sampled-data
 spectral radius against ``Ts`` and the largest stable ``Ts``, checked by sampled simulation;
 margins at each plant input; the dead-zone describing function; LQR and PD baselines.
@@ -16,19 +16,16 @@ import numpy as np
 from symbolic.linearize import (DEADZONE_SLOPES, ClosedLoopJacobians, OperatingPoint,
                                 linearize_loop, linearize_plant, trim_command)
 
-from validation.analysis.baselines import (design_lqr, design_pd, format_comparison, simulate_state_feedback, trial_from_result)
+from validation.analysis.baselines import (design_lqr, design_pole_placement, format_comparison,
+                                           simulate_state_feedback, trial_from_result)
 from validation.analysis.describing import describing_analysis
 from codegen.files import write_json_atomic, write_text_atomic
 from validation.problem import Problem
 from validation.sim.sampled import simulate_sampled
 from validation.analysis.stability import eigen, input_margins, max_stable_Ts, sample_time_sweep
 
-__all__ = ["LQR_STATE_SCALE", "LQR_INPUT_SCALE", "CHECK_SAMPLES", "Analysis", "analyze"]
+__all__ = ["CHECK_SAMPLES", "Analysis", "analyze"]
 
-#: LQR (Bryson) scales per chain: output and rate (m or rad, m/s or rad/s) ...
-LQR_STATE_SCALE = (3e-4, 3e-2)
-#: ... and per input (N, N m): about the NN's command excursions about hover.
-LQR_INPUT_SCALE = (2.0, 0.4, 0.4, 0.4)
 #: Samples per simulation check of a sample time (horizon ``min(T, CHECK_SAMPLES * Ts)``).
 CHECK_SAMPLES = 5000
 
@@ -61,10 +58,11 @@ class Analysis:
         """Summary of the linear analysis and the simulation checks."""
         d = self.data
         cl, ad = d["closed_loop"], d["closed_loop_adaptive"]
-        lines = [f"scenario {d['scenario']}, hover; dead-zone slopes ({d['deadzone']}): "
+        nx = len(self.problem.state_names)
+        lines = [f"scenario {d['scenario']}, x = 0, r = 0; dead-zone slopes ({d['deadzone']}): "
                  + ", ".join(f"{s:g}" for s in d["deadzone_slopes"]),
                  f"plant: poles {', '.join(sorted({f'{p[0] + 0.0:.3g}' for p in d['plant']['poles']}))} 1/s; "
-                 f"ctrb rank {d['plant']['ctrb_rank']}/8, obsv rank {d['plant']['obsv_rank']}/8",
+                 f"ctrb rank {d['plant']['ctrb_rank']}/{nx}, obsv rank {d['plant']['obsv_rank']}/{nx}",
                  f"closed loop, weights frozen at w0: {cl['w0']['verdict']}, slowest time constants "
                  f"{', '.join(f'{v:.3g}' for v in cl['w0']['time_constants'][:2])} s"]
         if cl.get("run"):
@@ -206,16 +204,25 @@ def _simulated_limit(checks: list[dict]) -> list[float] | None:
     return [max(ok), min(bad)] if ok else None
 
 
-def _pd_from_loop(loop: ClosedLoopJacobians, chains) -> tuple[list, list]:
-    """Natural frequency (rad/s) and damping of each chain's block of the linearised NN loop."""
+def _chain_poles(loop: ClosedLoopJacobians, chains) -> list[np.ndarray]:
+    """Eigenvalues (1/s) of each chain's block of the linearised NN loop."""
     A = loop.continuous().A
-    omega, zeta = [], []
-    for i1, i2 in chains:
-        ev = np.linalg.eigvals(A[np.ix_([i1, i2], [i1, i2])])
-        w = float(np.sqrt(np.prod(ev).real))
-        omega.append(w)
-        zeta.append(float(-ev.sum().real / (2 * w)))
-    return omega, zeta
+    return [np.linalg.eigvals(A[np.ix_(list(c), list(c))]) for c in chains]
+
+
+def _lqr_scales(problem: Problem, run, u_trim: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Bryson scales of the LQR baseline: the problem's, else the NN run's own excursions
+    (RMS of ``x - x_ref`` after 2 s per state, peak ``|u - u_trim|`` per input)."""
+    if problem.state_scale is not None and problem.input_scale is not None:
+        return problem.state_scale, problem.input_scale
+    late = run.t >= min(2.0, run.t[-1] / 2)
+    x_ref = np.zeros_like(run.x)
+    x_ref[:, problem.plant.output_states] = run.r
+    dx = np.sqrt(np.mean((run.x[late] - x_ref[late]) ** 2, axis=0))
+    du = np.max(np.abs(run.u - u_trim), axis=0)
+    tiny = np.finfo(float).eps
+    return (problem.state_scale if problem.state_scale is not None else np.maximum(dx, tiny),
+            problem.input_scale if problem.input_scale is not None else np.maximum(du, tiny))
 
 
 def analyze(problem: Problem, *, deadzone: str = "mean", Ts_grid=None, Ts_checks=None,
@@ -231,7 +238,7 @@ def analyze(problem: Problem, *, deadzone: str = "mean", Ts_grid=None, Ts_checks
     x0 = np.zeros(plant.nx)
     point = OperatingPoint(x0, np.zeros(ctrl.nr), problem.w0, trim_command(plant, x0))
     inputs = tuple(f"u{j + 1}" for j in range(plant.nu))
-    states = tuple(f"{n}{suffix}" for n in problem.channel_names for suffix in ("", "_dot"))
+    states = problem.state_names
     chains = [c.states for c in plant.chains]
     P = linearize_plant(plant, point, deadzone, states, inputs)
     Pss = P.ss()
@@ -257,8 +264,8 @@ def analyze(problem: Problem, *, deadzone: str = "mean", Ts_grid=None, Ts_checks
         default = [0.9 * Ts_max, 1.1 * Ts_max] if Ts_max else []
         grid = sorted(set(default + [1e-4, 2e-4, 5e-4, 1e-3, 2e-3, 5e-3, 1e-2])) if Ts_checks is None else Ts_checks
         checks = [_check(problem, loop, float(T), check_samples) for T in grid]
-        lqr = design_lqr(P, point.u, LQR_STATE_SCALE * len(chains), LQR_INPUT_SCALE, problem.Ts)
-        pd = design_pd(P, chains, point.u, *_pd_from_loop(loop, chains))
+        lqr = design_lqr(P, point.u, *_lqr_scales(problem, run, point.u), problem.Ts)
+        pd = design_pole_placement(P, chains, point.u, _chain_poles(loop, chains))
         for law in (lqr, pd):
             rows[law.name] = simulate_state_feedback(problem, law).metrics(problem.channel_names, Ts=problem.Ts)
     data = {

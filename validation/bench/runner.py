@@ -59,13 +59,9 @@ FULL = BenchConfig(quick=False, loop_T=20.0, batch_T=20.0)
 # ------------------------------------------------------------------------------------------------
 def _scenario(T: float | None = None):
     """The "paper" scenario, with horizon ``T`` (s) if given."""
-    from validation.scenarios.schema import load_scenario, parse_scenario
+    from validation.scenarios import load_scenario
     sc = load_scenario(SCENARIO)
-    if T is None or T == sc.simulation.T:
-        return sc
-    data = sc.to_dict()
-    data["simulation"]["T"] = T
-    return parse_scenario(data, f"{SCENARIO} with T = {T:g} s")
+    return sc if T is None else sc.replace({"simulation.T": T})
 
 
 def _problem(T: float | None = None):
@@ -160,12 +156,11 @@ def _row_native(cfg: BenchConfig) -> dict:
 
 
 def _row_step_ctypes(cfg: BenchConfig) -> dict:
-    """Compiled controller step through ``codegen``'s ctypes binding (``build`` + ``load``)."""
+    """Compiled controller step through ``codegen``'s ctypes binding (generate, build, load)."""
     import numpy as np
-    from codegen import build, load
+    from validation.checks.loop import compiled_controller
     with tempfile.TemporaryDirectory(prefix="nnbs-bench-") as tmp:
-        _generate_controller(Path(tmp), "double")
-        with load(build(Path(tmp), CONTROLLER), CONTROLLER) as binding:
+        with compiled_controller(_problem(), tmp) as binding:
             x, r = np.full(8, 0.01), np.zeros(4)
             return {"us": 1e6 * _per_call(lambda: binding.step(x, r), cfg.repeats)}
 

@@ -6,8 +6,9 @@ float) vs ``Controller.step`` vs :class:`validation.oracle.reference.ReferenceCo
 numpy twin, given the controller's design numbers); (2) the closed loop with the compiled C
 controller in the loop (:func:`validation.checks.loop.run_c_in_loop`: the plant advanced by RK4
 exactly as :func:`validation.sim.sampled.simulate_sampled` does) vs the all-Python run; (3) the
-float build vs the double build along the loop. Relative errors are normwise per sample:
-``max_k ||a_k - b_k||_inf / ||b_k||_inf``.
+float build vs the double build along the loop. Relative errors at the points are normwise per point,
+``max_k ||a_k - b_k||_inf / ||b_k||_inf``; along the loop relative to the run's peak,
+``max |a - b| / max |b|``.
 """
 from __future__ import annotations
 
@@ -46,6 +47,12 @@ class Check:
 def _rel(a: np.ndarray, b: np.ndarray) -> float:
     """``max_k ||a_k - b_k||_inf / ||b_k||_inf`` over the rows k."""
     return float(np.max(np.max(np.abs(a - b), axis=1) / np.maximum(np.max(np.abs(b), axis=1), 1e-300)))
+
+
+def _rel_peak(a: np.ndarray, b: np.ndarray) -> float:
+    """``max |a - b| / max |b|`` over a whole run (per sample relative errors blow up where a
+    single-channel command crosses zero)."""
+    return float(np.max(np.abs(a - b)) / max(float(np.max(np.abs(b))), 1e-300))
 
 
 def random_points(problem: Problem, n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -102,8 +109,8 @@ def _loop_checks(problem: Problem, compiled: dict) -> list[Check]:
     checks = [Check(f"{T}: C double in the loop, wall time (s)", f"{c.wall_time:.2f}"),
               Check(f"{T}, C double vs Python: max |du|", float(np.max(np.abs(c.u - py.u)))),
               Check(f"{T}, C double vs Python: max |dx|", float(np.max(np.abs(c.x - py.x))), 1e-9),
-              Check(f"{T}, C float vs C double: max rel du", _rel(f.u, c.u), 1e-3),
-              Check(f"{T}, C float vs C double: max rel dx", _rel(f.x, c.x), 1e-3)]
+              Check(f"{T}, C float vs C double: max |du| / peak |u|", _rel_peak(f.u, c.u), 1e-3),
+              Check(f"{T}, C float vs C double: max |dx| / peak |x|", _rel_peak(f.x, c.x), 1e-3)]
     metrics = {name: r.metrics() for name, r in (("Python", py), ("C double", c), ("C float", f))}
     for ch in metrics["Python"]["channels"]:
         for key in ("rmse", "peak_u"):

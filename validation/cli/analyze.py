@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .common import add_out_argument, add_scenario_argument
+from .common import add_out_argument, add_scenario_argument, load_problem_from
 
 __all__ = ["add_parser", "run"]
 
@@ -15,9 +15,8 @@ DEADZONE_SLOPES = ("exact", "mean", "steepest")
 
 def run(args: argparse.Namespace) -> int:
     from validation.analysis.report import analyze
-    from validation.scenarios import load_problem
 
-    result = analyze(load_problem(args.scenario), deadzone=args.deadzone,
+    result = analyze(load_problem_from(args), deadzone=args.deadzone,
                      simulate=not args.no_simulate)
     out = Path(args.out) / f"{result.problem.name}-analysis"
     result.write(out)

@@ -6,7 +6,7 @@ import argparse
 import tempfile
 from pathlib import Path
 
-from .common import add_out_argument, add_scenario_argument
+from .common import add_out_argument, add_scenario_argument, load_problem_from
 
 __all__ = ["add_parser", "run"]
 
@@ -15,9 +15,8 @@ def run(args: argparse.Namespace) -> int:
     from codegen.files import write_json_atomic, write_text_atomic
     from validation.checks.faults import check_faults, format_report, report_json
     from validation.checks.soak import soak_checks
-    from validation.scenarios import load_problem
 
-    problem = load_problem(args.scenario)
+    problem = load_problem_from(args)
     with tempfile.TemporaryDirectory(prefix="nnbs-faults-") as tmp:
         reports, soak_result = check_faults(problem, tmp, args.soak_seconds)
     text = format_report(problem, reports, soak_result)

@@ -6,7 +6,7 @@ import argparse
 import tempfile
 from pathlib import Path
 
-from .common import add_out_argument, add_scenario_argument
+from .common import add_out_argument, add_scenario_argument, load_problem_from
 
 __all__ = ["add_parser", "run"]
 
@@ -21,9 +21,8 @@ def run(args: argparse.Namespace) -> int:
     from codegen.targets import (TARGETS, ToolchainMissing, cross_compile, format_size_table,
                                  step_stack_use, step_time_ns)
     from validation.checks.loop import generate_variant, variant_name
-    from validation.scenarios import load_problem
 
-    problem = load_problem(args.scenario)
+    problem = load_problem_from(args)
     out = Path(args.out)
     name = variant_name(problem, args.real)
     for path in generate_variant(problem, out, args.real, args.formulation):

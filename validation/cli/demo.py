@@ -47,6 +47,7 @@ def _analysis(out: Path) -> str:
 def run(args: argparse.Namespace) -> int:
     from codegen.files import write_json_atomic, write_text_atomic
     from validation.scenarios import load_scenario
+    from validation.scenarios.build import build_problem
     from validation.sim.metrics import format_table
 
     out = Path(args.out)
@@ -54,9 +55,9 @@ def run(args: argparse.Namespace) -> int:
     for name, mode, ts in DEMO_RUNS:
         scenario = load_scenario(name)
         if ts is not None:
-            scenario = scenario.with_sample_time(ts)
+            scenario = scenario.replace({"simulation.Ts": ts})
         print(f"running {name} {mode}" + (f" at Ts = {ts:g} s" if ts else ""), flush=True)
-        all_metrics.append(run_and_save(scenario, mode, out)[1])
+        all_metrics.append(run_and_save(build_problem(scenario), mode, out)[1])
     table = format_table(all_metrics)
     write_json_atomic(out / "summary.json", all_metrics)
     print("generating, compiling and verifying the C controller", flush=True)

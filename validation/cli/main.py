@@ -22,9 +22,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    from validation.scenarios.schema import ScenarioError
+    from validation.problem import ProblemError
+    from validation.scenarios import PluginError, ScenarioError
     try:
         return args.func(args)
-    except ScenarioError as exc:
+    except (ScenarioError, PluginError, ProblemError) as exc:
         print(f"nnbs: error: {exc}", file=sys.stderr)
         return 2

@@ -5,7 +5,8 @@ import argparse
 import io
 from pathlib import Path
 
-from .common import add_out_argument, add_scenario_argument
+from .common import (add_out_argument, add_scenario_argument, load_problem_from, load_scenario_from,
+                     plant_models)
 
 __all__ = ["add_parser", "run", "run_and_save"]
 
@@ -15,14 +16,13 @@ def _run_dir_name(result) -> str:
     return f"{result.problem.name}-{result.mode}{rate}"
 
 
-def run_and_save(scenario, mode: str, out: Path):
-    """Simulate ``scenario`` in ``mode``; write metrics.json, trajectory.npz and the figures to
-    ``out/<scenario>-<mode>[-<rate>]/``. Returns ``(result, metrics, run folder)``."""
+def run_and_save(problem, mode: str, out: Path):
+    """Simulate ``problem`` in ``mode``; write metrics.json, trajectory.npz and the figures to
+    ``out/<name>-<mode>[-<rate>]/``. Returns ``(result, metrics, run folder)``."""
     from codegen.files import write_bytes_atomic, write_json_atomic
-    from validation.scenarios.quadrotor import build_problem
     from validation.sim import simulate
 
-    result = simulate(build_problem(scenario), mode)
+    result = simulate(problem, mode)
     metrics = result.metrics()
     run_dir = out / _run_dir_name(result)
     write_json_atomic(run_dir / "metrics.json", metrics)
@@ -34,13 +34,12 @@ def run_and_save(scenario, mode: str, out: Path):
 
 
 def run(args: argparse.Namespace) -> int:
-    from validation.scenarios import load_scenario
     from validation.sim.metrics import format_table
 
-    scenario = load_scenario(args.scenario)
+    scenario = load_scenario_from(args)
     if args.ts is not None:
-        scenario = scenario.with_sample_time(args.ts)
-    _, metrics, run_dir = run_and_save(scenario, args.mode, Path(args.out))
+        scenario = scenario.replace({"simulation.Ts": args.ts}, plant_models(args))
+    _, metrics, run_dir = run_and_save(load_problem_from(args, scenario), args.mode, Path(args.out))
     print(format_table([metrics]))
     print(f"wrote {run_dir}")
     return 0

@@ -5,16 +5,15 @@ from __future__ import annotations
 import argparse
 import tempfile
 
-from .common import add_scenario_argument
+from .common import add_scenario_argument, load_problem_from
 
 __all__ = ["add_parser", "run"]
 
 
 def run(args: argparse.Namespace) -> int:
     from validation.checks.verify import format_checks, verify
-    from validation.scenarios import load_problem
 
-    problem = load_problem(args.scenario)
+    problem = load_problem_from(args)
     with tempfile.TemporaryDirectory(prefix="nnbs-verify-") as tmp:
         checks = verify(problem, args.work or tmp, args.points)
     print(format_checks(checks))

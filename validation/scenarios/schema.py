@@ -1,12 +1,16 @@
-"""Scenario files: every number of a quadrotor run, validated into frozen dataclasses (SPEC 2, 4-6).
+"""Scenario files: every number of a run, validated into frozen dataclasses (SPEC 2, 4-6).
 
 A scenario is a TOML file (see ``validation/scenarios/paper.toml``, the annotated template) or the
 equivalent dict. :func:`parse_scenario` checks everything before anything is returned: unknown keys
 at every level, types, finiteness, ranges, lengths and the cross-field rules; a problem raises
 :class:`ScenarioError` with ``<source>: <field path> = <value!r>: <rule>``.
 
+The ``[plant]`` table names a plant model (:mod:`validation.scenarios.plants`: the built-in
+quadrotor, installed ones, plugins) whose declaration gives the keys of that table, the channels
+(names, orders) the ``[[channel]]`` tables must follow and the length of ``x0``.
+
 Pure data: stdlib + numpy only (no CasADi, no ``symbolic``), so the numpy reference can use it.
-Units are SI: m, rad, s, kg, N, N m.
+Units are SI (the quadrotor's: m, rad, s, kg, N, N m).
 """
 from __future__ import annotations
 
@@ -22,22 +26,20 @@ import numpy as np
 
 from validation.options import METHODS, ContinuousOptions
 
+from .plants import PlantModel, known_plants
+
 try:
     import tomllib
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib  # type: ignore[no-redef]
 
 __all__ = [
-    "ScenarioError", "Sinusoid", "DeadZoneConfig", "QuadrotorParams", "NetworkConfig",
+    "ScenarioError", "Sinusoid", "DeadZoneConfig", "PlantConfig", "NetworkConfig",
     "ChannelConfig", "SimulationConfig", "Scenario",
     "load_scenario", "scenario_names", "scenario_path", "parse_scenario",
-    "MODEL", "CHANNEL_NAMES", "ORDER", "N_STATES", "CENTRES", "NN_INPUTS",
+    "CENTRES", "NN_INPUTS",
 ]
 
-MODEL = "quadrotor"                             #: the only plant a scenario file can name
-CHANNEL_NAMES = ("z", "phi", "theta", "psi")    #: quadrotor chains, in state order (SPEC 5)
-ORDER = 2                                       #: order of every quadrotor chain
-N_STATES = 8                                    #: x = [z, z', phi, phi', theta, theta', psi, psi']
 CENTRES = ("diagonal", "grid", "explicit")      #: RBF centre generators (SPEC 3)
 NN_INPUTS = ("chain_states", "leading_states", "errors")   #: NN input choices (SPEC 4)
 _DIR = pathlib.Path(__file__).parent
@@ -78,21 +80,18 @@ class DeadZoneConfig:
 
 
 @dataclass(frozen=True)
-class QuadrotorParams:
-    """Quadrotor (31)-(34), SPEC 5: m (kg), g (m/s^2), Ix, Iy, Iz, Jr (kg m^2), Omega_r (rad/s),
-    drag coefficients Kaz, Kax3, Kax5, Kax7."""
+class PlantConfig:
+    """The ``[plant]`` table: ``model`` (a plant model's name) and ``values``, one number per key
+    the model declares (e.g. the quadrotor's ``m``, ``Ix``, ...), also readable as attributes."""
 
-    m: float
-    g: float
-    Ix: float
-    Iy: float
-    Iz: float
-    Jr: float
-    Omega_r: float
-    Kaz: float
-    Kax3: float
-    Kax5: float
-    Kax7: float
+    model: str
+    values: Mapping[str, float]
+
+    def __getattr__(self, key: str) -> float:
+        values = self.__dict__.get("values", {})
+        if key in values:
+            return values[key]
+        raise AttributeError(f"PlantConfig has no key {key!r} (model {self.__dict__.get('model')!r})")
 
 
 @dataclass(frozen=True)
@@ -110,7 +109,7 @@ class NetworkConfig:
     inputs: str
     include_reference: bool = False
 
-    def input_dims(self, order: int = ORDER) -> tuple[int, ...]:
+    def input_dims(self, order: int) -> tuple[int, ...]:
         """Dimension of the NN input ``X_i`` of each step of a chain of ``order`` (SPEC 4)."""
         return _input_dims(self.inputs, self.include_reference, order)
 
@@ -134,8 +133,8 @@ class ChannelConfig:
     beta: tuple[float, ...]
     xi: tuple[float, ...]
     eta: tuple[float, ...]
-    w0_bias: tuple[float, ...] = (0.0,) * ORDER
-    v0_bias: tuple[float, ...] = (0.0,) * ORDER
+    w0_bias: tuple[float, ...] = ()
+    v0_bias: tuple[float, ...] = ()
 
     @property
     def order(self) -> int:
@@ -145,35 +144,40 @@ class ChannelConfig:
 
 @dataclass(frozen=True)
 class SimulationConfig:
-    """Sample time ``Ts`` (s), horizon ``T`` (s), initial state ``x0`` (8,), divergence bound on
+    """Sample time ``Ts`` (s), horizon ``T`` (s), initial state ``x0`` (nx,), divergence bound on
     every ``|x_i|``, and the continuous-time integrator settings."""
 
     Ts: float
     T: float
-    x0: tuple[float, ...] = (0.0,) * N_STATES
+    x0: tuple[float, ...] = ()
     divergence_bound: float = 1e3
     continuous: ContinuousOptions = field(default_factory=ContinuousOptions)
 
 
 @dataclass(frozen=True)
 class Scenario:
-    """A validated scenario: plant, network, the four channels z, phi, theta, psi, controller
-    switches (``projection``, ``coupling``, SPEC 4/6) and simulation settings."""
+    """A validated scenario: plant, network, one channel per chain of the plant (in its order),
+    controller switches (``projection``, ``coupling``, SPEC 4/6) and simulation settings."""
 
     name: str
     description: str
-    plant: QuadrotorParams
+    plant: PlantConfig
     network: NetworkConfig
     channels: tuple[ChannelConfig, ...]
     projection: bool
     coupling: bool
     simulation: SimulationConfig
 
-    def with_sample_time(self, Ts: float) -> Scenario:
-        """A validated copy with sample time ``Ts`` (s); the name is unchanged."""
+    def replace(self, changes: Mapping[str, Any], plants: Mapping[str, PlantModel] | None = None) -> Scenario:
+        """A validated copy with the fields named by dotted keys changed, e.g.
+        ``{"simulation.Ts": 1e-4, "plant.m": 0.5, "channel.z.deadzone.s_r": 1.2}`` (a channel by
+        name; lists whole). Raises :class:`ScenarioError` naming the key."""
         data = self.to_dict()
-        data["simulation"]["Ts"] = Ts
-        return parse_scenario(data, f"{self.name}.with_sample_time({Ts!r})")
+        for key, value in changes.items():
+            table, leaf = _dotted_parent(data, key)
+            table[leaf] = value
+        label = ", ".join(f"{k} = {v!r}" for k, v in changes.items())
+        return parse_scenario(data, f"{self.name} with {label}", plants)
 
     def to_dict(self) -> dict:
         """Plain data in the TOML layout (lists, no tuples); ``parse_scenario`` round-trips it."""
@@ -181,12 +185,34 @@ class Scenario:
         return {
             "name": self.name,
             "description": self.description,
-            "plant": {"model": MODEL, **_plain(self.plant)},
+            "plant": {"model": self.plant.model, **self.plant.values},
             "network": network,
             "controller": {"projection": self.projection, "coupling": self.coupling},
             "simulation": _plain(self.simulation),
             "channel": [_plain(c) for c in self.channels],
         }
+
+
+def _dotted_parent(data: dict, key: str) -> tuple[dict, str]:
+    """The table of ``data`` (the TOML layout) holding dotted ``key`` and the key's last part;
+    ``channel.<name>.`` selects the ``[[channel]]`` table of that name."""
+    parts = key.split(".")
+    table, rest = data, parts
+    if parts[0] == "channel":
+        named = [c for c in data["channel"] if len(parts) > 2 and c.get("name") == parts[1]]
+        if not named:
+            names = ", ".join(str(c.get("name")) for c in data["channel"])
+            raise ScenarioError(f"{key}: names no field: channel keys are channel.<name>.<key> "
+                                f"with a channel name of {names}")
+        table, rest = named[0], parts[2:]
+    for part in rest[:-1]:
+        if not isinstance(table.get(part), dict):
+            raise ScenarioError(f"{key}: names no field of the scenario ({part!r} is not a table)")
+        table = table[part]
+    if rest[-1] not in table or isinstance(table[rest[-1]], dict):
+        raise ScenarioError(f"{key}: names no field of the scenario (fields there: "
+                            f"{', '.join(k for k in table if not isinstance(table[k], dict))})")
+    return table, rest[-1]
 
 
 def _input_dims(inputs: str, include_reference: bool, order: int) -> tuple[int, ...]:
@@ -354,15 +380,6 @@ def _sub(spec: _Spec, build: Callable[..., Any]) -> Callable[[Any, str], Any]:
 # The tables
 # ------------------------------------------------------------------------------------------------
 _REQ = _MISSING
-_PLANT: _Spec = {
-    "model": (_Choice((MODEL,)), _REQ),
-    "m": (_Num(0.0, True, note="mass, kg"), _REQ),
-    "g": (_Num(0.0, True, note="gravity, m/s^2"), _REQ),
-    **{k: (_Num(0.0, True, note="inertia, kg m^2"), _REQ) for k in ("Ix", "Iy", "Iz")},
-    "Jr": (_Num(0.0, note="rotor inertia, kg m^2"), _REQ),
-    "Omega_r": (_Num(note="rotor speed residual, rad/s"), _REQ),
-    **{k: (_Num(0.0, note="drag coefficient"), _REQ) for k in ("Kaz", "Kax3", "Kax5", "Kax7")},
-}
 _NETWORK: _Spec = {
     "centres": (_Choice(CENTRES), _REQ),
     "nodes": (_Num(1.0, integer=True, note="diagonal: nodes; grid: nodes per axis"), None),
@@ -386,8 +403,6 @@ _CONTINUOUS: _Spec = {
 _SIMULATION: _Spec = {
     "Ts": (_Num(0.0, True, note="sample time, s, and < T"), _REQ),
     "T": (_Num(0.0, True, note="horizon, s"), _REQ),
-    "x0": (_Vec(_ANY_NUM, N_STATES, "initial state [z, z', phi, phi', theta, theta', psi, psi']"),
-           SimulationConfig.x0),
     "divergence_bound": (_POS, SimulationConfig.divergence_bound),
     "continuous": (_sub(_CONTINUOUS, ContinuousOptions), ContinuousOptions()),
 }
@@ -396,37 +411,57 @@ _DZ_RULE = "dead-zone slopes and breakpoints are magnitudes, SPEC 2"
 _DEADZONE: _Spec = {k: (_Num(0.0, True, note=_DZ_RULE), _REQ) for k in ("s_r", "s_l", "h_r", "h_l")}
 
 
-def _steps(item: _Num) -> _Vec:
-    return _Vec(item, ORDER, f"one per step; {MODEL} chains have order {ORDER}")
+def _channel_spec(order: int, model: str) -> _Spec:
+    """Keys of a ``[[channel]]`` table of a chain of ``order`` steps."""
+    steps = lambda item: _Vec(item, order, f"one per step; this {model} chain has order {order}")  # noqa: E731
+    return {
+        "name": (_Raw("the channel name"), _REQ),
+        "reference": (_sub(_SINUSOID, Sinusoid), _REQ),
+        "disturbance": (_sub(_SINUSOID, Sinusoid), _REQ),
+        "deadzone": (_sub(_DEADZONE, DeadZoneConfig), _REQ),
+        "K": (steps(_POS), _REQ),
+        "g_min": (steps(_NONNEG), _REQ),
+        **{k: (steps(_NONNEG), _REQ) for k in ("beta", "xi", "eta")},
+        **{k: (steps(_ANY_NUM), (0.0,) * order) for k in ("w0_bias", "v0_bias")},
+    }
 
 
-_CHANNEL: _Spec = {
-    "name": (_Raw("the channel name"), _REQ),
-    "reference": (_sub(_SINUSOID, Sinusoid), _REQ),
-    "disturbance": (_sub(_SINUSOID, Sinusoid), _REQ),
-    "deadzone": (_sub(_DEADZONE, DeadZoneConfig), _REQ),
-    "K": (_steps(_POS), _REQ),
-    "g_min": (_steps(_NONNEG), _REQ),
-    **{k: (_steps(_NONNEG), _REQ) for k in ("beta", "xi", "eta")},
-    **{k: (_steps(_ANY_NUM), (0.0,) * ORDER) for k in ("w0_bias", "v0_bias")},
-}
 _TOP: _Spec = {
     "name": (_Str(r"[A-Za-z0-9][A-Za-z0-9_.-]*", "must be a non-empty string of letters, digits, "
                   "'_', '.', '-' (it names output files)"), _REQ),
     "description": (_Str(), ""),
-    "plant": (_sub(_PLANT, lambda model, **p: QuadrotorParams(**p)), _REQ),
+    "plant": (_Raw("the [plant] table: model = NAME and that model's keys"), _REQ),
     "network": (_Raw("the [network] table"), _REQ),
     "controller": (_Raw("the [controller] table"), {}),
     "simulation": (_Raw("the [simulation] table"), _REQ),
-    "channel": (_Raw(f"{len(CHANNEL_NAMES)} [[channel]] tables: {', '.join(CHANNEL_NAMES)}"), _REQ),
+    "channel": (_Raw("one [[channel]] table per chain of the plant"), _REQ),
 }
 
 
-def _network(data: Any) -> NetworkConfig:
-    """``[network]``: generator-specific keys and the width / points sizes of every step."""
+def _plant(data: Any, plants: Mapping[str, PlantModel]) -> tuple[PlantConfig, PlantModel]:
+    """``[plant]``: ``model`` names a known plant model, whose declared keys the rest must be."""
+    known = ", ".join(repr(k) for k in plants)
+    if not isinstance(data, Mapping):
+        raise _Invalid("plant", data, f"must be a table with model = one of {known}")
+    model_name = data.get("model", _MISSING)
+    if model_name not in plants:
+        raise _Invalid("plant.model", model_name, f"must name a known plant model: {known} (others "
+                       "come from installed packages or --plugin FILE.py; a scenario file cannot load code)")
+    model = plants[model_name]
+    spec: _Spec = {"model": (_Raw("the plant model"), _REQ)}
+    for key, p in model.parameters.items():
+        spec[key] = (_Num(p.low, p.strict, note=p.note), _REQ if p.default is None else float(p.default))
+    values = _table(data, "plant", spec)
+    values.pop("model")
+    return PlantConfig(model_name, values), model
+
+
+def _network(data: Any, orders: set[int]) -> NetworkConfig:
+    """``[network]``: generator-specific keys and the width / points sizes of every step of
+    chains of the given ``orders``."""
     n = _table(data, "network", _NETWORK)
     kind, points = n["centres"], n["points"]
-    dims = _input_dims(n["inputs"], n["include_reference"], ORDER)
+    dims = tuple(sorted({d for order in orders for d in _input_dims(n["inputs"], n["include_reference"], order)}))
     if kind == "explicit":
         if n["range"] is not None:
             raise _Invalid("network.range", list(n["range"]), "has no effect with centres = 'explicit'")
@@ -464,21 +499,23 @@ def _network(data: Any) -> NetworkConfig:
     return net
 
 
-def _channels(data: Any, bias: bool) -> tuple[ChannelConfig, ...]:
-    """The ``[[channel]]`` tables: z, phi, theta, psi in that order (SPEC 5)."""
-    rule = f"must be exactly {len(CHANNEL_NAMES)} [[channel]] tables named {', '.join(CHANNEL_NAMES)}"
-    if not isinstance(data, (list, tuple)) or len(data) != len(CHANNEL_NAMES):
-        names = [c.get("name") if isinstance(c, Mapping) else c for c in data] \
+def _channels(data: Any, bias: bool, model: PlantModel) -> tuple[ChannelConfig, ...]:
+    """The ``[[channel]]`` tables: one per chain of ``model``, named and ordered as its channels."""
+    names = [c.name for c in model.channels]
+    rule = (f"must be exactly {len(names)} [[channel]] tables named {', '.join(names)} (the "
+            f"chains of plant model {model.name!r})")
+    if not isinstance(data, (list, tuple)) or len(data) != len(names):
+        got = [c.get("name") if isinstance(c, Mapping) else c for c in data] \
             if isinstance(data, (list, tuple)) else data
-        raise _Invalid("channel", names, rule + " in that order")
+        raise _Invalid("channel", got, rule + " in that order")
     out = []
-    for j, (raw, want) in enumerate(zip(data, CHANNEL_NAMES)):
+    for j, (raw, want) in enumerate(zip(data, model.channels)):
         name = raw.get("name", _MISSING) if isinstance(raw, Mapping) else None
-        if isinstance(raw, Mapping) and name != want:
-            raise _Invalid(f"channel[{j}].name", name, f"must be {want!r} (channels are "
-                           f"{', '.join(CHANNEL_NAMES)}, in that order)")
-        path = f"channel[{j}] ({want})" if name is not None else f"channel[{j}]"
-        c = ChannelConfig(**_table(raw, path, _CHANNEL))
+        if isinstance(raw, Mapping) and name != want.name:
+            raise _Invalid(f"channel[{j}].name", name, f"must be {want.name!r} (channels are "
+                           f"{', '.join(names)}, in that order)")
+        path = f"channel[{j}] ({want.name})" if name is not None else f"channel[{j}]"
+        c = ChannelConfig(**_table(raw, path, _channel_spec(want.order, model.name)))
         for key in ("w0_bias", "v0_bias"):
             if not bias and any(getattr(c, key)):
                 raise _Invalid(f"{path}.{key}", list(getattr(c, key)), "must be all zero when "
@@ -493,9 +530,12 @@ def _channels(data: Any, bias: bool) -> tuple[ChannelConfig, ...]:
     return tuple(out)
 
 
-def _simulation(data: Any) -> SimulationConfig:
-    """``[simulation]``: 0 < Ts < T, output_dt <= T."""
-    sim = SimulationConfig(**_table(data, "simulation", _SIMULATION))
+def _simulation(data: Any, model: PlantModel) -> SimulationConfig:
+    """``[simulation]``: 0 < Ts < T, output_dt <= T, ``x0`` one value per state of ``model``."""
+    names = model.state_names or tuple(f"x{i + 1}" for i in range(model.nx))
+    spec = {**_SIMULATION, "x0": (_Vec(_ANY_NUM, model.nx, f"initial state [{', '.join(names)}]"),
+                                  (0.0,) * model.nx)}
+    sim = SimulationConfig(**_table(data, "simulation", spec))
     if not sim.Ts < sim.T:
         raise _Invalid("simulation.Ts", sim.Ts, f"must be < T = {sim.T:g} s (sample time, s, > 0)")
     if sim.continuous.output_dt > sim.T:
@@ -507,18 +547,21 @@ def _simulation(data: Any) -> SimulationConfig:
 # ------------------------------------------------------------------------------------------------
 # Public functions
 # ------------------------------------------------------------------------------------------------
-def parse_scenario(data: dict, source: str = "<dict>") -> Scenario:
+def parse_scenario(data: dict, source: str = "<dict>", plants: Mapping[str, PlantModel] | None = None) -> Scenario:
     """Validate a scenario dict (the TOML layout) into a :class:`Scenario`; ``source`` names it in
-    error messages. Raises :class:`ScenarioError`."""
+    error messages; ``plants``: the plant models it may name (default
+    :func:`~validation.scenarios.plants.known_plants`: built-in and installed). Raises
+    :class:`ScenarioError`."""
     try:
         top = _table(data, "", _TOP)
-        network = _network(top["network"])
+        plant, model = _plant(top["plant"], known_plants() if plants is None else plants)
+        network = _network(top["network"], {c.order for c in model.channels})
         controller = _table(top["controller"], "controller", _CONTROLLER)
-        simulation = _simulation(top["simulation"])
-        channels = _channels(top["channel"], network.bias)
+        simulation = _simulation(top["simulation"], model)
+        channels = _channels(top["channel"], network.bias, model)
     except _Invalid as exc:
         raise ScenarioError(f"{source}: {exc}") from None
-    return Scenario(name=top["name"], description=top["description"], plant=top["plant"],
+    return Scenario(name=top["name"], description=top["description"], plant=plant,
                     network=network, channels=channels, simulation=simulation, **controller)
 
 
@@ -535,8 +578,9 @@ def scenario_path(name: str) -> pathlib.Path:
     return _DIR / f"{name}.toml"
 
 
-def load_scenario(name_or_path: str | os.PathLike) -> Scenario:
-    """Load a shipped scenario by name (``"paper"``, ``"paper-literal"``) or a ``.toml`` file."""
+def load_scenario(name_or_path: str | os.PathLike, plants: Mapping[str, PlantModel] | None = None) -> Scenario:
+    """Load a shipped scenario by name (``"paper"``, ``"paper-literal"``) or a ``.toml`` file
+    (``plants``: see :func:`parse_scenario`)."""
     text = os.fspath(name_or_path)
     if isinstance(name_or_path, str) and text in scenario_names():
         path = scenario_path(text)
@@ -551,4 +595,4 @@ def load_scenario(name_or_path: str | os.PathLike) -> Scenario:
         raise ScenarioError(f"{path}: cannot read scenario file: {exc.strerror or exc}") from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ScenarioError(f"{path}: TOML syntax error: {exc}") from None
-    return parse_scenario(data, str(path))
+    return parse_scenario(data, str(path), plants)

@@ -27,12 +27,11 @@ kept in-process and on disk under :attr:`CompileOptions.cache_dir` (default ``$N
 each chunk over ``threads`` POSIX threads (each with its own work arrays); Python then only
 slices the output buffers into results (views, no copies; no CasADi call per run; one vectorised
 divergence check per chunk). Output buffers are pooled per horizon and reused once no result
-refers to them: on the development VM a fresh page cost ~20 us, so fresh buffers for every chunk
-cost as much as the simulation and serialised the threads. Why not CasADi's
-``Function.map(n, "thread")``: measured, with full trajectories its single-threaded output
-conversion (``DM`` -> numpy, ~40 MB per run) dominated and 2 threads gave 1.0x; and CasADi's
-nested ``mapaccum`` C copies the 168-entry state and the outputs at every level of nesting
-(about 4000 instructions per sample, more than the sample itself).
+refers to them: fresh memory costs a page fault per 4 KiB, which can cost as much as the
+simulation and serialise the threads. CasADi's ``Function.map(n, "thread")`` is not used: with
+full trajectories its single-threaded output conversion (``DM`` -> numpy) dominates, and its
+nested ``mapaccum`` C copies the state and the outputs at every level of nesting (README,
+"Performance", has the measurements).
 """
 from __future__ import annotations
 
@@ -271,7 +270,7 @@ class CompiledHorizon:
                         buffers: list | None = None):
         """The C part of a chunk (releases the GIL): ``([s_blocks, y], seconds per run)``;
         ``buffers``: a free ``[s_blocks, y]`` of at least this many runs to write into (fresh
-        memory costs a page fault per 4 KiB, as much as the simulation on this machine)."""
+        memory costs a page fault per 4 KiB, see the module docstring)."""
         start = time.perf_counter()
         d, n = self.block_length, len(problems)
         s0, P = self._initial_states(problems)
@@ -283,8 +282,7 @@ class CompiledHorizon:
 
     def _buffers(self, n: int) -> list[np.ndarray]:
         """Output buffers ``[s_blocks, y]`` for ``n`` runs: a pooled set that no result refers to
-        any more (checked now), else fresh ones. Fresh memory costs a page fault per 4 KiB, which
-        on the development VM cost as much as the simulation; the pool keeps the last
+        any more (checked now), else fresh ones (see the module docstring); the pool keeps the last
         :data:`POOL_SIZE` sets (at most that many chunks of :data:`CHUNK_BYTES`)."""
         with self._pool_lock:
             for k, buffers in enumerate(self._pool):

@@ -1,17 +1,20 @@
-"""Build the quadrotor :class:`~validation.problem.Problem` of a validated scenario: plant (31)-(34),
-controller per chain (11), (17), (22), references and initial weights."""
+"""Build the :class:`~validation.problem.Problem` of a validated scenario: the plant its model
+builds, the controller per chain (11), (17), (22), references and initial weights; every number
+of :func:`scenario_parameters` becomes a runtime parameter of the problem."""
 from __future__ import annotations
 
-from dataclasses import asdict
+import re
+from typing import Mapping
 
 import casadi as ca
 import numpy as np
 
-from symbolic import (ChainController, Controller, DeadZone, QuadrotorParameters,
-                      RBFBasis, diagonal_centres, grid_centres, nn_input_dim, quadrotor_plant)
+from symbolic import (ChainController, Controller, DeadZone, RBFBasis, diagonal_centres,
+                      grid_centres, nn_input_dim)
 from validation.problem import Problem
 
-from .schema import NetworkConfig, Scenario, Sinusoid
+from .plants import PlantModel, known_plants
+from .schema import NetworkConfig, Scenario, ScenarioError, Sinusoid
 
 __all__ = ["SINUSOID_PARAMETERS", "DEADZONE_PARAMETERS", "build_problem", "initial_weights", "scenario_parameters", "sinusoid"]
 
@@ -34,7 +37,7 @@ def scenario_parameters(sc: Scenario) -> dict[str, float]:
     """The runtime parameters of a scenario's problem, named by their dotted scenario keys
     (``plant.m``, ``channel.z.deadzone.s_r``, ``channel.z.disturbance.sin``,
     ``channel.z.reference.offset``, ...), with their values."""
-    values = {f"plant.{k}": float(v) for k, v in asdict(sc.plant).items()}
+    values = {f"plant.{k}": float(v) for k, v in sc.plant.values.items()}
     for ch in sc.channels:
         values.update({f"channel.{ch.name}.deadzone.{k}": float(getattr(ch.deadzone, k))
                        for k in DEADZONE_PARAMETERS})
@@ -55,28 +58,37 @@ def _basis(net: NetworkConfig, dim: int) -> RBFBasis:
     return RBFBasis(centres, widths if widths.size > 1 else widths[0], bias=net.bias)
 
 
-def build_problem(sc: Scenario) -> Problem:
-    """The quadrotor problem of a scenario: plant (31)-(34), controller per SPEC 4/6; every
-    number of :func:`scenario_parameters` is a runtime parameter of the problem."""
+def build_problem(sc: Scenario, plants: Mapping[str, PlantModel] | None = None) -> Problem:
+    """The problem of a scenario: its model's plant (``plants``: the models it may name, default
+    :func:`~validation.scenarios.plants.known_plants`), the controller per SPEC 4/6, with every
+    number of :func:`scenario_parameters` a runtime parameter."""
+    models = known_plants() if plants is None else plants
+    if sc.plant.model not in models:
+        raise ScenarioError(f"{sc.name}: plant.model = {sc.plant.model!r}: must name a known plant "
+                            f"model: {', '.join(map(repr, models))}")
+    model = models[sc.plant.model]
     values = scenario_parameters(sc)
     sym = {name: ca.SX.sym(name) for name in values}
-    params = QuadrotorParameters(**{k: sym[f"plant.{k}"] for k in asdict(sc.plant)})
     deadzones = [DeadZone(*(sym[f"channel.{ch.name}.deadzone.{k}"] for k in DEADZONE_PARAMETERS))
                  for ch in sc.channels]
 
     def coefficients(ch, table: str) -> dict:
         return {k: sym[f"channel.{ch.name}.{table}.{k}"] for k in SINUSOID_PARAMETERS}
 
-    plant = quadrotor_plant(params, deadzones,
-                            lambda j, t: sinusoid(sc.channels[j].disturbance, t,
-                                                  coefficients(sc.channels[j], "disturbance")),
-                            ca.vertcat(*sym.values()))
+    plant = model.build({k: sym[f"plant.{k}"] for k in sc.plant.values}, deadzones,
+                        lambda j, t: sinusoid(sc.channels[j].disturbance, t,
+                                              coefficients(sc.channels[j], "disturbance")),
+                        ca.vertcat(*sym.values()))
+    if [(c.name, c.order) for c in plant.chains] != [(c.name, c.order) for c in model.channels]:
+        raise ValueError(f"plant model {model.name!r}: build() returned chains "
+                         f"{[(c.name, c.order) for c in plant.chains]}, it declares "
+                         f"{[(c.name, c.order) for c in model.channels]}")
     chains = []
     for j, ch in enumerate(sc.channels):
         dims = [nn_input_dim(sc.network.inputs, ch.order, i, sc.network.include_reference)
                 for i in range(ch.order)]
         chains.append(ChainController(
-            states=(2 * j, 2 * j + 1), K=ch.K, g_min=ch.g_min, beta=ch.beta, xi=ch.xi, eta=ch.eta,
+            states=plant.chains[j].states, K=ch.K, g_min=ch.g_min, beta=ch.beta, xi=ch.xi, eta=ch.eta,
             basis=tuple(_basis(sc.network, d) for d in dims), inputs=sc.network.inputs,
             include_reference=sc.network.include_reference, name=ch.name))
     controller = Controller(chains, plant.nx, projection=sc.projection, coupling=sc.coupling)
@@ -86,8 +98,10 @@ def build_problem(sc: Scenario) -> Problem:
         name=sc.name, plant=plant, controller=controller, reference=reference, parameters=values,
         x0=sc.simulation.x0, w0=initial_weights(sc, controller),
         Ts=sc.simulation.Ts, T=sc.simulation.T, divergence_bound=sc.simulation.divergence_bound,
-        continuous=sc.simulation.continuous, controller_name="quadrotor",
-        output_units=("m", "rad", "rad", "rad"), input_units=("N", "N m", "N m", "N m"))
+        continuous=sc.simulation.continuous, controller_name=re.sub(r"[^a-z0-9_]", "_", model.name.lower()),
+        output_units=tuple(c.output_unit for c in model.channels),
+        input_units=tuple(c.input_unit for c in model.channels), state_names=model.state_names,
+        state_scale=model.state_scale, input_scale=model.input_scale)
 
 
 def initial_weights(sc: Scenario, controller: Controller) -> np.ndarray:
