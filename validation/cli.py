@@ -100,6 +100,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_demo)
     from .bench import add_bench_parser
     from .analysis import add_analyze_parser
+    from .checks.pil_cli import add_pil_parser
     from .faults import add_check_faults_parser
     from .verify import add_codegen_parser, add_verify_parser
     add_codegen_parser(sub)
@@ -107,6 +108,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_bench_parser(sub)
     add_check_faults_parser(sub)
     add_analyze_parser(sub)
+    add_pil_parser(sub)
     return parser
 
 

@@ -1,0 +1,264 @@
+"""Processor in the loop (README "Processor in the loop"): the generated controller, cross-compiled
+and linked unchanged into a Cortex-M4 firmware, runs on QEMU's ``mps2-an386`` in lock step with
+the plant simulated on the host.
+
+Per sample ``k``: the host sends ``x_k`` and ``r_k`` to the firmware and gets ``u_k`` and the return
+code back; the same inputs go to the same controller compiled for the host (same precision), whose
+command is recorded beside; the plant advances with the firmware's ``u_k`` by the RK4 step of
+:func:`validation.simulate.simulate_sampled`. Figures: ``max |u_pil - u_host| / peak |u_host|``
+per channel, tracking RMSE of the PIL loop and of :func:`~validation.simulate.simulate_sampled`,
+guest instructions per step (QEMU TCG plugin), stack high-water mark of ``step`` (painted stack),
+linked sizes (firmware with minus without the controller). For scenario "paper" in float the
+hand-written anchor step (``validation/bench/anchor_step.c``) runs in the same way, so that every
+ratio comes from one run on one machine.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from codegen.binding import load
+from codegen.build import build
+from codegen.firmware import (Firmware, LinkedSizes, PilSession, PilStats, build_firmware,
+                              build_plugin, controller_firmware, stub_firmware)
+
+from ..problem import Problem
+from ..simulate import simulate_sampled
+from ..verify import generate_variant, run_c_in_loop, variant_name
+
+__all__ = ["ANCHOR_DIR", "REL_DU_BOUND", "GOALS", "PilRow", "PilResult", "run_pil"]
+
+#: Folder of the hand-written anchor step (C99; benchmark only, never in the product).
+ANCHOR_DIR = Path(__file__).resolve().parent.parent / "bench"
+#: Bound on ``max |u_pil - u_host| / peak |u_host|`` per channel.
+REL_DU_BOUND = 1e-4
+#: Goals against the anchor (generated / hand-written): instructions per step, linked .text
+#: (controller and the library code it pulls in), RAM (state + stack high-water mark of step).
+GOALS = {"instructions": 1.0, "text": 1.5, "ram": 1.0}
+#: Wall-time goal: seconds per 20 s of simulated time.
+WALL_PER_20S = 60.0
+#: The anchor's ``-D`` macros for ``main.c`` (``NNBS_HEADER`` ... ``NNBS_NW``).
+_ANCHOR_DEFINES = ['-DNNBS_HEADER="anchor_step.h"', "-DNNBS_STATE=nnbs_anchor_state",
+                   "-DNNBS_INIT=nnbs_anchor_init", "-DNNBS_STEP=nnbs_anchor_step",
+                   *(f"-DNNBS_{k}=NNBS_ANCHOR_{k}" for k in ("NX", "NR", "NU", "NW"))]
+
+
+@dataclass(eq=False)
+class _LockStep:
+    """The firmware and the host controller side by side, shaped like a
+    :class:`codegen.binding.CompiledController` for :func:`validation.verify.run_c_in_loop`:
+    ``step`` returns the firmware's ``u`` and records both commands and the return code."""
+
+    session: PilSession
+    host: object
+    real: str
+    u_pil: list = field(default_factory=list)
+    u_host: list = field(default_factory=list)
+    rc: list = field(default_factory=list)
+
+    def init(self) -> None:
+        self.host.init()             # the firmware initialised itself at boot
+
+    @property
+    def weights(self) -> np.ndarray:
+        return self.host.weights
+
+    def step(self, x, r) -> np.ndarray:
+        rc, u = self.session.step(x, r)
+        self.u_host.append(self.host.step_status(x, r)[1])
+        self.u_pil.append(u)
+        self.rc.append(rc)
+        return u
+
+
+@dataclass(frozen=True)
+class PilRow:
+    """One controller's PIL run. ``u_pil``/``u_host`` (N+1, nu) commands of the firmware and of
+    the host build; ``rc`` (N+1,) firmware return codes; ``stats``: end-of-run figures;
+    ``sizes``/``bare``: linked sizes of the firmware with the controller and of the same firmware
+    with the stub; ``rmse``: per-channel RMSE of the PIL loop; ``wall_time`` (s) of the loop."""
+
+    label: str
+    real: str
+    u_pil: np.ndarray
+    u_host: np.ndarray
+    rc: np.ndarray
+    stats: PilStats
+    sizes: LinkedSizes
+    bare: LinkedSizes
+    rmse: dict
+    wall_time: float
+
+    def max_rel_du(self, channels: list[str]) -> dict[str, float]:
+        """``max_k |u_pil - u_host| / max_k |u_host|`` per channel."""
+        peak = np.maximum(np.max(np.abs(self.u_host), axis=0), 1e-300)
+        return {c: float(v) for c, v in zip(channels, np.max(np.abs(self.u_pil - self.u_host), axis=0) / peak)}
+
+    def added(self) -> tuple[int, int, int]:
+        """``(.text, .data, .bss)`` bytes the controller adds to the firmware (libraries included)."""
+        return tuple(a - b for a, b in zip(self.sizes.total(), self.bare.total()))
+
+    @property
+    def ram(self) -> int:
+        """State plus stack high-water mark of ``step`` (bytes)."""
+        return self.stats.state_size + self.stats.stack_high_water
+
+    def to_dict(self, channels: list[str]) -> dict:
+        """The pil.json figures of this row."""
+        ins = self.stats.instructions
+        text, data, bss = self.added()
+        return {
+            "instructions_per_step": {"mean": ins.mean, "min": ins.min, "max": ins.max},
+            "max_rel_du": self.max_rel_du(channels),
+            "rc_nonzero": int(np.count_nonzero(self.rc)),
+            "stack_high_water_bytes": self.stats.stack_high_water,
+            "text_bytes": text,
+            "rmse": self.rmse,
+            "data_bytes": data, "bss_bytes": bss,
+            "state_bytes": self.stats.state_size, "ram_bytes": self.ram,
+            "by_origin": {k: dict(zip(("text", "data", "bss"), v))
+                          for k, v in self.sizes.by_origin.items() if k != "firmware"},
+            "steps": self.stats.steps, "wall_time_s": self.wall_time,
+        }
+
+
+@dataclass(frozen=True)
+class PilResult:
+    """The PIL runs of one problem: ``rows[0]`` the generated controller, ``rows[1]`` the anchor
+    (float "paper" only); ``rmse_host`` per channel from ``simulate_sampled``; ``clock_mhz`` for
+    the time estimate; ``opt`` the optimisation flag of both firmwares."""
+
+    problem: Problem
+    real: str
+    opt: str
+    clock_mhz: float
+    rows: tuple[PilRow, ...]
+    rmse_host: dict
+
+    @property
+    def channels(self) -> list[str]:
+        return self.problem.channel_names
+
+    def ratios(self) -> dict[str, float] | None:
+        """Generated / anchor: instructions per step (mean), linked .text, RAM; None without anchor."""
+        if len(self.rows) < 2:
+            return None
+        gen, anchor = self.rows
+        return {"instructions": gen.stats.instructions.mean / anchor.stats.instructions.mean,
+                "text": gen.added()[0] / anchor.added()[0], "ram": gen.ram / anchor.ram}
+
+    def checks(self) -> list[tuple[str, str, bool]]:
+        """``(what, value, ok)`` for every bound: agreement, return codes, goals, wall time."""
+        gen = self.rows[0]
+        worst = max(gen.max_rel_du(self.channels).values())
+        out = [(f"max rel du <= {REL_DU_BOUND:g}", f"{worst:.2e}", worst <= REL_DU_BOUND),
+               ("return codes != 0", str(int(np.count_nonzero(gen.rc))), not np.any(gen.rc))]
+        for key, value in (self.ratios() or {}).items():
+            out.append((f"{key} generated / hand-written <= {GOALS[key]:g}", f"{value:.2f}x",
+                        value <= GOALS[key]))
+        per_20 = gen.wall_time * 20.0 / self.problem.T
+        out.append((f"wall time per 20 s simulated <= {WALL_PER_20S:g} s", f"{per_20:.1f} s",
+                    per_20 <= WALL_PER_20S))
+        return out
+
+    @property
+    def ok(self) -> bool:
+        return all(ok for _, _, ok in self.checks())
+
+    def to_dict(self) -> dict:
+        """pil.json: the generated controller's figures at the top level (``instructions_per_step``
+        (mean, min, max), ``max_rel_du``, ``rc_nonzero``, ``stack_high_water_bytes``,
+        ``text_bytes``, ``rmse``, ``rmse_host``, per channel where it applies), then the anchor's,
+        the ratios, the checks and the run settings."""
+        out = self.rows[0].to_dict(self.channels)
+        out["rmse_host"] = self.rmse_host
+        out["anchor"] = self.rows[1].to_dict(self.channels) if len(self.rows) > 1 else None
+        out["ratios"] = self.ratios()
+        out["checks"] = [{"check": c, "value": v, "ok": ok} for c, v, ok in self.checks()]
+        out["ok"] = self.ok
+        out["settings"] = {"scenario": self.problem.name, "real": self.real, "opt": self.opt,
+                           "T": self.problem.T, "Ts": self.problem.Ts, "clock_mhz": self.clock_mhz,
+                           "machine": "qemu-system-arm -M mps2-an386 (Cortex-M4F)"}
+        return out
+
+    def summary(self) -> str:
+        """Markdown: one row per controller, the per-channel RMSE, the checks."""
+        Ts_us = self.problem.Ts * 1e6
+        lines = [f"PIL on qemu mps2-an386 (Cortex-M4F), {self.problem.name}, {self.real}, -{self.opt}, "
+                 f"{self.problem.T:g} s ({self.rows[0].stats.steps} exchanges)", "",
+                 "| controller | instructions/step mean (min-max) | est. us/step at "
+                 f"{self.clock_mhz:g} MHz, CPI 1-2 | share of Ts | stack of step (B) | state (B) | "
+                 "RAM (B) | linked .text/.data/.bss added (B) | of which libm .text | max rel du | "
+                 "rc != 0 | wall (s) |", "|" + "---|" * 12]
+        for row in self.rows:
+            ins = row.stats.instructions
+            us = (ins.mean / self.clock_mhz, 2 * ins.mean / self.clock_mhz)
+            text, data, bss = row.added()
+            lines.append(
+                f"| {row.label} | {ins.mean:.0f} ({ins.min}-{ins.max}) | {us[0]:.1f}-{us[1]:.1f} | "
+                f"{100 * us[0] / Ts_us:.1f}-{100 * us[1] / Ts_us:.1f} % | {row.stats.stack_high_water} | "
+                f"{row.stats.state_size} | {row.ram} | {text}/{data}/{bss} | {row.sizes.of('libm')[0]} | "
+                f"{max(row.max_rel_du(self.channels).values()):.1e} | {int(np.count_nonzero(row.rc))} | "
+                f"{row.wall_time:.1f} |")
+        lines += ["", "| channel | RMSE PIL | RMSE host (simulate_sampled) |" +
+                  "".join(f" RMSE {r.label} |" for r in self.rows[1:]), "|" + "---|" * (3 + len(self.rows[1:]))]
+        for c in self.channels:
+            lines.append(f"| {c} | {_num(self.rows[0].rmse[c])} | {_num(self.rmse_host[c])} |"
+                         + "".join(f" {_num(r.rmse[c])} |" for r in self.rows[1:]))
+        lines += ["", "| check | value | ok |", "|---|---|---|"]
+        lines += [f"| {c} | {v} | {'yes' if ok else 'NO'} |" for c, v, ok in self.checks()]
+        return "\n".join(lines)
+
+
+def _num(v) -> str:
+    return "-" if v is None else f"{v:.3e}"
+
+
+def _loop(problem: Problem, firmware: Firmware, bare: Firmware, host, plugin: Path, run_dir: Path,
+          label: str, real: str, timeout: float) -> PilRow:
+    """One lock-step closed loop of ``firmware`` beside the host controller ``host``."""
+    start = time.perf_counter()
+    with PilSession(firmware, run_dir, plugin, timeout) as session:
+        lock = _LockStep(session, host, real)
+        result = run_c_in_loop(problem, lock)
+        stats = session.finish()
+    wall = time.perf_counter() - start
+    rmse = {c: m["rmse"] for c, m in result.metrics()["channels"].items()}
+    return PilRow(label, real, np.array(lock.u_pil), np.array(lock.u_host), np.array(lock.rc),
+                  stats, firmware.sizes, bare.sizes, rmse, wall)
+
+
+def run_pil(problem: Problem, work_dir, real: str = "float", opt: str = "Os", T: float | None = None,
+            clock_mhz: float = 168.0, anchor: bool | None = None, timeout: float = 10.0,
+            test_defines: tuple[str, ...] = ()) -> PilResult:
+    """PIL runs of ``problem``'s controller (precision ``real``, firmware ``-O<opt>``) over
+    ``T`` s (default: the problem's horizon); sources, builds and QEMU logs go to ``work_dir``.
+    ``anchor``: also run the hand-written step (default: for scenario "paper" in float).
+    ``timeout`` (s) bounds every exchange. ``test_defines``: see
+    :func:`codegen.firmware.controller_firmware`."""
+    if T is not None:
+        problem = replace(problem, T=float(T))
+    if anchor is None:
+        anchor = problem.name == "paper" and real == "float"
+    work = Path(work_dir)
+    name = variant_name(real)
+    src = work / "src" / name
+    generate_variant(problem, src, real)
+    plugin = build_plugin(work / "plugin")
+    ctrl = problem.controller
+    bare = stub_firmware(work / f"fw-stub-{real}-{opt}", real, ctrl.nx, ctrl.nr, ctrl.nu, opt)
+    host_lib = build(src, name, work / "host")
+    fw = controller_firmware(src, name, work / f"fw-{name}-{opt}", opt, test_defines)
+    rows = [_loop(problem, fw, bare, load(host_lib, name), plugin, work / f"run-{name}-{opt}",
+                  f"generated {name}", real, timeout)]
+    if anchor:
+        afw = build_firmware([ANCHOR_DIR / "anchor_step.c"], [ANCHOR_DIR], _ANCHOR_DEFINES,
+                             work / f"fw-anchor-{opt}", opt)
+        rows.append(_loop(problem, afw, bare, load(host_lib, name), plugin, work / f"run-anchor-{opt}",
+                          "hand-written anchor", real, timeout))
+    host = simulate_sampled(problem).metrics()["channels"]
+    return PilResult(problem, real, opt, clock_mhz, tuple(rows),
+                     {c: m["rmse"] for c, m in host.items()})
