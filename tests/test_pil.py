@@ -1,0 +1,89 @@
+"""Processor in the loop on QEMU mps2-an386 (validation.checks.pil, codegen.firmware): the float
+"paper" controller on the emulated Cortex-M4 agrees with its host build in the closed loop; a
+corrupted weight is caught; a fault or a hang ends the run with a clear error."""
+import json
+
+import numpy as np
+import pytest
+
+from codegen.firmware import (FirmwareError, PilSession, PilTimeout, build_plugin,
+                              controller_firmware, firmware_flags, qemu_missing)
+from codegen.targets import TARGETS, step_stack_use
+from validation.checks.pil import REL_DU_BOUND, run_pil
+from validation.cli import main
+from validation.verify import generate_variant, variant_name
+
+pytestmark = pytest.mark.skipif(qemu_missing() is not None, reason=str(qemu_missing()))
+
+NAME = variant_name("float")
+
+
+@pytest.fixture(scope="module")
+def pil_2s(problem, tmp_path_factory):
+    """``(result, work dir)`` of a 2 s PIL run of the float "paper" controller (-Os), no anchor."""
+    work = tmp_path_factory.mktemp("pil")
+    return run_pil(problem, work, "float", "Os", T=2.0, anchor=False), work
+
+
+@pytest.fixture(scope="module")
+def sources(problem, tmp_path_factory):
+    src = tmp_path_factory.mktemp("src") / NAME
+    generate_variant(problem, src, "float")
+    return src
+
+
+def test_pil_closed_loop_matches_host_float(pil_2s):
+    result, _ = pil_2s
+    row = result.rows[0]
+    assert row.stats.steps == 2001 == len(row.u_pil)
+    assert max(row.max_rel_du(result.channels).values()) <= REL_DU_BOUND
+    assert not np.any(row.rc)
+    assert np.max(np.abs(row.u_host)) > 1.0             # the loop moved: not a trivially zero u
+
+
+def test_pil_figures(pil_2s, problem, tmp_path):
+    result, work = pil_2s
+    d = result.to_dict()
+    for key in ("instructions_per_step", "max_rel_du", "rc_nonzero", "stack_high_water_bytes",
+                "text_bytes", "rmse", "rmse_host"):
+        assert key in d
+    ins = result.rows[0].stats.instructions
+    assert ins.n == 2001 and 0 < ins.min <= ins.mean <= ins.max
+    assert set(d["rmse"]) == set(d["rmse_host"]) == set(problem.channel_names)
+    assert d["text_bytes"] > 0 and d["by_origin"]["libm"]["text"] > 0
+    # the painted stack holds at least the static frames of step and the chain function
+    static = step_stack_use(work / "src" / NAME, NAME, tmp_path, TARGETS["cortex-m4"][0],
+                            firmware_flags("Os"))
+    assert static.bytes <= d["stack_high_water_bytes"] < 4096
+    json.dumps(d)
+
+
+def test_corrupted_weight_is_caught(problem, tmp_path):
+    result = run_pil(problem, tmp_path, "float", "Os", T=0.2, anchor=False,
+                     test_defines=("PIL_CORRUPT_WEIGHT=9",))
+    assert max(result.rows[0].max_rel_du(result.channels).values()) > REL_DU_BOUND
+    assert not result.ok
+
+
+def test_fault_ends_the_run_with_a_clear_error(sources, tmp_path):
+    fw = controller_firmware(sources, NAME, tmp_path / "fw", "Os", ("PIL_FAULT_AT=3",))
+    with pytest.raises(FirmwareError, match="exit code 10[25].*(HardFault|UsageFault)"):
+        with PilSession(fw, tmp_path / "run", None, timeout=5.0) as session:
+            for _ in range(10):
+                session.step(np.zeros(8), np.zeros(4))
+
+
+def test_hang_ends_the_run_with_a_timeout(sources, tmp_path):
+    fw = controller_firmware(sources, NAME, tmp_path / "fw", "Os", ("PIL_HANG_AT=2",))
+    with pytest.raises(PilTimeout, match="no reply within 0.5 s at step 3"):
+        with PilSession(fw, tmp_path / "run", build_plugin(tmp_path), timeout=0.5) as session:
+            for _ in range(10):
+                session.step(np.zeros(8), np.zeros(4))
+
+
+def test_cli_writes_pil_json(tmp_path, capsys):
+    code = main(["pil", "--scenario", "paper", "--seconds", "0.05", "--out", str(tmp_path)])
+    data = json.loads((tmp_path / "pil.json").read_text())
+    assert code == (0 if data["ok"] else 1)
+    assert data["anchor"] is not None and set(data["ratios"]) == {"instructions", "text", "ram"}
+    assert "hand-written anchor" in capsys.readouterr().out
