@@ -3,7 +3,8 @@ from __future__ import annotations
 
 import re
 
-__all__ = ["to_single_precision", "silence_unused_parameters", "drop_null_checks", "DOUBLE_MATH"]
+__all__ = ["to_single_precision", "silence_unused_parameters", "drop_null_checks", "drop_output_writes",
+           "inline_fmax", "DOUBLE_MATH"]
 
 #: C99 <math.h> double functions that have a float twin ``name + "f"``.
 DOUBLE_MATH = ("exp", "expm1", "log", "log1p", "log10", "sqrt", "cbrt", "fabs", "fmax", "fmin",
@@ -13,6 +14,7 @@ _FUNCTION = re.compile(r"(?<![\w.])(" + "|".join(DOUBLE_MATH) + r")(\s*\()")
 _LITERAL = re.compile(r"(?<![\w.])((?:\d+\.\d*|\.\d+)(?:[eE][-+]?\d+)?|\d+[eE][-+]?\d+)(?![\w.])")
 _ARG_READ = re.compile(r"\barg\[(\d+)\]\? arg\[\1\]\[(\d+)\] : 0;")
 _RES_WRITE = re.compile(r"\bif \(res\[(\d+)\]!=0\) (res\[\1\]\[\d+\]=)")
+_FMAX = re.compile(r"^static casadi_real casadi_fmax\(casadi_real x, casadi_real y\) \{\n.*?^\}\n", re.M | re.S)
 _DEFINITION = re.compile(r"^[A-Za-z_][^;#]*\(([^()]*)\) \{$")
 
 
@@ -53,3 +55,21 @@ def drop_null_checks(source: str) -> str:
     functions whose every caller passes every input and output buffer (the wrapper of the
     "chains" formulation); the arithmetic is untouched."""
     return _RES_WRITE.sub(r"\2", _ARG_READ.sub(r"arg[\1][\2];", source))
+
+
+def drop_output_writes(source: str, index: int) -> str:
+    """Remove every store ``res[index][k]=...;`` of CasADi's SX code (one statement per line, after
+    :func:`drop_null_checks`): for an output that exists only to order the algorithm (the chain
+    function's ``theta``, which puts every ``exp`` before the sums) and that no caller reads."""
+    return re.sub(rf"^  res\[{index}\]\[\d+\]=[^;\n]*;\n", "", source, flags=re.M)
+
+
+def inline_fmax(source: str) -> str:
+    """Replace the body of CasADi's ``casadi_fmax`` (a call of ``fmax``, which newlib implements
+    with two ``fpclassify`` calls) by ``(y != y || x > y) ? x : y``: the same value as C99 ``fmax``
+    for every pair (the other argument when one is NaN; NaN when both are), without a library
+    call. Sources without ``casadi_fmax`` are returned unchanged."""
+    body = ("static casadi_real casadi_fmax(casadi_real x, casadi_real y) {\n"
+            "  /* C99 fmax without the library call: x if y is NaN, else the larger (nnbs) */\n"
+            "  return ((y != y) || (x > y)) ? x : y;\n}\n")
+    return _FMAX.sub(lambda _: body, source, count=1)

@@ -22,7 +22,8 @@ import numpy as np
 
 from .files import write_files_atomic
 
-from .csource import drop_null_checks, silence_unused_parameters, to_single_precision
+from .csource import (drop_null_checks, drop_output_writes, inline_fmax,
+                      silence_unused_parameters, to_single_precision)
 from .options import CodegenOptions
 
 __all__ = ["TEMPLATES", "generate", "source_files", "check_name"]
@@ -56,9 +57,12 @@ def _step_function(controller, Ts: float, eval_name: str, formulation: str) -> c
     return ca.Function(eval_name, args, step.call(args), step.name_in(), step.name_out(), {"cse": True})
 
 
-def _casadi_sources(funs, options: CodegenOptions, filename: str, null_checks: bool = True) -> dict[str, str]:
+def _casadi_sources(funs, options: CodegenOptions, filename: str, null_checks: bool = True,
+                    unread_output: int | None = None) -> dict[str, str]:
     """CasADi's ``<filename>.c`` and ``.h`` for the Functions ``funs`` (generated in a scratch
-    folder, then read back); ``null_checks=False`` drops the SX null-pointer tests."""
+    folder, then read back), ``fmax`` inlined (:func:`codegen.csource.inline_fmax`);
+    ``null_checks=False`` drops the SX null-pointer tests; ``unread_output``: index of an output
+    whose stores are dropped (no caller reads it)."""
     # static_aux: CasADi's helpers (casadi_copy, casadi_sq, ...) file-local, so they inline and
     # do not clash between two controllers linked into one firmware
     cg_opts = {"with_header": True, "casadi_int": options.casadi_int, "casadi_real": options.real,
@@ -72,7 +76,10 @@ def _casadi_sources(funs, options: CodegenOptions, filename: str, null_checks: b
     out = {}
     for filename, text in files.items():
         if filename.endswith(".c"):
-            text = silence_unused_parameters(text if null_checks else drop_null_checks(text))
+            text = inline_fmax(text if null_checks else drop_null_checks(text))
+            if unread_output is not None:
+                text = drop_output_writes(text, unread_output)
+            text = silence_unused_parameters(text)
         out[filename] = to_single_precision(text) if options.real == "float" else text
     return out
 
@@ -110,8 +117,16 @@ def _c_array(values, fmt) -> str:
     return "{" + ", ".join(fmt(v) for v in values) + "}"
 
 
-def _chain_wrapper(controller, chains, name: str, real: str) -> dict[str, str]:
-    """Template fields of the "chains" formulation: per-chain tables and the loop of ``step``."""
+def _work_sizes(header: str) -> dict[str, str]:
+    """``sz_arg/res/iw/w``: the largest ``*_SZ_ARG`` ... ``*_SZ_W`` of a CasADi header (what the
+    generated code uses; for SX code the work vector is local variables, ``SZ_W`` 0)."""
+    return {f"sz_{k.lower()}": str(max(int(v) for v in re.findall(rf"_SZ_{k} (\d+)", header)))
+            for k in ("ARG", "RES", "IW", "W")}
+
+
+def _chain_wrapper(controller, chains, name: str, real: str, header: str) -> dict[str, str]:
+    """Template fields of the "chains" formulation: per-chain tables and the loop of ``step``
+    (``header``: CasADi's header, for the work sizes)."""
     NAME = name.upper()
     nu = controller.nu
     fn, order, w_at, params = [None] * nu, [0] * nu, [0] * nu, [None] * nu
@@ -146,7 +161,7 @@ def _chain_wrapper(controller, chains, name: str, real: str) -> dict[str, str]:
       s->arg[1] = r + j;
       s->arg[2] = s->w + nnbs_{name}_w_at[j];
       s->arg[3] = nnbs_{name}_p[j];
-      s->res[0] = s->theta;
+      s->res[0] = 0;        /* theta: orders the algorithm, never written */
       s->res[1] = u + j;
       s->res[2] = s->w_next + nnbs_{name}_w_at[j];
       if ({call}(s->arg, s->res, s->iw, s->work, 0)) break;
@@ -154,12 +169,19 @@ def _chain_wrapper(controller, chains, name: str, real: str) -> dict[str, str]:
     if (j < NNBS_{NAME}_NU) {{
       code = NNBS_{NAME}_E_EVAL;
 """
-    funs = [c[1] for c in chains]
-    theta = max(f.nnz_out(0) for f in funs)
     return {"tables": "\n".join(tables) + "\n", "compute": compute,
-            "locals": f"\n  int j;\n  nnbs_real xs[{maxn}];",
-            "scratch_field": f"  nnbs_real theta[{theta}];            /* Theta of one chain (scratch) */\n",
-            **{f"sz_{k}": str(max(getattr(f, f"sz_{k}")() for f in funs)) for k in ("arg", "res", "iw", "w")}}
+            "locals": f"\n  int j;\n  nnbs_real xs[{maxn}];", "scratch_field": "", **_work_sizes(header)}
+
+
+def _initial_weights(w0: np.ndarray, real: str) -> dict[str, str]:
+    """Template fields of the initial weights (nw,): the non-zero entries as index and value
+    tables (most weights start at zero: SPEC 6)."""
+    at = np.flatnonzero(w0)
+    rows = lambda items, fmt: ",\n".join("  " + ", ".join(fmt(v) for v in items[k:k + 6])
+                                         for k in range(0, len(items), 6)) or "  0"
+    return {"w0_count": str(len(at)), "w0_size": str(max(len(at), 1)),
+            "w0_index": "uint16_t" if w0.size <= 0xFFFF else "uint32_t",
+            "w0_at": rows(list(at), lambda v: f"{v}u"), "w0_val": rows(list(w0[at]), lambda v: _literal(v, real))}
 
 
 def _eval_wrapper(name: str) -> dict[str, str]:
@@ -189,8 +211,9 @@ def generate(controller, Ts: float, w0, name: str, out_dir, options: CodegenOpti
     out_dir = Path(out_dir)
     if options.formulation == "chains":
         chains = _chain_functions(controller, float(Ts), name)
-        files = _casadi_sources([c[1] for c in chains], options, f"nnbs_{name}_eval", null_checks=False)
-        wrapper = _chain_wrapper(controller, chains, name, options.real)
+        files = _casadi_sources([c[1] for c in chains], options, f"nnbs_{name}_eval", null_checks=False,
+                                unread_output=0)
+        wrapper = _chain_wrapper(controller, chains, name, options.real, files[f"nnbs_{name}_eval.h"])
     else:
         fun = _step_function(controller, float(Ts), f"nnbs_{name}_eval", options.formulation)
         files = _casadi_sources([fun], options, f"nnbs_{name}_eval")
@@ -208,8 +231,7 @@ def generate(controller, Ts: float, w0, name: str, out_dir, options: CodegenOpti
         "x_order": ", ".join(_state_order(controller)),
         "r_order": ", ".join(f"{c.name}_ref" for c in controller.chains),
         "u_order": ", ".join(f"u_{c.name}" for c in controller.chains),
-        "w0": ",\n".join("  " + ", ".join(_literal(v, options.real) for v in w0[k:k + 6])
-                         for k in range(0, w0.size, 6)),
+        **_initial_weights(w0, options.real),
     }
     for template, filename in (("nnbs.h.in", f"nnbs_{name}.h"), ("nnbs.c.in", f"nnbs_{name}.c"),
                                ("Makefile.in", "Makefile"), ("CMakeLists.txt.in", "CMakeLists.txt")):

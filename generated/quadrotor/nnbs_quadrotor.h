@@ -41,11 +41,10 @@ typedef struct {
   nnbs_real w[NNBS_QUADROTOR_NW];        /* adaptive weights (layout: see the README) */
   nnbs_real u_last[NNBS_QUADROTOR_NU];   /* last good command */
   nnbs_real w_next[NNBS_QUADROTOR_NW];   /* candidate weights, committed when finite */
-  nnbs_real theta[20];            /* Theta of one chain (scratch) */
   const casadi_real *arg[NNBS_QUADROTOR_AT_LEAST_1(4)];
   casadi_real *res[NNBS_QUADROTOR_AT_LEAST_1(3)];
   casadi_int iw[NNBS_QUADROTOR_AT_LEAST_1(0)];
-  casadi_real work[NNBS_QUADROTOR_AT_LEAST_1(64)];
+  casadi_real work[NNBS_QUADROTOR_AT_LEAST_1(0)];
 } nnbs_quadrotor_state;
 
 /* Weights := the initial weights of the configuration; last good command := 0. */

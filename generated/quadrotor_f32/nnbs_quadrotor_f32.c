@@ -5,56 +5,41 @@
 #include <stdint.h>
 #include <string.h>
 
-/* Initial weights of the configuration (SPEC 6). */
-static const nnbs_real nnbs_quadrotor_f32_w0[NNBS_QUADROTOR_F32_NW] = {
-  0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f,
-  0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f,
-  0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f,
-  0.0f, 0.100000001f, 0.0f, 0.0f, 0.0f, 0.0f,
-  0.0f, 0.0f, 0.0f, 0.0f, 0.0f, -2.38383007f,
-  0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f,
-  0.0f, 0.0f, 0.0f, 0.5f, 0.0f, 0.0f,
-  0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f,
-  0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f,
-  0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.100000001f,
-  0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f,
-  0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f,
-  0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f,
-  0.0f, 3.0f, 0.0f, 0.0f, 0.0f, 0.0f,
-  0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f,
-  0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f,
-  0.0f, 0.0f, 0.0f, 0.100000001f, 0.0f, 0.0f,
-  0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f,
-  0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f,
-  0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 4.0f,
-  0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f,
-  0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f,
-  0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f,
-  0.0f, 0.100000001f, 0.0f, 0.0f, 0.0f, 0.0f,
-  0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f,
-  0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f,
-  0.0f, 0.0f, 0.0f, 3.0f
+/* Initial weights of the configuration (SPEC 6): the 9 non-zero entries, by index; every
+ * other weight starts at zero. */
+static const uint16_t nnbs_quadrotor_f32_w0_at[9] = {
+  19u, 29u, 39u, 59u, 79u, 99u,
+  119u, 139u, 159u
+};
+static const nnbs_real nnbs_quadrotor_f32_w0_val[9] = {
+  0.100000001f, -2.38383007f, 0.5f, 0.100000001f, 3.0f, 0.100000001f,
+  4.0f, 0.100000001f, 3.0f
 };
 
 /* 1 when every v[0..n-1] is finite. A value is +-Inf or NaN exactly when its exponent bits are
  * all ones; adding one to an all-ones exponent carries into the (masked-off) sign bit, so the OR
  * of (bits & EXP) + ONE over v has the sign bit set iff some value is not finite. Integer
- * operations only: no branch per element, immune to -ffast-math, and four independent lanes
- * that compilers vectorise. */
+ * operations only: no branch per element, immune to -ffast-math; four independent lanes in
+ * scalar accumulators (registers on a microcontroller too, where an indexed lane array would
+ * live in memory), which host compilers vectorise. */
 static int nnbs_quadrotor_f32_finite(const nnbs_real *v, int n) {
-  uint32_t acc[4] = {0u, 0u, 0u, 0u}, b;
-  int i, k;
-  for (i = 0; i + 3 < n; i += 4) {
-    for (k = 0; k < 4; ++k) {
-      memcpy(&b, v + i + k, sizeof b);
-      acc[k] |= (b & UINT32_C(0x7f800000)) + UINT32_C(0x00800000);
-    }
+  uint32_t a0 = 0u, a1 = 0u, a2 = 0u, a3 = 0u, b0, b1, b2, b3;
+  int i;
+  for (i = 0; (i + 3) < n; i += 4) {
+    memcpy(&b0, &v[i], sizeof b0);
+    memcpy(&b1, &v[i + 1], sizeof b1);
+    memcpy(&b2, &v[i + 2], sizeof b2);
+    memcpy(&b3, &v[i + 3], sizeof b3);
+    a0 |= (b0 & UINT32_C(0x7f800000)) + UINT32_C(0x00800000);
+    a1 |= (b1 & UINT32_C(0x7f800000)) + UINT32_C(0x00800000);
+    a2 |= (b2 & UINT32_C(0x7f800000)) + UINT32_C(0x00800000);
+    a3 |= (b3 & UINT32_C(0x7f800000)) + UINT32_C(0x00800000);
   }
   for (; i < n; ++i) {
-    memcpy(&b, v + i, sizeof b);
-    acc[0] |= (b & UINT32_C(0x7f800000)) + UINT32_C(0x00800000);
+    memcpy(&b0, &v[i], sizeof b0);
+    a0 |= (b0 & UINT32_C(0x7f800000)) + UINT32_C(0x00800000);
   }
-  return (int)(((acc[0] | acc[1]) | (acc[2] | acc[3])) >> 31) == 0;
+  return (int)(((a0 | a1) | (a2 | a3)) >> 31) == 0;
 }
 
 /* Per chain j (chain j tracks r[j], commands u[j]): its states in x, its first weight in w,
@@ -70,7 +55,8 @@ static const nnbs_real nnbs_quadrotor_f32_p[NNBS_QUADROTOR_F32_NU][10] = {
 
 void nnbs_quadrotor_f32_init(nnbs_quadrotor_f32_state *s) {
   int i;
-  for (i = 0; i < NNBS_QUADROTOR_F32_NW; ++i) s->w[i] = nnbs_quadrotor_f32_w0[i];
+  for (i = 0; i < NNBS_QUADROTOR_F32_NW; ++i) s->w[i] = 0.0f;
+  for (i = 0; i < 9; ++i) s->w[nnbs_quadrotor_f32_w0_at[i]] = nnbs_quadrotor_f32_w0_val[i];
   for (i = 0; i < NNBS_QUADROTOR_F32_NU; ++i) s->u_last[i] = 0.0f;
 }
 
@@ -88,7 +74,7 @@ int nnbs_quadrotor_f32_step(nnbs_quadrotor_f32_state *s, const nnbs_real x[NNBS_
       s->arg[1] = r + j;
       s->arg[2] = s->w + nnbs_quadrotor_f32_w_at[j];
       s->arg[3] = nnbs_quadrotor_f32_p[j];
-      s->res[0] = s->theta;
+      s->res[0] = 0;        /* theta: orders the algorithm, never written */
       s->res[1] = u + j;
       s->res[2] = s->w_next + nnbs_quadrotor_f32_w_at[j];
       if (nnbs_quadrotor_f32_chain0(s->arg, s->res, s->iw, s->work, 0)) break;

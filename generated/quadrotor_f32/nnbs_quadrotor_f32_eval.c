@@ -56,12 +56,8 @@ extern "C" {
 static casadi_real casadi_sq(casadi_real x) { return x*x;}
 
 static casadi_real casadi_fmax(casadi_real x, casadi_real y) {
-/* Pre-c99 compatibility */
-#if __STDC_VERSION__ < 199901L
-  return x>y ? x : y;
-#else
-  return fmaxf(x, y);
-#endif
+  /* C99 fmax without the library call: x if y is NaN, else the larger (nnbs) */
+  return ((y != y) || (x > y)) ? x : y;
 }
 
 /* Configuration this file was compiled with */
@@ -101,7 +97,6 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a03=(a03+a02);
   a03=(a00*a03);
   a03=expf(a03);
-  res[0][0]=a03;
   a02=-1.5000000000000000e+00f;
   a05=(a01-a02);
   a05=casadi_sq(a05);
@@ -110,7 +105,6 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a05=(a05+a02);
   a05=(a00*a05);
   a05=expf(a05);
-  res[0][1]=a05;
   a02=-1.f;
   a06=(a01-a02);
   a06=casadi_sq(a06);
@@ -119,7 +113,6 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a06=(a06+a02);
   a06=(a00*a06);
   a06=expf(a06);
-  res[0][2]=a06;
   a02=-5.0000000000000000e-01f;
   a07=(a01-a02);
   a07=casadi_sq(a07);
@@ -128,13 +121,11 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a07=(a07+a02);
   a07=(a00*a07);
   a07=expf(a07);
-  res[0][3]=a07;
   a02=casadi_sq(a01);
   a08=casadi_sq(a04);
   a02=(a02+a08);
   a02=(a00*a02);
   a02=expf(a02);
-  res[0][4]=a02;
   a08=5.0000000000000000e-01f;
   a09=(a01-a08);
   a09=casadi_sq(a09);
@@ -143,7 +134,6 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a09=(a09+a08);
   a09=(a00*a09);
   a09=expf(a09);
-  res[0][5]=a09;
   a08=1.f;
   a10=(a01-a08);
   a10=casadi_sq(a10);
@@ -152,7 +142,6 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a10=(a10+a11);
   a10=(a00*a10);
   a10=expf(a10);
-  res[0][6]=a10;
   a11=1.5000000000000000e+00f;
   a12=(a01-a11);
   a12=casadi_sq(a12);
@@ -161,7 +150,6 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a12=(a12+a11);
   a12=(a00*a12);
   a12=expf(a12);
-  res[0][7]=a12;
   a11=2.f;
   a13=(a01-a11);
   a13=casadi_sq(a13);
@@ -170,18 +158,6 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a13=(a13+a11);
   a00=(a00*a13);
   a00=expf(a00);
-  res[0][8]=a00;
-  res[0][9]=a08;
-  res[0][10]=a03;
-  res[0][11]=a05;
-  res[0][12]=a06;
-  res[0][13]=a07;
-  res[0][14]=a02;
-  res[0][15]=a09;
-  res[0][16]=a10;
-  res[0][17]=a12;
-  res[0][18]=a00;
-  res[0][19]=a08;
   a13=arg[2][20];
   a11=(a13*a03);
   a14=arg[2][21];
