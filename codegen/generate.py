@@ -139,32 +139,36 @@ def _chain_wrapper(controller, chains, name: str, real: str, header: str) -> dic
     maxn, maxp = max(order), max(len(p) for p in params)
     states = [list(controller.chains[j].states) + [0] * (maxn - order[j]) for j in range(nu)]
     lit = lambda v: _literal(v, real)
-    tables = ["/* Per chain j (chain j tracks r[j], commands u[j]): its states in x, its first weight in w,",
-              " * its parameters [K; g_min; beta; xi; eta] (one per step). */",
-              f"static const int nnbs_{name}_states[NNBS_{NAME}_NU][{maxn}] = "
+    tables = ["  /* Per chain j (chain j tracks r[j], commands u[j]): its states in x, its first weight in w,",
+              "   * its parameters [K; g_min; beta; xi; eta] (one per step). */",
+              f"  static const int states[NNBS_{NAME}_NU][{maxn}] = "
               + _c_array(states, lambda row: _c_array(row, str)) + ";",
-              f"static const int nnbs_{name}_w_at[NNBS_{NAME}_NU] = {_c_array(w_at, str)};",
-              f"static const nnbs_real nnbs_{name}_p[NNBS_{NAME}_NU][{maxp}] = {{"]
-    tables += ["  " + _c_array(list(p) + [0.0] * (maxp - len(p)), lit) + ("," if j < nu - 1 else "")
+              f"  static const int w_at[NNBS_{NAME}_NU] = {_c_array(w_at, str)};",
+              f"  static const nnbs_real p[NNBS_{NAME}_NU][{maxp}] = {{"]
+    tables += ["    " + _c_array(list(p) + [0.0] * (maxp - len(p)), lit) + ("," if j < nu - 1 else "")
                for j, p in enumerate(params)]
-    tables.append("};")
+    tables.append("  };")
     if len(chains) == 1:
         call, n = chains[0][0], str(order[0])
     else:
         sig = "const casadi_real **, casadi_real **, casadi_int *, casadi_real *, int"
-        tables.append(f"static const int nnbs_{name}_order[NNBS_{NAME}_NU] = {_c_array(order, str)};")
-        tables.append(f"static int (*const nnbs_{name}_fn[NNBS_{NAME}_NU])({sig}) = {_c_array(fn, str)};")
-        call, n = f"nnbs_{name}_fn[j]", f"nnbs_{name}_order[j]"
+        tables.append(f"  static const int order[NNBS_{NAME}_NU] = {_c_array(order, str)};")
+        tables.append(f"  static int (*const fn[NNBS_{NAME}_NU])({sig}) = {_c_array(fn, str)};")
+        call, n = "fn[j]", "order[j]"
     compute = f"""    for (j = 0; j < NNBS_{NAME}_NU; ++j) {{
-      for (i = 0; i < {n}; ++i) xs[i] = x[nnbs_{name}_states[j][i]];
+      for (i = 0; i < {n}; ++i) {{
+        xs[i] = x[states[j][i]];
+      }}
       s->arg[0] = xs;
-      s->arg[1] = r + j;
-      s->arg[2] = s->w + nnbs_{name}_w_at[j];
-      s->arg[3] = nnbs_{name}_p[j];
-      s->res[0] = 0;        /* theta: orders the algorithm, never written */
-      s->res[1] = u + j;
-      s->res[2] = s->w_next + nnbs_{name}_w_at[j];
-      if ({call}(s->arg, s->res, s->iw, s->work, 0)) break;
+      s->arg[1] = &r[j];
+      s->arg[2] = &s->w[w_at[j]];
+      s->arg[3] = p[j];
+      s->res[0] = NULL;     /* theta: orders the algorithm, never written */
+      s->res[1] = &u[j];
+      s->res[2] = &s->w_next[w_at[j]];
+      if ({call}(s->arg, s->res, s->iw, s->work, 0) != 0) {{
+        break;
+      }}
     }}
     if (j < NNBS_{NAME}_NU) {{
       code = NNBS_{NAME}_E_EVAL;
@@ -177,8 +181,8 @@ def _initial_weights(w0: np.ndarray, real: str) -> dict[str, str]:
     """Template fields of the initial weights (nw,): the non-zero entries as index and value
     tables (most weights start at zero: SPEC 6)."""
     at = np.flatnonzero(w0)
-    rows = lambda items, fmt: ",\n".join("  " + ", ".join(fmt(v) for v in items[k:k + 6])
-                                         for k in range(0, len(items), 6)) or "  0"
+    rows = lambda items, fmt: ",\n".join("    " + ", ".join(fmt(v) for v in items[k:k + 6])
+                                         for k in range(0, len(items), 6)) or "    0"
     return {"w0_count": str(len(at)), "w0_size": str(max(len(at), 1)),
             "w0_index": "uint16_t" if w0.size <= 0xFFFF else "uint32_t",
             "w0_at": rows(list(at), lambda v: f"{v}u"), "w0_val": rows(list(w0[at]), lambda v: _literal(v, real))}
@@ -192,7 +196,7 @@ def _eval_wrapper(name: str) -> dict[str, str]:
     s->arg[2] = s->w;
     s->res[0] = u;
     s->res[1] = s->w_next;
-    if (nnbs_{name}_eval(s->arg, s->res, s->iw, s->work, 0)) {{
+    if (nnbs_{name}_eval(s->arg, s->res, s->iw, s->work, 0) != 0) {{
       code = NNBS_{NAME}_E_EVAL;
 """
     return {"tables": "", "compute": compute, "locals": "", "scratch_field": "",

@@ -83,9 +83,9 @@ def test_fuzz_catches_a_broken_guard(sources, tmp_path):
     shutil.copytree(sources["double"], broken)
     wrapper = broken / "nnbs_quadrotor.c"
     text = wrapper.read_text()
-    commit = "  for (i = 0; i < NNBS_QUADROTOR_NW; ++i) s->w[i] = s->w_next[i];\n"
+    commit = "    for (i = 0; i < NNBS_QUADROTOR_NW; ++i) {\n      s->w[i] = s->w_next[i];\n    }\n"
     assert commit in text
-    text = text.replace(commit, "").replace("  if (code != NNBS_QUADROTOR_OK) {\n", commit + "  if (code != NNBS_QUADROTOR_OK) {\n")
+    text = text.replace(commit, "").replace("  if (code == NNBS_QUADROTOR_OK) {\n", commit + "  if (code == NNBS_QUADROTOR_OK) {\n")
     wrapper.write_text(text)
     run = _run([_fuzz_exe(broken, "double", tmp_path / "fuzz", ("-O1",)), 5000, 3])
     assert run.returncode == 1 and "FAIL" in run.stdout and "changed the weights" in run.stdout, run.stdout

@@ -34,7 +34,7 @@ extern "C" {
 #define NNBS_QUADROTOR_F32_E_RESULT (-2)      /* u or new weights not finite */
 #define NNBS_QUADROTOR_F32_E_EVAL (-3)        /* the CasADi function failed */
 
-#define NNBS_QUADROTOR_F32_AT_LEAST_1(n) ((n) > 0 ? (n) : 1)
+#define NNBS_QUADROTOR_F32_AT_LEAST_1(n) (((n) > 0) ? (n) : 1)
 
 /* One controller instance; instances are independent. Read w freely; write only via init. */
 typedef struct {
@@ -58,6 +58,9 @@ int nnbs_quadrotor_f32_step(nnbs_quadrotor_f32_state *s, const nnbs_real x[NNBS_
 
 /* sizeof(nnbs_quadrotor_f32_state), for bindings that allocate the state themselves. */
 unsigned long nnbs_quadrotor_f32_state_size(void);
+
+/* NNBS_QUADROTOR_F32_TS, the sample time the controller was generated for (s). */
+nnbs_real nnbs_quadrotor_f32_sample_time(void);
 
 /* NNBS_QUADROTOR_F32_NX, _NR, _NU, _NW, for bindings. */
 void nnbs_quadrotor_f32_dims(int *nx, int *nr, int *nu, int *nw);
