@@ -49,6 +49,8 @@ def test_pil_figures(pil_2s, problem, tmp_path):
         assert key in d
     ins = result.rows[0].stats.instructions
     assert ins.n == 2001 and 0 < ins.min <= ins.mean <= ins.max
+    # SysTick under -icount counts the same window (plus the two SysTick reads) independently
+    assert abs(result.rows[0].systick_instructions - ins.mean) <= 0.01 * ins.mean
     assert set(d["rmse"]) == set(d["rmse_host"]) == set(problem.channel_names)
     assert d["text_bytes"] > 0 and d["by_origin"]["libm"]["text"] > 0
     # the painted stack holds at least the static frames of step and the chain function

@@ -30,7 +30,7 @@ from ..generate import check_name, source_files
 from ..targets import TARGETS, ToolchainMissing
 
 __all__ = ["FIRMWARE_DIR", "QEMU", "MACHINE", "PAINT", "FirmwareError", "PilTimeout",
-           "LinkedSizes", "Firmware", "InstructionCounts", "PilStats", "firmware_flags",
+           "LinkedSizes", "Firmware", "InstructionCounts", "PilStats", "INSTRUCTIONS_PER_TICK", "firmware_flags",
            "build_firmware", "controller_firmware", "stub_firmware", "build_plugin", "PilSession",
            "qemu_missing"]
 
@@ -41,7 +41,11 @@ QEMU, MACHINE = "qemu-system-arm", "mps2-an386"
 #: Word painted over the stack at reset (``startup.S``); the high-water scan looks for it.
 PAINT = 0xA5A5A5A5
 #: Protocol constants of ``main.c``.
-_MAGIC, _VERSION, _CMD_STEP, _CMD_DONE = 0x53424E4E, 1, 1, 2
+_MAGIC, _VERSION, _CMD_STEP, _CMD_DONE = 0x53424E4E, 2, 1, 2
+#: SysTick clock of the board (QEMU's mps2 SYSCLK, Hz); with ``-icount shift=0`` the virtual
+#: clock advances 1 ns per instruction, so one tick is 1e9 / MPS2_SYSCLK_HZ = 40 instructions.
+MPS2_SYSCLK_HZ = 25_000_000
+INSTRUCTIONS_PER_TICK = 1e9 / MPS2_SYSCLK_HZ
 #: Exit codes of ``main.c`` / ``pil_fault``.
 _EXITS = {10: "could not open the semihosting FIFOs", 11: "protocol error",
           101: "NMI", 102: "HardFault", 103: "MemManage fault", 104: "BusFault",
@@ -218,12 +222,17 @@ class PilSession:
     """One firmware running in QEMU, serving steps. Use as a context manager; ``step(x, r) ->
     (rc, u)``; ``finish()`` ends the run and returns :class:`PilStats`. ``timeout`` (s) bounds
     every exchange, boot included; ``plugin``: the library of :func:`build_plugin` (count
-    instructions) or None. ``work_dir`` holds the FIFOs, QEMU's log and the plugin's output."""
+    instructions) or None; ``icount``: run QEMU with ``-icount shift=0`` so that the SysTick
+    counts of each step (``ticks``, one list entry per step) measure instructions independently of
+    the plugin (:data:`INSTRUCTIONS_PER_TICK`). ``work_dir`` holds the FIFOs, QEMU's log and the
+    plugin's output."""
 
     firmware: Firmware
     work_dir: Path
     plugin: Path | None = None
     timeout: float = 10.0
+    icount: bool = False
+    ticks: list = field(default_factory=list, init=False, repr=False)
     _proc: subprocess.Popen | None = field(default=None, init=False, repr=False)
 
     def __enter__(self) -> "PilSession":
@@ -251,6 +260,8 @@ class PilSession:
         self._counts.unlink(missing_ok=True)
         cmd = [QEMU, "-M", MACHINE, "-nographic", "-monitor", "none", "-serial", "none",
                "-semihosting-config", "enable=on,target=native", "-kernel", str(self.firmware.elf.resolve())]
+        if self.icount:
+            cmd += ["-icount", "shift=0"]
         if self.plugin is not None:
             cmd += ["-plugin", f"{Path(self.plugin).resolve()},begin={self.firmware.marker_begin:#x},"
                                f"end={self.firmware.marker_end:#x},out={self._counts.resolve()}"]
@@ -264,7 +275,7 @@ class PilSession:
         self.real = {4: "float", 8: "double"}.get(real_size) or self._fail(f"real size {real_size}")
         code = "f" if self.real == "float" else "d"
         self._req = struct.Struct(f"<II{self.nx + self.nr}{code}")
-        self._rep = struct.Struct(f"<iI{self.nu}{code}")
+        self._rep = struct.Struct(f"<iIII{self.nu}{code}")
         self._seq = 0
 
     def step(self, x, r) -> tuple[int, np.ndarray]:
@@ -273,9 +284,10 @@ class PilSession:
         self._seq += 1
         os.write(self._to, self._req.pack(_CMD_STEP, self._seq, *np.asarray(x, dtype=float),
                                           *np.asarray(r, dtype=float)))
-        rc, seq, *u = self._rep.unpack(self._read(self._rep.size, f"step {self._seq}"))
+        rc, seq, ticks, _, *u = self._rep.unpack(self._read(self._rep.size, f"step {self._seq}"))
         if seq != self._seq:
             self._fail(f"reply to request {seq}, expected {self._seq}")
+        self.ticks.append(ticks)
         return rc, np.array(u)
 
     def finish(self) -> PilStats:

@@ -7,7 +7,9 @@
  *             sizeof(state)} (8 x uint32)
  *   request:  {cmd, seq} (2 x uint32), x[NX], r[NR]
  *   cmd STEP: rc = step(&state, x, r, u) between pil_mark_begin() and pil_mark_end();
- *             reply {rc (int32), seq}, u[NU]
+ *             reply {rc (int32), seq, ticks, 0}, u[NU]; ticks: SysTick counts (processor clock)
+ *             from just before the begin marker to just after the end marker (with QEMU's
+ *             -icount, a count of instructions in units of the board's instructions per tick)
  *   cmd DONE: reply {PIL_MAGIC, stack high-water mark of step (bytes), steps, 0}, exit 0.
  * A fault exits non-zero through pil_fault. The controller is linked unchanged; this file reaches
  * it through the macros of codegen.build.harness_defines (NNBS_HEADER, NNBS_STATE, NNBS_INIT,
@@ -17,7 +19,7 @@
 #include NNBS_HEADER
 
 #define PIL_MAGIC 0x53424e4eu /* "NNBS" */
-#define PIL_VERSION 1u
+#define PIL_VERSION 2u
 #define PIL_CMD_STEP 1u
 #define PIL_CMD_DONE 2u
 #define PIL_EXIT_NO_PIPE 10
@@ -34,6 +36,12 @@
 /* The I/O helpers are always inlined into main: nothing but step goes below main's frame, so the
  * painted stack below it measures step alone. */
 #define PIL_INLINE static inline __attribute__((always_inline))
+
+/* SysTick (Armv7-M): control/status, reload, current value; free-running 24-bit down counter. */
+#define SYST_CSR (*(volatile uint32_t *)0xE000E010u)
+#define SYST_RVR (*(volatile uint32_t *)0xE000E014u)
+#define SYST_CVR (*(volatile uint32_t *)0xE000E018u)
+#define SYST_MASK 0x00FFFFFFu
 
 extern uint32_t _stack_bottom[];
 void pil_mark_begin(void);
@@ -123,7 +131,7 @@ typedef struct {
 
 typedef struct {
   int32_t rc;
-  uint32_t seq;
+  uint32_t seq, ticks, pad;
   nnbs_real u[NNBS_NU];
 } pil_reply;
 
@@ -141,6 +149,10 @@ int main(void) {
     return PIL_EXIT_NO_PIPE;
   }
   NNBS_INIT(&state);
+  SYST_RVR = SYST_MASK;
+  SYST_CVR = 0u;
+  SYST_CSR = 5u; /* enable, processor clock, no interrupt */
+  rep.pad = 0u;
 #ifdef PIL_CORRUPT_WEIGHT
   state.w[PIL_CORRUPT_WEIGHT] += (nnbs_real)0.25;
 #endif
@@ -175,9 +187,11 @@ int main(void) {
     }
 #endif
     __asm__ volatile("mov %0, sp" : "=r"(sp));
+    rep.ticks = SYST_CVR;
     pil_mark_begin();
     rep.rc = NNBS_STEP(&state, req.x, req.r, rep.u);
     pil_mark_end();
+    rep.ticks = (rep.ticks - SYST_CVR) & SYST_MASK;
     rep.seq = req.seq;
     ++steps;
     if (sh_transfer(SH_WRITE, fd_out, &rep, sizeof rep) != 0) {

@@ -7,7 +7,7 @@ code back; the same inputs go to the same controller compiled for the host (same
 command is recorded beside; the plant advances with the firmware's ``u_k`` by the RK4 step of
 :func:`validation.simulate.simulate_sampled`. Figures: ``max |u_pil - u_host| / peak |u_host|``
 per channel, tracking RMSE of the PIL loop and of :func:`~validation.simulate.simulate_sampled`,
-guest instructions per step (QEMU TCG plugin), stack high-water mark of ``step`` (painted stack),
+guest instructions per step (QEMU TCG plugin; cross-checked by SysTick under ``-icount``), stack high-water mark of ``step`` (painted stack),
 linked sizes (firmware with minus without the controller). For scenario "paper" in float the
 hand-written anchor step (``validation/bench/anchor_step.c``) runs in the same way, so that every
 ratio comes from one run on one machine.
@@ -22,8 +22,8 @@ import numpy as np
 
 from codegen.binding import load
 from codegen.build import build
-from codegen.firmware import (Firmware, LinkedSizes, PilSession, PilStats, build_firmware,
-                              build_plugin, controller_firmware, stub_firmware)
+from codegen.firmware import (INSTRUCTIONS_PER_TICK, Firmware, LinkedSizes, PilSession, PilStats,
+                              build_firmware, build_plugin, controller_firmware, stub_firmware)
 
 from ..problem import Problem
 from ..simulate import simulate_sampled
@@ -79,7 +79,9 @@ class PilRow:
     """One controller's PIL run. ``u_pil``/``u_host`` (N+1, nu) commands of the firmware and of
     the host build; ``rc`` (N+1,) firmware return codes; ``stats``: end-of-run figures;
     ``sizes``/``bare``: linked sizes of the firmware with the controller and of the same firmware
-    with the stub; ``rmse``: per-channel RMSE of the PIL loop; ``wall_time`` (s) of the loop."""
+    with the stub; ``rmse``: per-channel RMSE of the PIL loop; ``wall_time`` (s) of the loop;
+    ``systick_instructions``: mean SysTick count per step under ``-icount shift=0`` times the
+    instructions per tick (an independent count of the same window, a few instructions wider)."""
 
     label: str
     real: str
@@ -91,6 +93,7 @@ class PilRow:
     bare: LinkedSizes
     rmse: dict
     wall_time: float
+    systick_instructions: float
 
     def max_rel_du(self, channels: list[str]) -> dict[str, float]:
         """``max_k |u_pil - u_host| / max_k |u_host|`` per channel."""
@@ -112,6 +115,7 @@ class PilRow:
         text, data, bss = self.added()
         return {
             "instructions_per_step": {"mean": ins.mean, "min": ins.min, "max": ins.max},
+            "instructions_per_step_systick_icount": self.systick_instructions,
             "max_rel_du": self.max_rel_du(channels),
             "rc_nonzero": int(np.count_nonzero(self.rc)),
             "stack_high_water_bytes": self.stats.stack_high_water,
@@ -189,16 +193,17 @@ class PilResult:
         Ts_us = self.problem.Ts * 1e6
         lines = [f"PIL on qemu mps2-an386 (Cortex-M4F), {self.problem.name}, {self.real}, -{self.opt}, "
                  f"{self.problem.T:g} s ({self.rows[0].stats.steps} exchanges)", "",
-                 "| controller | instructions/step mean (min-max) | est. us/step at "
+                 "| controller | instructions/step mean (min-max) | SysTick x40, -icount | est. us/step at "
                  f"{self.clock_mhz:g} MHz, CPI 1-2 | share of Ts | stack of step (B) | state (B) | "
                  "RAM (B) | linked .text/.data/.bss added (B) | of which libm .text | max rel du | "
-                 "rc != 0 | wall (s) |", "|" + "---|" * 12]
+                 "rc != 0 | wall (s) |", "|" + "---|" * 13]
         for row in self.rows:
             ins = row.stats.instructions
             us = (ins.mean / self.clock_mhz, 2 * ins.mean / self.clock_mhz)
             text, data, bss = row.added()
             lines.append(
-                f"| {row.label} | {ins.mean:.0f} ({ins.min}-{ins.max}) | {us[0]:.1f}-{us[1]:.1f} | "
+                f"| {row.label} | {ins.mean:.0f} ({ins.min}-{ins.max}) | {row.systick_instructions:.0f} | "
+                f"{us[0]:.1f}-{us[1]:.1f} | "
                 f"{100 * us[0] / Ts_us:.1f}-{100 * us[1] / Ts_us:.1f} % | {row.stats.stack_high_water} | "
                 f"{row.stats.state_size} | {row.ram} | {text}/{data}/{bss} | {row.sizes.of('libm')[0]} | "
                 f"{max(row.max_rel_du(self.channels).values()):.1e} | {int(np.count_nonzero(row.rc))} | "
@@ -221,14 +226,15 @@ def _loop(problem: Problem, firmware: Firmware, bare: Firmware, host, plugin: Pa
           label: str, real: str, timeout: float) -> PilRow:
     """One lock-step closed loop of ``firmware`` beside the host controller ``host``."""
     start = time.perf_counter()
-    with PilSession(firmware, run_dir, plugin, timeout) as session:
+    with PilSession(firmware, run_dir, plugin, timeout, icount=True) as session:
         lock = _LockStep(session, host, real)
         result = run_c_in_loop(problem, lock)
         stats = session.finish()
+    systick = float(np.mean(session.ticks)) * INSTRUCTIONS_PER_TICK
     wall = time.perf_counter() - start
     rmse = {c: m["rmse"] for c, m in result.metrics()["channels"].items()}
     return PilRow(label, real, np.array(lock.u_pil), np.array(lock.u_host), np.array(lock.rc),
-                  stats, firmware.sizes, bare.sizes, rmse, wall)
+                  stats, firmware.sizes, bare.sizes, rmse, wall, systick)
 
 
 def run_pil(problem: Problem, work_dir, real: str = "float", opt: str = "Os", T: float | None = None,
