@@ -73,9 +73,10 @@ def qemu_missing() -> str | None:
 @dataclass(frozen=True)
 class LinkedSizes:
     """Bytes of the linked firmware per origin (from the link map): ``{origin: (text, data,
-    bss)}`` with origins "controller" (the controller's own objects), "libm", "libc", "libgcc",
-    "firmware" (startup, main loop, stub); ``text`` includes read-only data and the vector table;
-    the stack region is not counted."""
+    bss)}`` with origins "controller" (the objects of the controller sources: the do-nothing
+    stub in the bare firmware), "libm", "libc", "libgcc", "firmware" (startup, main loop, its
+    static controller state); ``text`` includes read-only data and the vector table; the stack
+    region is not counted."""
 
     by_origin: dict[str, tuple[int, int, int]]
 
@@ -147,15 +148,13 @@ def build_firmware(controller_sources: list, include_dirs: list, defines: list[s
     build_dir.mkdir(parents=True, exist_ok=True)
     flags = firmware_flags(opt) + [f"-DPIL_PAINT={PAINT:#x}", *defines,
                                    *(f"-I{d}" for d in [*include_dirs, FIRMWARE_DIR])]
-    objects, controller_objects = [], set()
-    for src in [FIRMWARE_DIR / "startup.S", FIRMWARE_DIR / "main.c", *map(Path, controller_sources)]:
+    controller = [Path(src) for src in controller_sources]
+    objects = []
+    for src in [FIRMWARE_DIR / "startup.S", FIRMWARE_DIR / "main.c", *controller]:
         obj = build_dir / (src.stem + ".o")
         _run([cc, *flags, "-c", str(src), "-o", str(obj)])
         objects.append(obj)
-        if src.parent != FIRMWARE_DIR or src.name == "pil_stub.c":
-            controller_objects.add(obj.name)
-    if "pil_stub.o" in controller_objects:
-        controller_objects = set()            # the stub is part of the bare firmware
+    controller_objects = {src.stem + ".o" for src in controller}
     elf, map_file = build_dir / "firmware.elf", build_dir / "firmware.map"
     _run([cc, *firmware_flags(opt), "-nostartfiles", "-T", str(FIRMWARE_DIR / "mps2_an386.ld"),
           "-Wl,--gc-sections", f"-Wl,-Map={map_file}", *map(str, objects), "-lm", "-o", str(elf)])
