@@ -101,16 +101,80 @@ def _state_order(controller) -> list[str]:
     return labels
 
 
+def _factor_update(fun: ca.Function):
+    """Split the chain Function ``fun`` ``(xs, r, w, p) -> (theta, u, w_next)`` at its weight update.
+    Every ``w_next[k]`` of the SX step (``symbolic.controller._weight_update``) is
+    ``w[k] + ((c_b * theta_j) - (d_b * w[k]))`` (form 0), or ``w[k] - ((c_b * theta_j) + (d_b *
+    w[k]))`` (form 1, where CasADi moved a negation of the drive ``u`` out), with per-block scalars
+    ``c_b``, ``d_b`` (``c_b * 1`` folded to ``c_b`` at a bias entry). Returns ``(Function (xs, r, w,
+    p) -> (theta, u, coef), blocks)``: ``theta`` the distinct basis values used, ``coef = [c_0,
+    d_0, c_1, d_1, ...]`` with ``c_b`` negated for form 1, ``blocks`` rows ``(first weight, size,
+    first theta)``. The wrapper's loop ``w + ((c * theta) - (d * w))`` then performs CasADi's
+    operations in CasADi's order: the same values (``x * 1 == x``; ``+`` and ``*`` commute exactly;
+    ``w - (X + Y) == w + ((-X) - Y)`` exactly, up to the sign of a zero). None when an entry has
+    another form."""
+    args = fun.sx_in()
+    theta_out, u, w_next = fun.call(args)
+    w = args[2]
+    h = lambda e: e.element_hash()
+    in_theta = {h(theta_out[k]) for k in range(theta_out.numel())}
+    one = ca.SX(1)
+    unique, where, blocks = [], {}, []
+
+    def pair(e, known):
+        """``(other factor, matched factor)`` of the product ``e`` whose one factor is ``known``."""
+        if e.is_op(ca.OP_MUL):
+            for a, b in ((0, 1), (1, 0)):
+                if known(e.dep(b)):
+                    return e.dep(a), e.dep(b)
+        return None
+
+    for k in range(w_next.numel()):
+        e, wk = w_next[k], w[k]
+        is_w = lambda x: h(x) == h(wk)
+        if e.is_op(ca.OP_ADD) and (is_w(e.dep(0)) or is_w(e.dep(1))):
+            form, rest = 0, e.dep(1) if is_w(e.dep(0)) else e.dep(0)          # w + (X - Y)
+            if not rest.is_op(ca.OP_SUB):
+                return None
+            X, Y = rest.dep(0), rest.dep(1)
+        elif e.is_op(ca.OP_SUB) and is_w(e.dep(0)) and e.dep(1).is_op(ca.OP_ADD):
+            form, rest = 1, e.dep(1)                                             # w - (X + Y)
+            X, Y = (rest.dep(0), rest.dep(1)) if pair(rest.dep(1), is_w) else (rest.dep(1), rest.dep(0))
+        else:
+            return None
+        decay = pair(Y, is_w)
+        if decay is None:
+            return None
+        (c, t), d = pair(X, lambda x: h(x) in in_theta) or (X, one), decay[0]
+        if h(t) not in where:
+            where[h(t)] = len(unique)
+            unique.append(t)
+        j, last = where[h(t)], blocks[-1] if blocks else None
+        if (last and h(last[4]) == h(c) and h(last[5]) == h(d) and last[3] == form
+                and last[0] + last[1] == k and last[2] + last[1] == j):
+            last[1] += 1
+        else:
+            blocks.append([k, 1, j, form, c, d])
+    coef = [x for b in blocks for x in ((-b[4] if b[3] else b[4]), b[5])]
+    out = ca.Function(fun.name(), args, [ca.vertcat(*unique), u, ca.vertcat(*coef)],
+                      fun.name_in(), ["theta", "u", "coef"], {"cse": True})
+    return out, [tuple(b[:3]) for b in blocks]
+
+
 def _chain_functions(controller, Ts: float, name: str):
-    """``[(C name, chain Function, chain indices, weight indices, parameter rows)]`` per chain
-    structure (see ``Controller.step_mx``), each Function renamed to its C name."""
+    """``[(C name, chain Function, chain indices, weight indices, parameter rows, blocks)]`` per
+    chain structure (see ``Controller.step_mx``), each Function renamed to its C name, split at
+    the weight update by :func:`_factor_update` when every structure allows it (``blocks`` its
+    rows), else whole (``blocks`` None)."""
     out = []
     for g, (fun, group, weights, params) in enumerate(controller._chain_groups(Ts)):
         cname = f"nnbs_{name}_chain{g}"
         args = fun.sx_in()
-        out.append((cname, ca.Function(cname, args, fun.call(args), fun.name_in(), fun.name_out(),
-                                       {"cse": True}), group, weights, params))
-    return out
+        whole = ca.Function(cname, args, fun.call(args), fun.name_in(), fun.name_out(), {"cse": True})
+        out.append([cname, whole, group, weights, params, _factor_update(whole)])
+    if any(c[5] is None for c in out):
+        return [tuple(c[:5]) + (None,) for c in out]
+    return [(c[0], c[5][0], *c[2:5], c[5][1]) for c in out]
 
 
 def _c_array(values, fmt) -> str:
@@ -130,7 +194,7 @@ def _chain_wrapper(controller, chains, name: str, real: str, header: str) -> dic
     NAME = name.upper()
     nu = controller.nu
     fn, order, w_at, params = [None] * nu, [0] * nu, [0] * nu, [None] * nu
-    for cname, fun, group, weights, rows in chains:
+    for cname, fun, group, weights, rows, _ in chains:
         size = len(weights) // len(group)
         for k, j in enumerate(group):
             fn[j], order[j], w_at[j], params[j] = cname, controller.chains[j].order, weights[k * size], rows[k]
@@ -155,6 +219,43 @@ def _chain_wrapper(controller, chains, name: str, real: str, header: str) -> dic
         tables.append(f"  static const int order[NNBS_{NAME}_NU] = {_c_array(order, str)};")
         tables.append(f"  static int (*const fn[NNBS_{NAME}_NU])({sig}) = {_c_array(fn, str)};")
         call, n = "fn[j]", "order[j]"
+    factored = chains[0][5] is not None
+    if factored:
+        rows = [c[5] for c in chains]
+        maxb = max(len(b) for b in rows)
+        tables.append("  /* weight blocks of a chain structure: first weight, size, first theta (one c, d each) */")
+        tables.append(f"  static const int nblocks[{len(rows)}] = {_c_array([len(b) for b in rows], str)};")
+        tables.append(f"  static const int blocks[{len(rows)}][{maxb}][3] = "
+                      + _c_array([list(b) + [(0, 0, 0)] * (maxb - len(b)) for b in rows],
+                                 lambda bs: _c_array(bs, lambda row: _c_array(row, str))) + ";")
+        if len(chains) > 1:
+            group = [0] * nu
+            for g, c in enumerate(chains):
+                for j in c[2]:
+                    group[j] = g
+            tables.append(f"  static const int group[NNBS_{NAME}_NU] = {_c_array(group, str)};")
+        g = "group[j]" if len(chains) > 1 else "0"
+        res = ("      s->res[0] = theta;\n      s->res[1] = &u[j];\n      s->res[2] = coef;\n")
+        update = f"""      for (b = 0; b < nblocks[{g}]; ++b) {{
+        const int *blk = blocks[{g}][b];
+        const nnbs_real *wb = &s->w[w_at[j] + blk[0]];
+        const nnbs_real *tb = &theta[blk[2]];
+        nnbs_real *nb = &s->w_next[w_at[j] + blk[0]];
+        const nnbs_real c = coef[2 * b];
+        const nnbs_real d = coef[(2 * b) + 1];
+        for (k = 0; k < blk[1]; ++k) {{
+          nb[k] = wb[k] + ((c * tb[k]) - (d * wb[k]));   /* eq. (22), forward Euler */
+        }}
+      }}
+"""
+        funs = [c[1] for c in chains]
+        locals_ = (f"\n  int j;\n  int b;\n  int k;\n  nnbs_real xs[{maxn}];\n"
+                   f"  nnbs_real theta[{max(f.nnz_out(0) for f in funs)}];\n"
+                   f"  nnbs_real coef[{max(f.nnz_out(2) for f in funs)}];")
+    else:
+        res = ("      s->res[0] = NULL;     /* theta: orders the algorithm, never written */\n"
+               "      s->res[1] = &u[j];\n      s->res[2] = &s->w_next[w_at[j]];\n")
+        update, locals_ = "", f"\n  int j;\n  nnbs_real xs[{maxn}];"
     compute = f"""    for (j = 0; j < NNBS_{NAME}_NU; ++j) {{
       for (i = 0; i < {n}; ++i) {{
         xs[i] = x[states[j][i]];
@@ -163,18 +264,15 @@ def _chain_wrapper(controller, chains, name: str, real: str, header: str) -> dic
       s->arg[1] = &r[j];
       s->arg[2] = &s->w[w_at[j]];
       s->arg[3] = p[j];
-      s->res[0] = NULL;     /* theta: orders the algorithm, never written */
-      s->res[1] = &u[j];
-      s->res[2] = &s->w_next[w_at[j]];
-      if ({call}(s->arg, s->res, s->iw, s->work, 0) != 0) {{
+{res}      if ({call}(s->arg, s->res, s->iw, s->work, 0) != 0) {{
         break;
       }}
-    }}
+{update}    }}
     if (j < NNBS_{NAME}_NU) {{
       code = NNBS_{NAME}_E_EVAL;
 """
     return {"tables": "\n".join(tables) + "\n", "compute": compute,
-            "locals": f"\n  int j;\n  nnbs_real xs[{maxn}];", "scratch_field": "", **_work_sizes(header)}
+            "locals": locals_, "scratch_field": "", **_work_sizes(header)}
 
 
 def _initial_weights(w0: np.ndarray, real: str) -> dict[str, str]:
@@ -216,7 +314,7 @@ def generate(controller, Ts: float, w0, name: str, out_dir, options: CodegenOpti
     if options.formulation == "chains":
         chains = _chain_functions(controller, float(Ts), name)
         files = _casadi_sources([c[1] for c in chains], options, f"nnbs_{name}_eval", null_checks=False,
-                                unread_output=0)
+                                unread_output=None if chains[0][5] is not None else 0)
         wrapper = _chain_wrapper(controller, chains, name, options.real, files[f"nnbs_{name}_eval.h"])
     else:
         fun = _step_function(controller, float(Ts), f"nnbs_{name}_eval", options.formulation)

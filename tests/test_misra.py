@@ -40,13 +40,15 @@ def sources(request, problem, tmp_path_factory):
 
 
 def _findings(src: Path, files: list[str]) -> list[tuple[str, int, str]]:
-    """``(file name, line, rule)`` of cppcheck's misra addon on ``files`` of ``src``."""
+    """``(file name, line, rule)`` of cppcheck's misra addon on ``files`` of ``src`` (MISRA rules
+    only: cppcheck's own checks, e.g. its uninitvar on buffers the CasADi call fills, are not
+    MISRA findings)."""
     run = subprocess.run(["cppcheck", "--addon=misra", "--std=c99", "-q", "--template={file}|{line}|{id}",
                           *files], cwd=src, capture_output=True, text=True)
     out = []
     for line in run.stderr.splitlines():
         parts = line.split("|")
-        if len(parts) == 3:
+        if len(parts) == 3 and parts[2].startswith("misra-c2012-"):
             out.append((Path(parts[0]).name, int(parts[1]), parts[2].replace("misra-c2012-", "")))
     return out
 

@@ -77,10 +77,17 @@ int nnbs_quadrotor_step(nnbs_quadrotor_state *s, const nnbs_real x[NNBS_QUADROTO
     {10.0, 8.0, 0.1, 4.0, 0.2, 0.2, 0.2, 0.2, 0.01, 0.01},
     {10.0, 8.0, 0.1, 3.0, 0.2, 0.2, 0.2, 0.2, 0.01, 0.01}
   };
+  /* weight blocks of a chain structure: first weight, size, first theta (one c, d each) */
+  static const int nblocks[1] = {4};
+  static const int blocks[1][4][3] = {{{0, 10, 0}, {10, 10, 0}, {20, 10, 0}, {30, 10, 0}}};
   int i;
   int code = NNBS_QUADROTOR_OK;
   int j;
+  int b;
+  int k;
   nnbs_real xs[2];
+  nnbs_real theta[10];
+  nnbs_real coef[8];
   if ((nnbs_quadrotor_finite(x, NNBS_QUADROTOR_NX) == 0) || (nnbs_quadrotor_finite(r, NNBS_QUADROTOR_NR) == 0)) {
     code = NNBS_QUADROTOR_E_INPUT;
   } else {
@@ -92,11 +99,22 @@ int nnbs_quadrotor_step(nnbs_quadrotor_state *s, const nnbs_real x[NNBS_QUADROTO
       s->arg[1] = &r[j];
       s->arg[2] = &s->w[w_at[j]];
       s->arg[3] = p[j];
-      s->res[0] = NULL;     /* theta: orders the algorithm, never written */
+      s->res[0] = theta;
       s->res[1] = &u[j];
-      s->res[2] = &s->w_next[w_at[j]];
+      s->res[2] = coef;
       if (nnbs_quadrotor_chain0(s->arg, s->res, s->iw, s->work, 0) != 0) {
         break;
+      }
+      for (b = 0; b < nblocks[0]; ++b) {
+        const int *blk = blocks[0][b];
+        const nnbs_real *wb = &s->w[w_at[j] + blk[0]];
+        const nnbs_real *tb = &theta[blk[2]];
+        nnbs_real *nb = &s->w_next[w_at[j] + blk[0]];
+        const nnbs_real c = coef[2 * b];
+        const nnbs_real d = coef[(2 * b) + 1];
+        for (k = 0; k < blk[1]; ++k) {
+          nb[k] = wb[k] + ((c * tb[k]) - (d * wb[k]));   /* eq. (22), forward Euler */
+        }
       }
     }
     if (j < NNBS_QUADROTOR_NU) {

@@ -77,10 +77,17 @@ int nnbs_quadrotor_f32_step(nnbs_quadrotor_f32_state *s, const nnbs_real x[NNBS_
     {10.0f, 8.0f, 0.100000001f, 4.0f, 0.200000003f, 0.200000003f, 0.200000003f, 0.200000003f, 0.00999999978f, 0.00999999978f},
     {10.0f, 8.0f, 0.100000001f, 3.0f, 0.200000003f, 0.200000003f, 0.200000003f, 0.200000003f, 0.00999999978f, 0.00999999978f}
   };
+  /* weight blocks of a chain structure: first weight, size, first theta (one c, d each) */
+  static const int nblocks[1] = {4};
+  static const int blocks[1][4][3] = {{{0, 10, 0}, {10, 10, 0}, {20, 10, 0}, {30, 10, 0}}};
   int i;
   int code = NNBS_QUADROTOR_F32_OK;
   int j;
+  int b;
+  int k;
   nnbs_real xs[2];
+  nnbs_real theta[10];
+  nnbs_real coef[8];
   if ((nnbs_quadrotor_f32_finite(x, NNBS_QUADROTOR_F32_NX) == 0) || (nnbs_quadrotor_f32_finite(r, NNBS_QUADROTOR_F32_NR) == 0)) {
     code = NNBS_QUADROTOR_F32_E_INPUT;
   } else {
@@ -92,11 +99,22 @@ int nnbs_quadrotor_f32_step(nnbs_quadrotor_f32_state *s, const nnbs_real x[NNBS_
       s->arg[1] = &r[j];
       s->arg[2] = &s->w[w_at[j]];
       s->arg[3] = p[j];
-      s->res[0] = NULL;     /* theta: orders the algorithm, never written */
+      s->res[0] = theta;
       s->res[1] = &u[j];
-      s->res[2] = &s->w_next[w_at[j]];
+      s->res[2] = coef;
       if (nnbs_quadrotor_f32_chain0(s->arg, s->res, s->iw, s->work, 0) != 0) {
         break;
+      }
+      for (b = 0; b < nblocks[0]; ++b) {
+        const int *blk = blocks[0][b];
+        const nnbs_real *wb = &s->w[w_at[j] + blk[0]];
+        const nnbs_real *tb = &theta[blk[2]];
+        nnbs_real *nb = &s->w_next[w_at[j] + blk[0]];
+        const nnbs_real c = coef[2 * b];
+        const nnbs_real d = coef[(2 * b) + 1];
+        for (k = 0; k < blk[1]; ++k) {
+          nb[k] = wb[k] + ((c * tb[k]) - (d * wb[k]));   /* eq. (22), forward Euler */
+        }
       }
     }
     if (j < NNBS_QUADROTOR_F32_NU) {
