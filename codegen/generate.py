@@ -235,6 +235,8 @@ def _chain_wrapper(controller, chains, name: str, real: str, header: str) -> dic
                     group[j] = g
             tables.append(f"  static const int group[NNBS_{NAME}_NU] = {_c_array(group, str)};")
         g = "group[j]" if len(chains) > 1 else "0"
+        sizes = {b[1] for r in rows for b in r}
+        size = str(sizes.pop()) if len(sizes) == 1 else "blk[1]"     # a literal when all agree
         res = ("      s->res[0] = theta;\n      s->res[1] = &u[j];\n      s->res[2] = coef;\n")
         update = f"""      for (b = 0; b < nblocks[{g}]; ++b) {{
         const int *blk = blocks[{g}][b];
@@ -243,7 +245,7 @@ def _chain_wrapper(controller, chains, name: str, real: str, header: str) -> dic
         nnbs_real *nb = &s->w_next[w_at[j] + blk[0]];
         const nnbs_real c = coef[2 * b];
         const nnbs_real d = coef[(2 * b) + 1];
-        for (k = 0; k < blk[1]; ++k) {{
+        for (k = 0; k < {size}; ++k) {{
           nb[k] = wb[k] + ((c * tb[k]) - (d * wb[k]));   /* eq. (22), forward Euler */
         }}
       }}

@@ -112,7 +112,7 @@ int nnbs_quadrotor_f32_step(nnbs_quadrotor_f32_state *s, const nnbs_real x[NNBS_
         nnbs_real *nb = &s->w_next[w_at[j] + blk[0]];
         const nnbs_real c = coef[2 * b];
         const nnbs_real d = coef[(2 * b) + 1];
-        for (k = 0; k < blk[1]; ++k) {
+        for (k = 0; k < 10; ++k) {
           nb[k] = wb[k] + ((c * tb[k]) - (d * wb[k]));   /* eq. (22), forward Euler */
         }
       }
