@@ -79,7 +79,8 @@ class PilRow:
     """One controller's PIL run. ``u_pil``/``u_host`` (N+1, nu) commands of the firmware and of
     the host build; ``rc`` (N+1,) firmware return codes; ``stats``: end-of-run figures;
     ``sizes``/``bare``: linked sizes of the firmware with the controller and of the same firmware
-    with the stub; ``rmse``: per-channel RMSE of the PIL loop; ``wall_time`` (s) of the loop;
+    with the stub; ``rmse``: per-channel RMSE of the PIL loop; ``wall_time`` (s) of the loop's
+    exchanges (boot and build excluded);
     ``systick_instructions``: mean SysTick count per step under ``-icount shift=0`` times the
     instructions per tick (an independent count of the same window, a few instructions wider)."""
 
@@ -225,13 +226,13 @@ def _num(v) -> str:
 def _loop(problem: Problem, firmware: Firmware, bare: Firmware, host, plugin: Path, run_dir: Path,
           label: str, real: str, timeout: float) -> PilRow:
     """One lock-step closed loop of ``firmware`` beside the host controller ``host``."""
-    start = time.perf_counter()
     with PilSession(firmware, run_dir, plugin, timeout, icount=True) as session:
         lock = _LockStep(session, host, real)
+        start = time.perf_counter()
         result = run_c_in_loop(problem, lock)
+        wall = time.perf_counter() - start
         stats = session.finish()
     systick = float(np.mean(session.ticks)) * INSTRUCTIONS_PER_TICK
-    wall = time.perf_counter() - start
     rmse = {c: m["rmse"] for c, m in result.metrics()["channels"].items()}
     return PilRow(label, real, np.array(lock.u_pil), np.array(lock.u_host), np.array(lock.rc),
                   stats, firmware.sizes, bare.sizes, rmse, wall, systick)
