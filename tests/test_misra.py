@@ -111,3 +111,16 @@ int main(void) {
 """)
     _run(["cc", "-std=c99", "-O2", str(prog), "-lm", "-o", str(tmp_path / "fmax")])
     assert subprocess.run([str(tmp_path / "fmax")]).returncode == 0
+
+
+def test_factor_update_finds_the_weight_blocks_and_refuses_other_forms(problem):
+    import casadi as ca
+    from codegen.generate import _factor_update
+
+    fun = problem.controller._chain_groups(problem.Ts)[0][0]
+    split, blocks = _factor_update(fun)
+    assert blocks == [(0, 10, 0), (10, 10, 0), (20, 10, 0), (30, 10, 0)]     # V1 W1 V2 W2
+    assert split.nnz_out(0) == 10 and split.nnz_out(2) == 8                  # shared theta; (c, d) x 4
+    args = fun.sx_in()
+    theta, u, w_next = fun.call(args)
+    assert _factor_update(ca.Function("f", args, [theta, u, 2 * w_next])) is None
