@@ -124,3 +124,21 @@ def test_factor_update_finds_the_weight_blocks_and_refuses_other_forms(problem):
     args = fun.sx_in()
     theta, u, w_next = fun.call(args)
     assert _factor_update(ca.Function("f", args, [theta, u, 2 * w_next])) is None
+
+
+def test_unsplit_chain_function_still_generates_the_same_controller(problem, tmp_path, monkeypatch):
+    """The fall-back when the update does not factor: CasADi's whole chain function, theta unread."""
+    import numpy as np
+    import codegen.generate as generate
+    from codegen.binding import load
+    from codegen.build import build
+    from validation.verify import _c_points, random_points
+
+    monkeypatch.setattr(generate, "_factor_update", lambda fun: None)
+    generate_variant(problem, tmp_path / "src", "double")
+    assert "coef" not in (tmp_path / "src" / "nnbs_quadrotor.c").read_text()
+    c = load(build(tmp_path / "src", "quadrotor", tmp_path / "build"), "quadrotor")
+    X, R, W = random_points(problem, 200)
+    U_ca, W_ca = (np.array(a).T for a in problem.controller.step(problem.Ts).map(200)(X.T, R.T, W.T))
+    U, WN = _c_points(c, X, R, W)
+    assert np.array_equal(U, U_ca) and np.array_equal(WN, W_ca)
