@@ -128,13 +128,14 @@ def test_factor_update_finds_the_weight_blocks_and_refuses_other_forms(problem):
 
 def test_unsplit_chain_function_still_generates_the_same_controller(problem, tmp_path, monkeypatch):
     """The fall-back when the update does not factor: CasADi's whole chain function, theta unread."""
+    import importlib
+
     import numpy as np
-    import codegen.generate as generate
     from codegen.binding import load
     from codegen.build import build
     from validation.verify import _c_points, random_points
 
-    monkeypatch.setattr(generate, "_factor_update", lambda fun: None)
+    monkeypatch.setattr(importlib.import_module("codegen.generate"), "_factor_update", lambda fun: None)
     generate_variant(problem, tmp_path / "src", "double")
     assert "coef" not in (tmp_path / "src" / "nnbs_quadrotor.c").read_text()
     c = load(build(tmp_path / "src", "quadrotor", tmp_path / "build"), "quadrotor")
