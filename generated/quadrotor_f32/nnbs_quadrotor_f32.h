@@ -34,18 +34,17 @@ extern "C" {
 #define NNBS_QUADROTOR_F32_E_RESULT (-2)      /* u or new weights not finite */
 #define NNBS_QUADROTOR_F32_E_EVAL (-3)        /* the CasADi function failed */
 
-#define NNBS_QUADROTOR_F32_AT_LEAST_1(n) ((n) > 0 ? (n) : 1)
+#define NNBS_QUADROTOR_F32_AT_LEAST_1(n) (((n) > 0) ? (n) : 1)
 
 /* One controller instance; instances are independent. Read w freely; write only via init. */
 typedef struct {
   nnbs_real w[NNBS_QUADROTOR_F32_NW];        /* adaptive weights (layout: see the README) */
   nnbs_real u_last[NNBS_QUADROTOR_F32_NU];   /* last good command */
   nnbs_real w_next[NNBS_QUADROTOR_F32_NW];   /* candidate weights, committed when finite */
-  nnbs_real theta[20];            /* Theta of one chain (scratch) */
   const casadi_real *arg[NNBS_QUADROTOR_F32_AT_LEAST_1(4)];
   casadi_real *res[NNBS_QUADROTOR_F32_AT_LEAST_1(3)];
   casadi_int iw[NNBS_QUADROTOR_F32_AT_LEAST_1(0)];
-  casadi_real work[NNBS_QUADROTOR_F32_AT_LEAST_1(64)];
+  casadi_real work[NNBS_QUADROTOR_F32_AT_LEAST_1(0)];
 } nnbs_quadrotor_f32_state;
 
 /* Weights := the initial weights of the configuration; last good command := 0. */
@@ -59,6 +58,9 @@ int nnbs_quadrotor_f32_step(nnbs_quadrotor_f32_state *s, const nnbs_real x[NNBS_
 
 /* sizeof(nnbs_quadrotor_f32_state), for bindings that allocate the state themselves. */
 unsigned long nnbs_quadrotor_f32_state_size(void);
+
+/* NNBS_QUADROTOR_F32_TS, the sample time the controller was generated for (s). */
+nnbs_real nnbs_quadrotor_f32_sample_time(void);
 
 /* NNBS_QUADROTOR_F32_NX, _NR, _NU, _NW, for bindings. */
 void nnbs_quadrotor_f32_dims(int *nx, int *nr, int *nu, int *nw);
