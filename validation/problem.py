@@ -226,9 +226,10 @@ class Problem:
         steps = [(ch.name, i + 1) for ch in self.controller.chains for i in range(ch.order)]
         for (chain, step), g in zip(steps, G):
             if not g > 0:
-                raise _fail("w0", f"G^ of {chain} step {step} = {g:g}", "G^(0) = max(W^T Theta, "
-                            "g_min) must be > 0, or (11)/(17) divide by zero at start-up: raise "
-                            "that step's g_min or its initial W (e.g. w0='floor' with a bias basis)")
+                raise ProblemError(f"Problem.w0: G^ of {chain} step {step} is {g:g} at the start; "
+                                   "G^(0) = max(W^T Theta, g_min) must be > 0, or (11)/(17) divide "
+                                   "by zero at start-up: raise that step's g_min or its initial W "
+                                   "(e.g. w0='floor' with a bias basis)")
 
     # -- derived ---------------------------------------------------------------------------
     @property
