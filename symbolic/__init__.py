@@ -4,9 +4,8 @@ Knows nothing about files, simulation or C.
 """
 from .controller import NN_INPUTS, ChainController, nn_input_dim, Controller, WeightBlock, WeightLayout
 from .deadzone import DeadZone, deadzone, deadzone_decomposition
-from .linearize import (DEADZONE_SLOPES, ClosedLoopJacobians, LinearModel, OperatingPoint,
-                        controller_jacobians, deadzone_slopes, floor_gaps, linearize_loop,
-                        linearize_plant, plant_jacobians, trim_command, zoh)
+from .linearize import (DEADZONE_SLOPES, OperatingPoint, controller_jacobians, deadzone_slopes,
+                        floor_gaps, plant_jacobians, trim_command)
 from .plant import Chain, StrictFeedbackPlant
 from .quadrotor import CHANNELS, QuadrotorParameters, quadrotor_f_g, quadrotor_plant
 from .rbf import RBFBasis, diagonal_centres, grid_centres
@@ -14,9 +13,8 @@ from .rbf import RBFBasis, diagonal_centres, grid_centres
 __all__ = [
     "NN_INPUTS", "nn_input_dim", "ChainController", "Controller", "WeightBlock", "WeightLayout",
     "DeadZone", "deadzone", "deadzone_decomposition",
-    "DEADZONE_SLOPES", "ClosedLoopJacobians", "LinearModel", "OperatingPoint", "controller_jacobians",
-    "deadzone_slopes", "floor_gaps", "linearize_loop", "linearize_plant", "plant_jacobians",
-    "trim_command", "zoh",
+    "DEADZONE_SLOPES", "OperatingPoint", "controller_jacobians", "deadzone_slopes", "floor_gaps",
+    "plant_jacobians", "trim_command",
     "Chain", "StrictFeedbackPlant",
     "CHANNELS", "QuadrotorParameters", "quadrotor_f_g", "quadrotor_plant",
     "RBFBasis", "diagonal_centres", "grid_centres",

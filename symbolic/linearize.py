@@ -1,5 +1,5 @@
 """Exact Jacobians (``casadi.jacobian``) of the plant (1) and the controller (11), (17), (22)
-about an operating point, and the linear models built from them.
+about an operating point (the linear models built from them: :mod:`validation.analysis.linear`).
 
 Conventions (one place):
 
@@ -34,14 +34,12 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
-import scipy.linalg
 
 from .controller import Controller
 from .plant import StrictFeedbackPlant
 
-__all__ = ["DEADZONE_SLOPES", "FLOOR_TIE", "FLOOR_NUDGE", "OperatingPoint", "LinearModel",
-           "ClosedLoopJacobians", "trim_command", "deadzone_slopes", "plant_jacobians",
-           "controller_jacobians", "floor_gaps", "linearize_plant", "linearize_loop", "zoh"]
+__all__ = ["DEADZONE_SLOPES", "FLOOR_TIE", "FLOOR_NUDGE", "OperatingPoint", "trim_command",
+           "deadzone_slopes", "plant_jacobians", "controller_jacobians", "floor_gaps"]
 
 #: Choices of ``deadzone=`` (see the module docstring).
 DEADZONE_SLOPES = ("exact", "mean", "steepest")
@@ -64,48 +62,6 @@ class OperatingPoint:
 
     def with_weights(self, w) -> "OperatingPoint":
         return OperatingPoint(self.x, self.r, np.asarray(w, dtype=float).reshape(-1), self.u, self.t)
-
-
-@dataclass(frozen=True, eq=False)
-class LinearModel:
-    """``x' = A x + B u, y = C x + D u`` (``dt = 0``) or ``x+ = A x + B u`` (``dt = Ts`` s), in
-    deviations from the operating point, with names for states, inputs and outputs."""
-
-    A: np.ndarray
-    B: np.ndarray
-    C: np.ndarray
-    D: np.ndarray
-    states: tuple[str, ...]
-    inputs: tuple[str, ...]
-    outputs: tuple[str, ...]
-    dt: float = 0.0
-    name: str = "linear"
-
-    def ss(self):
-        """The model as a named ``control.StateSpace``."""
-        import control
-        return control.ss(self.A, self.B, self.C, self.D, self.dt, name=self.name,
-                          states=list(self.states), inputs=list(self.inputs),
-                          outputs=list(self.outputs))
-
-    def __call__(self, s: complex) -> np.ndarray:
-        """Transfer matrix ``C (s I - A)^-1 B + D`` at the complex point ``s`` (``z`` if sampled)."""
-        n = self.A.shape[0]
-        return self.C @ np.linalg.solve(s * np.eye(n) - self.A, self.B.astype(complex)) + self.D
-
-    def poles(self) -> np.ndarray:
-        """Eigenvalues of ``A`` (1/s, or z-plane for ``dt > 0``)."""
-        return np.linalg.eigvals(self.A)
-
-    def subsystem(self, states, inputs, outputs, name: str) -> "LinearModel":
-        """The model restricted to the named ``states``, ``inputs`` and ``outputs`` (exact only when
-        the dropped states do not couple into the kept ones)."""
-        s = [self.states.index(n) for n in states]
-        i = [self.inputs.index(n) for n in inputs]
-        o = [self.outputs.index(n) for n in outputs]
-        return LinearModel(self.A[np.ix_(s, s)], self.B[np.ix_(s, i)], self.C[np.ix_(o, s)],
-                           self.D[np.ix_(o, i)], tuple(states), tuple(inputs), tuple(outputs),
-                           self.dt, name)
 
 
 def _dm(f) -> np.ndarray:
@@ -228,148 +184,3 @@ def controller_jacobians(controller: Controller, point: OperatingPoint,
     out["u"], out["w_dot"], out["G_hat"] = (v.reshape(-1) for v in vals[:3])
     out["floor_gap"] = floor_gaps(controller, point)
     return out
-
-
-def zoh(A: np.ndarray, B: np.ndarray, Ts: float) -> tuple[np.ndarray, np.ndarray]:
-    """Zero-order-hold discretisation ``(Ad, Bd)`` of ``x' = A x + B u`` at ``Ts`` (s), by the
-    matrix exponential of ``[[A, B], [0, 0]] Ts``."""
-    n, m = B.shape
-    M = np.zeros((n + m, n + m))
-    M[:n, :n], M[:n, n:] = A, B
-    E = scipy.linalg.expm(M * Ts)
-    return E[:n, :n], E[:n, n:]
-
-
-@dataclass(frozen=True, eq=False)
-class ClosedLoopJacobians:
-    """The pieces of the linearised loop: plant ``A`` (nx, nx) and ``Buz`` (nx, nu) (input after
-    the dead-zone), the dead-zone ``slopes`` (nu,), controller ``K`` (dict of
-    :func:`controller_jacobians`), output selection ``C`` (ny, nx), and names. Build models with
-    :meth:`continuous`, :meth:`sampled` and :meth:`loop_at_input`."""
-
-    A: np.ndarray
-    Buz: np.ndarray
-    K: dict
-    C: np.ndarray
-    slopes: np.ndarray
-    point: OperatingPoint
-    state_names: tuple[str, ...]
-    weight_names: tuple[str, ...]
-    reference_names: tuple[str, ...]
-    output_names: tuple[str, ...]
-    input_names: tuple[str, ...]
-    chain_states: tuple[tuple[int, ...], ...] = ()
-    deadzone: str = "mean"
-
-    @property
-    def B(self) -> np.ndarray:
-        """Plant input matrix for the commands ``u``: ``Buz diag(slopes)`` (nx, nu)."""
-        return self.Buz * self.slopes[None, :]
-
-    def _blocks(self, adaptive: bool):
-        """``(F, G)`` of the augmented continuous loop ``s' = F s + G r``, ``s = [x; w]``."""
-        A, B, K = self.A, self.B, self.K
-        F = A + B @ K["Kx"]
-        G = B @ K["Kr"]
-        if not adaptive:
-            return F, G
-        F = np.block([[F, B @ K["Kw"]], [K["Wx"], K["Ww"]]])
-        return F, np.vstack([G, K["Wr"]])
-
-    def _states(self, adaptive: bool) -> tuple[str, ...]:
-        return self.state_names + (self.weight_names if adaptive else ())
-
-    def _outputs(self, adaptive: bool):
-        """``C`` and ``D`` rows for outputs ``y`` then ``u`` (deviations)."""
-        K = self.K
-        nw = K["Kw"].shape[1] if adaptive else 0
-        C = np.block([[self.C, np.zeros((self.C.shape[0], nw))],
-                      [K["Kx"], K["Kw"] if adaptive else np.zeros((K["Kx"].shape[0], 0))]])
-        D = np.vstack([np.zeros((self.C.shape[0], K["Kr"].shape[1])), K["Kr"]])
-        return C, D
-
-    def continuous(self, adaptive: bool = False) -> LinearModel:
-        """Continuous closed loop, inputs ``r``, outputs ``y`` and ``u``; weights frozen at the
-        point's ``w`` (``adaptive=False``) or states (``True``)."""
-        F, G = self._blocks(adaptive)
-        C, D = self._outputs(adaptive)
-        return LinearModel(F, G, C, D, self._states(adaptive), self.reference_names,
-                           self.output_names + self.input_names, 0.0,
-                           "closed_loop_adaptive" if adaptive else "closed_loop")
-
-    def sampled(self, Ts: float, adaptive: bool = False) -> LinearModel:
-        """Sampled-data closed loop at ``Ts`` (s): ZOH plant, controller from ``x(t_k)``, weights by
-        forward Euler (SPEC 4). Inputs ``r_k``, outputs ``y_k`` and ``u_k``."""
-        Ad, Bd = zoh(self.A, self.B, Ts)
-        K = self.K
-        F, G = Ad + Bd @ K["Kx"], Bd @ K["Kr"]
-        if adaptive:
-            nw = K["Ww"].shape[0]
-            F = np.block([[F, Bd @ K["Kw"]], [Ts * K["Wx"], np.eye(nw) + Ts * K["Ww"]]])
-            G = np.vstack([G, Ts * K["Wr"]])
-        C, D = self._outputs(adaptive)
-        return LinearModel(F, G, C, D, self._states(adaptive), self.reference_names,
-                           self.output_names + self.input_names, float(Ts),
-                           "sampled_loop_adaptive" if adaptive else "sampled_loop")
-
-    def channel(self, j: int, Ts: float | None = None) -> LinearModel:
-        """Closed loop of chain ``j`` alone (weights frozen): its states, input ``r_j``, outputs
-        ``y_j`` and ``u_j``; continuous (``Ts=None``) or sampled. Exact when the chains decouple at
-        the operating point, as they do at hover (the cross terms are products of rates)."""
-        model = self.continuous() if Ts is None else self.sampled(Ts)
-        states = [self.state_names[s] for s in self.chain_states[j]]
-        return model.subsystem(states, [self.reference_names[j]],
-                               [self.output_names[j], self.input_names[j]], f"{model.name}_{j + 1}")
-
-    def loop_at_input(self, j: int, Ts: float | None = None, through_deadzone: bool = True) -> LinearModel:
-        """Loop transfer ``L_j`` broken at plant input ``j`` with the other loops closed, weights
-        frozen, negative-feedback convention (closed loop ``L / (1 + L)``): input applied at the
-        plant, output ``-u_j`` commanded. ``through_deadzone``: the input is the command ``u_j``
-        (dead-zone slope included, for margins) or the dead-zone output ``Uz_j`` (for the
-        describing function). Continuous (``Ts=None``) or sampled at ``Ts`` (ZOH plant,
-        controller at the samples)."""
-        Kx = self.K["Kx"]
-        B = self.B.copy()
-        if not through_deadzone:
-            B[:, j] = self.Buz[:, j]
-        A = self.A
-        if Ts is not None:
-            A, B = zoh(A, B, Ts)
-        others = np.ones(B.shape[1], dtype=bool)
-        others[j] = False
-        Aj = A + B[:, others] @ Kx[others, :]
-        name = self.input_names[j]
-        applied = f"{name}_applied" if through_deadzone else f"Uz{j + 1}_applied"
-        return LinearModel(Aj, B[:, [j]], -Kx[[j], :], np.zeros((1, 1)), self.state_names,
-                           (applied,), (f"-{name}_commanded",), 0.0 if Ts is None else float(Ts),
-                           f"L_{name}")
-
-
-def linearize_plant(plant: StrictFeedbackPlant, point: OperatingPoint, deadzone: str = "mean",
-                    state_names=None, input_names=None) -> LinearModel:
-    """Plant (1) linearised at ``point``: inputs the commands ``u`` (dead-zone slope included),
-    outputs ``y_j = x_{j,1}``."""
-    A, B = plant_jacobians(plant, point, deadzone)
-    C = np.eye(plant.nx)[plant.output_states]
-    states = tuple(state_names or (f"x{i + 1}" for i in range(plant.nx)))
-    inputs = tuple(input_names or (f"u{j + 1}" for j in range(plant.nu)))
-    return LinearModel(A, B, C, np.zeros((C.shape[0], plant.nu)), states, inputs,
-                       tuple(f"y_{c.name}" for c in plant.chains), 0.0, "plant")
-
-
-def linearize_loop(plant: StrictFeedbackPlant, controller: Controller, point: OperatingPoint,
-                   deadzone: str = "mean", side: str = "floor", state_names=None,
-                   input_names=None) -> ClosedLoopJacobians:
-    """Exact Jacobians of plant (1) + controller (11), (17), (22) at ``point`` (see the module
-    docstring for the dead-zone and floor conventions)."""
-    A, Buz = plant_jacobians(plant, point, None)
-    K = controller_jacobians(controller, point, side)
-    states = tuple(state_names or (f"x{i + 1}" for i in range(plant.nx)))
-    names = [c.name for c in plant.chains]
-    return ClosedLoopJacobians(
-        A=A, Buz=Buz, K=K, C=np.eye(plant.nx)[plant.output_states],
-        slopes=deadzone_slopes(plant, point.u, deadzone), point=point, state_names=states,
-        weight_names=tuple(f"w_{s}" for s in controller.layout.labels()),
-        reference_names=tuple(f"r_{n}" for n in names), output_names=tuple(f"y_{n}" for n in names),
-        input_names=tuple(input_names or (f"u{j + 1}" for j in range(plant.nu))),
-        chain_states=tuple(c.states for c in plant.chains), deadzone=deadzone)

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from symbolic import DeadZone
-from symbolic.linearize import OperatingPoint, linearize_loop, linearize_plant, trim_command
+from symbolic.linearize import OperatingPoint, trim_command
+from validation.analysis.linear import linearize_loop, linearize_plant
 from validation.analysis.report import analyze
 from validation.cli.main import build_parser
 from validation.analysis.baselines import design_pole_placement

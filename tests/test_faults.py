@@ -109,12 +109,17 @@ def test_soak_equals_the_casadi_run(problem):
     np.testing.assert_allclose(result.first.rmse, np.sqrt(np.mean(ref.error[inside] ** 2, axis=0)), rtol=1e-12)
 
 
-def test_check_faults_command_with_short_soak(tmp_path, capsys):
-    """``nnbs check-faults`` end to end, soak shortened to CI_SOAK_SECONDS."""
+def test_check_faults_command_with_short_soak(tmp_path, capsys, monkeypatch):
+    """``nnbs check-faults`` end to end, soak shortened to CI_SOAK_SECONDS; the problem is built
+    once for the faults and the soak."""
+    from validation.scenarios import build
+    built = []
+    monkeypatch.setattr(build, "build_problem", lambda *a, real=build.build_problem: built.append(1) or real(*a))
     parser = build_parser()
     args = parser.parse_args(["check-faults", "--scenario", "paper", "--out", str(tmp_path),
                               "--soak-seconds", str(CI_SOAK_SECONDS)])
     code = args.func(args)
+    assert len(built) == 1
     out = capsys.readouterr().out
     print(out)
     assert code == 0, out

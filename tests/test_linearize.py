@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from symbolic import ChainController, Chain, Controller, DeadZone, RBFBasis, StrictFeedbackPlant
-from symbolic.linearize import OperatingPoint, linearize_loop, trim_command, deadzone_slopes
+from symbolic.linearize import OperatingPoint, deadzone_slopes, trim_command
+from validation.analysis.linear import linearize_loop
 from validation.scenarios.build import build_problem
 from validation.scenarios.schema import load_scenario
 from validation.sim.sampled import simulate_sampled

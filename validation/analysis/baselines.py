@@ -15,7 +15,7 @@ import casadi as ca
 import control
 import numpy as np
 
-from symbolic.linearize import LinearModel, zoh
+from validation.analysis.linear import LinearModel, zoh
 
 from validation.problem import Problem
 from validation.sim.results import first_bad_sample

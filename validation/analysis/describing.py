@@ -18,7 +18,7 @@ import control
 import numpy as np
 
 from symbolic import DeadZone
-from symbolic.linearize import ClosedLoopJacobians
+from validation.analysis.linear import ClosedLoopJacobians
 
 __all__ = ["DeadZoneNonlinearity", "first_harmonic", "ChannelDescribing", "describing_analysis"]
 

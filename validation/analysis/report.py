@@ -3,7 +3,8 @@ that holds the plant there (quadrotor: hover, ``u1 = m g / s_r1 + h_r``): plant 
 (initial ``w0`` and the weights at the end of the scenario run) and adaptive; sampled-data
 spectral radius against ``Ts`` and the largest stable ``Ts``, checked by sampled simulation;
 margins at each plant input; the dead-zone describing function; LQR and PD baselines.
-Conventions (dead-zone slope, G^ floor, sampled model): :mod:`symbolic.linearize`."""
+Conventions (dead-zone slope, G^ floor, sampled model): :mod:`symbolic.linearize`; the linear
+models: :mod:`validation.analysis.linear`."""
 from __future__ import annotations
 
 import dataclasses
@@ -13,12 +14,12 @@ from pathlib import Path
 import control
 import numpy as np
 
-from symbolic.linearize import (DEADZONE_SLOPES, ClosedLoopJacobians, OperatingPoint,
-                                linearize_loop, linearize_plant, trim_command)
+from symbolic.linearize import DEADZONE_SLOPES, OperatingPoint, trim_command
 
 from validation.analysis.baselines import (design_lqr, design_pole_placement, format_comparison,
                                            simulate_state_feedback, trial_from_result)
 from validation.analysis.describing import describing_analysis
+from validation.analysis.linear import ClosedLoopJacobians, linearize_loop, linearize_plant
 from codegen.files import write_json_atomic, write_text_atomic
 from validation.problem import Problem
 from validation.sim.sampled import simulate_sampled

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
-from symbolic.linearize import ClosedLoopJacobians
+from validation.analysis.linear import ClosedLoopJacobians
 
 __all__ = ["MARGINAL_TOL", "Eigen", "eigen", "SampleTimeSweep", "sample_time_sweep",
            "max_stable_Ts", "InputMargins", "input_margins"]
