@@ -4,14 +4,13 @@ Knows nothing about simulation: it takes a symbolic :class:`symbolic.Controller`
 and initial weights. Generate, build and load are separate steps, each callable alone.
 """
 from .binding import CompiledController, StepError, load
-from .build import BuildError, build, compile_program, harness_defines
+from .build import BuildError, CStep, build, compile_program, harness_defines
 from .generate import check_name, generate, source_files
 from .options import DEFAULT_CFLAGS, CodegenOptions
 from .pipeline import build_and_load
-from .targets import (REFERENCE_NS_PER_STEP, REFERENCE_TEXT_BYTES, TARGETS, SizeReport,
-                      ToolchainMissing, cross_compile, format_size_table, step_time_ns)
+from .targets import TARGETS, SizeReport, ToolchainMissing, cross_compile, format_size_table, step_time_ns
 
 __all__ = ["CodegenOptions", "DEFAULT_CFLAGS", "generate", "check_name", "source_files", "build",
-           "BuildError", "compile_program", "harness_defines", "load", "CompiledController",
+           "BuildError", "CStep", "compile_program", "harness_defines", "load", "CompiledController",
            "StepError", "build_and_load", "TARGETS", "SizeReport", "ToolchainMissing", "cross_compile",
-           "step_time_ns", "format_size_table", "REFERENCE_TEXT_BYTES", "REFERENCE_NS_PER_STEP"]
+           "step_time_ns", "format_size_table"]

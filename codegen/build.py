@@ -4,12 +4,13 @@ from __future__ import annotations
 import hashlib
 import os
 import subprocess
+from dataclasses import dataclass
 from pathlib import Path
 
 from .generate import check_name, source_files
 from .options import CodegenOptions
 
-__all__ = ["BuildError", "build", "compile_program", "harness_defines"]
+__all__ = ["BuildError", "CStep", "build", "compile_program", "compile_step_program", "harness_defines"]
 
 
 class BuildError(RuntimeError):
@@ -62,14 +63,40 @@ def harness_defines(name: str) -> list[str]:
             *(f"-DNNBS_{k}=NNBS_{upper}_{k}" for k in ("NX", "NR", "NU", "NW"))]
 
 
+@dataclass(frozen=True)
+class CStep:
+    """The C of one controller step as a harness sees it: ``sources`` (C files), ``include``
+    (folder of its header), ``defines`` (the ``-D`` flags of :func:`harness_defines`' form that
+    point a harness at it) and ``prefix`` (prefix of its own symbols, e.g. ``nnbs_quadrotor_``).
+    A generated controller is :meth:`generated`; a hand-written one is described by its owner."""
+
+    sources: tuple[Path, ...]
+    include: Path
+    defines: tuple[str, ...]
+    prefix: str
+
+    @classmethod
+    def generated(cls, src_dir, name: str) -> "CStep":
+        """Controller ``name`` generated into ``src_dir``."""
+        src_dir = Path(src_dir)
+        return cls(tuple(src_dir / f for f in source_files(check_name(name))), src_dir,
+                   tuple(harness_defines(name)), f"nnbs_{name}_")
+
+
 def compile_program(programs: list, src_dir, name: str, output, options: CodegenOptions | None = None,
                     extra_flags: tuple[str, ...] = ()) -> Path:
     """Link the C files ``programs`` with controller ``name``'s sources of ``src_dir`` into the
     host executable ``output`` (flags: ``options.cflags``, :func:`harness_defines`, ``extra_flags``)."""
+    return compile_step_program(programs, CStep.generated(src_dir, name), output, options, extra_flags)
+
+
+def compile_step_program(programs: list, step: CStep, output, options: CodegenOptions | None = None,
+                         extra_flags: tuple[str, ...] = ()) -> Path:
+    """Link the C files ``programs`` with ``step``'s sources into the host executable ``output``
+    (flags: ``options.cflags``, ``extra_flags``, ``step.defines``)."""
     options = options or CodegenOptions()
-    src_dir, output = Path(src_dir), Path(output)
+    output = Path(output)
     output.parent.mkdir(parents=True, exist_ok=True)
-    sources = [*map(str, programs), *(str(src_dir / f) for f in source_files(name))]
-    _run([options.cc, *options.cflags, *extra_flags, *harness_defines(name), "-I", str(src_dir),
-          *sources, "-lm", "-o", str(output)])
+    _run([options.cc, *options.cflags, *extra_flags, *step.defines, "-I", str(step.include),
+          *map(str, programs), *map(str, step.sources), "-lm", "-o", str(output)])
     return output

@@ -7,12 +7,12 @@ import subprocess
 from dataclasses import dataclass
 from pathlib import Path
 
-from .build import _run, compile_program
-from .generate import TEMPLATES, check_name, source_files
+from .build import CStep, _run, compile_step_program
+from .generate import TEMPLATES, source_files
 from .options import CodegenOptions
 
-__all__ = ["TARGETS", "REFERENCE_TEXT_BYTES", "REFERENCE_NS_PER_STEP", "ToolchainMissing",
-           "SizeReport", "StackUse", "cross_compile", "step_stack_use", "step_time_ns", "step_timing",
+__all__ = ["TARGETS", "ToolchainMissing", "SizeReport", "StackUse", "cross_compile",
+           "cross_compile_step", "step_stack_use", "step_time_ns", "step_timing", "harness_timings",
            "format_size_table"]
 
 #: Cross-compilers and flags per target name.
@@ -21,10 +21,6 @@ TARGETS = {
                                         "-mfloat-abi=hard", "-Os", "-fstack-usage", "-Wall", "-Wextra",
                                         "-Werror", "-pedantic")),
 }
-#: A straightforward hand-written C step of the "paper" controller (issue 3): Cortex-M4 .text
-#: (float, -Os) in bytes, and host time per step in ns.
-REFERENCE_TEXT_BYTES = 1300
-REFERENCE_NS_PER_STEP = 350.0
 
 
 class ToolchainMissing(RuntimeError):
@@ -59,15 +55,20 @@ def cross_compile(src_dir, name: str, build_dir, target: str = "cortex-m4") -> S
     """Compile controller ``name`` of ``src_dir`` to objects in ``build_dir`` for ``target``
     (warnings fail) and report ``.text/.data/.bss`` (arm-none-eabi-size), the largest frame of
     the ``-fstack-usage`` files and the undefined symbols (``nm -u``)."""
+    return cross_compile_step(CStep.generated(src_dir, name), build_dir, target)
+
+
+def cross_compile_step(step: CStep, build_dir, target: str = "cortex-m4") -> SizeReport:
+    """:func:`cross_compile` for any C step (e.g. a hand-written one to compare with)."""
     if target not in TARGETS:
         raise ValueError(f"target {target!r}: must be one of {sorted(TARGETS)}")
     cc, flags = _tool(target, "gcc"), TARGETS[target][1]
     build_dir = Path(build_dir)
     build_dir.mkdir(parents=True, exist_ok=True)
     objects = []
-    for source in source_files(check_name(name)):
-        obj = build_dir / source.replace(".c", ".o")
-        _run([cc, *flags, "-I", str(src_dir), "-c", str(Path(src_dir) / source), "-o", str(obj)])
+    for source in step.sources:
+        obj = build_dir / Path(source).with_suffix(".o").name
+        _run([cc, *flags, "-I", str(step.include), "-c", str(source), "-o", str(obj)])
         objects.append(obj)
     sizes = subprocess.run([_tool(target, "size"), *map(str, objects)], capture_output=True,
                            text=True, check=True).stdout.splitlines()[1:]
@@ -78,7 +79,7 @@ def cross_compile(src_dir, name: str, build_dir, target: str = "cortex-m4") -> S
     nm = subprocess.run([_tool(target, "nm"), "-u", *map(str, objects)], capture_output=True,
                         text=True, check=True).stdout
     undefined = sorted(s for s in {line.split()[-1] for line in nm.splitlines() if line.strip().startswith("U ")}
-                       if not s.startswith(f"nnbs_{name}_"))          # defined in the other object
+                       if not s.startswith(step.prefix))          # defined in another of its objects
     return SizeReport(target, text, data, bss, stack, function, tuple(undefined))
 
 
@@ -92,28 +93,45 @@ def step_timing(src_dir, name: str, build_dir, options: CodegenOptions | None = 
                 steps: int = 200_000, n_exp: int = 36, repeats: int = 1) -> tuple[float, float]:
     """``(step_ns, floor_ns)``: host ns per ``step`` call and per ``n_exp`` calls of ``exp``
     (``expf`` for float), timed in the same binary (``templates/bench.c``); best of ``repeats``."""
-    exe = compile_program([TEMPLATES / "bench.c"], src_dir, name, Path(build_dir) / f"bench_{name}",
-                          options, ("-D_POSIX_C_SOURCE=199309L",))
-    runs = []
+    return harness_timings({name: CStep.generated(src_dir, name)}, build_dir, options, steps, n_exp,
+                           repeats)[name]
+
+
+def harness_timings(c_steps: dict[str, CStep], build_dir, options: CodegenOptions | None = None,
+                    steps: int = 200_000, n_exp: int = 36, repeats: int = 1) -> dict[str, tuple[float, float]]:
+    """``{label: (step_ns, floor_ns)}`` for each C step of ``c_steps``: the harness
+    ``templates/bench.c`` built for each with the same compiler and flags, the binaries run in
+    turn ``repeats`` times (one run, so that ratios between them compare like with like); best of
+    ``repeats`` per figure."""
+    exes = {label: compile_step_program([TEMPLATES / "bench.c"], step, Path(build_dir) / f"bench_{label}",
+                                        options, ("-D_POSIX_C_SOURCE=199309L",))
+            for label, step in c_steps.items()}
+    runs: dict[str, list[tuple[float, float]]] = {label: [] for label in exes}
     for _ in range(repeats):
-        out = subprocess.run([str(exe), str(steps), str(n_exp)], capture_output=True, text=True,
-                             check=True).stdout.split()
-        runs.append((float(out[0]), float(out[1])))
-    return min(r[0] for r in runs), min(r[1] for r in runs)
+        for label, exe in exes.items():
+            out = subprocess.run([str(exe), str(steps), str(n_exp)], capture_output=True, text=True,
+                                 check=True).stdout.split()
+            runs[label].append((float(out[0]), float(out[1])))
+    return {label: (min(r[0] for r in rs), min(r[1] for r in rs)) for label, rs in runs.items()}
 
 
-def format_size_table(rows: list[tuple[str, SizeReport, float | None]]) -> str:
-    """Markdown table: one row per ``(label, report, host ns/step or None)``, with the ratios to
-    :data:`REFERENCE_TEXT_BYTES` and :data:`REFERENCE_NS_PER_STEP`."""
+#: A row of :func:`format_size_table`: (label, sizes, host ns/step or None).
+SizeRow = tuple[str, SizeReport, float | None]
+
+
+def format_size_table(rows: list[SizeRow], anchor: SizeRow | None = None) -> str:
+    """Markdown table: one row per ``(label, report, host ns/step or None)``. ``anchor``: the
+    hand-written step measured in the same run (same cross flags, same host harness and flags),
+    printed as the last row; the "/ hand-written" columns are each row's ratio to it, "-" without
+    one (the comparison does not apply) or without a host time."""
     lines = ["| variant | target | .text | .data | .bss | max stack frame | text / hand-written | "
              "ns/step (host) | ns / hand-written | library calls |", "|" + "---|" * 10]
-    for label, rep, ns in rows:
-        ns_text = "-" if ns is None else f"{ns:.0f}"
-        ns_ratio = "-" if ns is None else f"{ns / REFERENCE_NS_PER_STEP:.2f}x"
+    for label, rep, ns in rows + ([anchor] if anchor else []):
+        text_ratio = f"{rep.text / anchor[1].text:.2f}x" if anchor else "-"
+        ns_ratio = f"{ns / anchor[2]:.2f}x" if anchor and None not in (ns, anchor[2]) else "-"
         lines.append(f"| {label} | {rep.target} | {rep.text} | {rep.data} | {rep.bss} | "
-                     f"{rep.max_stack} B ({rep.max_stack_function}) | "
-                     f"{rep.text / REFERENCE_TEXT_BYTES:.2f}x | {ns_text} | {ns_ratio} | "
-                     f"{' '.join(rep.undefined) or '-'} |")
+                     f"{rep.max_stack} B ({rep.max_stack_function}) | {text_ratio} | "
+                     f"{'-' if ns is None else f'{ns:.0f}'} | {ns_ratio} | {' '.join(rep.undefined) or '-'} |")
     return "\n".join(lines)
 
 

@@ -25,14 +25,13 @@ from codegen.build import build
 from codegen.firmware import (INSTRUCTIONS_PER_TICK, Firmware, LinkedSizes, PilSession, PilStats,
                               build_firmware, build_plugin, controller_firmware, stub_firmware)
 
+from validation.bench.anchor import ANCHOR_DEFINES, ANCHOR_DIR, anchor_applies
 from validation.checks.loop import generate_variant, run_c_in_loop, variant_name
 from validation.problem import Problem
 from validation.sim.sampled import simulate_sampled
 
 __all__ = ["ANCHOR_DIR", "REL_DU_BOUND", "GOALS", "PilRow", "PilResult", "run_pil"]
 
-#: Folder of the hand-written anchor step (C99; benchmark only, never in the product).
-ANCHOR_DIR = Path(__file__).resolve().parent.parent / "bench"
 #: Bound on ``max |u_pil - u_host| / peak |u_host|`` per channel.
 REL_DU_BOUND = 1e-4
 #: Goals against the anchor (generated / hand-written): instructions per step, linked .text
@@ -40,10 +39,6 @@ REL_DU_BOUND = 1e-4
 GOALS = {"instructions": 1.0, "text": 1.5, "ram": 1.0}
 #: Wall-time goal: seconds per 20 s of simulated time.
 WALL_PER_20S = 60.0
-#: The anchor's ``-D`` macros for ``main.c`` (``NNBS_HEADER`` ... ``NNBS_NW``).
-_ANCHOR_DEFINES = ['-DNNBS_HEADER="anchor_step.h"', "-DNNBS_STATE=nnbs_anchor_state",
-                   "-DNNBS_INIT=nnbs_anchor_init", "-DNNBS_STEP=nnbs_anchor_step",
-                   *(f"-DNNBS_{k}=NNBS_ANCHOR_{k}" for k in ("NX", "NR", "NU", "NW"))]
 
 
 @dataclass(eq=False)
@@ -249,7 +244,7 @@ def run_pil(problem: Problem, work_dir, real: str = "float", opt: str = "Os", T:
     if T is not None:
         problem = replace(problem, T=float(T))
     if anchor is None:
-        anchor = problem.name == "paper" and real == "float"
+        anchor = anchor_applies(problem.name, real)
     work = Path(work_dir)
     name = variant_name(problem, real)
     src = work / "src" / name
@@ -262,7 +257,7 @@ def run_pil(problem: Problem, work_dir, real: str = "float", opt: str = "Os", T:
     rows = [_loop(problem, fw, bare, load(host_lib, name), plugin, work / f"run-{name}-{opt}",
                   f"generated {name}", real, timeout)]
     if anchor:
-        afw = build_firmware([ANCHOR_DIR / "anchor_step.c"], [ANCHOR_DIR], _ANCHOR_DEFINES,
+        afw = build_firmware([ANCHOR_DIR / "anchor_step.c"], [ANCHOR_DIR], ANCHOR_DEFINES,
                              work / f"fw-anchor-{opt}", opt)
         rows.append(_loop(problem, afw, bare, load(host_lib, name), plugin, work / f"run-anchor-{opt}",
                           "hand-written anchor", real, timeout))

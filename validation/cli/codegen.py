@@ -1,5 +1,6 @@
 """``nnbs codegen``: generate the embedded C controller, optionally compile it for a target and
-report its sizes, stack use and host time per step."""
+report its sizes, stack use and host time per step; for the float "paper" controller, beside the
+hand-written anchor step compiled and timed the same way in the same run (README "Embedded C")."""
 from __future__ import annotations
 
 import argparse
@@ -13,13 +14,18 @@ __all__ = ["add_parser", "run"]
 #: CasADi graphs of the step (kept here so ``--help`` needs no CasADi import; checked against
 #: :data:`codegen.options.FORMULATIONS` by the tests).
 FORMULATIONS = ("chains", "mx", "sx")
+#: Runs of each host timing binary (best of; generated and anchor in turn).
+HARNESS_REPEATS = 3
+#: Printed where the hand-written anchor does not apply.
+NO_ANCHOR = 'generated / hand-written: - (the anchor is the float "paper" step only)'
 
 
 def run(args: argparse.Namespace) -> int:
-    from codegen.build import build
+    from codegen.build import CStep, build
     from codegen.options import CodegenOptions
-    from codegen.targets import (TARGETS, ToolchainMissing, cross_compile, format_size_table,
-                                 step_stack_use, step_time_ns)
+    from codegen.targets import (TARGETS, ToolchainMissing, cross_compile, cross_compile_step,
+                                 format_size_table, harness_timings, step_stack_use)
+    from validation.bench.anchor import ANCHOR, anchor_applies
     from validation.checks.loop import generate_variant, variant_name
 
     problem = load_problem_from(args)
@@ -29,21 +35,30 @@ def run(args: argparse.Namespace) -> int:
         print(f"wrote {path}")
     if args.target is None:
         return 0
+    with_anchor = anchor_applies(problem.name, args.real)
     with tempfile.TemporaryDirectory(prefix="nnbs-build-") as tmp:
         build(out, name, Path(tmp) / "host")
-        ns = step_time_ns(out, name, Path(tmp) / "host")
+        c_steps = {name: CStep.generated(out, name), **({"anchor": ANCHOR} if with_anchor else {})}
+        timings = harness_timings(c_steps, Path(tmp) / "host", repeats=HARNESS_REPEATS)
+        ns = timings[name][0]
         if args.target == "host":
-            print(f"host: built libnnbs_{name}.so, {ns:.0f} ns/step")
+            print(f"host: built libnnbs_{name}.so, {ns:.0f} ns/step; " + (
+                f"hand-written anchor {timings['anchor'][0]:.0f} ns/step (same harness, flags and run), "
+                f"generated / anchor {ns / timings['anchor'][0]:.2f}x" if with_anchor else NO_ANCHOR))
             return 0
         try:
             report = cross_compile(out, name, Path(tmp) / args.target, args.target)
+            anchor = (("hand-written anchor (float)", cross_compile_step(ANCHOR, Path(tmp) / "anchor", args.target),
+                       timings["anchor"][0]) if with_anchor else None)
         except ToolchainMissing as exc:
             print(f"nnbs codegen: {exc}")
             return 1
         options = CodegenOptions(real=args.real)
         stacks = {"host": step_stack_use(out, name, Path(tmp) / "stack-host", options.cc, options.cflags),
                   args.target: step_stack_use(out, name, Path(tmp) / "stack-target", *TARGETS[args.target])}
-    print(format_size_table([(f"{name} ({args.real})", report, ns)]))
+    print(format_size_table([(f"{name} ({args.real})", report, ns)], anchor))
+    if not with_anchor:
+        print(NO_ANCHOR)
     for target, use in stacks.items():
         print(f"max stack of step ({target}): {use}")
     return 0
