@@ -135,9 +135,11 @@ def _harness_options():
 
 def _row_native(cfg: BenchConfig) -> dict:
     """Native C loop (harness, -O2) for double and float, plus codegen + compile time
-    (``codegen.generate`` + ``codegen.build`` of the shared library)."""
-    from codegen import build
-    from codegen.targets import step_timing
+    (``codegen.generate`` + ``codegen.build`` of the shared library). For float, the hand-written
+    anchor step runs in the same harness with the same flags, in turn with the generated one."""
+    from codegen import CStep, build
+    from codegen.targets import harness_timings
+    from validation.bench.anchor import ANCHOR, anchor_applies
     n_exp = _exp_count()
     out: dict = {"exp_per_step": n_exp}
     for real in ("double", "float"):
@@ -148,10 +150,17 @@ def _row_native(cfg: BenchConfig) -> dict:
             build(tmp, CONTROLLER, tmp / "lib")  # what a user gets: codegen's own flags
             t_cc = time.perf_counter() - start
             # the one step harness (codegen/templates/bench.c), -O2: step and exp floor in one binary
-            step_ns, floor_ns = step_timing(tmp, CONTROLLER, tmp / "bench", _harness_options(),
-                                            cfg.harness_steps, n_exp, cfg.repeats)
+            c_steps = {CONTROLLER: CStep.generated(tmp, CONTROLLER),
+                       **({"anchor": ANCHOR} if anchor_applies(SCENARIO, real) else {})}
+            timings = harness_timings(c_steps, tmp / "bench", _harness_options(), cfg.harness_steps,
+                                      n_exp, cfg.repeats)
+            step_ns, floor_ns = timings[CONTROLLER]
             out[real] = {"step_ns": step_ns, "floor_ns": floor_ns, "ratio": step_ns / floor_ns,
                          "generate_s": t_gen, "compile_s": t_cc}
+            if "anchor" in timings:
+                a_ns, a_floor = timings["anchor"]
+                out[real].update(anchor_ns=a_ns, anchor_floor_ns=a_floor, anchor_ratio=a_ns / a_floor,
+                                 vs_anchor=step_ns / a_ns)
     return out
 
 
@@ -323,9 +332,11 @@ def _goals(rows: dict) -> list[tuple[str, bool | None, str]]:
     for real in ("double", "float"):
         if real in native:
             r = native[real]
+            vs = (f"; {r['vs_anchor']:.2f}x the hand-written anchor ({r['anchor_ns']:.0f} ns, "
+                  f"{r['anchor_ratio']:.1f}x its floor)" if "vs_anchor" in r else "")
             goals.append((f"native C step ({real}) <= 1.5x its exp floor", r["ratio"] <= 1.5,
                           f"{r['ratio']:.1f}x ({r['step_ns']:.0f} ns vs {r['floor_ns']:.0f} ns for "
-                          f"{native['exp_per_step']} exp: the rest is the 160-weight update (22) with projection)"))
+                          f"{native['exp_per_step']} exp: the rest is the 160-weight update (22) with projection{vs})"))
     if "double" in native:
         total = native["double"]["generate_s"] + native["double"]["compile_s"]
         goals.append(("codegen + compile <= 2 s", total <= 2.0, f"{total:.2f} s"))
@@ -366,16 +377,26 @@ def format_table(report: dict) -> str:
                         ("step_casadi", "CasADi Function call from Python (Controller.step)"),
                         ("step_ctypes", "compiled C through ctypes (codegen binding)")):
         row = _row(rows, name)
-        lines.append((label, _missing(row) or f"{row['us']:.2f} us", "", _mem(row)))
+        lines.append((label, _missing(row) or f"{row['us']:.2f} us", "", "", _mem(row)))
     native = _row(rows, "native")
     for real in ("double", "float"):
         r = native.get(real)
         if r is None:
-            lines.append((f"native C loop, {real}", _missing(native) or "not measured", "", ""))
+            lines.append((f"native C loop, {real}", _missing(native) or "not measured", "", "", ""))
             continue
-        lines.append((f"native C loop, {real} (harness, -O2)", f"{r['step_ns']:.0f} ns", f"{r['ratio']:.2f}x", _mem(native)))
-        lines.append((f"exp floor, {real} ({native['exp_per_step']} exp, same harness)", f"{r['floor_ns']:.0f} ns", "1x", ""))
-    out += ["1. One controller step", *_table(("path", "time per step", "step/floor", "peak memory"), lines), ""]
+        vs = f"{r['vs_anchor']:.2f}x" if "vs_anchor" in r else "-"
+        lines.append((f"native C loop, {real} (harness, -O2)", f"{r['step_ns']:.0f} ns", f"{r['ratio']:.2f}x", vs,
+                      _mem(native)))
+        lines.append((f"exp floor, {real} ({native['exp_per_step']} exp, same harness)", f"{r['floor_ns']:.0f} ns",
+                      "1x", "", ""))
+        if "anchor_ns" in r:
+            lines.append((f"hand-written anchor, {real} (same harness, flags and run)", f"{r['anchor_ns']:.0f} ns",
+                          f"{r['anchor_ratio']:.2f}x", "1x", ""))
+            lines.append((f"exp floor, anchor's binary ({native['exp_per_step']} exp)", f"{r['anchor_floor_ns']:.0f} ns",
+                          "1x", "", ""))
+    out += ["1. One controller step (vs anchor: generated / hand-written anchor step, validation/bench/anchor_step.c;"
+            " \"-\": the anchor is the float step only)",
+            *_table(("path", "time per step", "step/floor", "vs anchor", "peak memory"), lines), ""]
     # 2. the paper loop
     fast = _row(rows, "loop_fast")
     lines = []
