@@ -3,6 +3,7 @@ every section, and ``nnbs bench`` (via the CLI) writes bench.json atomically."""
 from __future__ import annotations
 
 import json
+from dataclasses import asdict
 
 import pytest
 
@@ -56,3 +57,25 @@ def test_cli_writes_bench_json(tmp_path, monkeypatch, capsys, report):
     assert "1. One controller step" in data["table"] and data["rows"]["step_numpy"]["us"] > 0
     assert "1. One controller step" in capsys.readouterr().out
     assert parser.parse_args(["bench"]).func is args.func and not parser.parse_args(["bench"]).quick
+
+
+def test_native_row_has_the_anchor_measured_in_the_same_run(monkeypatch):
+    """The float step is timed beside the hand-written anchor (same harness call); the table's
+    "vs anchor" column and the step goal show the ratio of those measurements, "-" for double."""
+    import codegen.targets as targets
+    calls = []
+
+    def fake_timings(c_steps, build_dir, options, steps, n_exp, repeats):
+        calls.append(sorted(c_steps))
+        return {label: (400.0, 100.0) if label == bench.CONTROLLER else (160.0, 80.0) for label in c_steps}
+    monkeypatch.setattr(targets, "harness_timings", fake_timings)
+    native = bench._row_native(TINY)
+    assert calls == [[bench.CONTROLLER], ["anchor", bench.CONTROLLER]]
+    assert "vs_anchor" not in native["double"]
+    assert native["float"]["vs_anchor"] == 2.5 and native["float"]["anchor_ratio"] == 2.0
+    text = bench.format_table({"rows": {"native": native}, "config": asdict(TINY),
+                               "machine": {"cpu": "cpu", "cores": 2, "python": "3"}, "casadi": "3"})
+    float_row = next(line for line in text.splitlines() if line.startswith("| native C loop, float"))
+    double_row = next(line for line in text.splitlines() if line.startswith("| native C loop, double"))
+    assert float_row.split("|")[4].strip() == "2.50x" and double_row.split("|")[4].strip() == "-"
+    assert "hand-written anchor, float" in text and "2.50x the hand-written anchor (160 ns" in text

@@ -1,5 +1,6 @@
 """End-to-end: the ``nnbs`` command line on a short copy of the paper scenario."""
 import json
+import shutil
 import subprocess
 import sys
 
@@ -60,3 +61,36 @@ def test_cli_choices_match_the_library():
     from validation.cli import analyze, codegen
     assert tuple(codegen.FORMULATIONS) == tuple(FORMULATIONS)
     assert tuple(analyze.DEADZONE_SLOPES) == tuple(DEADZONE_SLOPES)
+
+
+@pytest.mark.parametrize("real", ["float", "double"])
+def test_codegen_ratios_come_from_the_anchor_measured_in_the_run(tmp_path, monkeypatch, capsys, real):
+    """``nnbs codegen --target host|cortex-m4``: the generated / hand-written ratios are those of
+    the timings and sizes measured in the run (here faked), and "-" where the anchor (float
+    "paper") does not apply."""
+    import codegen.targets as targets
+    from validation.cli.main import build_parser
+    name = "quadrotor_f32" if real == "float" else "quadrotor"
+    timed = {}
+
+    def fake_timings(c_steps, *args, **kwargs):
+        timed.update(c_steps)
+        return {label: (600.0, 100.0) if label == name else (200.0, 100.0) for label in c_steps}
+    monkeypatch.setattr(targets, "harness_timings", fake_timings)
+    monkeypatch.setattr(targets, "cross_compile_step", lambda step, build_dir, target: targets.SizeReport(
+        target, 500, 0, 0, 8, "nnbs_anchor_step", ()))
+    parser = build_parser()
+    base = ["codegen", "--scenario", "paper", "--real", real, "--out", str(tmp_path / "c")]
+    args = parser.parse_args([*base, "--target", "host"])
+    assert args.func(args) == 0
+    host = capsys.readouterr().out.splitlines()[-1]
+    assert set(timed) == ({name, "anchor"} if real == "float" else {name})
+    assert ("generated / anchor 3.00x" in host) == (real == "float") and ("- (the anchor" in host) == (real == "double")
+    if shutil.which(targets.TARGETS["cortex-m4"][0]) is None:
+        pytest.skip("arm-none-eabi-gcc not installed")
+    args = parser.parse_args([*base, "--target", "cortex-m4"])
+    assert args.func(args) == 0
+    row = next(line for line in capsys.readouterr().out.splitlines() if line.startswith(f"| {name} "))
+    text = int(row.split("|")[3])
+    expected = [f" {text / 500:.2f}x ", " 600 ", " 3.00x "] if real == "float" else [" - ", " 600 ", " - "]
+    assert row.split("|")[7:10] == expected

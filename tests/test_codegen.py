@@ -13,7 +13,9 @@ from codegen.build import build, compile_program
 from codegen.csource import drop_null_checks, silence_unused_parameters, to_single_precision
 from codegen.generate import check_name, generate
 from codegen.options import CodegenOptions
-from codegen.targets import ToolchainMissing, cross_compile
+from codegen.targets import (TARGETS, SizeReport, ToolchainMissing, cross_compile, cross_compile_step,
+                             format_size_table, harness_timings)
+from validation.bench.anchor import ANCHOR, anchor_applies
 from validation.oracle.reference import ReferenceController, chains_from_scenario
 from conftest import C_NAMES
 from validation.checks.loop import generate_variant
@@ -129,6 +131,38 @@ def test_cortex_m4_warning_free_and_sizes(sources, tmp_path, real):
     if real == "float":
         assert report.text <= 12 * 1024
         assert not [s for s in report.undefined if s.startswith("__aeabi_d") or s in ("exp", "fmax")], report.undefined
+
+
+STRICT = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic")
+
+
+def test_anchor_compiles_strict_for_host_and_cortex_m4(tmp_path):
+    """The hand-written anchor builds warning-free under the product's C99 flags: in the host
+    timing harness (and runs there) and for the Cortex-M4 (sizes like the generated objects)."""
+    timings = harness_timings({"anchor": ANCHOR}, tmp_path / "host",
+                              CodegenOptions(cflags=(*STRICT, "-O2")), steps=1000, n_exp=4)
+    assert min(timings["anchor"]) > 0
+    assert set(STRICT) <= set(TARGETS["cortex-m4"][1])
+    try:
+        report = cross_compile_step(ANCHOR, tmp_path / "m4", "cortex-m4")
+    except ToolchainMissing as exc:
+        pytest.skip(str(exc))
+    assert report.text > 0 and "nnbs_anchor_init" not in report.undefined
+
+
+def _size(text: int) -> SizeReport:
+    return SizeReport("cortex-m4", text, 0, 0, 100, "f", ("expf",))
+
+
+def test_size_table_ratios_come_from_the_measured_anchor():
+    rows = [("generated (float)", _size(3000), 600.0)]
+    ratios = lambda table: table.splitlines()[2].split("|")[7:10]
+    assert ratios(format_size_table(rows, ("anchor", _size(1000), 300.0))) == [" 3.00x ", " 600 ", " 2.00x "]
+    assert ratios(format_size_table(rows, ("anchor", _size(1500), 200.0))) == [" 2.00x ", " 600 ", " 3.00x "]
+    assert ratios(format_size_table(rows)) == [" - ", " 600 ", " - "]            # no anchor: n/a
+    assert format_size_table(rows, ("anchor", _size(1000), 300.0)).splitlines()[-1].startswith("| anchor |")
+    assert anchor_applies("paper", "float") and not anchor_applies("paper", "double")
+    assert not anchor_applies("other", "float")
 
 
 def test_regeneration_is_byte_identical(problem, tmp_path):
