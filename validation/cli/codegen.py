@@ -42,14 +42,17 @@ def run(args: argparse.Namespace) -> int:
         timings = harness_timings(c_steps, Path(tmp) / "host", repeats=HARNESS_REPEATS)
         ns = timings[name][0]
         if args.target == "host":
+            anchor_ns = timings.get("anchor", (0.0,))[0]
             print(f"host: built libnnbs_{name}.so, {ns:.0f} ns/step; " + (
-                f"hand-written anchor {timings['anchor'][0]:.0f} ns/step (same harness, flags and run), "
-                f"generated / anchor {ns / timings['anchor'][0]:.2f}x" if with_anchor else NO_ANCHOR))
+                f"hand-written anchor {anchor_ns:.0f} ns/step (same harness, flags and run), "
+                f"generated / anchor {ns / anchor_ns:.2f}x" if with_anchor else NO_ANCHOR))
             return 0
         try:
             report = cross_compile(out, name, Path(tmp) / args.target, args.target)
-            anchor = (("hand-written anchor (float)", cross_compile_step(ANCHOR, Path(tmp) / "anchor", args.target),
-                       timings["anchor"][0]) if with_anchor else None)
+            anchor = None
+            if with_anchor:
+                anchor = ("hand-written anchor (float)",
+                          cross_compile_step(ANCHOR, Path(tmp) / "anchor", args.target), timings["anchor"][0])
         except ToolchainMissing as exc:
             print(f"nnbs codegen: {exc}")
             return 1
