@@ -203,8 +203,10 @@ def _chain_wrapper(controller, chains, name: str, real: str, header: str) -> dic
     maxn, maxp = max(order), max(len(p) for p in params)
     states = [list(controller.chains[j].states) + [0] * (maxn - order[j]) for j in range(nu)]
     lit = lambda v: _literal(v, real)
+    ft = " and, finite-time option, [k (one per step); gamma]" if any(
+        c.finite_time is not None for c in controller.chains) else ""
     tables = ["  /* Per chain j (chain j tracks r[j], commands u[j]): its states in x, its first weight in w,",
-              "   * its parameters [K; g_min; beta; xi; eta] (one per step). */",
+              f"   * its parameters [K; g_min; beta; xi; eta] (one per step){ft}. */",
               f"  static const int states[NNBS_{NAME}_NU][{maxn}] = "
               + _c_array(states, lambda row: _c_array(row, str)) + ";",
               f"  static const int w_at[NNBS_{NAME}_NU] = {_c_array(w_at, str)};",

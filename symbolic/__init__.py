@@ -4,6 +4,7 @@ Knows nothing about files, simulation or C.
 """
 from .controller import NN_INPUTS, ChainController, nn_input_dim, Controller, WeightBlock, WeightLayout
 from .deadzone import DeadZone, deadzone, deadzone_decomposition
+from .finite_time import FiniteTime, sig_power
 from .linearize import (DEADZONE_SLOPES, OperatingPoint, controller_jacobians, deadzone_slopes,
                         floor_gaps, plant_jacobians, trim_command)
 from .plant import Chain, StrictFeedbackPlant
@@ -12,7 +13,7 @@ from .rbf import RBFBasis, diagonal_centres, grid_centres
 
 __all__ = [
     "NN_INPUTS", "nn_input_dim", "ChainController", "Controller", "WeightBlock", "WeightLayout",
-    "DeadZone", "deadzone", "deadzone_decomposition",
+    "DeadZone", "deadzone", "deadzone_decomposition", "FiniteTime", "sig_power",
     "DEADZONE_SLOPES", "OperatingPoint", "controller_jacobians", "deadzone_slopes", "floor_gaps",
     "plant_jacobians", "trim_command",
     "Chain", "StrictFeedbackPlant",

@@ -1,4 +1,5 @@
-"""RBFNN adaptive backstepping controller: eqs. (7), (11), (17), (22), per SPEC 4.
+"""RBFNN adaptive backstepping controller: eqs. (7), (11), (17), (22), per SPEC 4, with the
+optional finite-time term ``-k_i sig(z_i)^gamma`` in (11), (17) (:mod:`symbolic.finite_time`).
 
 Weight-vector layout (the one place it is defined; :class:`WeightLayout` packs/unpacks it):
 chains in the order given; within a chain, steps ``i = 1..n``; within a step, first ``V_i``
@@ -14,6 +15,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from .finite_time import FiniteTime, sig_power
 from .rbf import RBFBasis
 
 __all__ = ["NN_INPUTS", "nn_input_dim", "ChainController", "WeightBlock", "WeightLayout", "Controller"]
@@ -30,7 +32,9 @@ class ChainController:
     ``eta``: one value per step, or one number for every step (gain > 0, G^ floor >= 0, rates
     >= 0). ``basis``: one :class:`RBFBasis` per step, or one shared by every step. ``inputs``: the NN input ``X_i`` of step i: ``"chain_states"``
     (``x_{j,1..n}``), ``"leading_states"`` (``x_{j,1..i}``) or ``"errors"`` (``z_1..z_i``);
-    ``include_reference`` appends ``r``. The basis dimension must match.
+    ``include_reference`` appends ``r``. The basis dimension must match. ``finite_time``: None
+    (the paper's laws) or a :class:`~symbolic.finite_time.FiniteTime` (``k`` one per step), which
+    adds ``-k_i sig(z_i)^gamma`` inside the bracket of (11) and (17).
     """
 
     states: tuple[int, ...]
@@ -43,6 +47,7 @@ class ChainController:
     inputs: str = "chain_states"
     include_reference: bool = False
     name: str = "chain"
+    finite_time: FiniteTime | None = None
 
     def __post_init__(self) -> None:
         n = len(self.states)
@@ -65,6 +70,9 @@ class ChainController:
                            else tuple(self.basis))
         if len(self.basis) != n:
             raise ValueError(f"ChainController[{self.name}].basis: needs {n} bases, got {len(self.basis)}")
+        if self.finite_time is not None and len(self.finite_time.k) != n:
+            raise ValueError(f"ChainController[{self.name}].finite_time.k: needs {n} values "
+                             f"(one per step), got {len(self.finite_time.k)}")
         if self.inputs not in NN_INPUTS:
             raise ValueError(f"ChainController[{self.name}].inputs = {self.inputs!r}: must be one of {NN_INPUTS}")
         for i, basis in enumerate(self.basis):
@@ -265,23 +273,25 @@ class Controller:
     def _chain_groups(self, Ts: float) -> list[tuple[ca.Function, list[int], list[int], np.ndarray]]:
         """The pieces of :meth:`step_mx`, one per structure group: ``(chain Function of
         :meth:`_chain_step`, chain indices, their weight indices (chain-major), parameter rows
-        (one per chain: ``[K, g_min, beta, xi, eta]``, 5n))``. Code generation loops over the
-        chains with these instead of a ``map`` (no copies of the mapped outputs)."""
+        (one per chain: ``[K, g_min, beta, xi, eta]``, 5n, then with the finite-time option
+        ``[k, gamma]``, n + 1))``. Code generation loops over the chains with these instead of a
+        ``map`` (no copies of the mapped outputs)."""
         out = []
         for group in self._structure_groups():
             chain_fun = self._chain_step(self.chains[group[0]], Ts)
             weights = [k for j in group for b in self.layout.blocks if b.chain == j
                        for k in range(b.start, b.start + b.size)]
-            params = np.array([[*c.K, *c.g_min, *c.beta, *c.xi, *c.eta]
+            params = np.array([[*c.K, *c.g_min, *c.beta, *c.xi, *c.eta, *_finite_time_params(c)]
                                for c in (self.chains[j] for j in group)])
             out.append((chain_fun, group, weights, params))
         return out
 
     def _structure_groups(self) -> list[list[int]]:
-        """Chain indices grouped by structure (order, NN inputs, bases), in order of first use."""
+        """Chain indices grouped by structure (order, NN inputs, bases, finite-time option on or
+        off), in order of first use."""
         groups: dict[tuple, list[int]] = {}
         for j, c in enumerate(self.chains):
-            key = (c.order, c.inputs, c.include_reference,
+            key = (c.order, c.inputs, c.include_reference, c.finite_time is not None,
                    tuple((b.centres.tobytes(), b.centres.shape, b.widths.tobytes(), b.bias)
                          for b in c.basis))
             groups.setdefault(key, []).append(j)
@@ -290,18 +300,20 @@ class Controller:
     def _chain_step(self, chain: ChainController, Ts: float) -> ca.Function:
         """One chain's sampled-data step as an SX Function (scalar code, CSE: both steps of a
         chain with the same input share one ``Theta``): ``(xs (n), r, w_c (chain weights),
-        p (5n) = [K; g_min; beta; xi; eta]) -> (u, w_c_next)``; the bases are constants."""
+        p (5n) = [K; g_min; beta; xi; eta]) -> (u, w_c_next)``, with the finite-time option
+        ``p (6n + 1) = [...; k; gamma]``; the bases are constants."""
         n = chain.order
         xs_sym = ca.SX.sym("xs", n)
         r = ca.SX.sym("r")
         sizes = [b.size for b in chain.basis]
         w = ca.SX.sym("w", 2 * sum(sizes))
-        p = ca.SX.sym("p", 5 * n)
+        p = ca.SX.sym("p", 5 * n + len(_finite_time_params(chain)))
         K, g_min, beta, xi, eta = (p[k * n:(k + 1) * n] for k in range(5))
+        ft = (p[5 * n:6 * n], p[6 * n]) if chain.finite_time is not None else None
         xs = [xs_sym[i] for i in range(n)]
         starts = np.cumsum([0] + [2 * s for s in sizes])
         VW = [(w[a:a + s], w[a + s:a + 2 * s]) for a, s in zip(starts, sizes)]
-        laws = _chain_laws(chain, xs, r, VW, K, g_min, self.coupling)
+        laws = _chain_laws(chain, xs, r, VW, K, g_min, self.coupling, ft)
         w_next = _chain_weight_updates(laws, xs, VW, g_min, beta, xi, eta, self.projection, Ts)
         # Theta first: CasADi orders the algorithm depth-first by output, so every exp comes
         # before the sums (few values live across the calls; the caller leaves it unused)
@@ -318,7 +330,9 @@ class Controller:
             xs = [x[s] for s in chain.states]
             VW = [(w[self.layout.block(j, i, "V").slice], w[self.layout.block(j, i, "W").slice])
                   for i in range(1, chain.order + 1)]
-            laws = _chain_laws(chain, xs, r[j], VW, chain.K, chain.g_min, self.coupling)
+            ft = chain.finite_time
+            laws = _chain_laws(chain, xs, r[j], VW, chain.K, chain.g_min, self.coupling,
+                               None if ft is None else (ft.k, ft.gamma))
             for key in ("z", "alpha", "F_hat", "G_hat"):
                 out[key] += laws[key]
             out["u"].append(laws["u"])
@@ -328,9 +342,18 @@ class Controller:
         return {k: ca.vertcat(*v) if v else ca.SX(0, 1) for k, v in out.items()}
 
 
-def _chain_laws(chain: ChainController, xs: list, r, VW: list, K, g_min, coupling: bool) -> dict:
+def _finite_time_params(chain: ChainController) -> tuple[float, ...]:
+    """The finite-time entries of a chain's parameter row: ``(k_1..k_n, gamma)``, or ``()``."""
+    ft = chain.finite_time
+    return () if ft is None else (*ft.k, ft.gamma)
+
+
+def _chain_laws(chain: ChainController, xs: list, r, VW: list, K, g_min, coupling: bool,
+                finite_time=None) -> dict:
     """Eqs. (7), (11), (17) for one chain: ``xs`` its states, ``r`` its reference, ``VW`` the
-    ``(V_i, W_i)`` weights per step, ``K``/``g_min`` per step (numbers or SX). Returns per step
+    ``(V_i, W_i)`` weights per step, ``K``/``g_min`` per step (numbers or SX); ``finite_time``
+    None or ``(k per step, gamma)`` (numbers or SX): the term ``-k_i sig(z_i)^gamma`` in the
+    bracket, after ``-K_i z_i`` and before the coupling term. Returns per step
     ``z``, ``theta``, ``F_hat``, ``G_raw`` (``W^T Theta``), ``G_hat`` (floored), ``alpha`` (steps
     1..n-1) and the command ``u``."""
     laws = {k: [] for k in ("z", "theta", "F_hat", "G_raw", "G_hat", "alpha")}
@@ -342,6 +365,9 @@ def _chain_laws(chain: ChainController, xs: list, r, VW: list, K, g_min, couplin
         F_hat, G_raw = ca.dot(V, theta), ca.dot(W, theta)
         G_hat = ca.if_else(G_raw > g_min[i], G_raw, g_min[i])                  # SPEC 4: floor
         bracket = -F_hat - K[i] * z
+        if finite_time is not None:
+            k_ft, gamma = finite_time
+            bracket = bracket - k_ft[i] * sig_power(z, gamma)                  # finite-time option
         if coupling and i >= 1:
             bracket = bracket - laws["G_hat"][i - 1] * laws["z"][i - 1]
         command = bracket / G_hat                                              # eq. (11) / (17)

@@ -1,4 +1,5 @@
-"""The generated C under attack: tests/c/fuzz.c with ASan/UBSan and under valgrind; stack use."""
+"""The generated C under attack: tests/c/fuzz.c with ASan/UBSan and under valgrind; stack use.
+The fuzz runs cover "paper" and "paper-finite-time" (the finite-time option's pow of |z|)."""
 from __future__ import annotations
 
 import os
@@ -18,6 +19,8 @@ from validation.checks.loop import generate_variant
 
 FUZZ = Path(__file__).resolve().parent / "c" / "fuzz.c"
 REALS = ("double", "float")
+#: Scenarios whose generated C is fuzzed ("paper-finite-time": the finite-time option on).
+SCENARIOS = ("paper", "paper-finite-time")
 #: Calls per fuzz run: natively (with sanitizers) and under valgrind (about 50x slower).
 CALLS, VALGRIND_CALLS = 100_000, 30_000
 SANITIZE = ("-O1", "-g", "-fno-omit-frame-pointer", "-fsanitize=address,undefined",
@@ -27,10 +30,20 @@ SAN_ENV = {"ASAN_OPTIONS": "detect_leaks=1:halt_on_error=1", "UBSAN_OPTIONS": "p
 
 
 @pytest.fixture(scope="module")
-def sources(tmp_path_factory):
-    problem = build_problem(load_scenario("paper"))
+def all_sources(tmp_path_factory):
+    """{scenario: {real: folder of generated sources}} for every scenario of :data:`SCENARIOS`."""
     root = tmp_path_factory.mktemp("fuzz-src")
-    return {real: generate_variant(problem, root / real, real)[0].parent for real in REALS}
+    out = {}
+    for name in SCENARIOS:
+        problem = build_problem(load_scenario(name))
+        out[name] = {real: generate_variant(problem, root / name / real, real)[0].parent for real in REALS}
+    return out
+
+
+@pytest.fixture(scope="module")
+def sources(all_sources):
+    """{real: folder of the generated sources of "paper"}."""
+    return all_sources["paper"]
 
 
 def _gcc() -> str:
@@ -54,10 +67,11 @@ def _counts(stdout: str) -> dict[str, int]:
     return {words[k]: int(words[k + 1]) for k in range(0, len(words), 2)}
 
 
+@pytest.mark.parametrize("scenario", SCENARIOS)
 @pytest.mark.parametrize("real", REALS)
-def test_fuzz_under_asan_ubsan(sources, tmp_path, real):
+def test_fuzz_under_asan_ubsan(all_sources, tmp_path, real, scenario):
     """>= 100 000 step calls: no sanitizer report, every invariant of fuzz.c holds."""
-    exe = _fuzz_exe(sources[real], real, tmp_path / "fuzz", SANITIZE)
+    exe = _fuzz_exe(all_sources[scenario][real], real, tmp_path / "fuzz", SANITIZE)
     run = _run([exe, CALLS, 1], SAN_ENV)
     print(run.stdout)
     assert run.returncode == 0 and run.stderr == "" and run.stdout.endswith("PASS\n"), run.stdout + run.stderr
@@ -67,10 +81,11 @@ def test_fuzz_under_asan_ubsan(sources, tmp_path, real):
         assert counts[key] > 0, key                 # every path was exercised
 
 
-def test_fuzz_under_valgrind(sources, tmp_path):
+@pytest.mark.parametrize("scenario", SCENARIOS)
+def test_fuzz_under_valgrind(all_sources, tmp_path, scenario):
     if shutil.which("valgrind") is None:
         pytest.skip("valgrind not found: install valgrind to run the memcheck fuzz test")
-    exe = _fuzz_exe(sources["double"], "double", tmp_path / "fuzz", ("-O2", "-g"))
+    exe = _fuzz_exe(all_sources[scenario]["double"], "double", tmp_path / "fuzz", ("-O2", "-g"))
     run = _run(["valgrind", "--error-exitcode=1", "--leak-check=full", "--errors-for-leak-kinds=all",
                 "-q", exe, VALGRIND_CALLS, 2])
     print(run.stdout)

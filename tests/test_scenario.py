@@ -28,7 +28,7 @@ def paper_dict() -> dict:
 # The shipped scenarios
 # ------------------------------------------------------------------------------------------------
 def test_shipped_names_and_paths():
-    assert scenario_names() == ["paper", "paper-literal"]
+    assert scenario_names() == ["paper", "paper-finite-time", "paper-literal"]
     for name in scenario_names():
         assert scenario_path(name).is_file()
         assert load_scenario(name).name == name
@@ -48,7 +48,8 @@ def test_common_spec5_numbers():
         for c in sc.channels:
             assert c.order == 2
             assert (c.deadzone.h_r, c.deadzone.h_l) == (0.001, 0.4)
-            assert c.K == (10.0, 8.0) and c.beta == c.xi == (0.2, 0.2) and c.eta == (0.01, 0.01)
+            if name in ("paper", "paper-literal"):     # the paper's gains (the others are variants)
+                assert c.K == (10.0, 8.0) and c.beta == c.xi == (0.2, 0.2) and c.eta == (0.01, 0.01)
             assert c.disturbance == Sinusoid(sin=3.0, omega=2.0)
         t = np.linspace(0.0, 20.0, 2001)
         z, phi, theta, psi = (c.reference(t) for c in sc.channels)
@@ -393,7 +394,7 @@ def test_missing_file(tmp_path):
 
 
 def test_unknown_name_lists_known():
-    with pytest.raises(ScenarioError, match=r"unknown scenario 'papr'.*paper, paper-literal"):
+    with pytest.raises(ScenarioError, match=r"unknown scenario 'papr'.*paper, paper-finite-time, paper-literal"):
         load_scenario("papr")
     with pytest.raises(ScenarioError, match=r"paper"):
         scenario_path("papr")

@@ -108,7 +108,8 @@ class RefBasis:
 
 @dataclass(frozen=True)
 class RefChain:
-    """One chain's controller design (same attribute names as ``symbolic``'s ChainController)."""
+    """One chain's controller design (same attribute names as ``symbolic``'s ChainController).
+    ``finite_time``: None, or anything with ``gamma`` (0 < gamma < 1) and ``k`` (one per step)."""
 
     states: tuple[int, ...]
     K: tuple[float, ...]
@@ -119,6 +120,12 @@ class RefChain:
     basis: tuple[RefBasis, ...]
     inputs: str = "chain_states"
     include_reference: bool = False
+    finite_time: Any = None
+
+
+def _sig_power(z: float, gamma: float) -> float:
+    """``sig(z)^gamma = sign(z) |z|^gamma`` (0 at z = 0; NaN stays NaN)."""
+    return float(np.sign(z)) * abs(z) ** gamma
 
 
 def _basis_size(basis: Any) -> int:
@@ -132,7 +139,9 @@ class ReferenceController:
     """Adaptive RBFNN backstepping controller of SPEC 4 for duck-typed chain specs.
 
     ``projection``: the G^ lower-bound projection of SPEC 6 on every ``W_i'``; ``coupling``: add
-    ``-G^_{i-1} z_{i-1}`` to the bracket of step ``i >= 2`` (SPEC 4, Deviation on (11)).
+    ``-G^_{i-1} z_{i-1}`` to the bracket of step ``i >= 2`` (SPEC 4, Deviation on (11)). A chain
+    whose ``finite_time`` is set (``gamma``, ``k``) has ``-k_i sig(z_i)^gamma`` in the bracket of
+    every step (after ``-K_i z_i``, before the coupling term).
     """
 
     def __init__(self, chains: Sequence[Any], *, projection: bool, coupling: bool) -> None:
@@ -161,13 +170,17 @@ class ReferenceController:
                 pos += 2 * size
             self.offsets.append(steps)
         self.nw: int = pos
-        # per chain, per step: (centres, 1 / (2 b^2), bias, K, g_min, beta, xi, eta) as plain data
+        # per chain, per step: (centres, 1 / (2 b^2), bias, K, g_min, beta, xi, eta, finite-time
+        # (k_i, gamma) or None) as plain data
         self._steps = []
         # _reuse[j][i]: step i has the same X and basis as step i-1, so the same Theta (a speed-up only)
         self._reuse: list[list[bool]] = []
         for chain in self.chains:
             data = []
             reuse = []
+            ft = getattr(chain, "finite_time", None)
+            if ft is not None and not (0.0 < float(ft.gamma) < 1.0 and len(ft.k) == len(chain.states)):
+                raise ValueError(f"chain.finite_time: gamma in (0, 1) and one k per step, got {ft}")
             for i, basis in enumerate(chain.basis):
                 c = np.atleast_2d(np.asarray(basis.centres, dtype=float))
                 b = np.broadcast_to(np.asarray(basis.widths, dtype=float), (c.shape[0],))
@@ -177,7 +190,8 @@ class ReferenceController:
                 reuse.append(bool(same))
                 data.append((c, inv2b2, bool(basis.bias), float(chain.K[i]),
                              float(chain.g_min[i]), float(chain.beta[i]), float(chain.xi[i]),
-                             float(chain.eta[i])))
+                             float(chain.eta[i]),
+                             None if ft is None else (float(ft.k[i]), float(ft.gamma))))
             self._steps.append(data)
             self._reuse.append(reuse)
 
@@ -213,7 +227,7 @@ class ReferenceController:
                     X = list(z)
                 if chain.include_reference:
                     X.append(rj)
-                c, inv2b2, bias, K, g_min, beta, xi, eta = self._steps[j][i]
+                c, inv2b2, bias, K, g_min, beta, xi, eta, ft = self._steps[j][i]
                 v0, w0, size = self.offsets[j][i]
                 # Theta_i(X_i), eq. (6) (as rbf(), with 1/(2 b^2) precomputed); bias entry last
                 if not self._reuse[j][i]:
@@ -226,6 +240,8 @@ class ReferenceController:
                 G_raw = float(W @ theta)
                 G_hat = max(G_raw, g_min)
                 bracket = -F_hat - K * zi
+                if ft is not None:
+                    bracket -= ft[0] * _sig_power(zi, ft[1])            # finite-time option
                 if self.coupling and i >= 1:
                     bracket -= G_prev * z[i - 1]
                 out = bracket / G_hat                                   # (11) / (17)
@@ -324,6 +340,7 @@ def chains_from_scenario(sc: Any) -> list[RefChain]:
             basis=tuple(bases),
             inputs=net.inputs,
             include_reference=bool(net.include_reference),
+            finite_time=getattr(ch, "finite_time", None),
         ))
     return chains
 

@@ -9,7 +9,7 @@ from typing import Mapping
 import casadi as ca
 import numpy as np
 
-from symbolic import (ChainController, Controller, DeadZone, RBFBasis, diagonal_centres,
+from symbolic import (ChainController, Controller, DeadZone, FiniteTime, RBFBasis, diagonal_centres,
                       grid_centres, nn_input_dim)
 from validation.problem import Problem
 
@@ -90,7 +90,8 @@ def build_problem(sc: Scenario, plants: Mapping[str, PlantModel] | None = None) 
         chains.append(ChainController(
             states=plant.chains[j].states, K=ch.K, g_min=ch.g_min, beta=ch.beta, xi=ch.xi, eta=ch.eta,
             basis=tuple(_basis(sc.network, d) for d in dims), inputs=sc.network.inputs,
-            include_reference=sc.network.include_reference, name=ch.name))
+            include_reference=sc.network.include_reference, name=ch.name,
+            finite_time=None if ch.finite_time is None else FiniteTime(ch.finite_time.gamma, ch.finite_time.k)))
     controller = Controller(chains, plant.nx, projection=sc.projection, coupling=sc.coupling)
     reference = ca.vertcat(*[sinusoid(ch.reference, plant.t, coefficients(ch, "reference"))
                              for ch in sc.channels])

@@ -35,7 +35,7 @@ except ModuleNotFoundError:  # Python 3.10
 
 __all__ = [
     "ScenarioError", "Sinusoid", "DeadZoneConfig", "PlantConfig", "NetworkConfig",
-    "ChannelConfig", "SimulationConfig", "Scenario",
+    "FiniteTimeConfig", "ChannelConfig", "SimulationConfig", "Scenario",
     "load_scenario", "scenario_names", "scenario_path", "parse_scenario",
     "CENTRES", "NN_INPUTS",
 ]
@@ -119,10 +119,20 @@ class NetworkConfig:
 
 
 @dataclass(frozen=True)
+class FiniteTimeConfig:
+    """Finite-time option of a channel: ``-k_i sig(z_i)^gamma`` in the bracket of (11) and (17),
+    ``sig(z)^gamma = |z|^gamma sign(z)``; ``gamma`` in (0, 1), ``k`` one per step, >= 0."""
+
+    gamma: float
+    k: tuple[float, ...]
+
+
+@dataclass(frozen=True)
 class ChannelConfig:
     """One chain (SPEC 4, 5): reference ``r(t)`` of its output, disturbance ``delta(t)`` on its last
     equation, dead-zone, and per-step gains ``K`` (> 0), floors ``g_min`` (>= 0), rates ``beta``,
-    ``xi``, ``eta`` (>= 0), initial bias weights ``w0_bias`` (W, G^) and ``v0_bias`` (V, F^)."""
+    ``xi``, ``eta`` (>= 0), initial bias weights ``w0_bias`` (W, G^) and ``v0_bias`` (V, F^);
+    ``finite_time``: None (the paper's laws) or the :class:`FiniteTimeConfig` option."""
 
     name: str
     reference: Sinusoid
@@ -135,6 +145,7 @@ class ChannelConfig:
     eta: tuple[float, ...]
     w0_bias: tuple[float, ...] = ()
     v0_bias: tuple[float, ...] = ()
+    finite_time: FiniteTimeConfig | None = None
 
     @property
     def order(self) -> int:
@@ -189,7 +200,7 @@ class Scenario:
             "network": network,
             "controller": {"projection": self.projection, "coupling": self.coupling},
             "simulation": _plain(self.simulation),
-            "channel": [_plain(c) for c in self.channels],
+            "channel": [{k: v for k, v in _plain(c).items() if v is not None} for c in self.channels],
         }
 
 
@@ -423,7 +434,23 @@ def _channel_spec(order: int, model: str) -> _Spec:
         "g_min": (steps(_NONNEG), _REQ),
         **{k: (steps(_NONNEG), _REQ) for k in ("beta", "xi", "eta")},
         **{k: (steps(_ANY_NUM), (0.0,) * order) for k in ("w0_bias", "v0_bias")},
+        "finite_time": (_finite_time(steps(_NONNEG)), None),
     }
+
+
+def _finite_time(k_rule: _Vec) -> Callable[[Any, str], FiniteTimeConfig]:
+    """Checker of ``finite_time = { gamma, k }``: 0 < gamma < 1, ``k`` by ``k_rule`` (one per step, >= 0)."""
+    spec: _Spec = {"gamma": (_Num(0.0, True, note="exponent of sig(z)^gamma, and < 1"), _REQ),
+                   "k": (k_rule, _REQ)}
+
+    def check(v: Any, path: str) -> FiniteTimeConfig:
+        ft = FiniteTimeConfig(**_table(v, path, spec))
+        if not ft.gamma < 1.0:
+            raise _Invalid(f"{path}.gamma", ft.gamma, "must be a finite number > 0 and < 1 (exponent "
+                           "of sig(z)^gamma: gamma >= 1 is not a finite-time term)")
+        return ft
+    check.rule = "a table { gamma = 0 < g < 1, k = [one per step, >= 0] }"  # type: ignore[attr-defined]
+    return check
 
 
 _TOP: _Spec = {
