@@ -171,7 +171,13 @@ def controller_jacobians(controller: Controller, point: OperatingPoint,
     """One-sided Jacobians at ``point`` of ``u`` (17) and ``w_dot`` (22) with respect to ``x``,
     ``r``, ``w``: keys ``Kx`` (nu, nx), ``Kr`` (nu, nr), ``Kw`` (nu, nw), ``Wx`` (nw, nx),
     ``Wr`` (nw, nr), ``Ww`` (nw, nw); also ``u`` (nu,), ``w_dot`` (nw,) and ``G_hat`` (nsteps,),
-    ``floor_gap`` (nsteps,) (:func:`floor_gaps`) at the point. ``side``: see the module docstring."""
+    ``floor_gap`` (nsteps,) (:func:`floor_gaps`) at the point. ``side``: see the module docstring.
+    Raises ``ValueError`` for a controller with the finite-time option (``sig(z)^gamma`` has an
+    infinite slope at ``z = 0``: there is no linearisation)."""
+    if any(c.finite_time is not None and any(c.finite_time.k) for c in controller.chains):
+        raise ValueError("controller_jacobians: the finite-time term k sig(z)^gamma has an infinite "
+                         "slope at z = 0, so the loop has no linearisation; analyse the design "
+                         "without finite_time")
     x, r, w = _symbols(controller)
     u, _, _, _, G_hat = controller.control(x, r, w)
     w_dot = controller.adaptation(x, r, w)

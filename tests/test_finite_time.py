@@ -209,3 +209,10 @@ def test_paper_c_unchanged_by_the_option_code(problem, tmp_path):
         for path in generate_variant(problem, tmp_path / real, real):
             text = path.read_text()
             assert "pow" not in text and "finite-time" not in text, path.name
+
+
+def test_no_linearisation_with_the_option(ft_problem):
+    from symbolic import OperatingPoint, controller_jacobians
+    point = OperatingPoint(x=np.zeros(8), r=np.zeros(4), w=ft_problem.w0, u=np.zeros(4), t=0.0)
+    with pytest.raises(ValueError, match="infinite slope"):
+        controller_jacobians(ft_problem.controller, point)
