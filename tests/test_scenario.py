@@ -28,7 +28,7 @@ def paper_dict() -> dict:
 # The shipped scenarios
 # ------------------------------------------------------------------------------------------------
 def test_shipped_names_and_paths():
-    assert scenario_names() == ["paper", "paper-finite-time", "paper-literal"]
+    assert scenario_names() == ["paper", "paper-finite-time", "paper-literal", "tuned"]
     for name in scenario_names():
         assert scenario_path(name).is_file()
         assert load_scenario(name).name == name
@@ -394,7 +394,7 @@ def test_missing_file(tmp_path):
 
 
 def test_unknown_name_lists_known():
-    with pytest.raises(ScenarioError, match=r"unknown scenario 'papr'.*paper, paper-finite-time, paper-literal"):
+    with pytest.raises(ScenarioError, match=r"unknown scenario 'papr'.*paper, paper-finite-time, paper-literal, tuned"):
         load_scenario("papr")
     with pytest.raises(ScenarioError, match=r"paper"):
         scenario_path("papr")

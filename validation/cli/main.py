@@ -1,15 +1,15 @@
-"""The ``nnbs`` command line: simulate, demo, codegen, verify, analyze, check-faults, pil, bench."""
+"""The ``nnbs`` command line: simulate, demo, codegen, verify, analyze, check-faults, pil, bench, claims."""
 from __future__ import annotations
 
 import argparse
 import sys
 
-from . import analyze, bench, check_faults, codegen, demo, pil, simulate, verify
+from . import analyze, bench, check_faults, claims, codegen, demo, pil, simulate, verify
 
 __all__ = ["COMMANDS", "build_parser", "main"]
 
 #: The command modules, in the order ``nnbs --help`` lists them; each has ``add_parser(subparsers)``.
-COMMANDS = (simulate, demo, codegen, verify, analyze, check_faults, pil, bench)
+COMMANDS = (simulate, demo, codegen, verify, analyze, check_faults, pil, bench, claims)
 
 
 def build_parser() -> argparse.ArgumentParser:

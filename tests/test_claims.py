@@ -1,0 +1,140 @@
+"""validation.claims: the decay classifier and the Theorem 4 algebra on systems whose answer is
+known in closed form, the verdict rules on constructed figures, and ``nnbs claims --quick``."""
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from validation.claims import CLAIM_IDS, VERDICTS, fit_decay, lyapunov_algebra, time_to_band
+from validation.claims import verdicts as v
+from validation.claims.decay import EXPONENT_TOLERANCE
+from validation.cli.main import main
+
+
+def _rk4(f, z0: float, t: np.ndarray) -> np.ndarray:
+    """Classical RK4 of the scalar ``z' = f(z)`` on the grid ``t``."""
+    z = np.empty_like(t)
+    z[0] = z0
+    for k in range(len(t) - 1):
+        h, y = t[k + 1] - t[k], z[k]
+        k1 = f(y)
+        k2 = f(y + h / 2 * k1)
+        k3 = f(y + h / 2 * k2)
+        k4 = f(y + h * k3)
+        z[k + 1] = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return z
+
+
+T = np.linspace(0.0, 3.0, 30001)
+
+
+def test_exponential_loop_is_judged_exponential():
+    """z' = -4 z (integrated, not the closed form): rate exponent 0, rate 4 1/s."""
+    z = _rk4(lambda y: -4.0 * y, 0.8, T)
+    fit = fit_decay(T, z)
+    assert fit.kind == "exponential" and abs(fit.p) < 0.01 and fit.rate == pytest.approx(4.0, rel=1e-3)
+
+
+def test_damped_second_order_loop_is_exponential():
+    """An oscillating error (envelope e^-2t) is judged on its envelope: exponential."""
+    fit = fit_decay(T, np.exp(-2.0 * T) * np.cos(15.0 * T))
+    assert fit.kind == "exponential" and abs(fit.p) < EXPONENT_TOLERANCE
+
+
+@pytest.mark.parametrize("gamma", [0.5, 0.6, 0.8])
+def test_finite_time_loop_is_judged_finite_time(gamma):
+    """z' = -k sig(z)^gamma, integrated on a fine grid: rate exponent gamma - 1."""
+    k, t = 1.5, np.linspace(0.0, 3.0, 300001)
+    z = _rk4(lambda y: -k * math.copysign(abs(y) ** gamma, y), 0.7, t)
+    fit = fit_decay(t, z, floor=1e-7)
+    assert fit.kind == "finite_time"
+    assert fit.gamma == pytest.approx(gamma, abs=0.03)
+
+
+def test_floor_and_short_records():
+    """The residual band is not read as a slowing decay; too few levels give undetermined."""
+    rng = np.random.default_rng(0)
+    e = 0.5 * np.exp(-5.0 * T) + 1e-4 * rng.standard_normal(T.size)
+    assert fit_decay(T, e, floor=float(np.max(np.abs(e[T > 2.5])))).kind == "exponential"
+    assert fit_decay(T[:3], e[:3]).kind == "undetermined"
+    assert fit_decay(T, np.full_like(T, np.nan)).kind == "undetermined"
+
+
+def test_time_to_band_closed_forms():
+    a, e0, band = 3.0, 0.5, 1e-3
+    assert time_to_band(T, e0 * np.exp(-a * T), band) == pytest.approx(math.log(e0 / band) / a, abs=2e-4)
+    g, k = 0.6, 2.0
+    z = np.maximum(e0 ** (1 - g) - k * (1 - g) * T, 0.0) ** (1 / (1 - g))
+    expected = (e0 ** (1 - g) - band ** (1 - g)) / (k * (1 - g))
+    assert time_to_band(T, z, band) == pytest.approx(expected, abs=2e-4)
+    assert time_to_band(T, np.ones_like(T), band) is None
+
+
+@pytest.mark.parametrize("L0, psi1, psi2", [(2.0, 0.5, 0.25), (0.1, 0.5, 1.0)])
+def test_lyapunov_algebra_of_29_30(L0, psi1, psi2):
+    """The comparison equation L' = -psi1 L + psi2 integrated numerically equals the closed form
+    of (29); its supremum is max(L0, psi2/psi1); the printed L0 - psi2/psi1 is below L(0)."""
+    alg = lyapunov_algebra(L0, psi1, psi2)
+    t = np.linspace(0.0, 20.0, 20001)
+    L = _rk4(lambda y: -psi1 * y + psi2, L0, t)
+    np.testing.assert_allclose(L, alg.bound(t), rtol=1e-10)
+    assert np.max(L) <= alg.sup_bound * (1 + 1e-12) and alg.sup_bound == max(L0, psi2 / psi1)
+    assert alg.ultimate == pytest.approx(L[-1], rel=1e-3)
+    assert not alg.printed_holds and alg.printed_bound < L[0]
+    assert (alg.printed_radius is None) == (L0 < psi2 / psi1)
+
+
+def test_verdict_rules_on_constructed_figures():
+    exp, ft = ["exponential"] * 8, ["finite_time"] * 8
+    assert v.finite_time_verdict(exp, ft)[0] == "does_not_hold"
+    assert v.finite_time_verdict(ft, ft)[0] == "holds"
+    assert v.finite_time_verdict(exp[:4] + ft[:4], ft)[0] == "holds_with_caveat"
+    assert v.uub_verdict({"a": True}, {"a": 3.0}, True)[0] == "holds"
+    assert v.uub_verdict({"a": True}, {"a": 300.0}, True)[0] == "holds_with_caveat"
+    assert v.uub_verdict({"a": True}, {"a": 3.0}, False)[0] == "holds_with_caveat"
+    assert v.uub_verdict({"a": False}, {"a": 0.5}, True)[0] == "does_not_hold"
+    assert v.learning_verdict(3.0, 3.0, "xi_2")[0] == "holds"
+    assert v.learning_verdict(1.05, 5.0, "xi_20")[0] == "holds_with_caveat"
+    assert v.learning_verdict(1.0, 1.05, "xi_20")[0] == "does_not_hold"
+    assert v.deadzone_verdict({})[0] == "holds"
+    assert v.deadzone_verdict({"breakpoint_x10": 10.0})[0] == "holds_with_caveat"
+    assert v.deadzone_verdict({"slope_x2": 2.0})[0] == "does_not_hold"
+    ok = {"a": 1.0, "b": 0.0}
+    assert v.short_time_verdict(ok, ok, 20.0, False)[0] == "holds"
+    assert v.short_time_verdict(ok, ok, 20.0, True)[0] == "holds_with_caveat"
+    assert v.short_time_verdict({"a": 9.0}, ok, 20.0, False)[0] == "holds_with_caveat"
+    assert v.short_time_verdict({"a": None}, ok, 20.0, False)[0] == "does_not_hold"
+    assert v.sample_rate_verdict({1e-3: "ok"}, {1e-3: "ok"}, 1e-3)[0] == "holds"
+    assert v.sample_rate_verdict({1e-3: "diverged", 1e-4: "ok"}, {1e-3: "ok"}, 1e-3)[0] == "holds_with_caveat"
+    assert v.sample_rate_verdict({1e-3: "diverged"}, {1e-3: "ok"}, 1e-3)[0] == "does_not_hold"
+
+
+ABLATIONS = ("learning_off", "network_off", "learned_frozen", "g_min_x0.5", "g_min_x1", "g_min_x2",
+             "g_min_x4", "xi_0.2", "xi_2", "xi_20")
+
+
+def test_claims_quick_cli(tmp_path, capsys):
+    """``nnbs claims --quick``: the six rows with allowed verdicts, the ablation records, the
+    report and its figures; the measured verdicts of the rows whose answer the study settles."""
+    assert main(["claims", "--quick", "--out", str(tmp_path)]) == 0
+    data = json.loads((tmp_path / "claims.json").read_text())
+    assert [c["id"] for c in data["claims"]] == list(CLAIM_IDS)
+    for c in data["claims"]:
+        assert set(c) >= {"id", "claim", "where", "experiment", "figures", "verdict"}
+        assert c["verdict"] in VERDICTS
+        for name in c["plots"]:
+            assert (tmp_path / name).stat().st_size > 0
+    for name in ABLATIONS:
+        row = data["ablations"][name]
+        assert set(row) == {"rmse", "status", "T"} and set(row["rmse"]) == {"z", "phi", "theta", "psi"}
+    # network_off is learning_off for a scenario file (node weights start at zero)
+    assert data["ablations"]["network_off"]["rmse"] == data["ablations"]["learning_off"]["rmse"]
+    verdict = {c["id"]: c["verdict"] for c in data["claims"]}
+    assert verdict["finite_time"] == "does_not_hold"       # the paper's laws decay exponentially
+    assert verdict["sample_rate"] == "holds_with_caveat"   # the literal reading diverges at 1 kHz
+    text = (tmp_path / "claims.md").read_text()
+    assert "| **finite_time**" in text and "## Ablations" in text
+    assert "| claim | where | experiment | measured | verdict |" in capsys.readouterr().out

@@ -1,0 +1,16 @@
+"""The paper's claims, each checked by an experiment with a verdict (``nnbs claims``).
+
+:func:`run_claims` runs every row on one scenario and returns a :class:`ClaimsResult`
+(``to_dict()``, ``summary()``, ``.plot(out_dir)``); the verdict rules are in
+:mod:`validation.claims.verdicts`, the decay classifier in :mod:`validation.claims.decay`, the
+Theorem 4 bound in :mod:`validation.claims.uub`.
+"""
+from .decay import DECAY_KINDS, DecayFit, fit_decay, time_to_band
+from .experiments import FULL, QUICK, Claim, ClaimsSettings
+from .result import ClaimsResult
+from .study import CLAIM_IDS, run_claims
+from .uub import lyapunov_algebra
+from .verdicts import VERDICTS
+
+__all__ = ["CLAIM_IDS", "VERDICTS", "DECAY_KINDS", "DecayFit", "fit_decay", "time_to_band", "Claim",
+           "ClaimsSettings", "FULL", "QUICK", "ClaimsResult", "run_claims", "lyapunov_algebra"]
