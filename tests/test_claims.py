@@ -138,3 +138,12 @@ def test_claims_quick_cli(tmp_path, capsys):
     text = (tmp_path / "claims.md").read_text()
     assert "| **finite_time**" in text and "## Ablations" in text
     assert "| claim | where | experiment | measured | verdict |" in capsys.readouterr().out
+
+
+def test_failure_boundary_of_a_constructed_sweep():
+    from validation.claims.experiments import _failure_boundary
+    sweep = {f"breakpoint_x{f:g}": {"factor": f} for f in (0.5, 2.0, 4.0, 10.0)}
+    sweep.update({f"slope_x{f:g}": {"factor": f} for f in (0.1, 0.5, 2.0)})
+    failures = {"breakpoint_x4": 4.0, "breakpoint_x10": 10.0, "slope_x0.1": 0.1}
+    assert _failure_boundary(sweep, failures) == {"breakpoint": (2.0, 4.0), "slope": (0.5, 0.1)}
+    assert _failure_boundary(sweep, {}) == {}

@@ -29,12 +29,12 @@ class ClaimsSettings:
     ``rate_T`` its horizon (None: ``horizon``); ``threads`` of the batch runs."""
 
     horizon: float | None = None
-    decay_offsets: tuple[float, ...] = (0.03, 0.1, 0.3, 1.0)
+    decay_offsets: tuple[float, ...] = (0.01, 0.03, 0.1, 0.3, 1.0)
     decay_T: float = 3.0
-    slope_scales: tuple[float, ...] = (0.25, 0.5, 2.0, 4.0)
-    breakpoint_scales: tuple[float, ...] = (0.25, 0.5, 2.0, 4.0, 10.0)
-    literal_Ts: tuple[float, ...] = (1e-3, 5e-4, 2e-4, 1e-4)
-    paper_Ts: tuple[float, ...] = (1e-2, 5e-3, 2e-3, 1e-3)
+    slope_scales: tuple[float, ...] = (0.1, 0.25, 0.5, 2.0, 4.0, 8.0)
+    breakpoint_scales: tuple[float, ...] = (0.1, 0.25, 0.5, 2.0, 3.0, 4.0, 10.0)
+    literal_Ts: tuple[float, ...] = (1e-3, 5e-4, 2e-4, 1e-4, 5e-5)
+    paper_Ts: tuple[float, ...] = (1e-2, 5e-3, 3e-3, 2e-3, 1e-3)
     rate_T: float | None = None
     threads: int = 2
 
@@ -179,7 +179,7 @@ ABLATIONS = {
     "learning_off": V.learning_off,
     "network_off": V.network_off,
     **{f"g_min_x{f:g}": (lambda f: lambda sc: V.scale_floors(sc, f, f"g_min_x{f:g}"))(f) for f in (0.5, 1, 2, 4)},
-    **{f"xi_{x:g}": (lambda x: lambda sc: V.set_rates(sc, f"xi_{x:g}", xi=x))(x) for x in (0.2, 2, 20)},
+    **{f"xi_{x:g}": (lambda x: lambda sc: V.set_rates(sc, f"xi_{x:g}", xi=x))(x) for x in (0.2, 2, 5, 20)},
 }
 
 
@@ -215,7 +215,7 @@ def learning_claim(sc: Scenario, settings: ClaimsSettings) -> tuple[Claim, dict]
     claim = Claim("learning", "one RBFNN per step learns the unknown dynamics, the disturbance and "
                   "the derivative of the virtual control", "Remark 1, contribution 1",
                   "ablations on the same runs: learning off (beta = xi = 0), network off (floors and "
-                  "feed-forward only), learnt weights frozen, g_min x0.5..x4, xi = 0.2, 2, 20; RMSE per channel",
+                  "feed-forward only), learnt weights frozen, g_min x0.5..x4, xi = 0.2, 2, 5, 20; RMSE per channel",
                   figures, measured, verdict, reason, plot={"ablations": ablations, "paper": ref})
     return claim, ablations
 
@@ -246,17 +246,35 @@ def deadzone_claim(sc: Scenario, settings: ClaimsSettings) -> tuple[Claim, dict]
         if bad:
             failures[name] = factor
     verdict, reason = deadzone_verdict(failures)
+    boundary = _failure_boundary(sweep, failures)
     worst = {n: max(r["rmse"][c] / nominal[c] for c in nominal) for n, r in sweep.items()
              if r["status"] == "ok" and V.finite(r["rmse"].values())}
     measured = ("worst-channel RMSE / nominal: " + ", ".join(
         f"{n} {worst[n]:.2f}" if n in worst else f"{n} {sweep[n]['status']}" for n in sweep)
-        + f"; failed (diverged or > {DEADZONE_RMSE_FACTOR:g}x): {', '.join(failures) or 'none'}")
+        + f"; failed (diverged or > {DEADZONE_RMSE_FACTOR:g}x): {', '.join(failures) or 'none'}"
+        + "".join(f"; {kind} boundary between x{a:g} and x{b:g}" for kind, (a, b) in boundary.items()))
     claim = Claim("deadzone_knowledge", "no prior knowledge of the dead-zone parameters is needed",
                   "abstract, contribution 3", "dead-zone slopes s_r, s_l and breakpoints h_r, h_l of every "
                   "channel scaled, the controller (including the feed-forward in w0, which uses s_r1) "
-                  "untouched; RMSE per channel", {"nominal": nominal, "sweep": sweep, "failures": failures},
+                  "untouched; RMSE per channel", {"nominal": nominal, "sweep": sweep, "failures": failures,
+                                                  "boundary": boundary},
                   measured, verdict, reason, plot={"nominal": nominal, "sweep": sweep})
     return claim, sweep
+
+
+def _failure_boundary(sweep: dict, failures: dict) -> dict[str, tuple[float, float]]:
+    """Per kind ("slope", "breakpoint"): ``(last factor that tracks, first that fails)`` on the
+    side of the nominal 1 where failures start (the larger side if both fail)."""
+    out = {}
+    for kind in ("slope", "breakpoint"):
+        factors = sorted({1.0} | {r["factor"] for n, r in sweep.items() if n.startswith(kind)})
+        failed = {r["factor"] for n, r in sweep.items() if n.startswith(kind) and n in failures}
+        for side in (factors[factors.index(1.0):], factors[:factors.index(1.0) + 1][::-1]):
+            bad = [k for k, f in enumerate(side) if f in failed]
+            if bad:
+                out[kind] = (side[bad[0] - 1], side[bad[0]])
+                break
+    return out
 
 
 # ------------------------------------------------------------------------------------------------
@@ -293,8 +311,8 @@ def sample_rate_claim(sc: Scenario, literal: Scenario, settings: ClaimsSettings)
     literal_status = {Ts: m["status"] for Ts, m in zip(settings.literal_Ts, metrics[:n])}
     paper_status = {Ts: m["status"] for Ts, m in zip(settings.paper_Ts, metrics[n:])}
     verdict, reason = sample_rate_verdict(literal_status, paper_status, literal.simulation.Ts)
-    rows = {"literal": {f"{1 / Ts:g} Hz": status(m) for Ts, m in zip(settings.literal_Ts, metrics[:n])},
-            "paper": {f"{1 / Ts:g} Hz": status(m) for Ts, m in zip(settings.paper_Ts, metrics[n:])}}
+    rows = {"literal": {f"{1 / Ts:.5g} Hz": status(m) for Ts, m in zip(settings.literal_Ts, metrics[:n])},
+            "paper": {f"{1 / Ts:.5g} Hz": status(m) for Ts, m in zip(settings.paper_Ts, metrics[n:])}}
     measured = "; ".join(f"'{name}': " + ", ".join(f"{k} {v}" for k, v in rows[key].items())
                          for key, name in (("literal", literal.name), ("paper", sc.name)))
     return Claim("sample_rate", "the controller has a low computational cost and is easy to implement "

@@ -11,6 +11,8 @@ import numpy as np  # noqa: E402
 
 from validation.sim.figures import _save  # noqa: E402  (tight layout, atomic write)
 
+from .verdicts import DEADZONE_RMSE_FACTOR  # noqa: E402
+
 __all__ = ["plot_decay", "plot_ablations", "plot_deadzone", "plot_uub"]
 
 
@@ -84,8 +86,9 @@ def plot_deadzone(plot: dict, path: Path) -> Path:
         for f, r in rows:
             if r["status"] != "ok":
                 ax.axvline(f, color="r", ls=":", lw=1)
+    ax.axhline(DEADZONE_RMSE_FACTOR, color="k", ls="--", lw=0.8, label=f"failure: > {DEADZONE_RMSE_FACTOR:g}x")
     ax.set(xlabel="scale factor", ylabel="worst-channel RMSE / nominal",
-           title="dead-zone sweep (red dotted: diverged)")
+           title="dead-zone sweep, controller untouched (red dotted: diverged)")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     return _save(fig, path)

@@ -109,8 +109,8 @@ def sample_rate_verdict(literal_status: Mapping[float, str], paper_status: Mappi
         return "does_not_hold", "the literal reading diverges at every tested rate"
     slowest = max(ok)
     paper_ok = max((Ts for Ts, s in paper_status.items() if s == "ok"), default=None)
-    reason = (f"the literal reading tracks at {1 / slowest:g} Hz and faster, 'paper' down to "
-              f"{'-' if paper_ok is None else f'{1 / paper_ok:g}'} Hz")
+    reason = (f"the literal reading tracks at {1 / slowest:.5g} Hz and faster, 'paper' down to "
+              f"{'-' if paper_ok is None else f'{1 / paper_ok:.5g}'} Hz")
     if literal_status.get(nominal_Ts) == "ok":
         return "holds", reason
     return "holds_with_caveat", reason
