@@ -59,7 +59,8 @@ def run(args) -> int:
     write_json_atomic(out / "claims.json", result.to_dict())
     write_text_atomic(out / "claims.md", format_report(result, args.quick))
     print(result.summary())
-    print(f"wrote {out}/claims.md, claims.json, {', '.join(result.figure_files)}")
+    print(f"wrote {out}/claims.md, claims.json, {', '.join(result.figure_files)} "
+          f"({time.perf_counter() - start:.0f} s)")
     return 0
 
 
