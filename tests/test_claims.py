@@ -135,6 +135,9 @@ def test_claims_quick_cli(tmp_path, capsys):
     verdict = {c["id"]: c["verdict"] for c in data["claims"]}
     assert verdict["finite_time"] == "does_not_hold"       # the paper's laws decay exponentially
     assert verdict["sample_rate"] == "holds_with_caveat"   # the literal reading diverges at 1 kHz
+    assert verdict["uub"] == "holds_with_caveat"           # bound holds, (29) as printed does not
+    uub = next(c for c in data["claims"] if c["id"] == "uub")["figures"]
+    assert all(row["measured"] <= row["bound"] and row["psi1"] == pytest.approx(0.002) for row in uub.values())
     text = (tmp_path / "claims.md").read_text()
     assert "| **finite_time**" in text and "## Ablations" in text
     assert "| claim | where | experiment | measured | verdict |" in capsys.readouterr().out

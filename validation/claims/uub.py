@@ -143,8 +143,7 @@ def chain_bound(result, scenario, j: int) -> ChainBound:
     x1, x2 = x[:, 2 * j], x[:, 2 * j + 1]
     z = result.z[:, 2 * j:2 * j + 2]
     r = result.r[:, j]
-    f = np.array([quadrotor_f_g(xk, scenario.plant)[0][j] for xk in x])
-    g = np.array([quadrotor_f_g(xk, scenario.plant)[1][j] for xk in x])
+    f, g = np.array([[v[j] for v in quadrotor_f_g(xk, scenario.plant)] for xk in x]).T
     s, d = deadzone_decomposition(u, ch.deadzone.s_r, ch.deadzone.s_l, ch.deadzone.h_r, ch.deadzone.h_l)
     alpha = x2 - z[:, 1]
     F = [-np.gradient(r, t), f + ch.disturbance(t) + g * d - np.gradient(alpha, t)]
@@ -164,8 +163,8 @@ def chain_bound(result, scenario, j: int) -> ChainBound:
     psi1 = min(min(ch.K[i] - 0.5, ch.eta[i] * ch.beta[i], ch.eta[i] * ch.xi[i]) for i in range(2))
     L0 = 0.5 * float(z[0] @ z[0])
     offsets = ReferenceController(chains_from_scenario(scenario), projection=False, coupling=False).offsets[j]
+    w0 = result.problem.w0
     for i, (v_at, w_at, size) in enumerate(offsets):                        # (23) at t = 0
-        w0 = result.problem.w0
         V_err, W_err = V_star[i] - w0[v_at:v_at + size], W_star[i] - w0[w_at:w_at + size]
         if ch.xi[i] > 0:
             L0 += 0.5 * float(V_err @ V_err) / ch.xi[i]
