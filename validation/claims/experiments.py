@@ -75,6 +75,15 @@ def _channels(sc: Scenario) -> list[str]:
     return [c.name for c in sc.channels]
 
 
+def _ratio(a: float | None, b: float | None) -> float | None:
+    """``a / b``, or None when either is missing (a run that did not finish) or ``b`` is 0."""
+    return None if a is None or b is None or b == 0 else a / b
+
+
+def _num(value: float | None, fmt: str) -> str:
+    return "-" if value is None else format(value, fmt)
+
+
 # ------------------------------------------------------------------------------------------------
 # 1. Finite time
 # ------------------------------------------------------------------------------------------------
@@ -195,23 +204,22 @@ def learning_claim(sc: Scenario, settings: ClaimsSettings) -> tuple[Claim, dict]
     off = ablations["learning_off"]["rmse"]
 
     def gain(row):
-        if row["status"] != "ok" or not V.finite(row["rmse"].values()):
-            return 0.0
-        return min(off[c] / row["rmse"][c] for c in ref)
+        ratios = [_ratio(off[c], row["rmse"][c]) for c in ref]
+        return 0.0 if row["status"] != "ok" or None in ratios else min(ratios)
     gain_paper = gain({"rmse": ref, "status": paper.status})
     rates = {n: gain(ablations[n]) for n in ablations if n.startswith("xi_")}
     best = max(rates, key=rates.get)
     verdict, reason = learning_verdict(gain_paper, rates[best], best)
     floor = {c: m["floor_fraction"] for c, m in paper.metrics()["channels"].items()}
-    contribution = {c: 1 - ref[c] / off[c] for c in ref}
+    contribution = {c: None if _ratio(ref[c], off[c]) is None else 1 - _ratio(ref[c], off[c]) for c in ref}
     figures = {"paper_rmse": ref, "contribution": contribution, "gain_paper": gain_paper,
                "gain_by_rate": rates, "floor_fraction": floor}
     measured = ("learning's share of the RMSE (1 - paper / learning_off): "
-                + ", ".join(f"{c} {100 * v:.0f} %" for c, v in contribution.items())
+                + ", ".join(f"{c} {_num(None if v is None else 100 * v, '.0f')} %" for c, v in contribution.items())
                 + f"; best rate {best}: RMSE / paper "
-                + ", ".join(f"{c} {ablations[best]['rmse'][c] / ref[c]:.2f}" for c in ref
-                            if ablations[best]["rmse"][c] is not None)
-                + "; G^ on its floor (step 2): " + ", ".join(f"{c} {100 * f[-1]:.0f} %" for c, f in floor.items()))
+                + ", ".join(f"{c} {_num(_ratio(ablations[best]['rmse'][c], ref[c]), '.2f')}" for c in ref)
+                + "; G^ on its floor (step 2): "
+                + ", ".join(f"{c} {_num(None if f[-1] is None else 100 * f[-1], '.0f')} %" for c, f in floor.items()))
     claim = Claim("learning", "one RBFNN per step learns the unknown dynamics, the disturbance and "
                   "the derivative of the virtual control", "Remark 1, contribution 1",
                   "ablations on the same runs: learning off (beta = xi = 0), network off (floors and "
@@ -237,6 +245,10 @@ def deadzone_claim(sc: Scenario, settings: ClaimsSettings) -> tuple[Claim, dict]
     specs += [(f"breakpoint_x{f:g}", f, dict(breakpoint=f)) for f in settings.breakpoint_scales]
     runs = V.run_metrics([base] + [V.scale_deadzones(base, n, **kw) for n, _, kw in specs], settings.threads)
     nominal = V.rmse_row(runs[0])["rmse"]
+    if runs[0]["status"] != "ok":
+        return Claim("deadzone_knowledge", _DZ_CLAIM, _DZ_WHERE, _DZ_EXPERIMENT, {"nominal": runs[0]["status"]},
+                     f"the scenario itself {runs[0]['status']}", "does_not_hold",
+                     "the nominal run does not finish"), {}
     sweep, failures = {}, {}
     for (name, factor, _), m in zip(specs, runs[1:]):
         row = V.rmse_row(m)
@@ -253,13 +265,16 @@ def deadzone_claim(sc: Scenario, settings: ClaimsSettings) -> tuple[Claim, dict]
         f"{n} {worst[n]:.2f}" if n in worst else f"{n} {sweep[n]['status']}" for n in sweep)
         + f"; failed (diverged or > {DEADZONE_RMSE_FACTOR:g}x): {', '.join(failures) or 'none'}"
         + "".join(f"; {kind} boundary between x{a:g} and x{b:g}" for kind, (a, b) in boundary.items()))
-    claim = Claim("deadzone_knowledge", "no prior knowledge of the dead-zone parameters is needed",
-                  "abstract, contribution 3", "dead-zone slopes s_r, s_l and breakpoints h_r, h_l of every "
-                  "channel scaled, the controller (including the feed-forward in w0, which uses s_r1) "
-                  "untouched; RMSE per channel", {"nominal": nominal, "sweep": sweep, "failures": failures,
-                                                  "boundary": boundary},
+    claim = Claim("deadzone_knowledge", _DZ_CLAIM, _DZ_WHERE, _DZ_EXPERIMENT,
+                  {"nominal": nominal, "sweep": sweep, "failures": failures, "boundary": boundary},
                   measured, verdict, reason, plot={"nominal": nominal, "sweep": sweep})
     return claim, sweep
+
+
+_DZ_CLAIM = "no prior knowledge of the dead-zone parameters is needed"
+_DZ_WHERE = "abstract, contribution 3"
+_DZ_EXPERIMENT = ("dead-zone slopes s_r, s_l and breakpoints h_r, h_l of every channel scaled, the "
+                  "controller (including the feed-forward in w0, which uses s_r1) untouched; RMSE per channel")
 
 
 def _failure_boundary(sweep: dict, failures: dict) -> dict[str, tuple[float, float]]:
@@ -287,7 +302,7 @@ def short_time_claim(sc: Scenario, literal: Scenario, settings: ClaimsSettings) 
     metrics = V.run_metrics(runs, settings.threads)
     settle = [{c: m["channels"][c]["settling_time"] for c in m["channels"]} for m in metrics]
     needs_fast = metrics[1]["status"] != "ok" and metrics[2]["status"] == "ok"
-    verdict, reason = short_time_verdict(settle[0], settle[2], sc.simulation.T, needs_fast)
+    verdict, reason = short_time_verdict(settle[0], settle[2], sc.simulation.T, needs_fast, sc.name)
     fmt = lambda s: ", ".join(f"{c} {'-' if v is None else f'{v:.3g}'}" for c, v in s.items())
     rate = 1 / literal.simulation.Ts
     measured = (f"2 % settling (s): '{sc.name}' {fmt(settle[0])}; '{literal.name}' at {rate:g} Hz "
@@ -310,7 +325,7 @@ def sample_rate_claim(sc: Scenario, literal: Scenario, settings: ClaimsSettings)
     status = lambda m: m["status"] if m["status"] == "ok" else f"{m['status']} at {m['status_time']:.3g} s"
     literal_status = {Ts: m["status"] for Ts, m in zip(settings.literal_Ts, metrics[:n])}
     paper_status = {Ts: m["status"] for Ts, m in zip(settings.paper_Ts, metrics[n:])}
-    verdict, reason = sample_rate_verdict(literal_status, paper_status, literal.simulation.Ts)
+    verdict, reason = sample_rate_verdict(literal_status, paper_status, literal.simulation.Ts, sc.name)
     rows = {"literal": {f"{1 / Ts:.5g} Hz": status(m) for Ts, m in zip(settings.literal_Ts, metrics[:n])},
             "paper": {f"{1 / Ts:.5g} Hz": status(m) for Ts, m in zip(settings.paper_Ts, metrics[n:])}}
     measured = "; ".join(f"'{name}': " + ", ".join(f"{k} {v}" for k, v in rows[key].items())

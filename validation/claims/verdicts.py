@@ -35,14 +35,17 @@ def _share(kinds: Sequence[str], kind: str) -> float:
 def finite_time_verdict(paper_kinds: Sequence[str], option_kinds: Sequence[str]) -> tuple[str, str]:
     """Finite-time convergence: ``paper_kinds`` are the decay kinds (:mod:`validation.claims.decay`)
     measured for the paper's laws, ``option_kinds`` those of the finite-time option."""
+    if all(k == "undetermined" for k in paper_kinds):
+        return "does_not_hold", "no decay could be measured (the runs failed or were too short)"
     ft, exp = _share(paper_kinds, "finite_time"), _share(paper_kinds, "exponential")
     opt = _share(option_kinds, "finite_time")
     tail = f"; with the finite-time option {100 * opt:.0f} % of the fits are finite time"
     if ft >= MAJORITY:
         return "holds", f"{100 * ft:.0f} % of the decay fits of the paper's laws are finite time" + tail
-    if exp + _share(paper_kinds, "slower_than_exponential") >= MAJORITY:
+    slower = _share(paper_kinds, "slower_than_exponential")
+    if exp + slower >= MAJORITY:
         return ("does_not_hold", f"{100 * exp:.0f} % of the decay fits of the paper's laws are "
-                f"exponential, {100 * ft:.0f} % finite time" + tail)
+                f"exponential, {100 * slower:.0f} % slower, {100 * ft:.0f} % finite time" + tail)
     return "holds_with_caveat", f"mixed: {100 * ft:.0f} % finite time, {100 * exp:.0f} % exponential" + tail
 
 
@@ -84,32 +87,33 @@ def deadzone_verdict(failures: Mapping[str, float]) -> tuple[str, str]:
 
 
 def short_time_verdict(paper: Mapping[str, float | None], literal: Mapping[str, float | None],
-                       horizon: float, literal_needs_fast_sampling: bool) -> tuple[str, str]:
-    """"In a short time": 2 % settling times (s, None = not settled) per channel of the paper
-    design and of the literal reading at the rate it needs, against ``SHORT_FRACTION * horizon``."""
+                       horizon: float, literal_needs_fast_sampling: bool, name: str = "paper") -> tuple[str, str]:
+    """"In a short time": 2 % settling times (s, None = not settled) per channel of the design
+    ``name`` and of the literal reading at the rate it needs, against ``SHORT_FRACTION * horizon``."""
     limit = SHORT_FRACTION * horizon
     slow = [c for c, v in paper.items() if v is None or v > limit]
     worst = max((v for v in paper.values() if v is not None), default=float("nan"))
     if any(v is None for v in paper.values()):
-        return "does_not_hold", f"'paper' does not settle in {', '.join(c for c, v in paper.items() if v is None)}"
+        return "does_not_hold", f"'{name}' does not settle in {', '.join(c for c, v in paper.items() if v is None)}"
     if slow:
-        return "holds_with_caveat", f"'paper' settles by {worst:.3g} s, over {limit:g} s in {', '.join(slow)}"
+        return "holds_with_caveat", f"'{name}' settles by {worst:.3g} s, over {limit:g} s in {', '.join(slow)}"
     lit_ok = all(v is not None and v <= limit for v in literal.values())
-    reason = f"'paper' settles by {worst:.3g} s (limit {limit:g} s)"
+    reason = f"'{name}' settles by {worst:.3g} s (limit {limit:g} s)"
     if literal_needs_fast_sampling or not lit_ok:
         return "holds_with_caveat", reason + "; the literal reading only with a fast sampler"
     return "holds", reason
 
 
 def sample_rate_verdict(literal_status: Mapping[float, str], paper_status: Mapping[float, str],
-                        nominal_Ts: float) -> tuple[str, str]:
-    """Implementability: run status by sample time (s) of the literal reading and of "paper"."""
+                        nominal_Ts: float, name: str = "paper") -> tuple[str, str]:
+    """Implementability: run status by sample time (s) of the literal reading and of the design
+    ``name``."""
     ok = sorted(Ts for Ts, s in literal_status.items() if s == "ok")
     if not ok:
         return "does_not_hold", "the literal reading diverges at every tested rate"
     slowest = max(ok)
     paper_ok = max((Ts for Ts, s in paper_status.items() if s == "ok"), default=None)
-    reason = (f"the literal reading tracks at {1 / slowest:.5g} Hz and faster, 'paper' down to "
+    reason = (f"the literal reading tracks at {1 / slowest:.5g} Hz and faster, '{name}' down to "
               f"{'-' if paper_ok is None else f'{1 / paper_ok:.5g}'} Hz")
     if literal_status.get(nominal_Ts) == "ok":
         return "holds", reason

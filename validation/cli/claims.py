@@ -12,6 +12,8 @@ __all__ = ["add_parser", "run", "format_report"]
 
 def _rmse_table(rows: dict, extra: str | None = None) -> str:
     """Markdown table of ``{name: {rmse: {channel: v}, status, T[, extra]}}``."""
+    if not rows:
+        return "(no runs: the scenario's own run did not finish)"
     channels = list(next(iter(rows.values()))["rmse"])
     head = "| run | status | T (s) | " + (f"{extra} | " if extra else "") + " | ".join(
         f"RMSE {c} [2,T]" for c in channels) + " |"
