@@ -6,7 +6,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from validation.scenarios.quadrotor import build_problem
+from validation.scenarios.build import build_problem
 from validation.scenarios.schema import Scenario
 from validation.sim.fast import compile_horizon
 

@@ -20,10 +20,14 @@ CLAIM_IDS = ("finite_time", "uub", "learning", "deadzone_knowledge", "short_time
 def run_claims(scenario: Scenario, settings: ClaimsSettings = FULL, *, option: Scenario | None = None,
                literal: Scenario | None = None, tuned: Scenario | None = None,
                progress=lambda text: None) -> ClaimsResult:
-    """Every row of the study for ``scenario``. ``option``: the finite-time design compared in the
+    """Every row of the study for ``scenario`` (a quadrotor scenario: the Theorem 4 row uses the
+    quadrotor's f and g of the numpy oracle). ``option``: the finite-time design compared in the
     decay row (default: the shipped "paper-finite-time"); ``literal``: the literal reading
     (default "paper-literal"); ``tuned``: the scenario reported beside ``scenario`` (default
     "tuned"); ``progress(text)`` is called before each row."""
+    if scenario.plant.model != "quadrotor":
+        raise ValueError(f"run_claims: the study is written for the quadrotor of the paper (plant.model = "
+                         f"'quadrotor'), scenario {scenario.name!r} has plant.model = {scenario.plant.model!r}")
     start = time.perf_counter()
     option = option or load_scenario("paper-finite-time")
     literal = literal or load_scenario("paper-literal")

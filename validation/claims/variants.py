@@ -10,7 +10,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from validation.scenarios.quadrotor import build_problem
+from validation.scenarios.build import build_problem
 from validation.scenarios.schema import Scenario, parse_scenario
 from validation.sim.fast import simulate_batch
 
