@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import asdict
+from typing import Callable
 
 from validation.scenarios.schema import Scenario, load_scenario
 
@@ -19,7 +20,7 @@ CLAIM_IDS = ("finite_time", "uub", "learning", "deadzone_knowledge", "short_time
 
 def run_claims(scenario: Scenario, settings: ClaimsSettings = FULL, *, option: Scenario | None = None,
                literal: Scenario | None = None, tuned: Scenario | None = None,
-               progress=lambda text: None) -> ClaimsResult:
+               progress: Callable[[str], None] = lambda text: None) -> ClaimsResult:
     """Every row of the study for ``scenario`` (a quadrotor scenario: the Theorem 4 row uses the
     quadrotor's f and g of the numpy oracle). ``option``: the finite-time design compared in the
     decay row (default: the shipped "paper-finite-time"); ``literal``: the literal reading

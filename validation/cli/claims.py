@@ -2,10 +2,11 @@
 experiment with a verdict; writes ``claims.md``, ``claims.json`` and the figures to ``DIR``."""
 from __future__ import annotations
 
+import sys
 import time
 from pathlib import Path
 
-from .common import add_out_argument, add_scenario_argument
+from .common import add_out_argument, add_scenario_argument, load_scenario_from
 
 __all__ = ["add_parser", "run", "format_report"]
 
@@ -50,11 +51,15 @@ def format_report(result, quick: bool) -> str:
 def run(args) -> int:
     from codegen.files import write_json_atomic, write_text_atomic
     from validation.claims import FULL, QUICK, run_claims
-    from validation.scenarios.schema import load_scenario
 
     out = Path(args.out)
     start = time.perf_counter()
-    result = run_claims(load_scenario(args.scenario), QUICK if args.quick else FULL,
+    scenario = load_scenario_from(args)
+    if scenario.plant.model != "quadrotor":
+        print(f"nnbs claims: scenario {scenario.name!r} has plant.model = {scenario.plant.model!r}; the "
+              "study is written for the paper's quadrotor", file=sys.stderr)
+        return 2
+    result = run_claims(scenario, QUICK if args.quick else FULL,
                         progress=lambda text: print(f"claims: {text} ({time.perf_counter() - start:.0f} s)",
                                                     flush=True))
     result.plot(out)
@@ -71,5 +76,5 @@ def add_parser(subparsers) -> None:
     p = subparsers.add_parser("claims", help="check the paper's claims, one experiment and verdict each")
     add_scenario_argument(p)
     add_out_argument(p, "out/claims")
-    p.add_argument("--quick", action="store_true", help="shorter horizons, fewer variants (CI; about 1 min)")
+    p.add_argument("--quick", action="store_true", help="shorter horizons, fewer variants (the CI run)")
     p.set_defaults(func=run)
