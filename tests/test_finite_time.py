@@ -216,3 +216,23 @@ def test_no_linearisation_with_the_option(ft_problem):
     point = OperatingPoint(x=np.zeros(8), r=np.zeros(4), w=ft_problem.w0, u=np.zeros(4), t=0.0)
     with pytest.raises(ValueError, match="infinite slope"):
         controller_jacobians(ft_problem.controller, point)
+
+
+def test_fast_path_and_numpy_loop_with_the_option(ft_scenario, tmp_path):
+    """The compiled fast path (which the claims study runs) equals the CasADi loop bit for bit
+    with the option on, and the independent numpy loop to 1e-8, from a perturbed start."""
+    from validation.oracle import reference
+    from validation.sim.fast.horizon import CompileOptions, simulate_fast
+    from validation.sim.sampled import simulate_sampled
+    data = ft_scenario.to_dict()
+    data["simulation"]["T"] = 0.5
+    data["simulation"]["x0"] = [0.3, 0.0, 0.1, 0.0, -0.1, 0.0, 0.05, 0.0]
+    sc = parse_scenario(data)
+    fast = simulate_fast(build_problem(sc), CompileOptions(cache_dir=tmp_path))
+    vm = simulate_sampled(build_problem(sc))
+    assert fast.status == vm.status == "ok"
+    for name in ("x", "u", "z", "w"):
+        np.testing.assert_array_equal(getattr(fast, name), getattr(vm, name), err_msg=name)
+    ref = reference.simulate_sampled(sc)
+    np.testing.assert_allclose(fast.x, ref["x"], rtol=0, atol=1e-8)
+    np.testing.assert_allclose(fast.w[-1], ref["w"], rtol=0, atol=1e-8)
