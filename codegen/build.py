@@ -10,14 +10,17 @@ from pathlib import Path
 from .generate import check_name, source_files
 from .options import CodegenOptions
 
-__all__ = ["BuildError", "CStep", "build", "compile_program", "compile_step_program", "harness_defines"]
+__all__ = ["BuildError", "CStep", "run_compiler", "build", "compile_program", "compile_step_program",
+           "harness_defines"]
 
 
 class BuildError(RuntimeError):
     """A compiler run failed; the message holds the command and its output."""
 
 
-def _run(cmd: list[str]) -> None:
+def run_compiler(cmd: list[str]) -> None:
+    """Run the compiler command ``cmd``; any failure or any output on stderr (a warning) raises
+    :class:`BuildError` with the command and its output."""
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0 or proc.stderr.strip():
         raise BuildError(f"{' '.join(cmd)}\n{proc.stdout}{proc.stderr}")
@@ -48,7 +51,7 @@ def build(src_dir, name: str, build_dir=None, options: CodegenOptions | None = N
     if lib.exists() and stamp_file.exists() and stamp_file.read_text() == stamp:
         return lib
     tmp = lib.with_name(f".{lib.name}.{os.getpid()}.tmp")
-    _run(cmd + ["-o", str(tmp)])
+    run_compiler(cmd + ["-o", str(tmp)])
     os.replace(tmp, lib)          # atomic: a loaded old library stays mapped intact
     stamp_file.write_text(stamp)
     return lib
@@ -97,6 +100,6 @@ def compile_step_program(programs: list, step: CStep, output, options: CodegenOp
     options = options or CodegenOptions()
     output = Path(output)
     output.parent.mkdir(parents=True, exist_ok=True)
-    _run([options.cc, *options.cflags, *extra_flags, *step.defines, "-I", str(step.include),
+    run_compiler([options.cc, *options.cflags, *extra_flags, *step.defines, "-I", str(step.include),
           *map(str, programs), *map(str, step.sources), "-lm", "-o", str(output)])
     return output

@@ -7,7 +7,7 @@ import subprocess
 from dataclasses import dataclass
 from pathlib import Path
 
-from .build import CStep, _run, compile_step_program
+from .build import CStep, run_compiler, compile_step_program
 from .generate import TEMPLATES, source_files
 from .options import CodegenOptions
 
@@ -68,7 +68,7 @@ def cross_compile_step(step: CStep, build_dir, target: str = "cortex-m4") -> Siz
     objects = []
     for source in step.sources:
         obj = build_dir / Path(source).with_suffix(".o").name
-        _run([cc, *flags, "-I", str(step.include), "-c", str(source), "-o", str(obj)])
+        run_compiler([cc, *flags, "-I", str(step.include), "-c", str(source), "-o", str(obj)])
         objects.append(obj)
     sizes = subprocess.run([_tool(target, "size"), *map(str, objects)], capture_output=True,
                            text=True, check=True).stdout.splitlines()[1:]
@@ -163,7 +163,7 @@ def step_stack_use(src_dir, name: str, build_dir, cc: str, flags) -> StackUse:
     edges: dict[str, set[str]] = {}
     for source in source_files(name):
         obj = build_dir / source.replace(".c", ".o")
-        _run([cc, *flags, "-fstack-usage", "-fcallgraph-info=su", "-I", str(src), "-c",
+        run_compiler([cc, *flags, "-fstack-usage", "-fcallgraph-info=su", "-I", str(src), "-c",
               str(src / source), "-o", str(obj)])
         graph = obj.with_suffix(".ci").read_text()
         for fn, size, kind in _NODE.findall(graph):

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..build import BuildError, _run, harness_defines
+from ..build import BuildError, run_compiler, harness_defines
 from ..generate import check_name, source_files
 from ..targets import TARGETS, ToolchainMissing
 
@@ -152,11 +152,11 @@ def build_firmware(controller_sources: list, include_dirs: list, defines: list[s
     objects = []
     for src in [FIRMWARE_DIR / "startup.S", FIRMWARE_DIR / "main.c", *controller]:
         obj = build_dir / (src.stem + ".o")
-        _run([cc, *flags, "-c", str(src), "-o", str(obj)])
+        run_compiler([cc, *flags, "-c", str(src), "-o", str(obj)])
         objects.append(obj)
     controller_objects = {src.stem + ".o" for src in controller}
     elf, map_file = build_dir / "firmware.elf", build_dir / "firmware.map"
-    _run([cc, *firmware_flags(opt), "-nostartfiles", "-T", str(FIRMWARE_DIR / "mps2_an386.ld"),
+    run_compiler([cc, *firmware_flags(opt), "-nostartfiles", "-T", str(FIRMWARE_DIR / "mps2_an386.ld"),
           "-Wl,--gc-sections", f"-Wl,-Map={map_file}", *map(str, objects), "-lm", "-o", str(elf)])
     symbols = {}
     for line in subprocess.run([_tool("nm"), str(elf)], capture_output=True, text=True,
@@ -189,7 +189,7 @@ def build_plugin(build_dir, cc: str = "cc") -> Path:
     """Compile ``insn_count.c`` with the host compiler into ``build_dir/libinsn_count.so``."""
     out = Path(build_dir) / "libinsn_count.so"
     out.parent.mkdir(parents=True, exist_ok=True)
-    _run([cc, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic", "-shared", "-fPIC",
+    run_compiler([cc, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic", "-shared", "-fPIC",
           str(FIRMWARE_DIR / "insn_count.c"), "-o", str(out)])
     return out
 
