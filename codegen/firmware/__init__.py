@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..build import BuildError, run_compiler, harness_defines
+from ..build import harness_defines, run_compiler
 from ..generate import check_name, source_files
 from ..targets import TARGETS, ToolchainMissing
 
