@@ -13,11 +13,20 @@ from typing import Mapping
 __all__ = ["write_bytes_atomic", "write_text_atomic", "write_json_atomic", "write_files_atomic"]
 
 
+def _umask() -> int:
+    """The process umask (read by setting it and putting it back)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 def _stage(path: Path, data: bytes) -> Path:
-    """Write ``data`` to a new temporary file in ``path``'s folder and return its path."""
+    """Write ``data`` to a new temporary file in ``path``'s folder and return its path; its mode
+    is what ``open()`` would give (0666 less the umask; ``mkstemp`` alone gives 0600)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
+        os.fchmod(fd, 0o666 & ~_umask())
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
             fh.flush()

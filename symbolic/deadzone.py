@@ -43,20 +43,27 @@ class DeadZone:
 
 def deadzone(u, dz: DeadZone):
     """Dead-zone output ``Uz(u)``, eq. (1): ``s_r (u - h_r)`` above ``h_r``, ``0`` inside,
-    ``s_l (u + h_l)`` below ``-h_l``. ``u`` is a CasADi expression or number (any shape)."""
+    ``s_l (u + h_l)`` below ``-h_l``; ``+-inf`` map to ``+-inf`` and NaN to NaN. ``u`` is a CasADi
+    expression or number (any shape)."""
     return ca.if_else(
         u >= dz.h_r,
         dz.s_r * (u - dz.h_r),
-        ca.if_else(u <= -dz.h_l, dz.s_l * (u + dz.h_l), 0 * u),
+        ca.if_else(u <= -dz.h_l, dz.s_l * (u + dz.h_l), _zero_or_nan(u, dz)),
     )
+
+
+def _zero_or_nan(u, dz: DeadZone):
+    """0 for ``u`` in the dead band, ``u`` itself when ``u`` is NaN (every comparison with NaN is
+    false). Written as a test rather than ``0 * u``, which CasADi simplifies to the constant 0."""
+    return ca.if_else(u > -dz.h_l, 0, u)
 
 
 def deadzone_decomposition(u, dz: DeadZone):
     """Eq. (2): ``Uz(u) = s(u) u + d(u)``; returns ``(s, d)``.
 
     ``s = s_r`` for ``u > 0`` else ``s_l``; ``d = -s h_r`` (u >= h_r), ``-s u`` (inside),
-    ``s h_l`` (u <= -h_l).
+    ``s h_l`` (u <= -h_l). At NaN both are NaN.
     """
-    s = ca.if_else(u > 0, dz.s_r, dz.s_l)
+    s = ca.if_else(u > 0, dz.s_r, ca.if_else(u <= 0, dz.s_l, u))
     d = ca.if_else(u >= dz.h_r, -s * dz.h_r, ca.if_else(u <= -dz.h_l, s * dz.h_l, -s * u))
     return s, d

@@ -53,3 +53,25 @@ def test_non_positive_parameters_are_rejected(field, value):
     kwargs[field] = value
     with pytest.raises(ValueError, match=field):
         DeadZone(**kwargs)
+
+
+_INF, _NAN = float("inf"), float("nan")
+#: u: (Uz, s, d) by hand for DeadZone(2, 3, 0.5, 0.25): every branch at +-inf and NaN.
+_NON_FINITE = {_INF: (_INF, 2.0, -1.0), -_INF: (-_INF, 3.0, 0.75), _NAN: (_NAN, _NAN, _NAN)}
+
+
+@pytest.mark.parametrize("sym", [ca.SX, ca.MX])
+@pytest.mark.parametrize("u", list(_NON_FINITE), ids=["inf", "-inf", "nan"])
+def test_non_finite_inputs_propagate(sym, u):
+    dz = DeadZone(s_r=2.0, s_l=3.0, h_r=0.5, h_l=0.25)
+    x = sym.sym("u")
+    s, d = deadzone_decomposition(x, dz)
+    got = [float(v) for v in ca.Function("dz", [x], [deadzone(x, dz), s, d])(u)]
+    np.testing.assert_array_equal(got, _NON_FINITE[u])
+
+
+def test_nan_in_a_vector_stays_in_its_entry():
+    dz = DeadZone(s_r=2.0, s_l=3.0, h_r=0.5, h_l=0.25)
+    x = ca.SX.sym("u", 4)
+    got = np.array(ca.Function("dz", [x], [deadzone(x, dz)])([_NAN, 0.1, 1.5, -1.25])).ravel()
+    np.testing.assert_array_equal(got, [_NAN, 0.0, 2.0, -3.0])

@@ -128,6 +128,17 @@ def test_run_batch_collect_and_divergence(options):
     assert_same(result, simulate_sampled(diverging))
 
 
+def test_non_finite_weights_end_the_run(options):
+    compiled = compile_horizon(short(), options)
+    w0 = compiled.problem.w0.copy()
+    w0[5] = np.nan
+    result = compiled.run(replace(compiled.problem, w0=w0))
+    assert result.status == "non-finite" and result.status_time == 0.0
+    assert_same(result, simulate_sampled(replace(compiled.problem, w0=w0)))
+    batch = compiled.run_batch([compiled.problem, replace(compiled.problem, w0=w0)], threads=2)
+    assert [r.status for r in batch] == ["ok", "non-finite"]
+
+
 def test_rejects_bad_inputs(options):
     compiled = compile_horizon(problem(), options)
     with pytest.raises(ValueError, match="threads"):

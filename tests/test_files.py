@@ -1,4 +1,7 @@
 """Atomic writes: a set of files is written completely or not at all."""
+import os
+import stat
+
 import pytest
 
 from codegen.files import write_files_atomic, write_json_atomic, write_text_atomic
@@ -30,3 +33,15 @@ def test_success_replaces_all(tmp_path):
     write_files_atomic({tmp_path / "one": b"old"})
     write_files_atomic({tmp_path / "one": b"new", tmp_path / "two": b"2"})
     assert _listing(tmp_path) == {"one": b"new", "two": b"2"}
+
+
+@pytest.mark.parametrize("umask, mode", [(0o022, 0o644), (0o077, 0o600), (0o002, 0o664)])
+def test_files_follow_the_umask(tmp_path, umask, mode):
+    old = os.umask(umask)
+    try:
+        path = write_text_atomic(tmp_path / "out.txt", "x")
+        with open(tmp_path / "plain.txt", "w"):
+            pass                                   # what open() gives, for comparison
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE(path.stat().st_mode) == mode == stat.S_IMODE((tmp_path / "plain.txt").stat().st_mode)

@@ -7,7 +7,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from validation.oracle.reference import (RefBasis, RefChain, ReferenceController, chains_from_scenario, deadzone, deadzone_decomposition, initial_weights, quadrotor_f_g, quadrotor_rhs, rbf, simulate_sampled)
+from validation.oracle.reference import (RefBasis, RefChain, ReferenceController, chains_from_scenario, deadzone, deadzone_decomposition, _deadzone_scalar, initial_weights, quadrotor_f_g, quadrotor_rhs, rbf, simulate_sampled)
 
 # s_r = 2, s_l = 3, h_r = 0.5, h_l = 0.4
 DZ = (2.0, 3.0, 0.5, 0.4)
@@ -37,6 +37,14 @@ def test_deadzone_vectorised_and_decomposition_identity():
     # d = s h_l left, -s u inside, -s h_r right
     np.testing.assert_allclose(d, [1.2, 1.2, 0.3, 0.0, -0.4, -1.0, -1.0], atol=1e-12)
     np.testing.assert_allclose(s * u + d, uz, atol=1e-12)
+
+
+@pytest.mark.parametrize("u, uz, s, d", [
+    (math.inf, math.inf, 2.0, -1.0), (-math.inf, -math.inf, 3.0, 3.0 * 0.4), (math.nan, math.nan, math.nan, math.nan),
+])
+def test_deadzone_non_finite(u, uz, s, d):
+    np.testing.assert_array_equal([deadzone(u, *DZ), *deadzone_decomposition(u, *DZ)], [uz, s, d])
+    np.testing.assert_array_equal(_deadzone_scalar(u, *DZ), uz)
 
 
 def test_deadzone_rejects_nonpositive():

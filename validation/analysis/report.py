@@ -198,7 +198,7 @@ def _check(problem: Problem, loop: ClosedLoopJacobians, Ts: float, samples: int)
 
 def _simulated_limit(checks: list[dict]) -> list[float] | None:
     """``[largest ok Ts below the smallest diverged Ts, smallest diverged Ts]`` from the checks."""
-    bad = [c["Ts"] for c in checks if c["status"] == "diverged"]
+    bad = [c["Ts"] for c in checks if c["status"] in ("diverged", "non-finite")]
     if not bad:
         return None
     ok = [c["Ts"] for c in checks if c["status"] == "ok" and c["Ts"] < min(bad)]

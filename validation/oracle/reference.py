@@ -50,23 +50,24 @@ def _check_deadzone(s_r: Any, s_l: Any, h_r: Any, h_l: Any) -> None:
 
 def deadzone(u: Any, s_r: Any, s_l: Any, h_r: Any, h_l: Any) -> np.ndarray:
     """Dead-zone output ``Uz(u)``, eq. (1) (SPEC 2), elementwise; parameters are positive
-    magnitudes and broadcast against ``u``."""
+    magnitudes and broadcast against ``u``; NaN stays NaN, ``+-inf`` gives ``+-inf``."""
     _check_deadzone(s_r, s_l, h_r, h_l)
     u = np.asarray(u, dtype=float)
     s_r, s_l, h_r, h_l = (np.asarray(v, dtype=float) for v in (s_r, s_l, h_r, h_l))
     right = s_r * (u - h_r)
     left = s_l * (u + h_l)
-    return np.where(u >= h_r, right, np.where(u <= -h_l, left, 0.0))
+    inside = np.where(np.isnan(u), np.nan, 0.0)
+    return np.where(u >= h_r, right, np.where(u <= -h_l, left, inside))
 
 
 def deadzone_decomposition(u: Any, s_r: Any, s_l: Any, h_r: Any,
                            h_l: Any) -> tuple[np.ndarray, np.ndarray]:
     """Decomposition ``Uz(u) = s(u) u + d(u)``, eq. (2): returns ``(s, d)`` with ``s = s_r`` for
-    ``u > 0`` else ``s_l``; ``d = -s h_r`` (u >= h_r), ``-s u`` (inside), ``s h_l`` (u <= -h_l)."""
+    ``u > 0`` else ``s_l``; ``d = -s h_r`` (u >= h_r), ``-s u`` (inside), ``s h_l`` (u <= -h_l); both NaN at NaN."""
     _check_deadzone(s_r, s_l, h_r, h_l)
     u = np.asarray(u, dtype=float)
     s_r, s_l, h_r, h_l = (np.asarray(v, dtype=float) for v in (s_r, s_l, h_r, h_l))
-    s = np.where(u > 0, s_r, s_l) * np.ones_like(u)
+    s = np.where(np.isnan(u), np.nan, np.where(u > 0, s_r, s_l))
     d = np.where(u >= h_r, -s * h_r, np.where(u <= -h_l, s * h_l, -s * u))
     return s, d
 

@@ -7,6 +7,7 @@ import time
 import casadi as ca
 import numpy as np
 
+from validation.interrupts import watch_interrupts
 from validation.problem import Problem
 
 from .results import MAX_WEIGHT_RECORDS, SimulationResult, diagnostics, first_bad_sample, mark_divergence
@@ -48,19 +49,22 @@ def simulate_continuous(problem: Problem) -> SimulationResult:
     n_out = int(round(problem.T / cfg.output_dt))
     times, states = [0.0], [np.concatenate([problem.x0, problem.w0])]
     status, status_time, message = "ok", None, ""
-    while len(times) - 1 < n_out:
-        t0 = times[-1]
-        try:
-            xf = np.array(integrator(x0=states[-1], p=np.concatenate([[t0], problem.p]))["xf"]).T
-        except RuntimeError as exc:
-            status, status_time = "stalled", t0
-            message = f"CVODES ({cfg.method}) gave up after t = {t0:.6g} s: {str(exc).splitlines()[-1][:200]}"
-            break
-        take = min(per_chunk, n_out - (len(times) - 1))
-        times.extend(t0 + grid[:take])
-        states.extend(xf[:take])
-        if first_bad_sample(xf[:take, : problem.plant.nx], problem.divergence_bound) is not None:
-            break
+    with watch_interrupts() as watch:
+        while len(times) - 1 < n_out:
+            t0 = times[-1]
+            try:
+                xf = np.array(integrator(x0=states[-1], p=np.concatenate([[t0], problem.p]))["xf"]).T
+            except RuntimeError as exc:
+                watch.raise_if_interrupted()   # CasADi reports an interrupt as a failed right-hand side
+                status, status_time = "stalled", t0
+                message = f"CVODES ({cfg.method}) gave up after t = {t0:.6g} s: {str(exc).splitlines()[-1][:200]}"
+                break
+            watch.raise_if_interrupted()
+            take = min(per_chunk, n_out - (len(times) - 1))
+            times.extend(t0 + grid[:take])
+            states.extend(xf[:take])
+            if first_bad_sample(xf[:take, : problem.plant.nx], problem.divergence_bound) is not None:
+                break
     t_arr = np.array(times)
     s_arr = np.array(states)
     x, w = s_arr[:, : problem.plant.nx], s_arr[:, problem.plant.nx:]

@@ -19,6 +19,12 @@ def settling_time(t: np.ndarray, e: np.ndarray, band: float) -> float | None:
     return float(t[outside[-1] + 1])
 
 
+def _peak(u: np.ndarray) -> float | None:
+    """Largest finite ``|u|`` (None when there is none: an empty or all non-finite record)."""
+    finite = np.abs(u[np.isfinite(u)])
+    return float(finite.max()) if finite.size else None
+
+
 def compute_metrics(result, window_start: float = 2.0) -> dict:
     """Metrics of ``result``: run ``status`` and, per channel, ``rmse`` and ``max_error`` of
     ``y - r`` over ``t in [window_start, T]`` (channel unit), ``peak_u`` (max |u|, input unit),
@@ -41,7 +47,7 @@ def compute_metrics(result, window_start: float = 2.0) -> dict:
             "unit": problem.output_units[j],
             "rmse": float(np.sqrt(np.mean(ew ** 2))) if finished and ew.size else None,
             "max_error": float(np.max(np.abs(ew))) if finished and ew.size else None,
-            "peak_u": float(np.max(np.abs(result.u[:, j]))) if len(result.t) else None,
+            "peak_u": _peak(result.u[:, j]),
             "input_unit": problem.input_units[j],
             "settling_time": settling_time(result.t, e, band) if finished and band > 0 else None,
             "floor_fraction": floor,
@@ -54,8 +60,8 @@ def compute_metrics(result, window_start: float = 2.0) -> dict:
         "window": [window_start, problem.T],
         "status": result.status,
         "status_time": result.status_time,
-        "diverged": result.status == "diverged",
-        "diverged_at": result.status_time if result.status == "diverged" else None,
+        "diverged": result.diverged,
+        "diverged_at": result.status_time if result.diverged else None,
         "stalled_at": result.status_time if result.status == "stalled" else None,
         "message": result.message,
         "wall_time": result.wall_time,

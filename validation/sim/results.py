@@ -8,7 +8,7 @@ import numpy as np
 
 from validation.problem import Problem
 
-__all__ = ["MAX_WEIGHT_RECORDS", "SimulationResult", "first_bad_sample", "mark_divergence", "references",
+__all__ = ["MAX_WEIGHT_RECORDS", "SimulationResult", "first_bad_sample", "first_failure", "mark_divergence", "references",
            "output_layout", "output_rows", "split_outputs", "diagnostics"]
 
 #: Most weight snapshots kept per run (the full weight history of a 10 kHz run is ~250 MB).
@@ -20,8 +20,9 @@ class SimulationResult:
     """Trajectories on a common grid ``t`` (K,), s. ``x`` (K, nx), ``r`` (K, nr), ``u`` and ``Uz``
     (K, nu) command and dead-zone output, ``z`` and ``G_hat`` (K, nsteps) errors and floored
     G^ estimates, ``w`` (M, nw) weights at times ``t_w`` (M,). ``status`` is "ok", "diverged"
-    (first sample with a non-finite or out-of-bound state, at ``status_time``; arrays end there)
-    or "stalled" (the integrator gave up at ``status_time``)."""
+    (first sample with a state beyond the divergence bound, at ``status_time``; arrays end
+    there), "non-finite" (first sample with NaN or +-inf anywhere in the loop, likewise) or
+    "stalled" (the integrator gave up at ``status_time``)."""
 
     problem: Problem
     mode: str
@@ -42,7 +43,9 @@ class SimulationResult:
 
     @property
     def diverged(self) -> bool:
-        return self.status == "diverged"
+        """True when the run ended early because a state left its bound or a value became
+        non-finite (status "diverged" or "non-finite")."""
+        return self.status in ("diverged", "non-finite")
 
     @property
     def y(self) -> np.ndarray:
@@ -115,17 +118,48 @@ def diagnostics(problem: Problem, t: np.ndarray, x: np.ndarray, w: np.ndarray) -
     return {"r": r, "u": u, "Uz": Uz, "z": np.array(z).T, "G_hat": np.array(G_hat).T}
 
 
+#: The per-sample signals checked for non-finite values, with the words a message uses.
+_SIGNALS = (("x", "state x"), ("u", "command u"), ("Uz", "dead-zone output Uz"), ("z", "error z"),
+            ("G_hat", "estimate G^"), ("r", "reference r"))
+
+
+def first_failure(result: SimulationResult) -> tuple[int, str, str] | None:
+    """The first sample at which ``result`` fails: ``(index, status, message)``, status
+    "diverged" (a finite state beyond ``divergence_bound``) or "non-finite" (NaN or +-inf in the
+    state, command, dead-zone output, errors, G^, reference or weights); None when it never fails."""
+    failures = []
+    for name, words in _SIGNALS:
+        values = getattr(result, name)
+        bad = ~np.isfinite(values).all(axis=1)
+        if bad.any():
+            k = int(np.argmax(bad))
+            column = int(np.argmax(~np.isfinite(values[k])))
+            failures.append((k, 1, f"{words}[{column}] = {values[k, column]} at t = {result.t[k]:.6g} s"))
+    bad_w = ~np.isfinite(result.w).all(axis=1)
+    if bad_w.any():
+        m = int(np.argmax(bad_w))
+        k = min(int(np.searchsorted(result.t, result.t_w[m])), len(result.t) - 1)
+        failures.append((k, 1, f"weights non-finite by t = {result.t_w[m]:.6g} s"))
+    bound = result.problem.divergence_bound
+    k = first_bad_sample(result.x, bound)
+    if k is not None and np.isfinite(result.x[k]).all():
+        failures.append((k, 0, f"state left |x| <= {bound:g} at t = {result.t[k]:.6g} s"))
+    if not failures:
+        return None
+    k, kind, message = min(failures)
+    return k, ("diverged", "non-finite")[kind], message
+
+
 def mark_divergence(result: SimulationResult) -> None:
-    """Truncate ``result`` at its first diverged sample, if any, and set its status."""
-    k = first_bad_sample(result.x, result.problem.divergence_bound)
-    if k is None:
+    """Truncate ``result`` at its first failed sample (see :func:`first_failure`), if any, and set
+    its status, ``status_time`` and message (an earlier integrator message is kept after it)."""
+    failure = first_failure(result)
+    if failure is None:
         return
-    result.status, result.status_time = "diverged", float(result.t[k])
-    result.message = (f"state left |x| <= {result.problem.divergence_bound:g} "
-                      f"or became non-finite at t = {result.t[k]:.6g} s")
+    k, status, message = failure
+    result.status, result.status_time = status, float(result.t[k])
+    result.message = message + (f"; {result.message}" if result.message else "")
     for name in ("t", "x", "r", "u", "Uz", "z", "G_hat"):
         setattr(result, name, getattr(result, name)[: k + 1])
     keep = result.t_w <= result.t[k]
     result.t_w, result.w = result.t_w[keep], result.w[keep]
-
-

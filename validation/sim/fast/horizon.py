@@ -305,9 +305,12 @@ class CompiledHorizon:
         nx = self.problem.plant.nx
         bounds = np.array([p.divergence_bound for p in problems])
         x = y[:, :, :nx]
-        # max |x| per run without temporaries; NaN propagates through max/min and fails "<="
-        with np.errstate(invalid="ignore"):
+        # max |x| per run without temporaries; NaN propagates through max/min and fails "<=";
+        # every output and weight finite: max - min of a run is finite (inf - inf, NaN are not)
+        with np.errstate(invalid="ignore", over="ignore"):
             ok = np.maximum(x.max(axis=(1, 2)), -x.min(axis=(1, 2))) <= bounds          # (runs,)
+            for a in (y, s_blocks):
+                ok &= np.isfinite(a.max(axis=(1, 2)) - a.min(axis=(1, 2)))
         results = []
         for i, p in enumerate(problems):
             result = self._result(p, s_blocks[i], y[i], k0, scan=not ok[i])
