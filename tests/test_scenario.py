@@ -334,6 +334,14 @@ BAD = [
     ("missing-s_l", setv("channel.2.deadzone.s_l", DELETE), ["channel[2] (theta).deadzone.s_l", "missing"]),
     ("missing-network", setv("network", DELETE), ["network", "missing", "[network] table"]),
     ("missing-channels", setv("channel", DELETE), ["channel", "missing"]),
+    # limits (validation.limits): refused before any work
+    ("huge-nodes", setv("network.nodes", 100_000), ["network.nodes = 100000", "<= 1000"]),
+    ("huge-grid", lambda d: d["network"].update(centres="grid", nodes=40, width=1.0),
+     ["network.nodes = 40", "1600 Gaussian nodes", "limit of 1000"]),
+    ("long-name", setv("name", "q" * 300), ["name = 'qqq", "at most 48"]),
+    ("huge-max-steps", setv("simulation.continuous.max_steps", 10**7), ["max_steps = 10000000", "<= 1e+06"]),
+    ("huge-integrator-work", lambda d: d["simulation"].update(T=1e5, continuous={"max_steps": 500_000}),
+     ["simulation.continuous.max_steps = 500000", "integrator steps per run", "limit of 1e+10"]),
 ]
 
 
@@ -411,7 +419,7 @@ def test_no_casadi_import():
     code = ("import sys, validation.scenarios.schema; "
             "bad = [m for m in sys.modules if m == 'casadi' or m.startswith(('symbolic', 'casadi.'))]; "
             "others = [m for m in sys.modules if m.startswith('validation.') "
-            "and m not in ('validation.scenarios', 'validation.scenarios.schema', 'validation.scenarios.plants', 'validation.options')]; "
+            "and m not in ('validation.scenarios', 'validation.scenarios.schema', 'validation.scenarios.plants', 'validation.options', 'validation.limits')]; "
             "assert not bad and not others, (bad, others)")
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT,
                    env={"PYTHONPATH": str(ROOT), "PATH": ""})

@@ -25,6 +25,7 @@ from typing import Any, Callable, Mapping
 import numpy as np
 
 from validation.options import METHODS, ContinuousOptions
+from validation.limits import MAX_INPUT_DIM, MAX_INTEGRATOR_STEPS, MAX_NAME_LENGTH, MAX_NODES, MAX_STEPS_PER_OUTPUT
 
 from .plants import PlantModel, known_plants
 
@@ -268,11 +269,13 @@ class _Num:
     strict: bool = False
     integer: bool = False
     note: str = ""
+    high: float | None = None
 
     @property
     def what(self) -> str:
         kind = "an integer" if self.integer else "a finite number"
-        return kind + ("" if self.low is None else f" {'>' if self.strict else '>='} {self.low:g}")
+        return (kind + ("" if self.low is None else f" {'>' if self.strict else '>='} {self.low:g}")
+                + ("" if self.high is None else f"{' and' if self.low is not None else ''} <= {self.high:g}"))
 
     @property
     def rule(self) -> str:
@@ -281,7 +284,8 @@ class _Num:
     def __call__(self, v: Any, path: str) -> float | int:
         typed = _is_real(v) and (not self.integer or isinstance(v, numbers.Integral))
         if typed and math.isfinite(v) and (self.low is None or v > self.low
-                                           or (not self.strict and v == self.low)):
+                                           or (not self.strict and v == self.low)) \
+                and (self.high is None or v <= self.high):
             return int(v) if self.integer else float(v)
         raise _Invalid(path, v, self.rule)
 
@@ -393,7 +397,7 @@ def _sub(spec: _Spec, build: Callable[..., Any]) -> Callable[[Any, str], Any]:
 _REQ = _MISSING
 _NETWORK: _Spec = {
     "centres": (_Choice(CENTRES), _REQ),
-    "nodes": (_Num(1.0, integer=True, note="diagonal: nodes; grid: nodes per axis"), None),
+    "nodes": (_Num(1.0, integer=True, high=MAX_NODES, note="diagonal: nodes; grid: nodes per axis"), None),
     "range": (_Vec(_ANY_NUM, 2, "[low, high] with low < high"), None),
     "points": (_Raw("a list of centres"), None),
     "width": (_Vec(_Num(0.0, True), note="Gaussian width b: one value, or one per node",
@@ -407,7 +411,7 @@ _CONTINUOUS: _Spec = {
     "method": (_Choice(METHODS), ContinuousOptions.method),
     "rtol": (_POS, ContinuousOptions.rtol),
     "atol": (_POS, ContinuousOptions.atol),
-    "max_steps": (_Num(1.0, integer=True, note="integrator steps per output interval"),
+    "max_steps": (_Num(1.0, integer=True, high=MAX_STEPS_PER_OUTPUT, note="integrator steps per output interval"),
                   ContinuousOptions.max_steps),
     "output_dt": (_Num(0.0, True, note="s, and <= T"), ContinuousOptions.output_dt),
 }
@@ -454,8 +458,9 @@ def _finite_time(k_rule: _Vec) -> Callable[[Any, str], FiniteTimeConfig]:
 
 
 _TOP: _Spec = {
-    "name": (_Str(r"[A-Za-z0-9][A-Za-z0-9_.-]*", "must be a non-empty string of letters, digits, "
-                  "'_', '.', '-' (it names output files)"), _REQ),
+    "name": (_Str(rf"[A-Za-z0-9][A-Za-z0-9_.-]{{0,{MAX_NAME_LENGTH - 1}}}", "must be a non-empty "
+                  f"string of at most {MAX_NAME_LENGTH} letters, digits, '_', '.', '-' (it names "
+                  "output files)"), _REQ),
     "description": (_Str(), ""),
     "plant": (_Raw("the [plant] table: model = NAME and that model's keys"), _REQ),
     "network": (_Raw("the [network] table"), _REQ),
@@ -518,7 +523,13 @@ def _network(data: Any, orders: set[int]) -> NetworkConfig:
         if not n["range"][0] < n["range"][1]:
             raise _Invalid("network.range", list(n["range"]), "must be [low, high] with low < high")
     net = NetworkConfig(**n)
+    if max(dims) > MAX_INPUT_DIM:
+        raise _Invalid("network.inputs", n["inputs"], f"gives an NN input of dimension {max(dims)}, "
+                       f"more than the limit of {MAX_INPUT_DIM}")
     counts = sorted({net.centre_count(d) for d in dims})
+    if counts[-1] > MAX_NODES:
+        raise _Invalid("network.nodes", n["nodes"], f"gives {counts[-1]} Gaussian nodes in one step "
+                       f"({n['nodes']}^{max(dims)} on a grid), more than the limit of {MAX_NODES}")
     if len(net.width) != 1 and [len(net.width)] != counts:
         rule = (f"must be one value or a list of {counts[0]} (one per node)" if len(counts) == 1
                 else f"must be a single value: the steps have {' and '.join(map(str, counts))} nodes")
@@ -568,6 +579,12 @@ def _simulation(data: Any, model: PlantModel) -> SimulationConfig:
     if sim.continuous.output_dt > sim.T:
         raise _Invalid("simulation.continuous.output_dt", sim.continuous.output_dt,
                        f"must be > 0 and <= T = {sim.T:g} s")
+    work = sim.T / sim.continuous.output_dt * sim.continuous.max_steps
+    if work > MAX_INTEGRATOR_STEPS:
+        raise _Invalid("simulation.continuous.max_steps", sim.continuous.max_steps,
+                       f"allows T / output_dt x max_steps = {work:.3g} integrator steps per run, more "
+                       f"than the limit of {MAX_INTEGRATOR_STEPS:.3g}; lower max_steps or T, or "
+                       "raise output_dt")
     return sim
 
 
