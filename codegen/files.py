@@ -1,16 +1,19 @@
 """Atomic file output. One file: write a temporary file beside the target, then rename it over
-the target. A set of files (:func:`write_files_atomic`): all or nothing. A reader never sees a
-half-written file and an interrupted write leaves the previous output intact."""
+the target. A set of files (:func:`write_files_atomic`) or a folder (:func:`staged_folder`): all or
+nothing. A reader never sees a half-written file and an interrupted write leaves the previous
+output intact. Files get the mode ``open()`` would give them (0666 less the umask)."""
 from __future__ import annotations
 
 import json
 import os
 import shutil
 import tempfile
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Mapping
+from typing import Iterator, Mapping
 
-__all__ = ["write_bytes_atomic", "write_text_atomic", "write_json_atomic", "write_files_atomic"]
+__all__ = ["write_bytes_atomic", "write_text_atomic", "write_json_atomic", "write_files_atomic",
+           "staged_folder"]
 
 
 def _umask() -> int:
@@ -90,3 +93,32 @@ def write_text_atomic(path, text: str) -> Path:
 def write_json_atomic(path, obj) -> Path:
     """Write ``obj`` as indented JSON to ``path`` atomically."""
     return write_text_atomic(path, json.dumps(obj, indent=2) + "\n")
+
+
+@contextmanager
+def staged_folder(path) -> Iterator[Path]:
+    """All-or-nothing folder: yields a new temporary folder beside ``path``; when the block ends
+    normally it takes the place of ``path`` (a previous folder of that name is removed), when it
+    raises (an error, an interrupt) it is deleted. ``path`` is never seen half-written."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent))
+    try:
+        os.chmod(tmp, 0o777 & ~_umask())
+        yield tmp
+        old = None
+        if path.exists():
+            old = path.with_name(f".{path.name}.{os.getpid()}.old")
+            shutil.rmtree(old, ignore_errors=True)
+            os.replace(path, old)
+        try:
+            os.replace(tmp, path)
+        except BaseException:
+            if old is not None:
+                os.replace(old, path)
+            raise
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise

@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 import control
 import numpy as np
@@ -18,6 +19,7 @@ from symbolic.linearize import DEADZONE_SLOPES, OperatingPoint, trim_command
 
 from validation.analysis.baselines import (design_lqr, design_pole_placement, format_comparison,
                                            simulate_state_feedback, trial_from_result)
+from validation.analysis.chatter import step_gains
 from validation.analysis.describing import describing_analysis
 from validation.analysis.linear import ClosedLoopJacobians, linearize_loop, linearize_plant
 from codegen.files import write_json_atomic, write_text_atomic
@@ -40,7 +42,8 @@ class Analysis:
     """Results of :func:`analyze`. ``data``: the JSON-ready record (``analysis.json``); the
     objects behind it: ``loop`` (:class:`~symbolic.linearize.ClosedLoopJacobians` at ``w0``),
     ``sweep``, ``margins`` (sampled), ``describing``, ``eigen`` (frozen at w0, at the end
-    weights), ``comparison`` (Markdown table of the baselines)."""
+    weights), ``comparison`` (Markdown table of the baselines), ``gains`` (the
+    :class:`~validation.analysis.chatter.StepGain` of every step)."""
 
     problem: Problem
     data: dict
@@ -50,6 +53,7 @@ class Analysis:
     describing: list
     eigen: dict
     comparison: str
+    gains: list
 
     def summary_lines(self) -> list[str]:
         """The lines ``nnbs analyze`` prints: :meth:`linear_lines` and the baseline table."""
@@ -66,6 +70,7 @@ class Analysis:
                  f"ctrb rank {d['plant']['ctrb_rank']}/{nx}, obsv rank {d['plant']['obsv_rank']}/{nx}",
                  f"closed loop, weights frozen at w0: {cl['w0']['verdict']}, slowest time constants "
                  f"{', '.join(f'{v:.3g}' for v in cl['w0']['time_constants'][:2])} s"]
+        lines += self.gain_lines()
         if cl.get("run"):
             run = cl["run"]
             settle = ", ".join(f"{n} {_fmt(v, '.3g')}" for n, v in run["settling_time"].items())
@@ -102,6 +107,22 @@ class Analysis:
             lines.append(f"describing function {c['name']} (sampled): {cyc}")
         return lines
 
+    def gain_lines(self) -> list[str]:
+        """The sampled-data gain of every step (:mod:`validation.analysis.chatter`) and a plain
+        warning for each step that chatters or overshoots."""
+        gains = self.data["step_gains"]
+        per_chain: dict[str, list[str]] = {}
+        for g in gains:
+            per_chain.setdefault(g["chain"], []).append(f"{g['ratio']:.3g}")
+        lines = [f"sampled-data gain K g s Ts / g_min per step at Ts = {self.data['Ts']:g} s "
+                 "(> 1 overshoots each sample, > 2 chatters at the dead band): "
+                 + ", ".join(f"{c} {'/'.join(v)}" for c, v in per_chain.items())]
+        for g in self.gains:
+            text = g.warning()
+            if text:
+                lines.append(("WARNING: " if g.level == "chatter" else "note: ") + text)
+        return lines
+
     def headline(self) -> str:
         """One line for ``nnbs demo``: stable or not, max Ts, smallest sampled margins."""
         d = self.data
@@ -111,7 +132,14 @@ class Analysis:
                 f"{_fmt(d['sampled']['max_stable_Ts'])} s; at its Ts = {d['Ts']:g} s "
                 f"{'stable' if d['sampled']['radius_at_Ts'] < 1 else 'UNSTABLE'} (spectral radius "
                 f"{d['sampled']['radius_at_Ts']:.3g}), min GM {_fmt(min(gms, default=None))}, "
-                f"min PM {_fmt(min(pms, default=None))} deg")
+                f"min PM {_fmt(min(pms, default=None))} deg; " + self._worst_gain())
+
+    def _worst_gain(self) -> str:
+        worst = max(self.gains, key=lambda g: g.ratio, default=None)
+        if worst is None:
+            return ""
+        return (f"largest K g s Ts / g_min {worst.ratio:.3g} ({worst.chain} step {worst.step}"
+                + ("" if worst.level == "ok" else f": {'CHATTERS' if worst.level == 'chatter' else 'overshoots'}") + ")")
 
     def plot(self, out_dir) -> list[str]:
         """Pole map, spectral radius vs Ts (with the simulation checks), Bode and Nyquist of the
@@ -227,12 +255,14 @@ def _lqr_scales(problem: Problem, run, u_trim: np.ndarray) -> tuple[np.ndarray, 
 
 
 def analyze(problem: Problem, *, deadzone: str = "mean", Ts_grid=None, Ts_checks=None,
-            simulate: bool = True, check_samples: int = CHECK_SAMPLES) -> Analysis:
+            simulate: bool = True, check_samples: int = CHECK_SAMPLES,
+            progress: Callable[[str], None] | None = None) -> Analysis:
     """Linearised analysis of ``problem`` (see the module docstring). ``deadzone``: slope choice
     of :mod:`symbolic.linearize`; ``Ts_grid``: sample times (s) of the spectral-radius sweep;
     ``Ts_checks``: sample times simulated against the linear prediction (default: 0.9 and 1.1
     times the predicted limit and 1e-4 .. 1e-2 s); ``simulate=False`` skips every simulation
-    (scenario run, checks, baselines)."""
+    (scenario run, checks, baselines); ``progress(text)`` is told each phase as it starts."""
+    say = progress or (lambda text: None)
     if deadzone not in DEADZONE_SLOPES:
         raise ValueError(f"deadzone = {deadzone!r}: must be one of {DEADZONE_SLOPES}")
     plant, ctrl = problem.bound_plant, problem.controller
@@ -241,17 +271,20 @@ def analyze(problem: Problem, *, deadzone: str = "mean", Ts_grid=None, Ts_checks
     inputs = tuple(f"u{j + 1}" for j in range(plant.nu))
     states = problem.state_names
     chains = [c.states for c in plant.chains]
+    say("linearising at hover")
     P = linearize_plant(plant, point, deadzone, states, inputs)
     Pss = P.ss()
     loop = linearize_loop(plant, ctrl, point, deadzone, state_names=states, input_names=inputs)
     eig = {"w0": eigen(loop.continuous().A)}
     closed = {"w0": _eigen_record(loop), "w0_floor_gap": loop.K["floor_gap"].tolist()}
+    say("sample-time sweep, margins, describing function")
     sweep = sample_time_sweep(loop, np.logspace(-5, -1.5, 60) if Ts_grid is None else Ts_grid,
                               label="(weights w0)")
     margins = input_margins(loop, problem.Ts)
     describing = describing_analysis(loop, [c.deadzone for c in plant.chains], problem.Ts)
     rows, checks = {}, []
     if simulate:
+        say(f"scenario run (sampled, T = {problem.T:g} s)")
         run = simulate_sampled(problem)
         rows["NN"] = trial_from_result(run).metrics(problem.channel_names, Ts=problem.Ts)
         closed["run"] = {"status": run.status, "status_time": run.status_time,
@@ -264,13 +297,19 @@ def analyze(problem: Problem, *, deadzone: str = "mean", Ts_grid=None, Ts_checks
         Ts_max = sweep.max_Ts
         default = [0.9 * Ts_max, 1.1 * Ts_max] if Ts_max else []
         grid = sorted(set(default + [1e-4, 2e-4, 5e-4, 1e-3, 2e-3, 5e-3, 1e-2])) if Ts_checks is None else Ts_checks
-        checks = [_check(problem, loop, float(T), check_samples) for T in grid]
+        checks = []
+        for k, Ts in enumerate(grid):
+            say(f"simulation check {k + 1}/{len(grid)} at Ts = {Ts:.3g} s")
+            checks.append(_check(problem, loop, float(Ts), check_samples))
+        say("LQR and pole-placement baselines")
         lqr = design_lqr(P, point.u, *_lqr_scales(problem, run, point.u), problem.Ts)
         pd = design_pole_placement(P, chains, point.u, _chain_poles(loop, chains))
         for law in (lqr, pd):
             rows[law.name] = simulate_state_feedback(problem, law).metrics(problem.channel_names, Ts=problem.Ts)
+    gains = step_gains(problem, x0)
     data = {
         "scenario": problem.name, "Ts": problem.Ts, "deadzone": deadzone,
+        "step_gains": [g.to_dict() for g in gains],
         "deadzone_slopes": loop.slopes.tolist(), "trim_command": point.u.tolist(),
         "plant": {"poles": [[p.real, p.imag] for p in P.poles()],
                   "ctrb_rank": int(np.linalg.matrix_rank(control.ctrb(Pss.A, Pss.B))),
@@ -287,4 +326,4 @@ def analyze(problem: Problem, *, deadzone: str = "mean", Ts_grid=None, Ts_checks
         "baselines": rows,
     }
     comparison = format_comparison(rows, problem.output_units, problem.input_units) if rows else ""
-    return Analysis(problem, data, loop, sweep, margins, describing, eig, comparison)
+    return Analysis(problem, data, loop, sweep, margins, describing, eig, comparison, gains)

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
@@ -214,14 +215,22 @@ def assess(run: FaultRun, nominal: FaultRun) -> FaultReport:
 
 
 def check_faults(problem: Problem, work_dir, soak_seconds: float = 3600.0,
-                 faults: tuple[Fault, ...] | None = None) -> tuple[list[FaultReport], object]:
+                 faults: tuple[Fault, ...] | None = None,
+                 progress: Callable[[str], None] | None = None) -> tuple[list[FaultReport], object]:
     """Generate and build the C controller of ``problem`` under ``work_dir``, run the fault-free
     loop and every fault of ``faults`` (default :func:`paper_faults`), and the soak of
-    ``soak_seconds`` s. Returns ``(fault reports, SoakResult)``."""
+    ``soak_seconds`` s. Returns ``(fault reports, SoakResult)``; ``progress(text)`` is told
+    each phase."""
+    say = progress or (lambda text: None)
+    say("generating and compiling the C controller")
     compiled = compiled_controller(problem, work_dir, "double")
+    say("fault-free run")
     nominal = run_fault(problem, compiled)
-    reports = [assess(run_fault(problem, compiled, f), nominal) for f in (faults or paper_faults(problem))]
-    return reports, soak(problem, soak_seconds)
+    reports = []
+    for f in faults or paper_faults(problem):
+        say(f"fault: {f.name}")
+        reports.append(assess(run_fault(problem, compiled, f), nominal))
+    return reports, soak(problem, soak_seconds, progress=say)
 
 
 def _seconds(value: float | None) -> str:

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field, replace
+from typing import Callable
 
 import numpy as np
 
@@ -129,12 +130,15 @@ class SoakResult:
 
 
 def soak(problem: Problem, duration: float = 3600.0, window_start: float = 2.0,
-         segment: float = SEGMENT, options: CompileOptions | None = None) -> SoakResult:
+         segment: float = SEGMENT, options: CompileOptions | None = None,
+         progress: Callable[[str], None] | None = None) -> SoakResult:
     """Run ``problem``'s sampled loop for ``duration`` s (segments of at most ``segment`` s;
     ``duration`` and ``segment`` multiples of ``Ts``) and collect the statistics of the module
     docstring. Stops early, with ``status = "diverged"``, at the first non-finite or
     out-of-bound state. ``options``: how the fast path compiles (default
-    :class:`~validation.sim.fast.horizon.CompileOptions`)."""
+    :class:`~validation.sim.fast.horizon.CompileOptions`); ``progress(text)`` is told the
+    simulated time after every segment."""
+    say = progress or (lambda text: None)
     start_wall = time.perf_counter()
     Ts = problem.Ts
     total, per_segment = int(round(duration / Ts)), int(round(min(segment, duration) / Ts))
@@ -167,6 +171,7 @@ def soak(problem: Problem, duration: float = 3600.0, window_start: float = 2.0,
         t_w.append(seg.t_w[1:])
         w_norm.append(np.linalg.norm(np.ascontiguousarray(seg.w[1:].T), axis=0))  # summation order of the (nw, M) layout
         samples, segments = samples + rows, segments + 1
+        say(f"soak {samples * Ts:.0f} / {duration:g} s")
         if seg.status != "ok":
             status, status_time = seg.status, float(seg.status_time)
             break

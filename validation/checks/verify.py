@@ -21,7 +21,7 @@ from validation.oracle.reference import ReferenceController
 from validation.problem import Problem
 from validation.sim.sampled import simulate_sampled
 
-__all__ = ["Check", "random_points", "verify", "format_checks"]
+__all__ = ["Check", "random_points", "verify", "format_checks", "verdict"]
 
 #: Operating region of the random points: |x_i| <= 2, |r_j| <= 1, weights w0 +- 0.5.
 STATE_BOUND, REFERENCE_BOUND, WEIGHT_SPREAD = 2.0, 1.0, 0.5
@@ -30,12 +30,14 @@ STATE_BOUND, REFERENCE_BOUND, WEIGHT_SPREAD = 2.0, 1.0, 0.5
 @dataclass(frozen=True)
 class Check:
     """One line of the verify table: ``value`` passes when ``<= bound``, or when ``passed`` (a
-    check that is not a number); neither given: reported only."""
+    check that is not a number); neither given: reported only. ``cause``: the likely cause of
+    a failure, where one is known."""
 
     name: str
     value: float | str
     bound: float | str | None = None
     passed: bool | None = None
+    cause: str = ""
 
     @property
     def ok(self) -> bool:
@@ -106,11 +108,12 @@ def _loop_checks(problem: Problem, compiled: dict) -> list[Check]:
     runs = {real: run_c_in_loop(problem, compiled[real]).result() for real in ("double", "float")}
     c, f = runs["double"], runs["float"]
     T = f"{problem.T:g} s loop"
+    cause = _chatter_cause(problem)
     checks = [Check(f"{T}: C double in the loop, wall time (s)", f"{c.wall_time:.2f}"),
               Check(f"{T}, C double vs Python: max |du|", float(np.max(np.abs(c.u - py.u)))),
               Check(f"{T}, C double vs Python: max |dx|", float(np.max(np.abs(c.x - py.x))), 1e-9),
-              Check(f"{T}, C float vs C double: max |du| / peak |u|", _rel_peak(f.u, c.u), 1e-3),
-              Check(f"{T}, C float vs C double: max |dx| / peak |x|", _rel_peak(f.x, c.x), 1e-3)]
+              Check(f"{T}, C float vs C double: max |du| / peak |u|", _rel_peak(f.u, c.u), 1e-3, cause=cause),
+              Check(f"{T}, C float vs C double: max |dx| / peak |x|", _rel_peak(f.x, c.x), 1e-3, cause=cause)]
     metrics = {name: r.metrics() for name, r in (("Python", py), ("C double", c), ("C float", f))}
     for ch in metrics["Python"]["channels"]:
         for key in ("rmse", "peak_u"):
@@ -118,8 +121,32 @@ def _loop_checks(problem: Problem, compiled: dict) -> list[Check]:
             text = " / ".join("-" if v is None else f"{v:.4g}" for v in values.values())
             checks.append(Check(f"{T}, {ch} {key} (Python / C double / C float)", text,
                                 "float = double to 2 digits",
-                                _same_2_digits(values["C float"], values["C double"])))
+                                _same_2_digits(values["C float"], values["C double"]), cause))
     return checks
+
+
+def _chatter_cause(problem: Problem) -> str:
+    """The steps whose sampled-data gain chatters at ``problem.Ts`` (a chattering command makes
+    float and double runs part ways), as a hint; "" when none does."""
+    from validation.analysis.chatter import step_gains
+    bad = [g for g in step_gains(problem) if g.level == "chatter"]
+    if not bad:
+        return ""
+    return "; ".join(f"{g.chain} chatters at this Ts (step {g.step}: K g s Ts / g_min = {g.ratio:.3g} > 2)"
+                     for g in bad) + ": see nnbs analyze"
+
+
+def verdict(checks: list[Check]) -> str:
+    """One line: every check passed, or each failing check with its value, bound and likely cause."""
+    failed = [c for c in checks if not c.ok]
+    if not failed:
+        return f"verify: all {len(checks)} checks passed"
+    parts = []
+    for c in failed:
+        value = c.value if isinstance(c.value, str) else f"{c.value:.3g}"
+        bound = c.bound if isinstance(c.bound, str) else f"<= {c.bound:g}"
+        parts.append(f"{c.name} = {value}, bound {bound}" + (f" (likely cause: {c.cause})" if c.cause else ""))
+    return f"verify: {len(failed)} of {len(checks)} checks FAILED: " + "; ".join(parts)
 
 
 def format_checks(checks: list[Check]) -> str:

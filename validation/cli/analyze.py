@@ -1,11 +1,11 @@
-"""``nnbs analyze``: linearised stability analysis, sample-time limit, margins, describing
-function and LQR/PD baselines of a scenario."""
+"""``nnbs analyze``: linearised stability analysis, sample-time limit, per-step sampled-data gain
+(chatter warning), margins, describing function and LQR/PD baselines of a scenario."""
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
-from .common import add_out_argument, add_scenario_argument, load_problem_from
+from .common import (add_command, add_max_samples_argument, add_out_argument, add_scenario_argument,
+                     check_out_dir, load_checked, progress)
 
 __all__ = ["add_parser", "run"]
 
@@ -14,24 +14,30 @@ DEADZONE_SLOPES = ("exact", "mean", "steepest")
 
 
 def run(args: argparse.Namespace) -> int:
+    from codegen.files import staged_folder
     from validation.analysis.report import analyze
 
-    result = analyze(load_problem_from(args), deadzone=args.deadzone,
-                     simulate=not args.no_simulate)
-    out = Path(args.out) / f"{result.problem.name}-analysis"
-    result.write(out)
+    out = check_out_dir(args.out)
+    problem = load_checked(args, "sampled")
+    result = analyze(problem, deadzone=args.deadzone, simulate=not args.no_simulate,
+                     progress=progress(args))
+    folder = out / f"{result.problem.name}-analysis"
+    with staged_folder(folder) as tmp:
+        result.write(tmp)
     print("\n".join(result.summary_lines()))
-    print(f"wrote {out}/ (analysis.json, analysis.md, figures)")
+    print(f"wrote {folder}/ (analysis.json, analysis.md, figures)")
     return 0
 
 
 def add_parser(subparsers) -> None:
-    p = subparsers.add_parser("analyze", help="linearised stability analysis at hover, Ts limit, "
-                                              "margins, describing function, LQR/PD baselines")
+    p = add_command(subparsers, "analyze", "analyse a scenario linearised at hover: stability, the "
+                    "largest stable sample time, the chatter criterion per step, margins, the "
+                    "dead-zone describing function and LQR/PD baselines")
     add_scenario_argument(p)
     add_out_argument(p)
     p.add_argument("--deadzone", choices=DEADZONE_SLOPES, default="mean",
-                   help="dead-zone slope for a command in the dead band (default: mean)")
+                   help="dead-zone slope for a command in the dead band")
     p.add_argument("--no-simulate", action="store_true",
                    help="linear analysis only: skip the scenario run, the Ts checks and the baselines")
+    add_max_samples_argument(p)
     p.set_defaults(func=run)

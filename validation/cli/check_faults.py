@@ -4,28 +4,38 @@ from __future__ import annotations
 
 import argparse
 import tempfile
-from pathlib import Path
 
-from .common import add_out_argument, add_scenario_argument, load_problem_from
+from validation.limits import MAX_SOAK_SECONDS
 
-__all__ = ["add_parser", "run"]
+from .common import (add_command, add_max_samples_argument, add_out_argument, add_scenario_argument,
+                     check_out_dir, load_checked, number, progress)
+
+__all__ = ["SOAK_WINDOW_START", "add_parser", "run"]
+
+#: The soak's statistics start at this time (s; ``window_start`` of
+#: :func:`validation.checks.soak.soak`, checked by the tests), so the soak must be longer.
+SOAK_WINDOW_START = 2.0
 
 
 def run(args: argparse.Namespace) -> int:
-    from codegen.files import write_json_atomic, write_text_atomic
+    import json
+
+    from codegen.files import write_files_atomic
     from validation.checks.faults import check_faults, format_report, report_json
     from validation.checks.soak import soak_checks
 
-    problem = load_problem_from(args)
+    out = check_out_dir(args.out)
+    problem = load_checked(args, "sampled")
+    say = progress(args)
     with tempfile.TemporaryDirectory(prefix="nnbs-faults-") as tmp:
-        reports, soak_result = check_faults(problem, tmp, args.soak_seconds)
+        reports, soak_result = check_faults(problem, tmp, args.soak_seconds, progress=say)
     text = format_report(problem, reports, soak_result)
     ok = all(r.ok for r in reports) and all(passed for _, _, passed in soak_checks(soak_result))
     print(text)
-    out = Path(args.out)
     stem = f"check-faults-{problem.name}"
-    write_text_atomic(out / f"{stem}.md", text + "\n")
-    write_json_atomic(out / f"{stem}.json", report_json(problem, reports, soak_result))
+    write_files_atomic({out / f"{stem}.md": (text + "\n").encode(),
+                        out / f"{stem}.json": (json.dumps(report_json(problem, reports, soak_result),
+                                                          indent=2) + "\n").encode()})
     print(f"wrote {out / stem}.md and .json")
     if not ok:
         print("nnbs check-faults: a check FAILED")
@@ -33,10 +43,12 @@ def run(args: argparse.Namespace) -> int:
 
 
 def add_parser(subparsers) -> None:
-    p = subparsers.add_parser("check-faults", help="faults in the loop (sensor dropout, stuck "
-                              "actuator, disturbance step) and a long soak; prints the table")
+    p = add_command(subparsers, "check-faults", "run the C controller in the loop through faults "
+                    "(sensor dropout, stuck actuator, disturbance step) and a long soak, and "
+                    "print the checks")
     add_scenario_argument(p)
     add_out_argument(p, "out", "folder of check-faults-<scenario>.md/.json")
-    p.add_argument("--soak-seconds", type=float, default=3600.0,
-                   help="simulated seconds of the soak (default 3600: 3.6 M samples at 1 kHz)")
+    p.add_argument("--soak-seconds", type=number(SOAK_WINDOW_START, MAX_SOAK_SECONDS), default=3600.0,
+                   help="simulated seconds of the soak, more than its first statistics window starts (3600 s is 3.6 M samples at 1 kHz)")
+    add_max_samples_argument(p)
     p.set_defaults(func=run)

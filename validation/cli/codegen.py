@@ -7,7 +7,7 @@ import argparse
 import tempfile
 from pathlib import Path
 
-from .common import add_out_argument, add_scenario_argument, load_problem_from
+from .common import add_command, add_out_argument, add_scenario_argument, check_out_dir, load_problem_from
 
 __all__ = ["add_parser", "run"]
 
@@ -28,8 +28,8 @@ def run(args: argparse.Namespace) -> int:
     from validation.bench.anchor import ANCHOR, anchor_applies
     from validation.checks.loop import generate_variant, variant_name
 
+    out = check_out_dir(args.out)
     problem = load_problem_from(args)
-    out = Path(args.out)
     name = variant_name(problem, args.real)
     for path in generate_variant(problem, out, args.real, args.formulation):
         print(f"wrote {path}")
@@ -68,13 +68,14 @@ def run(args: argparse.Namespace) -> int:
 
 
 def add_parser(subparsers) -> None:
-    p = subparsers.add_parser("codegen", help="generate the embedded C controller (and compile for a target)")
+    p = add_command(subparsers, "codegen", "generate the embedded C controller of a scenario and "
+                    "optionally compile it for a target and report its sizes")
     add_scenario_argument(p)
     add_out_argument(p, None, "output folder of the C sources")
     p.add_argument("--real", choices=("double", "float"), default="double",
                    help="nnbs_real; the float variant's name ends in _f32 (quadrotor, quadrotor_f32)")
     p.add_argument("--formulation", choices=FORMULATIONS, default="chains",
-                   help="CasADi graph of the step: chains (one function per chain, the default), "
+                   help="CasADi graph of the step: chains (one function per chain), "
                         "mx (mapped over chains) or sx (fully unrolled)")
     p.add_argument("--target", choices=("host", "cortex-m4"), default=None,
                    help="also compile: host (shared library + ns/step) or a cross target (sizes)")

@@ -2,9 +2,10 @@
 from __future__ import annotations
 
 import argparse
+import json
 from pathlib import Path
 
-from .common import add_out_argument
+from .common import add_command, add_max_samples_argument, add_out_argument, check_out_dir, load_checked, progress
 from .simulate import run_and_save
 
 __all__ = ["DEMO_RUNS", "add_parser", "run"]
@@ -20,51 +21,55 @@ DEMO_RUNS = (
 
 
 def _verify(out: Path) -> str:
-    """Verify "paper" (sources and libraries under ``out/verify``); writes verify.md."""
-    from codegen.files import write_text_atomic
-    from validation.checks.verify import format_checks, verify
+    """Verify "paper" (sources and libraries under ``out/verify``, all or nothing); returns the
+    table with its verdict."""
+    from codegen.files import staged_folder
+    from validation.checks.verify import format_checks, verdict, verify
     from validation.scenarios import load_problem
 
-    checks = verify(load_problem("paper"), out / "verify", 10_000)
-    text = format_checks(checks) + ("\n" if all(c.ok for c in checks) else "\nverify: a bound FAILED\n")
-    write_text_atomic(out / "verify.md", text)
-    return text
+    with staged_folder(out / "verify") as tmp:
+        checks = verify(load_problem("paper"), tmp, 10_000)
+    return format_checks(checks) + "\n" + verdict(checks)
 
 
-def _analysis(out: Path) -> str:
-    """Analyse "paper" and "paper-literal" into ``out/<name>-analysis``; one headline per scenario."""
+def _analysis(out: Path, say) -> str:
+    """Analyse "paper" and "paper-literal" into ``out/<name>-analysis`` (each all or nothing);
+    one headline per scenario."""
+    from codegen.files import staged_folder
     from validation.analysis.report import analyze
     from validation.scenarios import load_problem
 
     lines = []
     for name in ("paper", "paper-literal"):
-        result = analyze(load_problem(name))
-        result.write(out / f"{name}-analysis")
+        result = analyze(load_problem(name),
+                         progress=lambda text, name=name: say(f"analysis of {name}: {text}"))
+        with staged_folder(out / f"{name}-analysis") as tmp:
+            result.write(tmp)
         lines.append(result.headline())
     return "\n".join(lines)
 
 
 def run(args: argparse.Namespace) -> int:
-    from codegen.files import write_json_atomic, write_text_atomic
-    from validation.scenarios import load_scenario
-    from validation.scenarios.build import build_problem
+    from codegen.files import write_files_atomic
     from validation.sim.metrics import format_table
 
-    out = Path(args.out)
+    out = check_out_dir(args.out)
+    say = progress(args)
+    from validation.scenarios import load_scenario
+    problems = [load_checked(args, mode, ts, load_scenario(name)) for name, mode, ts in DEMO_RUNS]
     all_metrics = []
-    for name, mode, ts in DEMO_RUNS:
-        scenario = load_scenario(name)
-        if ts is not None:
-            scenario = scenario.replace({"simulation.Ts": ts})
+    for (name, mode, ts), problem in zip(DEMO_RUNS, problems):
         print(f"running {name} {mode}" + (f" at Ts = {ts:g} s" if ts else ""), flush=True)
-        all_metrics.append(run_and_save(build_problem(scenario), mode, out)[1])
+        all_metrics.append(run_and_save(problem, mode, out)[1])
     table = format_table(all_metrics)
-    write_json_atomic(out / "summary.json", all_metrics)
     print("generating, compiling and verifying the C controller", flush=True)
     verify_table = _verify(out)
     print("linearised stability analysis", flush=True)
-    analysis_lines = _analysis(out)
-    write_text_atomic(out / "summary.md", "\n\n".join([table, verify_table, analysis_lines]) + "\n")
+    analysis_lines = _analysis(out, say)
+    write_files_atomic({
+        out / "summary.json": (json.dumps(all_metrics, indent=2) + "\n").encode(),
+        out / "verify.md": (verify_table + "\n").encode(),
+        out / "summary.md": ("\n\n".join([table, verify_table, analysis_lines]) + "\n").encode()})
     print(table)
     print()
     print(verify_table)
@@ -75,6 +80,8 @@ def run(args: argparse.Namespace) -> int:
 
 
 def add_parser(subparsers) -> None:
-    p = subparsers.add_parser("demo", help="run the paper scenarios in every mode and print one summary")
+    p = add_command(subparsers, "demo", "run the paper scenarios in every mode, verify the C "
+                    "controller, analyse both scenarios and print one summary")
     add_out_argument(p)
+    add_max_samples_argument(p)
     p.set_defaults(func=run)

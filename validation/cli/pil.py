@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import sys
 import tempfile
-from pathlib import Path
 
-from .common import add_out_argument, add_scenario_argument, load_problem_from
+from .common import (add_command, add_max_samples_argument, add_out_argument, add_scenario_argument,
+                     check_out_dir, load_checked, number)
 
 __all__ = ["add_parser", "run"]
 
@@ -19,11 +19,14 @@ def run(args) -> int:
     from codegen.targets import ToolchainMissing
     from validation.checks.pil import run_pil
 
+    out = check_out_dir(args.out)
+    if args.work is not None:
+        check_out_dir(args.work, "--work")
     missing = qemu_missing()
     if missing:
         print(f"nnbs pil: {missing}", file=sys.stderr)
         return 2
-    problem = load_problem_from(args)
+    problem = load_checked(args, "sampled")
     with tempfile.TemporaryDirectory(prefix="nnbs-pil-") as tmp:
         try:
             result = run_pil(problem, args.work or tmp, args.real, args.opt, args.seconds,
@@ -32,7 +35,7 @@ def run(args) -> int:
             print(f"nnbs pil: {exc}", file=sys.stderr)
             return 2
     print(result.summary())
-    path = write_json_atomic(Path(args.out) / "pil.json", result.to_dict())
+    path = write_json_atomic(out / "pil.json", result.to_dict())
     print(f"wrote {path}")
     if not result.ok:
         print("nnbs pil: a bound failed")
@@ -40,14 +43,16 @@ def run(args) -> int:
 
 
 def add_parser(subparsers) -> None:
-    p = subparsers.add_parser("pil", help="processor in the loop: the controller on an emulated Cortex-M4 (QEMU)")
+    p = add_command(subparsers, "pil", "run the generated controller on an emulated Cortex-M4 (QEMU) "
+                    "in the loop with the simulated plant and compare it with the host run")
     add_scenario_argument(p)
-    p.add_argument("--real", choices=("float", "double"), default="float", help="nnbs_real (default float)")
-    p.add_argument("--opt", choices=("Os", "O2"), default="Os", help="firmware optimisation (default Os)")
-    p.add_argument("--seconds", type=float, default=None, help="simulated horizon, s (default: the scenario's)")
-    p.add_argument("--clock-mhz", type=float, default=168.0,
-                   help="core clock for the time-per-step estimate, MHz (default 168)")
+    p.add_argument("--real", choices=("float", "double"), default="float", help="type of nnbs_real")
+    p.add_argument("--opt", choices=("Os", "O2"), default="Os", help="firmware optimisation")
+    p.add_argument("--seconds", type=number(0.0), default=None, help="simulated horizon, s (default: the scenario's)")
+    p.add_argument("--clock-mhz", type=number(0.0, 10_000.0), default=168.0,
+                   help="core clock for the time-per-step estimate, MHz")
     add_out_argument(p, "out", "folder of pil.json")
     p.add_argument("--work", default=None, help="keep sources, firmware and QEMU logs here (default: temporary)")
-    p.add_argument("--timeout", type=float, default=10.0, help="seconds allowed per exchange (default 10)")
+    p.add_argument("--timeout", type=number(0.0, 3600.0), default=10.0, help="seconds allowed per exchange")
+    add_max_samples_argument(p)
     p.set_defaults(func=run)

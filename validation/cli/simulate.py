@@ -5,10 +5,13 @@ import argparse
 import io
 from pathlib import Path
 
-from .common import (add_out_argument, add_scenario_argument, load_problem_from, load_scenario_from,
-                     plant_models)
+from .common import (add_command, add_max_samples_argument, add_out_argument, add_scenario_argument,
+                     check_out_dir, load_checked, number, progress)
 
-__all__ = ["add_parser", "run", "run_and_save"]
+__all__ = ["MODES", "add_parser", "run", "run_and_save"]
+
+#: Simulation modes (``validation.sim.simulate``).
+MODES = ("sampled", "continuous")
 
 
 def _run_dir_name(result) -> str:
@@ -18,37 +21,44 @@ def _run_dir_name(result) -> str:
 
 def run_and_save(problem, mode: str, out: Path):
     """Simulate ``problem`` in ``mode``; write metrics.json, trajectory.npz and the figures to
-    ``out/<name>-<mode>[-<rate>]/``. Returns ``(result, metrics, run folder)``."""
-    from codegen.files import write_bytes_atomic, write_json_atomic
+    ``out/<name>-<mode>[-<rate>]/``, all or nothing (staged in a temporary folder, then renamed).
+    Returns ``(result, metrics, run folder)``."""
+    from codegen.files import staged_folder, write_bytes_atomic, write_json_atomic
     from validation.sim import simulate
 
     result = simulate(problem, mode)
     metrics = result.metrics()
     run_dir = out / _run_dir_name(result)
-    write_json_atomic(run_dir / "metrics.json", metrics)
-    buffer = io.BytesIO()
-    result.save(buffer)
-    write_bytes_atomic(run_dir / "trajectory.npz", buffer.getvalue())
-    result.plot(run_dir)
+    with staged_folder(run_dir) as tmp:
+        write_json_atomic(tmp / "metrics.json", metrics)
+        buffer = io.BytesIO()
+        result.save(buffer)
+        write_bytes_atomic(tmp / "trajectory.npz", buffer.getvalue())
+        result.plot(tmp)
     return result, metrics, run_dir
 
 
 def run(args: argparse.Namespace) -> int:
     from validation.sim.metrics import format_table
 
-    scenario = load_scenario_from(args)
-    if args.ts is not None:
-        scenario = scenario.replace({"simulation.Ts": args.ts}, plant_models(args))
-    _, metrics, run_dir = run_and_save(load_problem_from(args, scenario), args.mode, Path(args.out))
+    out = check_out_dir(args.out)
+    problem = load_checked(args, args.mode, args.ts)
+    progress(args)(f"simulating {problem.name} ({args.mode}, T = {problem.T:g} s)")
+    _, metrics, run_dir = run_and_save(problem, args.mode, out)
     print(format_table([metrics]))
     print(f"wrote {run_dir}")
     return 0
 
 
 def add_parser(subparsers) -> None:
-    p = subparsers.add_parser("simulate", help="simulate one scenario and write metrics, trajectory, figures")
+    p = add_command(subparsers, "simulate", "simulate one scenario in closed loop and write its "
+                    "metrics, trajectory and figures into a run folder")
     add_scenario_argument(p)
-    p.add_argument("--mode", choices=("sampled", "continuous"), default="sampled")
-    p.add_argument("--ts", type=float, default=None, help="override the sample time (s)")
+    p.add_argument("--mode", choices=MODES, default="sampled",
+                   help="sampled: controller at t = k Ts with a zero-order hold; continuous: "
+                        "controller and plant integrated together (CVODES)")
+    p.add_argument("--ts", type=number(0.0), default=None,
+                   help="sample time in s, instead of the scenario's (sampled mode)")
+    add_max_samples_argument(p)
     add_out_argument(p)
     p.set_defaults(func=run)

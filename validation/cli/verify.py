@@ -5,27 +5,34 @@ from __future__ import annotations
 import argparse
 import tempfile
 
-from .common import add_scenario_argument, load_problem_from
+from validation.limits import MAX_VERIFY_POINTS
+
+from .common import (add_command, add_max_samples_argument, add_scenario_argument, check_out_dir,
+                     load_checked, number)
 
 __all__ = ["add_parser", "run"]
 
 
 def run(args: argparse.Namespace) -> int:
-    from validation.checks.verify import format_checks, verify
+    from validation.checks.verify import format_checks, verdict, verify
 
-    problem = load_problem_from(args)
+    if args.work is not None:
+        check_out_dir(args.work, "--work")
+    problem = load_checked(args, "sampled")
     with tempfile.TemporaryDirectory(prefix="nnbs-verify-") as tmp:
         checks = verify(problem, args.work or tmp, args.points)
     print(format_checks(checks))
-    ok = all(c.ok for c in checks)
-    if not ok:
-        print("nnbs verify: a bound failed")
-    return 0 if ok else 1
+    print(verdict(checks))
+    return 0 if all(c.ok for c in checks) else 1
 
 
 def add_parser(subparsers) -> None:
-    p = subparsers.add_parser("verify", help="compiled C vs CasADi vs numpy; C in the loop; float vs double")
+    p = add_command(subparsers, "verify", "check the generated C controller against CasADi and the "
+                    "numpy reference at random points and in the closed loop, float and double")
     add_scenario_argument(p)
-    p.add_argument("--points", type=int, default=10_000, help="random points (default 10000)")
-    p.add_argument("--work", default=None, help="keep sources and libraries here (default: temporary)")
+    p.add_argument("--points", type=number(1, MAX_VERIFY_POINTS, integer=True, strict=False),
+                   default=10_000, help="random points")
+    p.add_argument("--work", default=None, help="keep sources and libraries in this folder "
+                   "(default: a temporary folder)")
+    add_max_samples_argument(p)
     p.set_defaults(func=run)

@@ -2,7 +2,10 @@
 integrated chunk by chunk so that divergence and integrator stalls are reported with a time."""
 from __future__ import annotations
 
+import contextlib
+import io
 import math
+import sys
 import time
 import casadi as ca
 import numpy as np
@@ -31,6 +34,24 @@ def closed_loop_ode(problem: Problem) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
     return s, t, p, ca.vertcat(plant.dynamics(x, u, t, p), ctrl.adaptation(x, r, w))
 
 
+def _integrate(integrator: ca.Function, s0: np.ndarray, p: np.ndarray, watch) -> np.ndarray:
+    """One CVODES call from ``s0`` with parameters ``p = [t0; plant parameters]``: the states on
+    the chunk's grid (rows). An interrupt
+    is re-raised as such: CasADi reports it as a failed right-hand side (RuntimeError, with a
+    line on stderr, dropped then) or, during the conversion to numpy, as a SystemError."""
+    captured = io.StringIO()
+    try:
+        with contextlib.redirect_stderr(captured):
+            try:
+                return np.array(integrator(x0=s0, p=p)["xf"]).T
+            except (RuntimeError, SystemError):
+                watch.raise_if_interrupted()
+                raise
+    finally:
+        if captured.getvalue() and not watch.received:
+            sys.stderr.write(captured.getvalue())
+
+
 def simulate_continuous(problem: Problem) -> SimulationResult:
     """Continuous-time closed loop with CVODES (``problem.continuous``: method "bdf" or
     "adams", rtol, atol, ``max_steps`` per output interval, output grid ``output_dt`` s)."""
@@ -42,7 +63,8 @@ def simulate_continuous(problem: Problem) -> SimulationResult:
     grid = np.arange(1, per_chunk + 1) * cfg.output_dt
     dae = {"x": s, "p": ca.vertcat(offset, p), "t": t, "ode": ca.substitute(ode, t, t + offset)}
     opts = {"abstol": cfg.atol, "reltol": cfg.rtol, "max_num_steps": cfg.max_steps,
-            "linear_multistep_method": cfg.method, "newton_scheme": "direct"}
+            "linear_multistep_method": cfg.method, "newton_scheme": "direct",
+            "disable_internal_warnings": True}
     if cfg.method == "adams":
         opts["nonlinear_solver_iteration"] = "functional"
     integrator = ca.integrator("closed_loop", "cvodes", dae, 0.0, grid, opts)
@@ -53,9 +75,8 @@ def simulate_continuous(problem: Problem) -> SimulationResult:
         while len(times) - 1 < n_out:
             t0 = times[-1]
             try:
-                xf = np.array(integrator(x0=states[-1], p=np.concatenate([[t0], problem.p]))["xf"]).T
+                xf = _integrate(integrator, states[-1], np.concatenate([[t0], problem.p]), watch)
             except RuntimeError as exc:
-                watch.raise_if_interrupted()   # CasADi reports an interrupt as a failed right-hand side
                 status, status_time = "stalled", t0
                 message = f"CVODES ({cfg.method}) gave up after t = {t0:.6g} s: {str(exc).splitlines()[-1][:200]}"
                 break
