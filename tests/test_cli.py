@@ -1,6 +1,7 @@
 """End-to-end: the ``nnbs`` command line on a short copy of the paper scenario."""
 import json
 import shutil
+import stat
 import subprocess
 import sys
 
@@ -10,9 +11,9 @@ import pytest
 from validation.scenarios.schema import scenario_path
 
 
-def _nnbs(*args, cwd):
+def _nnbs(*args, cwd, umask=-1):
     return subprocess.run([sys.executable, "-m", "validation.cli", *args], cwd=cwd,
-                          capture_output=True, text=True, timeout=300)
+                          capture_output=True, text=True, timeout=300, umask=umask)
 
 
 @pytest.fixture()
@@ -25,9 +26,13 @@ def short_scenario(tmp_path):
 
 
 def test_simulate_writes_metrics_trajectory_and_figures(short_scenario, tmp_path):
-    proc = _nnbs("simulate", "--scenario", str(short_scenario), "--out", str(tmp_path / "out"), cwd=tmp_path)
+    proc = _nnbs("simulate", "--scenario", str(short_scenario), "--out", str(tmp_path / "out"), cwd=tmp_path,
+                 umask=0o022)
     assert proc.returncode == 0, proc.stderr
     run = tmp_path / "out" / "short-sampled-1kHz"
+    modes = {p.name: stat.S_IMODE(p.stat().st_mode) for p in run.iterdir()}
+    assert stat.S_IMODE(run.stat().st_mode) == 0o755
+    assert set(modes.values()) == {0o644} and "metrics.json" in modes and "trajectory.npz" in modes
     metrics = json.loads((run / "metrics.json").read_text())
     assert metrics["status"] == "ok" and metrics["T"] == 3.0
     assert set(metrics["channels"]) == {"z", "phi", "theta", "psi"}

@@ -340,8 +340,6 @@ BAD = [
      ["network.nodes = 40", "1600 Gaussian nodes", "limit of 1000"]),
     ("long-name", setv("name", "q" * 300), ["name = 'qqq", "at most 48"]),
     ("huge-max-steps", setv("simulation.continuous.max_steps", 10**7), ["max_steps = 10000000", "<= 1e+06"]),
-    ("huge-integrator-work", lambda d: d["simulation"].update(T=1e5, continuous={"max_steps": 500_000}),
-     ["simulation.continuous.max_steps = 500000", "integrator steps per run", "limit of 1e+10"]),
 ]
 
 

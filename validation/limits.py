@@ -11,7 +11,8 @@ import re
 
 __all__ = ["MAX_SAMPLES", "MAX_OUTPUT_BYTES", "OUTPUT_COPIES", "MAX_NODES", "MAX_INPUT_DIM",
            "MAX_NAME_LENGTH", "C_IDENTIFIER", "MAX_STEPS_PER_OUTPUT", "MAX_INTEGRATOR_STEPS",
-           "MAX_SOAK_SECONDS", "MAX_VERIFY_POINTS", "output_bytes", "run_size_problem", "format_bytes"]
+           "MAX_SOAK_SECONDS", "MAX_VERIFY_POINTS", "output_bytes", "run_size_problem",
+           "integrator_work_problem", "format_bytes"]
 
 #: Default bound on the samples of one run (``T / Ts`` sampled, ``T / output_dt`` continuous):
 #: 10 M samples of the quadrotor (36 output rows) take about 12 GB of outputs in memory, half of
@@ -55,16 +56,31 @@ def format_bytes(n: float) -> str:
     return f"{n:.3g} TB"  # pragma: no cover
 
 
+def _count(n: float) -> str:
+    """A sample count: digits up to a billion, then ``1e+12`` style."""
+    return f"{n:.0f}" if n < 1e9 else f"{n:.3g}"
+
+
 def run_size_problem(T: float, dt: float, rows: int, max_samples: int = MAX_SAMPLES) -> str | None:
     """Why a run over ``T`` s on a grid of ``dt`` s with ``rows`` output rows is too large, or
     None when it fits: ``T / dt`` against ``max_samples`` and its outputs against
     :data:`MAX_OUTPUT_BYTES`."""
     samples = T / dt if dt > 0 else math.inf
     if not math.isfinite(samples) or samples > max_samples:
-        return (f"T / Ts = {T:g} / {dt:g} = {samples:.3g} samples per run, more than the limit "
+        return (f"T / Ts = {T:g} / {dt:g} = {_count(samples)} samples per run, more than the limit "
                 f"of {max_samples} (--max-samples)")
     size = output_bytes(samples, rows)
     if size > MAX_OUTPUT_BYTES:
-        return (f"{samples:.3g} samples of {rows} outputs take about {format_bytes(size)}, more "
+        return (f"{_count(samples)} samples of {rows} outputs take about {format_bytes(size)}, more "
                 f"than the limit of {format_bytes(MAX_OUTPUT_BYTES)}")
+    return None
+
+
+def integrator_work_problem(T: float, output_dt: float, max_steps: int) -> str | None:
+    """Why a continuous run over ``T`` s with outputs every ``output_dt`` s and at most
+    ``max_steps`` integrator steps per output interval may take too much work, or None."""
+    work = T / output_dt * max_steps
+    if work > MAX_INTEGRATOR_STEPS:
+        return (f"allows T / output_dt x max_steps = {work:.3g} integrator steps per run, more than "
+                f"the limit of {MAX_INTEGRATOR_STEPS:.3g}; lower max_steps or T, or raise output_dt")
     return None

@@ -24,8 +24,8 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
+from validation.limits import MAX_INPUT_DIM, MAX_NAME_LENGTH, MAX_NODES, MAX_STEPS_PER_OUTPUT
 from validation.options import METHODS, ContinuousOptions
-from validation.limits import MAX_INPUT_DIM, MAX_INTEGRATOR_STEPS, MAX_NAME_LENGTH, MAX_NODES, MAX_STEPS_PER_OUTPUT
 
 from .plants import PlantModel, known_plants
 
@@ -579,12 +579,6 @@ def _simulation(data: Any, model: PlantModel) -> SimulationConfig:
     if sim.continuous.output_dt > sim.T:
         raise _Invalid("simulation.continuous.output_dt", sim.continuous.output_dt,
                        f"must be > 0 and <= T = {sim.T:g} s")
-    work = sim.T / sim.continuous.output_dt * sim.continuous.max_steps
-    if work > MAX_INTEGRATOR_STEPS:
-        raise _Invalid("simulation.continuous.max_steps", sim.continuous.max_steps,
-                       f"allows T / output_dt x max_steps = {work:.3g} integrator steps per run, more "
-                       f"than the limit of {MAX_INTEGRATOR_STEPS:.3g}; lower max_steps or T, or "
-                       "raise output_dt")
     return sim
 
 
