@@ -152,7 +152,7 @@ class Analysis:
 
         def save(name):
             path = out / name
-            plt.gcf().savefig(path, dpi=100)
+            plt.gcf().savefig(path, dpi=100, bbox_inches="tight")
             plt.close("all")
             return str(path)
         paths = []
@@ -163,8 +163,8 @@ class Analysis:
         ax.set(xlabel="Re (1/s)", ylabel="Im (1/s)", title=f"{self.problem.name}: closed-loop poles, weights frozen")
         ax.legend()
         paths.append(save("poles.png"))
-        ax = plt.figure(figsize=(7, 4)).gca()
-        self.sweep.plot(ax, {c["Ts"]: c["status"] for c in self.data["sampled"]["checks"]})
+        ax = plt.figure(figsize=(8, 4), layout="constrained").gca()
+        self.sweep.plot(ax, {c["Ts"]: c["status"] for c in self.data["sampled"]["checks"]}, self.problem.Ts)
         paths.append(save("spectral_radius.png"))
         loops = [m.loop for m in self.margins]
         omega = np.logspace(-1, np.log10(np.pi / self.problem.Ts), 400)

@@ -77,20 +77,32 @@ class SampleTimeSweep:
     max_Ts: float | None
     label: str = ""
 
-    def plot(self, ax=None, simulated: dict | None = None):
-        """Radius vs Ts (log x); ``simulated``: ``{Ts: status}`` markers from simulations."""
+    def radius_at(self, Ts: float) -> float:
+        """The plotted curve at ``Ts`` (s): log-log interpolation of the sweep."""
+        return float(np.exp(np.interp(np.log(Ts), np.log(self.Ts), np.log(self.radius))))
+
+    def plot(self, ax=None, simulated: dict | None = None, Ts: float | None = None):
+        """Radius vs Ts (log-log); ``simulated``: ``{Ts: status}`` of simulations, drawn on the
+        curve (o ok, x not); ``Ts``: the scenario's own sample time, marked."""
         import matplotlib.pyplot as plt
-        ax = ax or plt.figure(figsize=(7, 4)).gca()
-        ax.loglog(self.Ts, self.radius, label=f"spectral radius {self.label}")
-        ax.axhline(1.0, color="k", lw=0.7)
+        ax = ax or plt.figure(figsize=(8, 4), layout="constrained").gca()
+        ax.loglog(self.Ts, self.radius, label=f"spectral radius {self.label}".strip())
+        ax.axhline(1.0, color="k", lw=0.7, label="radius 1 (stability limit)")
         if self.max_Ts:
-            ax.axvline(self.max_Ts, color="r", ls="--", lw=0.8, label=f"max Ts = {self.max_Ts:.3g} s")
-        for Ts, status in (simulated or {}).items():
-            ax.plot(Ts, 1.0, "o" if status == "ok" else "x", color="g" if status == "ok" else "r",
-                    ms=8, label=f"sim {Ts:.3g} s: {status}")
+            ax.axvline(self.max_Ts, color="r", ls="--", lw=0.8, label=f"max stable Ts = {self.max_Ts:.3g} s")
+        seen = set()
+        for T, status in sorted((simulated or {}).items()):
+            ok = status == "ok"
+            label = None if ok in seen else ("simulated: ok" if ok else "simulated: not ok")
+            seen.add(ok)
+            ax.plot(T, self.radius_at(T), "o" if ok else "x", color="g" if ok else "r", ms=8,
+                    mew=2, label=label)
+        if Ts is not None:
+            ax.axvline(Ts, color="b", ls=":", lw=1.2, label=f"scenario Ts = {Ts:g} s")
+            ax.plot(Ts, self.radius_at(Ts), "*", color="b", ms=12)
         ax.set_xlabel("sample time Ts (s)")
         ax.set_ylabel("max |eig| of the sampled loop")
-        ax.legend(fontsize=7)
+        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
         return ax
 
 

@@ -9,6 +9,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter  # noqa: E402
 
 __all__ = ["plot_result"]
 
@@ -21,7 +22,8 @@ def _tex(name: str) -> str:
 
 def _grid(result, title: str):
     n = len(result.problem.channel_names)
-    fig, axes = plt.subplots(n, 1, figsize=(8, 2.1 * n), sharex=True, squeeze=False)
+    fig, axes = plt.subplots(n, 1, figsize=(9, 2.1 * n), sharex=True, squeeze=False,
+                             layout="constrained")
     fig.suptitle(f"{title}: {_run_title(result)}", fontsize=11)
     for ax in axes[-1]:
         ax.set_xlabel("time t (s)")
@@ -34,10 +36,32 @@ def _run_title(result) -> str:
     return f"scenario {result.problem.name}, {rate}{extra}"
 
 
+def _legend(ax, **kwargs) -> None:
+    """The legend to the right of the axes, outside the data."""
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, fontsize=8, **kwargs)
+
+
+_NICE = (1.0, 2.0, 5.0)
+
+
+def _log_axis(ax, values: np.ndarray) -> None:
+    """Log y axis with ticks at 1, 2, 5 per decade written as plain numbers (0.1, 0.2, 0.5, 1),
+    its limits at the ticks just outside the finite positive ``values``, so both ends are labelled."""
+    ax.set_yscale("log")
+    ax.yaxis.set_major_locator(LogLocator(base=10, subs=_NICE))
+    ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+    ax.yaxis.set_minor_formatter(NullFormatter())
+    v = values[np.isfinite(values) & (values > 0)]
+    if v.size:
+        ticks = [m * 10.0 ** e for e in range(-15, 16) for m in _NICE]
+        lo = max((t for t in ticks if t <= v.min() * (1 + 1e-9)), default=v.min())
+        hi = min((t for t in ticks if t >= v.max() * (1 - 1e-9)), default=v.max())
+        ax.set_ylim(lo / 1.15, hi * 1.15)
+
+
 def _save(fig, path: Path) -> Path:
-    fig.tight_layout()
     tmp = path.with_name(path.name + ".tmp.png")
-    fig.savefig(tmp, dpi=110)
+    fig.savefig(tmp, dpi=110, bbox_inches="tight")
     plt.close(fig)
     tmp.replace(path)
     return path
@@ -56,7 +80,7 @@ def plot_result(result, out_dir, prefix: str = "") -> list[Path]:
         ax.plot(t, result.y[:, j], label=f"${_tex(names[j])}$")
         ax.plot(t, result.r[:, j], "--", label=f"${_tex(names[j])}_d$")
         ax.set_ylabel(f"${_tex(names[j])}$ ({units[j]})")
-        ax.legend(loc="upper right", fontsize=8)
+        _legend(ax)
     paths.append(_save(fig, out / f"{prefix}fig2_outputs.png"))
 
     fig, axes = _grid(result, "Fig. 3, tracking errors")
@@ -71,7 +95,7 @@ def plot_result(result, out_dir, prefix: str = "") -> list[Path]:
         ax.plot(t, result.u[:, j], label="$u$ (command)")
         ax.plot(t, result.Uz[:, j], alpha=0.7, label="$U_z(u)$ (after dead-zone)")
         ax.set_ylabel(f"$u_{j + 1}$ ({in_units[j]})")
-        ax.legend(loc="upper right", fontsize=8)
+        _legend(ax)
     paths.append(_save(fig, out / f"{prefix}fig4_inputs.png"))
 
     fig, axes = _grid(result, r"$\hat G$ estimates and floors $g_{min}$")
@@ -79,11 +103,12 @@ def plot_result(result, out_dir, prefix: str = "") -> list[Path]:
     for j, (ax, chain) in enumerate(zip(axes, p.controller.chains)):
         for i in range(chain.order):
             line, = ax.plot(t, result.G_hat[:, step + i], label=f"$\\hat G_{i + 1}$")
-            ax.axhline(chain.g_min[i], color=line.get_color(), ls=":", lw=1)
+            ax.axhline(chain.g_min[i], color=line.get_color(), ls=":", lw=1,
+                       label=f"$g_{{min,{i + 1}}}$ = {chain.g_min[i]:g}")
+        _log_axis(ax, np.concatenate([result.G_hat[:, step:step + chain.order].ravel(), chain.g_min]))
         step += chain.order
-        ax.set_yscale("log")
         ax.set_ylabel(f"{names[j]}: $\\hat G$ (-)")
-        ax.legend(loc="upper right", fontsize=8)
+        _legend(ax)
     paths.append(_save(fig, out / f"{prefix}g_hat.png"))
 
     fig, axes = _grid(result, "weight norms")
@@ -92,6 +117,6 @@ def plot_result(result, out_dir, prefix: str = "") -> list[Path]:
             ax.plot(result.t_w, np.linalg.norm(result.w[:, b.slice], axis=1),
                     label=f"$\\|\\hat {b.kind}_{b.step}\\|$")
         ax.set_ylabel(f"{names[j]}: norm (-)")
-        ax.legend(loc="upper right", fontsize=8, ncol=2)
+        _legend(ax)
     paths.append(_save(fig, out / f"{prefix}weights.png"))
     return paths
