@@ -28,8 +28,9 @@ def test_rows_measured_with_memory(report):
 
 def test_table_sections_and_missing_rows(report):
     text = bench.format_table(report)
-    for title in ("1. One controller step", "2. The 20 s", "3. Code generation", "4. Batch throughput", "Goals"):
+    for title in ("1. One controller step", "2. The 20 s", "3. Code generation", "4. Batch throughput", "Performance goals"):
         assert title in text
+    assert "issue" not in text.lower()                  # headings speak to the reader, not the tracker
     assert "not measured" in text                       # rows not run are said so, not hidden
     assert "| 3    |" in text or "| 3 " in text
 

@@ -7,7 +7,10 @@ plant's gain on the step's drive, ``s`` the dead-zone slope on the last step, 1 
 time: ``rho < 1`` converges without overshoot, ``1 < rho < 2`` overshoots zero every sample while it
 converges, ``rho > 2`` grows: the command flips sign every sample and is limited only by the
 dead band, which shows as chatter and bursts of ``u`` each time it crosses the band. This is a
-first-order estimate; the linearised sampled loop (``nnbs analyze``) gives the full picture.
+first-order estimate at the initial weights; the linearised sampled loop (``nnbs analyze``, and
+:func:`radius_along_run` at the weights a run has learnt) gives the full picture: learning can
+raise the local gain (the slope of ``F^ = V^T Theta``) until a loop that was stable at ``w0``
+is not.
 """
 from __future__ import annotations
 
@@ -16,7 +19,7 @@ from dataclasses import asdict, dataclass
 import casadi as ca
 import numpy as np
 
-__all__ = ["StepGain", "step_gains", "CHATTER_RATIO", "OVERSHOOT_RATIO"]
+__all__ = ["StepGain", "step_gains", "radius_along_run", "CHATTER_RATIO", "OVERSHOOT_RATIO"]
 
 #: Above this ``rho`` the sampled step diverges locally: the command flips sign every sample.
 CHATTER_RATIO = 2.0
@@ -90,4 +93,19 @@ def step_gains(problem, x=None, Ts: float | None = None) -> list[StepGain]:
             s = max(dz.s_r, dz.s_l) if i == chain.order - 1 else 1.0
             out.append(StepGain(chain.name, i + 1, float(design.K[i]), float(g[i]), float(s),
                                 float(design.g_min[i]), Ts))
+    return out
+
+
+def radius_along_run(problem, result, points: int = 12, deadzone: str = "steepest") -> list[tuple[float, float]]:
+    """Spectral radius of the sampled loop linearised at ``x = 0`` with the weights frozen at
+    ``points`` of the weight records of ``result`` (a run of ``problem``): ``[(t (s), radius)]``.
+    Above 1 the loop is locally unstable with the weights learnt by then."""
+    from symbolic.linearize import OperatingPoint, linearize_loop, trim_command
+    x0 = np.zeros(problem.plant.nx)
+    u0 = trim_command(problem.plant, x0)
+    out = []
+    for k in np.unique(np.linspace(0, len(result.t_w) - 1, points).round().astype(int)):
+        point = OperatingPoint(x0, np.zeros(problem.controller.nr), result.w[k], u0)
+        loop = linearize_loop(problem.plant, problem.controller, point, deadzone)
+        out.append((float(result.t_w[k]), float(max(abs(np.linalg.eigvals(loop.sampled(problem.Ts).A))))))
     return out

@@ -442,7 +442,7 @@ def format_table(report: dict) -> str:
     else:
         out += ["4. Batch throughput: " + (_missing(batch) or "not measured"), ""]
     lines = [(g, "met" if ok else ("missed" if ok is False else "n/a"), fig) for g, ok, fig in _goals(rows)]
-    out += ["Goals (issue 5)", *_table(("goal", "status", "measured"), lines)]
+    out += ["Performance goals", *_table(("goal", "status", "measured"), lines)]
     return "\n".join(out)
 
 

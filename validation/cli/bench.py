@@ -25,7 +25,7 @@ def run(args: argparse.Namespace) -> int:
 def add_parser(subparsers) -> None:
     p = add_command(subparsers, "bench", "measure the fast path, the controller step and the "
                     "alternatives side by side, write bench.json and print the table")
-    p.add_argument("--quick", action="store_true", help="shorter horizons for the slow rows and "
-                   "the batch runs (< 2 min instead of < 10 min)")
+    p.add_argument("--quick", action="store_true", help="2 s slow loops and 1 s batch runs "
+                   "instead of the full horizons (measured on a 2-core VM: 25-60 s instead of about 2 min)")
     add_out_argument(p, "out", "folder of bench.json")
     p.set_defaults(func=run)
