@@ -132,3 +132,15 @@ def test_every_command_describes_itself_in_one_sentence():
     for name, parser in sub.choices.items():
         assert parser.description.endswith(".") and parser.description.count(". ") == 0, name
         assert "``" not in parser.description and "SPEC" not in parser.description, name
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
+def test_read_only_out_is_refused_before_any_run(tmp_path, capsys):
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(0o555)
+    try:
+        code, err = _run(["simulate", "--out", str(locked / "out")], capsys)
+    finally:
+        locked.chmod(0o755)
+    assert code == 2 and "--out" in err and "cannot write" in err and len(err.strip().splitlines()) == 1

@@ -45,3 +45,21 @@ def test_files_follow_the_umask(tmp_path, umask, mode):
     finally:
         os.umask(old)
     assert stat.S_IMODE(path.stat().st_mode) == mode == stat.S_IMODE((tmp_path / "plain.txt").stat().st_mode)
+
+
+def test_staged_folder_is_all_or_nothing(tmp_path):
+    from codegen.files import staged_folder
+    target = tmp_path / "run"
+    with staged_folder(target) as tmp:
+        (tmp / "a.txt").write_text("first")
+    assert [p.name for p in target.iterdir()] == ["a.txt"]
+    with pytest.raises(KeyboardInterrupt):
+        with staged_folder(target) as tmp:
+            (tmp / "b.txt").write_text("half")
+            raise KeyboardInterrupt            # e.g. Ctrl-C while plotting
+    assert [p.name for p in target.iterdir()] == ["a.txt"]       # the previous run, intact
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]  # no temporary folder left
+    with staged_folder(target) as tmp:
+        (tmp / "c.txt").write_text("second")
+    assert [p.name for p in target.iterdir()] == ["c.txt"]        # replaced as a whole
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
