@@ -144,3 +144,11 @@ def test_read_only_out_is_refused_before_any_run(tmp_path, capsys):
     finally:
         locked.chmod(0o755)
     assert code == 2 and "--out" in err and "cannot write" in err and len(err.strip().splitlines()) == 1
+
+
+def test_cli_constants_match_the_library():
+    """The CLI keeps the soak's statistics start itself (so ``--help`` imports no CasADi)."""
+    import inspect
+    from validation.checks.soak import soak
+    from validation.cli.check_faults import SOAK_WINDOW_START
+    assert inspect.signature(soak).parameters["window_start"].default == SOAK_WINDOW_START

@@ -128,14 +128,14 @@ def test_run_batch_collect_and_divergence(options):
     assert_same(result, simulate_sampled(diverging))
 
 
-def test_non_finite_weights_end_the_run(options):
-    compiled = compile_horizon(short(), options)
-    w0 = compiled.problem.w0.copy()
-    w0[5] = np.nan
-    result = compiled.run(replace(compiled.problem, w0=w0))
+def test_an_infinite_command_ends_the_run(options):
+    from test_nonfinite import overflowing_weights
+    compiled = compile_horizon(problem(), options)
+    bad = replace(compiled.problem, w0=overflowing_weights(compiled.problem))
+    result = compiled.run(bad)
     assert result.status == "non-finite" and result.status_time == 0.0
-    assert_same(result, simulate_sampled(replace(compiled.problem, w0=w0)))
-    batch = compiled.run_batch([compiled.problem, replace(compiled.problem, w0=w0)], threads=2)
+    assert_same(result, simulate_sampled(bad))
+    batch = compiled.run_batch([compiled.problem, bad], threads=2)
     assert [r.status for r in batch] == ["ok", "non-finite"]
 
 

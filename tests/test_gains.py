@@ -9,7 +9,7 @@ import pytest
 from symbolic import Chain, ChainController, Controller, DeadZone, RBFBasis, StrictFeedbackPlant, diagonal_centres
 from validation.analysis.chatter import radius_along_run, step_gains
 from validation.problem import Problem
-from validation.scenarios.schema import ContinuousConfig
+from validation.options import ContinuousOptions
 from validation.sim import simulate_sampled
 
 
@@ -29,7 +29,7 @@ def third_order(g_min3: float, xi: float) -> Problem:
     w0 = controller.layout.pack({(0, i + 1, "W"): [0] * 7 + [g_min[i]] for i in range(3)})
     return Problem(name="third-order", plant=plant, controller=controller,
                    reference=ca.Function("r", [t], [ca.sin(t)]), x0=np.zeros(3), w0=w0, Ts=1e-3, T=10.0,
-                   divergence_bound=1e3, continuous=ContinuousConfig(method="adams"),
+                   divergence_bound=1e3, continuous=ContinuousOptions(method="adams"),
                    output_units=("m",), input_units=("N",))
 
 

@@ -338,7 +338,7 @@ BAD = [
     ("huge-nodes", setv("network.nodes", 100_000), ["network.nodes = 100000", "<= 1000"]),
     ("huge-grid", lambda d: d["network"].update(centres="grid", nodes=40, width=1.0),
      ["network.nodes = 40", "1600 Gaussian nodes", "limit of 1000"]),
-    ("long-name", setv("name", "q" * 300), ["name = 'qqq", "at most 48"]),
+    ("long-name", setv("name", "q" * 300), ["name = 'qqq", "at most 64"]),
     ("huge-max-steps", setv("simulation.continuous.max_steps", 10**7), ["max_steps = 10000000", "<= 1e+06"]),
 ]
 

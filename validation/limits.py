@@ -29,7 +29,7 @@ MAX_NODES = 1000
 MAX_INPUT_DIM = 8
 #: Longest name (scenario, controller, chain): it prefixes C identifiers (C99 guarantees 63
 #: significant characters) and file names (255 bytes on common file systems).
-MAX_NAME_LENGTH = 48
+MAX_NAME_LENGTH = 64
 #: A name that can prefix C identifiers.
 C_IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 #: Most CVODES steps per output interval (``continuous.max_steps``).

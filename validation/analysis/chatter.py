@@ -82,7 +82,7 @@ class StepGain:
 def step_gains(problem, x=None, Ts: float | None = None) -> list[StepGain]:
     """:class:`StepGain` of every step of every chain of ``problem`` at the state ``x`` (nx,)
     (default 0, the hover of the quadrotor) and sample time ``Ts`` (default ``problem.Ts``)."""
-    plant, ctrl = problem.plant, problem.controller
+    plant, ctrl = problem.bound_plant, problem.controller
     x = np.zeros(plant.nx) if x is None else np.asarray(x, dtype=float)
     Ts = problem.Ts if Ts is None else float(Ts)
     out = []
@@ -90,7 +90,7 @@ def step_gains(problem, x=None, Ts: float | None = None) -> list[StepGain]:
         g = np.abs(np.array(ca.Function("g", [plant.x], [ca.vertcat(*chain.g)])(x), dtype=float).ravel())
         dz = chain.deadzone
         for i in range(chain.order):
-            s = max(dz.s_r, dz.s_l) if i == chain.order - 1 else 1.0
+            s = max(float(dz.s_r), float(dz.s_l)) if i == chain.order - 1 else 1.0
             out.append(StepGain(chain.name, i + 1, float(design.K[i]), float(g[i]), float(s),
                                 float(design.g_min[i]), Ts))
     return out
@@ -101,11 +101,12 @@ def radius_along_run(problem, result, points: int = 12, deadzone: str = "steepes
     ``points`` of the weight records of ``result`` (a run of ``problem``): ``[(t (s), radius)]``.
     Above 1 the loop is locally unstable with the weights learnt by then."""
     from symbolic.linearize import OperatingPoint, linearize_loop, trim_command
-    x0 = np.zeros(problem.plant.nx)
-    u0 = trim_command(problem.plant, x0)
+    plant = problem.bound_plant
+    x0 = np.zeros(plant.nx)
+    u0 = trim_command(plant, x0)
     out = []
     for k in np.unique(np.linspace(0, len(result.t_w) - 1, points).round().astype(int)):
         point = OperatingPoint(x0, np.zeros(problem.controller.nr), result.w[k], u0)
-        loop = linearize_loop(problem.plant, problem.controller, point, deadzone)
+        loop = linearize_loop(plant, problem.controller, point, deadzone)
         out.append((float(result.t_w[k]), float(max(abs(np.linalg.eigvals(loop.sampled(problem.Ts).A))))))
     return out

@@ -127,26 +127,26 @@ def first_failure(result: SimulationResult) -> tuple[int, str, str] | None:
     """The first sample at which ``result`` fails: ``(index, status, message)``, status
     "diverged" (a finite state beyond ``divergence_bound``) or "non-finite" (NaN or +-inf in the
     state, command, dead-zone output, errors, G^, reference or weights); None when it never fails."""
-    failures = []
-    for name, words in _SIGNALS:
+    failures = []   # (sample, 0 bound / 1 non-finite, signal order, message): the earliest wins
+    for order, (name, words) in enumerate(_SIGNALS):
         values = getattr(result, name)
         bad = ~np.isfinite(values).all(axis=1)
         if bad.any():
             k = int(np.argmax(bad))
             column = int(np.argmax(~np.isfinite(values[k])))
-            failures.append((k, 1, f"{words}[{column}] = {values[k, column]} at t = {result.t[k]:.6g} s"))
+            failures.append((k, 1, order, f"{words}[{column}] = {values[k, column]} at t = {result.t[k]:.6g} s"))
     bad_w = ~np.isfinite(result.w).all(axis=1)
     if bad_w.any():
         m = int(np.argmax(bad_w))
         k = min(int(np.searchsorted(result.t, result.t_w[m])), len(result.t) - 1)
-        failures.append((k, 1, f"weights non-finite by t = {result.t_w[m]:.6g} s"))
+        failures.append((k, 1, len(_SIGNALS), f"weights non-finite by t = {result.t_w[m]:.6g} s"))
     bound = result.problem.divergence_bound
     k = first_bad_sample(result.x, bound)
     if k is not None and np.isfinite(result.x[k]).all():
-        failures.append((k, 0, f"state left |x| <= {bound:g} at t = {result.t[k]:.6g} s"))
+        failures.append((k, 0, 0, f"state left |x| <= {bound:g} at t = {result.t[k]:.6g} s"))
     if not failures:
         return None
-    k, kind, message = min(failures)
+    k, kind, _, message = min(failures)
     return k, ("diverged", "non-finite")[kind], message
 
 
