@@ -8,7 +8,7 @@ import pytest
 
 from validation.analysis.chatter import StepGain, step_gains
 from validation.checks.verify import Check, _chatter_cause, verdict
-from validation.scenarios.quadrotor import build_problem
+from validation.scenarios.build import build_problem
 
 
 def test_paper_gains_by_hand(problem):
@@ -24,9 +24,8 @@ def test_paper_gains_by_hand(problem):
 
 
 def test_a_pitch_floor_of_3_chatters(scenario):
-    channels = list(scenario.channels)
-    channels[2] = replace(channels[2], g_min=(0.1, 3.0), w0_bias=(0.1, 3.0))
-    theta = step_gains(build_problem(replace(scenario, channels=tuple(channels))))[5]
+    floor_3 = scenario.replace({"channel.theta.g_min": [0.1, 3.0], "channel.theta.w0_bias": [0.1, 3.0]})
+    theta = step_gains(build_problem(floor_3))[5]
     assert round(theta.ratio, 1) == 2.1 and theta.level == "chatter"
     assert "> 2" in theta.warning() and "g_min > 3.13" in theta.warning()
 

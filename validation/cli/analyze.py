@@ -14,10 +14,11 @@ DEADZONE_SLOPES = ("exact", "mean", "steepest")
 
 
 def run(args: argparse.Namespace) -> int:
+    out = check_out_dir(args.out)
+
     from codegen.files import staged_folder
     from validation.analysis.report import analyze
 
-    out = check_out_dir(args.out)
     problem = load_checked(args, "sampled")
     result = analyze(problem, deadzone=args.deadzone, simulate=not args.no_simulate,
                      progress=progress(args))

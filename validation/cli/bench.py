@@ -9,10 +9,11 @@ __all__ = ["add_parser", "run"]
 
 
 def run(args: argparse.Namespace) -> int:
+    out = check_out_dir(args.out)
+
     from codegen.files import write_json_atomic
     from validation.bench.runner import FULL, QUICK, format_table, run_bench
 
-    out = check_out_dir(args.out)
     say = progress(args)
     report = run_bench(QUICK if args.quick else FULL, progress=lambda name: say(f"row {name}"))
     report["table"] = format_table(report)

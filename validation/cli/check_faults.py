@@ -18,13 +18,13 @@ SOAK_WINDOW_START = 2.0
 
 
 def run(args: argparse.Namespace) -> int:
+    out = check_out_dir(args.out)
     import json
 
     from codegen.files import write_files_atomic
     from validation.checks.faults import check_faults, format_report, report_json
     from validation.checks.soak import soak_checks
 
-    out = check_out_dir(args.out)
     problem = load_checked(args, "sampled")
     say = progress(args)
     with tempfile.TemporaryDirectory(prefix="nnbs-faults-") as tmp:

@@ -21,6 +21,8 @@ NO_ANCHOR = 'generated / hand-written: - (the anchor is the float "paper" step o
 
 
 def run(args: argparse.Namespace) -> int:
+    out = check_out_dir(args.out)
+
     from codegen.build import CStep, build
     from codegen.options import CodegenOptions
     from codegen.targets import (TARGETS, ToolchainMissing, cross_compile, cross_compile_step,
@@ -28,7 +30,6 @@ def run(args: argparse.Namespace) -> int:
     from validation.bench.anchor import ANCHOR, anchor_applies
     from validation.checks.loop import generate_variant, variant_name
 
-    out = check_out_dir(args.out)
     problem = load_problem_from(args)
     name = variant_name(problem, args.real)
     for path in generate_variant(problem, out, args.real, args.formulation):

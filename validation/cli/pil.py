@@ -13,15 +13,15 @@ __all__ = ["add_parser", "run"]
 
 
 def run(args) -> int:
+    out = check_out_dir(args.out)
+    if args.work is not None:
+        check_out_dir(args.work, "--work")
     from codegen.build import BuildError
     from codegen.files import write_json_atomic
     from codegen.firmware import FirmwareError, qemu_missing
     from codegen.targets import ToolchainMissing
     from validation.checks.pil import run_pil
 
-    out = check_out_dir(args.out)
-    if args.work is not None:
-        check_out_dir(args.work, "--work")
     missing = qemu_missing()
     if missing:
         print(f"nnbs pil: {missing}", file=sys.stderr)

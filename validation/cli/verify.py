@@ -14,11 +14,11 @@ __all__ = ["add_parser", "run"]
 
 
 def run(args: argparse.Namespace) -> int:
-    from validation.checks.verify import format_checks, verdict, verify
-
     if args.work is not None:
         check_out_dir(args.work, "--work")
     problem = load_checked(args, "sampled")
+    from validation.checks.verify import format_checks, verdict, verify
+
     with tempfile.TemporaryDirectory(prefix="nnbs-verify-") as tmp:
         checks = verify(problem, args.work or tmp, args.points)
     print(format_checks(checks))
