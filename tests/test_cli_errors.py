@@ -76,6 +76,9 @@ BAD = [
     (["analyze", "--out", "FILE"], ["--out", "is a file"]),
     (["demo", "--out", "FILE"], ["--out", "is a file"]),
     (["bench", "--out", "FILE"], ["--out", "is a file"]),
+    (["pil", "--clock-mhz", "0"], ["--clock-mhz", "> 0 and <= 10000"]),
+    (["pil", "--timeout", "-1"], ["--timeout", "'-1'"]),
+    (["pil", "--out", "FILE"], ["--out", "is a file"]),
     (["fly"], ["invalid choice: 'fly'", "simulate"]),
     ([], ["COMMAND", "required"]),
 ]
