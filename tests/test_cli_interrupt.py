@@ -57,6 +57,17 @@ def test_signal_during_continuous_simulate(tmp_path, signum, status):
     assert not out.exists() or (not list(out.iterdir()) and not _leftovers(out))
 
 
+def test_ctrl_c_during_a_long_sampled_run(tmp_path):
+    """1 M samples (about 20 s of CasADi work): the loop is evaluated in short calls, so the
+    interrupt is handled within a call's time."""
+    proc = _start(["simulate", "--ts", "2e-5", "--out", "out"], tmp_path)
+    _wait_for(proc.stderr, "simulating paper (sampled", proc)
+    code, seconds, err = _interrupt(proc, signal.SIGINT)
+    assert code == 130 and seconds < 2.0, err
+    assert err.strip().splitlines() == ["nnbs simulate: interrupted"], err
+    assert not (tmp_path / "out").exists() or not list((tmp_path / "out").iterdir())
+
+
 def test_ctrl_c_during_the_demo_keeps_only_completed_runs(tmp_path):
     proc = _start(["demo", "--out", "out"], tmp_path)
     _wait_for(proc.stdout, "running paper continuous", proc)

@@ -34,6 +34,11 @@ def sampled_step_function(problem: Problem) -> ca.Function:
                        ["s", "t", "p"], ["s_next", "y"], {"cse": True})
 
 
+#: Most samples per CasADi call of :func:`simulate_sampled` (about 0.2 s of the quadrotor loop):
+#: CasADi does not look at Python's signals inside a call, so Ctrl-C is handled between calls.
+CALL_SAMPLES = 5000
+
+
 def block_length(N: int) -> int:
     """Samples per weight snapshot: the largest divisor of N not above ``ceil(N / MAX_WEIGHT_RECORDS)``."""
     d = max(1, math.ceil(N / MAX_WEIGHT_RECORDS))
@@ -46,6 +51,12 @@ def horizon_function(problem: Problem) -> tuple[ca.Function, int]:
     """The N-sample recursion as one Function ``(s_0 = [x_0; w_0; p], t_row (1, N)) -> ([s; p] at
     block ends (ns + np, N/d), y (ny, N))`` (nested ``mapaccum``; the parameters ride along in
     the accumulated state), and the block length ``d``."""
+    last, d = _block_function(problem)
+    return last.mapaccum("horizon", problem.samples // d), d
+
+
+def _block_function(problem: Problem) -> tuple[ca.Function, int]:
+    """One block of ``d`` samples, ``(s_0, t_row (1, d)) -> (s at its end, y (ny, d))``, and ``d``."""
     N = problem.samples
     d = block_length(N)
     sample = sampled_step_function(problem)
@@ -58,19 +69,38 @@ def horizon_function(problem: Problem) -> tuple[ca.Function, int]:
     s0 = ca.MX.sym("s0", block.size1_in(0))
     tb = ca.MX.sym("t", 1, d)
     s_all, y = block(s0, tb)
-    last = ca.Function("block_last", [s0, tb], [s_all[:, -1], y])
-    return last.mapaccum("horizon", N // d), d
+    return ca.Function("block_last", [s0, tb], [s_all[:, -1], y]), d
+
+
+def _blocks_per_call(blocks: int, d: int) -> int:
+    """Blocks per CasADi call: the largest divisor of ``blocks`` with at most
+    :data:`CALL_SAMPLES` samples (one block at least)."""
+    m = max(1, min(blocks, CALL_SAMPLES // d))
+    while blocks % m:
+        m -= 1
+    return m
 
 
 def simulate_sampled(problem: Problem) -> SimulationResult:
     """The sampled-data closed loop of SPEC 4/6 over ``[0, T]``; arrays have N + 1 rows
-    (the controller outputs of the last row are computed but never applied)."""
+    (the controller outputs of the last row are computed but never applied). The horizon is
+    evaluated in calls of at most :data:`CALL_SAMPLES` samples (the same operations in the
+    same order as one call of :func:`horizon_function`)."""
     start = time.perf_counter()
-    horizon, d = horizon_function(problem)
+    last, d = _block_function(problem)
+    blocks = problem.samples // d
+    m = _blocks_per_call(blocks, d)
+    chunk = last.mapaccum("horizon", m)
     t = np.arange(problem.samples) * problem.Ts
-    s_blocks, y = horizon(np.concatenate([problem.x0, problem.w0, problem.p]), t[None, :])
+    state = np.concatenate([problem.x0, problem.w0, problem.p])
+    s_parts, y_parts = [], []
+    for k in range(0, blocks, m):            # an interrupt is handled between the calls
+        s_blocks, y = chunk(state, t[None, k * d:(k + m) * d])
+        s_parts.append(np.array(s_blocks))
+        y_parts.append(np.array(y).T)
+        state = s_parts[-1][:, -1]
     ns = problem.plant.nx + problem.controller.layout.nw
-    result = sampled_result(problem, np.array(s_blocks)[:ns], np.array(y).T, d)
+    result = sampled_result(problem, np.hstack(s_parts)[:ns], np.vstack(y_parts), d)
     result.wall_time = time.perf_counter() - start
     return result
 
