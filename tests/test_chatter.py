@@ -60,3 +60,17 @@ def test_verify_names_the_failing_check_and_the_cause(problem):
                            "bound <= 0.001 (likely cause: theta chatters at this Ts")
     assert line.endswith("b = x / y, bound same") and "\n" not in line
     assert verdict(checks[:1]) == "verify: all 1 checks passed"
+
+
+def test_nnbs_verify_at_2_ms_names_the_failing_checks_and_the_cause(tmp_path):
+    import subprocess
+    import sys
+    from validation.scenarios.schema import scenario_path
+    scenario = tmp_path / "ts2.toml"
+    scenario.write_text(scenario_path("paper").read_text().replace("Ts = 0.001 ", "Ts = 0.002 ", 1))
+    proc = subprocess.run([sys.executable, "-m", "validation.cli", "verify", "--scenario", str(scenario),
+                           "--points", "100", "--quiet"], capture_output=True, text=True, timeout=300)
+    last = proc.stdout.strip().splitlines()[-1]
+    assert proc.returncode == 1, proc.stderr
+    assert last.startswith("verify: 2 of ") and "C float vs C double: max |dx| / peak |x| = " in last
+    assert "bound <= 0.001 (likely cause: theta chatters at this Ts (step 2: K g s Ts / g_min = 3.13 > 2)" in last
