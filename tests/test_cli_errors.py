@@ -79,6 +79,7 @@ BAD = [
     (["pil", "--clock-mhz", "0"], ["--clock-mhz", "> 0 and <= 10000"]),
     (["pil", "--timeout", "-1"], ["--timeout", "'-1'"]),
     (["pil", "--out", "FILE"], ["--out", "is a file"]),
+    (["claims", "--out", "FILE"], ["--out", "is a file"]),
     (["fly"], ["invalid choice: 'fly'", "simulate"]),
     ([], ["COMMAND", "required"]),
 ]

@@ -2,11 +2,10 @@
 experiment with a verdict; writes ``claims.md``, ``claims.json`` and the figures to ``DIR``."""
 from __future__ import annotations
 
-import sys
 import time
-from pathlib import Path
 
-from .common import add_out_argument, add_scenario_argument, load_scenario_from
+from .common import (UsageError, add_command, add_out_argument, add_scenario_argument, check_out_dir,
+                     load_scenario_from, progress)
 
 __all__ = ["add_parser", "run", "format_report"]
 
@@ -49,19 +48,18 @@ def format_report(result, quick: bool) -> str:
 
 
 def run(args) -> int:
-    from codegen.files import write_json_atomic, write_text_atomic
-    from validation.claims import FULL, QUICK, run_claims
-
-    out = Path(args.out)
+    out = check_out_dir(args.out)
     start = time.perf_counter()
     scenario = load_scenario_from(args)
     if scenario.plant.model != "quadrotor":
-        print(f"nnbs claims: scenario {scenario.name!r} has plant.model = {scenario.plant.model!r}; the "
-              "study is written for the paper's quadrotor", file=sys.stderr)
-        return 2
+        raise UsageError(f"--scenario {args.scenario}: plant.model = {scenario.plant.model!r}; the "
+                         "study is written for the paper's quadrotor (plant.model = 'quadrotor')")
+    from codegen.files import write_json_atomic, write_text_atomic
+    from validation.claims import FULL, QUICK, run_claims
+
+    say = progress(args)
     result = run_claims(scenario, QUICK if args.quick else FULL,
-                        progress=lambda text: print(f"claims: {text} ({time.perf_counter() - start:.0f} s)",
-                                                    flush=True))
+                        progress=lambda text: say(f"{text} ({time.perf_counter() - start:.0f} s)"))
     result.plot(out)
     write_json_atomic(out / "claims.json", result.to_dict())
     write_text_atomic(out / "claims.md", format_report(result, args.quick))
@@ -73,7 +71,8 @@ def run(args) -> int:
 
 def add_parser(subparsers) -> None:
     """Add ``claims [--scenario S] [--out DIR] [--quick]`` to an argparse subparsers object."""
-    p = subparsers.add_parser("claims", help="check the paper's claims, one experiment and verdict each")
+    p = add_command(subparsers, "claims", "check each of the paper's claims with an experiment and "
+                    "print a verdict for each")
     add_scenario_argument(p)
     add_out_argument(p, "out/claims")
     p.add_argument("--quick", action="store_true", help="shorter horizons, fewer variants (the CI run)")
