@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from codegen.build import _run
+from codegen.build import run_compiler
 from codegen.csource import drop_output_writes, inline_fmax
 from codegen.firmware import controller_firmware
 from codegen.targets import TARGETS
@@ -110,7 +110,7 @@ int main(void) {
   return bad;
 }
 """)
-    _run(["cc", "-std=c99", "-O2", str(prog), "-lm", "-o", str(tmp_path / "fmax")])
+    run_compiler(["cc", "-std=c99", "-O2", str(prog), "-lm", "-o", str(tmp_path / "fmax")])
     assert subprocess.run([str(tmp_path / "fmax")]).returncode == 0
 
 
