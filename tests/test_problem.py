@@ -86,6 +86,10 @@ BAD = [
     ("continuous", {"continuous": {"method": "bdf"}}, r"Problem\.continuous"),
     ("state_scale", {"state_scale": [1.0, -1.0]}, r"Problem\.state_scale"),
     ("state_names", {"state_names": ("a",)}, r"Problem\.state_names .*2 strings"),
+    ("too many samples", {"T": 1e9}, r"Problem\.T = 1e\+09, Problem\.Ts = 0\.001: .*samples per run"),
+    ("tiny Ts", {"Ts": 1e-300}, r"Problem\.T = 1, Problem\.Ts = 1e-300: .*more than the limit"),
+    ("integrator work", {"T": 1e4, "continuous": ContinuousOptions(output_dt=1e-3, max_steps=10 ** 6)},
+     r"Problem\.continuous .*integrator steps per run"),
 ]
 
 

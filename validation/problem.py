@@ -17,6 +17,7 @@ import numpy as np
 
 from symbolic import Controller, StrictFeedbackPlant
 
+from validation.limits import integrator_work_problem, run_size_problem
 from validation.options import ContinuousOptions
 
 __all__ = ["Problem", "ProblemError", "ContinuousOptions"]
@@ -135,9 +136,17 @@ class Problem:
         set_("Ts", _positive("Ts", self.Ts))
         if self.Ts > self.T:
             raise _fail("Ts", self.Ts, f"must be <= T = {self.T:g} s")
+        rows = plant.nx + c.nr + 2 * c.nu + 2 * c.nsteps             # the stacked outputs per sample
+        too_large = run_size_problem(self.T, self.Ts, rows)
+        if too_large:
+            raise ProblemError(f"Problem.T = {self.T:g}, Problem.Ts = {self.Ts:g}: {too_large}; "
+                               "split a longer run into segments (see validation.checks.soak)")
         set_("divergence_bound", _positive("divergence_bound", self.divergence_bound))
         if not isinstance(self.continuous, ContinuousOptions):
             raise _fail("continuous", self.continuous, "must be a validation.options.ContinuousOptions")
+        work = integrator_work_problem(self.T, self.continuous.output_dt, self.continuous.max_steps)
+        if work:
+            raise _fail("continuous", self.continuous, work)
         set_("parameters", self._checked_parameters(self.parameters))
         set_("reference", _reference_function(self.reference, plant, c.nr))
         set_("x0", self._vector("x0", self.x0, plant.nx, "state"))
