@@ -22,7 +22,6 @@ from validation.analysis.baselines import (design_lqr, design_pole_placement, fo
 from validation.analysis.chatter import step_gains
 from validation.analysis.describing import describing_analysis
 from validation.analysis.linear import ClosedLoopJacobians, linearize_loop, linearize_plant
-from codegen.files import write_json_atomic, write_text_atomic
 from validation.problem import Problem
 from validation.sim.sampled import simulate_sampled
 from validation.analysis.stability import eigen, input_margins, max_stable_Ts, sample_time_sweep
@@ -193,16 +192,17 @@ class Analysis:
             paths.append(save("baselines.png"))
         return paths
 
-    def write(self, out_dir) -> list[str]:
-        """``analysis.json``, ``analysis.md`` and the plots in ``out_dir``; returns the paths."""
-        out = Path(out_dir)
-        paths = self.plot(out)
-        write_json_atomic(out / "analysis.json", self.data)
+    def to_dict(self) -> dict:
+        """The JSON-ready record (``analysis.json``)."""
+        return self.data
+
+    def summary(self, figures=()) -> str:
+        """The report as Markdown (``analysis.md``): the linear analysis, the baselines and links
+        to the figure files named in ``figures``."""
         text = ["# Linearised analysis: " + self.problem.name, "", "```", *self.linear_lines(), "```", "",
                 "## Baselines (sampled, nonlinear plant)", "", self.comparison, ""]
-        text += [f"![{Path(p).stem}]({Path(p).name})" for p in paths]
-        write_text_atomic(out / "analysis.md", "\n".join(text) + "\n")
-        return [str(out / "analysis.json"), str(out / "analysis.md")] + paths
+        text += [f"![{Path(p).stem}]({Path(p).name})" for p in figures]
+        return "\n".join(text) + "\n"
 
 
 def _eigen_record(loop: ClosedLoopJacobians, adaptive: bool = False) -> dict:

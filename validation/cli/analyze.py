@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from .common import (add_command, add_max_samples_argument, add_out_argument, add_scenario_argument,
                      check_out_dir, load_checked, progress)
@@ -13,18 +14,25 @@ __all__ = ["add_parser", "run"]
 DEADZONE_SLOPES = ("exact", "mean", "steepest")
 
 
+def save_analysis(result, folder: Path) -> None:
+    """``analysis.json``, ``analysis.md`` and the figures of ``result`` in ``folder``, all or nothing."""
+    from codegen.files import staged_folder, write_json_atomic, write_text_atomic
+    with staged_folder(folder) as tmp:
+        figures = result.plot(tmp)
+        write_json_atomic(Path(tmp) / "analysis.json", result.to_dict())
+        write_text_atomic(Path(tmp) / "analysis.md", result.summary(figures))
+
+
 def run(args: argparse.Namespace) -> int:
     out = check_out_dir(args.out)
 
-    from codegen.files import staged_folder
     from validation.analysis.report import analyze
 
     problem = load_checked(args, "sampled")
     result = analyze(problem, deadzone=args.deadzone, simulate=not args.no_simulate,
                      progress=progress(args))
     folder = out / f"{result.problem.name}-analysis"
-    with staged_folder(folder) as tmp:
-        result.write(tmp)
+    save_analysis(result, folder)
     print("\n".join(result.summary_lines()))
     print(f"wrote {folder}/ (analysis.json, analysis.md, figures)")
     return 0

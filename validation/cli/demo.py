@@ -35,16 +35,16 @@ def _verify(out: Path) -> str:
 def _analysis(out: Path, say) -> str:
     """Analyse "paper" and "paper-literal" into ``out/<name>-analysis`` (each all or nothing);
     one headline per scenario."""
-    from codegen.files import staged_folder
     from validation.analysis.report import analyze
     from validation.scenarios import load_problem
+
+    from .analyze import save_analysis
 
     lines = []
     for name in ("paper", "paper-literal"):
         result = analyze(load_problem(name),
                          progress=lambda text, name=name: say(f"analysis of {name}: {text}"))
-        with staged_folder(out / f"{name}-analysis") as tmp:
-            result.write(tmp)
+        save_analysis(result, out / f"{name}-analysis")
         lines.append(result.headline())
     return "\n".join(lines)
 
