@@ -10,28 +10,48 @@ import numpy as np
 
 from validation.problem import Problem
 
+from .loop import LoopModel
 from .plant import plant_step_function
 from .results import MAX_WEIGHT_RECORDS, SimulationResult, diagnostics, mark_divergence, split_outputs
 
 __all__ = ["sampled_step_function", "block_length", "horizon_function", "simulate_sampled", "sampled_result"]
 
 
-def sampled_step_function(problem: Problem) -> ca.Function:
+def sampled_step_function(problem: Problem, loop: LoopModel | None = None) -> ca.Function:
     """One sample of the loop: ``(s_k = [x_k; w_k], t_k, p) -> (s_{k+1}, y_k)`` with the
     stacked outputs ``y_k = [x_k; r_k; u_k; Uz_k; z_k; G_hat_k]`` (see
-    :func:`~validation.sim.results.output_layout`) and ``p`` the plant's runtime parameters."""
+    :func:`~validation.sim.results.output_layout`) and ``p`` the plant's runtime parameters.
+
+    ``loop`` (:class:`~validation.sim.loop.LoopModel`, default none: the nominal loop): with a
+    delay of d samples the state carries the last d states, ``s = [x; w; x_{k-d}; ...; x_{k-1}]``;
+    with noise the Function takes a fourth input ``n`` (nx,), the noise of this sample."""
     plant, ctrl = problem.plant, problem.controller
     nx = plant.nx
-    s = ca.SX.sym("s", nx + ctrl.layout.nw)
+    loop = loop or LoopModel()
+    loop.check(nx, ctrl.nu)
+    delay = loop.delay_samples
+    s = ca.SX.sym("s", nx + ctrl.layout.nw + delay * nx)
     t, p = ca.SX.sym("t"), ca.SX.sym("p", plant.np)
-    x, w = s[:nx], s[nx:]
+    x, w = s[:nx], s[nx:nx + ctrl.layout.nw]
+    past = s[nx + ctrl.layout.nw:]
+    seen = past[:nx] if delay else x
+    inputs, names = [s, t, p], ["s", "t", "p"]
+    if loop.noisy:
+        n = ca.SX.sym("n", nx)
+        seen = seen + n
+        inputs.append(n)
+        names.append("n")
     r = problem.reference(t, p)
-    u, w_next = ctrl.step(problem.Ts)(x, r, w)
-    _, z, _, _, G_hat = ctrl.control(x, r, w)
+    u, w_next = ctrl.step(problem.Ts)(seen, r, w)
+    _, z, _, _, G_hat = ctrl.control(seen, r, w)
+    if loop.saturation is not None:
+        limit = ca.DM(loop.saturation)
+        u = ca.fmin(ca.fmax(u, -limit), limit)
     uz = plant.deadzones(u, p)
     x_next = plant_step_function(problem)(x, u, t, p)
-    return ca.Function("sample", [s, t, p], [ca.vertcat(x_next, w_next), ca.vertcat(x, r, u, uz, z, G_hat)],
-                       ["s", "t", "p"], ["s_next", "y"], {"cse": True})
+    s_next = ca.vertcat(x_next, w_next, past[nx:], x) if delay else ca.vertcat(x_next, w_next)
+    return ca.Function("sample", inputs, [s_next, ca.vertcat(x, r, u, uz, z, G_hat)],
+                       names, ["s_next", "y"], {"cse": True})
 
 
 #: Most samples per CasADi call of :func:`simulate_sampled` (about 0.2 s of the quadrotor loop):

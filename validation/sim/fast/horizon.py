@@ -54,14 +54,16 @@ import numpy as np
 from codegen.csource import drop_null_checks
 from codegen.files import write_json_atomic
 from validation.problem import Problem
-from validation.sim.results import SimulationResult, mark_divergence, output_rows, split_outputs
+from validation.sim.results import (SimulationResult, mark_divergence, output_layout, output_rows,
+                                    split_outputs)
+from validation.sim.loop import LoopModel
 from validation.sim.sampled import block_length, sampled_step_function
 
 __all__ = ["CompileOptions", "CompiledHorizon", "library_key", "compile_horizon",
-           "simulate_fast", "simulate_batch", "sample_parts", "COMPILE_COUNT"]
+           "simulate_fast", "simulate_batch", "sample_parts", "COMPILE_COUNT", "METRIC_FIELDS"]
 
 #: Bumped whenever the generated library's interface changes (invalidates the disk cache).
-CACHE_FORMAT = 4
+CACHE_FORMAT = 5
 #: Name of the generated one-sample C function (CasADi names its entry points after it) and of
 #: the C file (CasADi prefixes the file-level helpers, e.g. ``nnbs_horizon_casadi_int_size``).
 ENTRY = "nnbs_sample"
@@ -116,6 +118,12 @@ def library_key(sample: ca.Function, features: ca.Function, options: CompileOpti
     return digest.hexdigest()
 
 
+#: Columns of :meth:`CompiledHorizon.run_metrics` per run, ``(name, size)`` with sizes per
+#: channel (``nr``), input (``nu``) or step (``nsteps``): the sample of divergence (-1: none),
+#: RMSE and max |error| over the window (NaN for a diverged run), peak |u|, G^-on-floor share.
+METRIC_FIELDS = (("diverged_at", "1"), ("rmse", "nr"), ("max_error", "nr"), ("peak_u", "nu"),
+                 ("floor_fraction", "nsteps"))
+
 _Int = ctypes.c_longlong  # casadi_int of the generated code (checked against *_casadi_int_size)
 _RealPtr = ctypes.POINTER(ctypes.c_double)
 
@@ -132,37 +140,72 @@ class _Library:
             raise RuntimeError(f"{path}: casadi_int is {int_size()} bytes, expected {ctypes.sizeof(_Int)}")
         self._batch = lib.nnbs_fast_batch
         c_int = ctypes.c_int
-        self._batch.argtypes = [c_int, c_int, _RealPtr, _RealPtr, c_int, _RealPtr, c_int, c_int, c_int,
-                                c_int, c_int, _RealPtr, _RealPtr]
+        self._batch.argtypes = [c_int, c_int, _RealPtr, _RealPtr, c_int, _RealPtr, c_int, _RealPtr,
+                                c_int, c_int, c_int, c_int, c_int, _RealPtr, _RealPtr]
         self._batch.restype = c_int
+        self._metrics = lib.nnbs_fast_metrics
+        self._metrics.argtypes = [c_int, c_int, _RealPtr, _RealPtr, c_int, _RealPtr, c_int, _RealPtr,
+                                  c_int, c_int, c_int, c_int, ctypes.POINTER(c_int), _RealPtr,
+                                  ctypes.c_double, _RealPtr]
+        self._metrics.restype = c_int
+
+    @staticmethod
+    def _inputs(s0: np.ndarray, p: np.ndarray, noise: np.ndarray | None) -> tuple:
+        """Pointers of ``s0``, ``p`` and ``noise`` (valid dummies for np = 0 or no noise)."""
+        runs = len(s0)
+        p_buf = p if p.size else np.zeros((runs, 1))
+        n_buf = noise if noise is not None else np.zeros(1)
+        keep = (s0, p_buf, n_buf)
+        return keep, 0 if noise is None else noise.shape[-1]
 
     def __call__(self, s0: np.ndarray, p: np.ndarray, e: np.ndarray, d: int, s_blocks: np.ndarray,
-                 y: np.ndarray, threads: int) -> None:
+                 y: np.ndarray, threads: int, noise: np.ndarray | None = None) -> None:
         """Run ``len(s0)`` horizons of ``len(e) - 1`` samples (C-contiguous float64 buffers
         ``s0`` (runs, ns), parameters ``p`` (runs, np), time features ``e`` (N + 1, ne),
-        ``s_blocks`` (runs, N/d + 1, ns), ``y`` (runs, N + 1, ny)) on ``threads`` threads; the
-        GIL is released during the call."""
-        runs, ns = s0.shape
-        ptr = lambda a: a.ctypes.data_as(_RealPtr)
-        p_buf = p if p.size else np.zeros((runs, 1))           # a valid pointer when np = 0
-        status = self._batch(runs, threads, ptr(s0), ptr(p_buf), p.shape[1], ptr(e), e.shape[1],
-                             len(e) - 1, d, ns, y.shape[2], ptr(s_blocks), ptr(y))
+        ``noise`` (runs, N + 1, nx) or None, ``s_blocks`` (runs, N/d + 1, ns), ``y`` (runs,
+        N + 1, ny)) on ``threads`` threads; the GIL is released during the call."""
+        (s0, p_buf, n_buf), nn = self._inputs(s0, p, noise)
+        status = self._batch(len(s0), threads, _ptr(s0), _ptr(p_buf), p.shape[1], _ptr(e), e.shape[1],
+                             _ptr(n_buf), nn, len(e) - 1, d, s0.shape[1], y.shape[2], _ptr(s_blocks), _ptr(y))
         if status:
             raise RuntimeError(f"{self.path}: nnbs_fast_batch() returned {status}")
 
+    def metrics(self, s0: np.ndarray, p: np.ndarray, e: np.ndarray, noise: np.ndarray | None,
+                ny: int, layout: np.ndarray, g_min: np.ndarray, bound: float, out: np.ndarray,
+                threads: int) -> None:
+        """Metrics-only runs (``nnbs_fast_metrics``): inputs as :meth:`__call__`; ``layout``
+        int32 ``[nx, nr, nu, nsteps, x_off, r_off, u_off, g_off, k_window, out_state...]``,
+        ``g_min`` (nsteps,), ``out`` (runs, nm) written (see :data:`METRIC_FIELDS`)."""
+        (s0, p_buf, n_buf), nn = self._inputs(s0, p, noise)
+        status = self._metrics(len(s0), threads, _ptr(s0), _ptr(p_buf), p.shape[1], _ptr(e), e.shape[1],
+                               _ptr(n_buf), nn, len(e) - 1, s0.shape[1], ny,
+                               layout.ctypes.data_as(ctypes.POINTER(ctypes.c_int)), _ptr(g_min),
+                               float(bound), _ptr(out))
+        if status:
+            raise RuntimeError(f"{self.path}: nnbs_fast_metrics() returned {status}")
 
-def sample_parts(problem: Problem) -> tuple[ca.Function, ca.Function]:
+
+def _ptr(a: np.ndarray):
+    """``a``'s data as ``double *`` (``a`` must be C-contiguous float64)."""
+    if a.dtype != np.float64 or not a.flags.c_contiguous:
+        raise ValueError("fast path buffers must be C-contiguous float64")
+    return a.ctypes.data_as(_RealPtr)
+
+
+def sample_parts(problem: Problem, loop: LoopModel | None = None) -> tuple[ca.Function, ca.Function]:
     """:func:`~validation.sim.sampled.sampled_step_function` split by ``casadi.extract_parametric``
-    into ``(sample (s, e, p) -> (s_next, y), features (t) -> e)``: ``e`` are the largest
+    into ``(sample (s, e, p[, n]) -> (s_next, y), features (t) -> e)``: ``e`` are the largest
     subexpressions that depend on ``t`` only (references, disturbances), the same operations,
-    so ``sample(s, features(t), p)`` equals ``sampled_step_function(problem)(s, t, p)`` bit for bit."""
-    full = sampled_step_function(problem)
-    s, t, p = full.sx_in()
-    outs, symbols, parametric = ca.extract_parametric(full.call([s, t, p]), t)
+    so ``sample(s, features(t), p)`` equals ``sampled_step_function(problem)(s, t, p)`` bit for bit
+    (``n``: the measurement noise of a noisy ``loop``)."""
+    full = sampled_step_function(problem, loop)
+    s, t, p, *noise = full.sx_in()
+    outs, symbols, parametric = ca.extract_parametric(full.call([s, t, p, *noise]), t)
     e, e_expr = ca.vertcat(*symbols), ca.vertcat(*parametric)
     if e.numel() == 0:                       # no time-only terms: one unused feature
         e, e_expr = ca.SX.sym("e_unused"), ca.SX(1, 1)
-    sample = ca.Function(ENTRY, [s, e, p], outs, ["s", "e", "p"], full.name_out(), {"cse": True})
+    sample = ca.Function(ENTRY, [s, e, p, *noise], outs, ["s", "e", "p"] + ["n"] * len(noise),
+                         full.name_out(), {"cse": True})
     return sample, ca.Function("features", [t], [e_expr], ["t"], ["e"])
 
 
@@ -196,8 +239,10 @@ class CompiledHorizon:
     weight snapshot."""
 
     def __init__(self, problem: Problem, key: str, library: _Library, compile_time: float,
-                 features: ca.Function) -> None:
+                 features: ca.Function, loop: LoopModel | None = None) -> None:
         self.problem = problem
+        #: The sensor and actuator models compiled into this loop (see :mod:`validation.sim.loop`).
+        self.loop = loop or LoopModel()
         self.key = key
         self.compile_time = compile_time
         self._lib = library
@@ -205,7 +250,7 @@ class CompiledHorizon:
         self._features_map: ca.Function | None = None
         self.block_length = block_length(problem.samples)
         self._grids: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
-        self._ns = problem.plant.nx + problem.controller.layout.nw
+        self._ns = problem.plant.nx * (1 + self.loop.delay_samples) + problem.controller.layout.nw
         self._ny = output_rows(problem)
         #: Of the last :meth:`run_batch`: ``c_s`` seconds in the C calls (summed over chunks),
         #: ``python_s`` seconds assembling and collecting results (overlaps the C of the next
@@ -244,7 +289,8 @@ class CompiledHorizon:
         return self._lib.path
 
     def _initial_states(self, problems: Sequence[Problem]) -> tuple[np.ndarray, np.ndarray]:
-        """``(s0 (runs, ns), p (runs, np))`` of ``problems``, which must fit this horizon."""
+        """``(s0 (runs, ns), p (runs, np))`` of ``problems``, which must fit this horizon (with a
+        measurement delay the remembered states start at ``x0``)."""
         ref = self.problem
         s0 = np.empty((len(problems), self._ns))
         P = np.empty((len(problems), ref.plant.np))
@@ -254,20 +300,37 @@ class CompiledHorizon:
                 raise ValueError(f"problem {p.name!r} does not fit this compiled horizon (N = "
                                  f"{ref.samples}, Ts = {ref.Ts:g} s, nx = {ref.plant.nx}, nw = "
                                  f"{ref.controller.layout.nw}, np = {ref.plant.np}): use compile_horizon(problem)")
-            s0[i, :ref.plant.nx], s0[i, ref.plant.nx:] = p.x0, p.w0
+            s0[i] = self.initial_state(p.x0, p.w0)
             P[i] = p.p
         return s0, P
 
-    def _run_chunk(self, problems: Sequence[Problem], threads: int, k0: int = 0) -> list[SimulationResult]:
+    def initial_state(self, x0: np.ndarray, w0: np.ndarray) -> np.ndarray:
+        """The loop state ``s0`` (ns,) of ``x0`` (nx,) and ``w0`` (nw,)."""
+        return np.concatenate([x0, w0] + [x0] * self.loop.delay_samples)
+
+    def _check_noise(self, noise: np.ndarray | None, runs: int) -> np.ndarray | None:
+        """``noise`` as (runs, N + 1, nx) C-contiguous, checked against :attr:`loop`."""
+        if not self.loop.noisy:
+            if noise is not None:
+                raise ValueError("this horizon has no measurement noise input (LoopModel.noise_std)")
+            return None
+        shape = (runs, self.problem.samples + 1, self.problem.plant.nx)
+        if noise is None or np.shape(noise) != shape:
+            raise ValueError(f"noise: a noisy loop needs a noise table of shape {shape}, got "
+                             f"{None if noise is None else np.shape(noise)}")
+        return np.ascontiguousarray(noise, dtype=float)
+
+    def _run_chunk(self, problems: Sequence[Problem], threads: int, k0: int = 0,
+                   noise: np.ndarray | None = None) -> list[SimulationResult]:
         """One C call for ``problems``, then the results (views of the output buffers)."""
-        buffers, wall = self._simulate_chunk(problems, threads, k0)
+        buffers, wall = self._simulate_chunk(problems, threads, k0, noise=noise)
         try:
             return self._results(problems, buffers, wall, k0)
         finally:
             self._recycle(buffers)
 
     def _simulate_chunk(self, problems: Sequence[Problem], threads: int, k0: int,
-                        buffers: list | None = None):
+                        buffers: list | None = None, noise: np.ndarray | None = None):
         """The C part of a chunk (releases the GIL): ``([s_blocks, y], seconds per run)``;
         ``buffers``: a free ``[s_blocks, y]`` of at least this many runs to write into (fresh
         memory costs a page fault per 4 KiB, see the module docstring)."""
@@ -277,7 +340,7 @@ class CompiledHorizon:
         if buffers is None or len(buffers[0]) < n:
             buffers = self._buffers(n)
         s_blocks, y = buffers[0][:n], buffers[1][:n]
-        self._lib(s0, P, self._grid(k0)[2], d, s_blocks, y, threads)
+        self._lib(s0, P, self._grid(k0)[2], d, s_blocks, y, threads, self._check_noise(noise, n))
         return buffers, (time.perf_counter() - start) / max(1, n)
 
     def _buffers(self, n: int) -> list[np.ndarray]:
@@ -326,20 +389,54 @@ class CompiledHorizon:
         ``scan``: look for divergence (False when the caller has checked the whole chunk)."""
         t, t_w, _ = self._grid(k0)
         cols = split_outputs(problem, y)
-        result = SimulationResult(problem, "sampled", t, t_w=t_w, w=s_blocks[:, problem.plant.nx:], Ts=problem.Ts, **cols)
+        nx, nw = problem.plant.nx, problem.controller.layout.nw
+        result = SimulationResult(problem, "sampled", t, t_w=t_w, w=s_blocks[:, nx:nx + nw], Ts=problem.Ts, **cols)
         if scan:
             mark_divergence(result)
         return result
 
-    def run(self, problem: Problem | None = None, k0: int = 0) -> SimulationResult:
+    def run(self, problem: Problem | None = None, k0: int = 0,
+            noise: np.ndarray | None = None) -> SimulationResult:
         """Simulate ``problem`` (default: :attr:`problem`; it must have this structure, e.g. from
         :meth:`~validation.problem.Problem.with_parameters` or ``dataclasses.replace(problem, x0=..., w0=...)``) from sample
         ``k0`` on: time grid ``t_k = (k0 + k) Ts``, ``k = 0..N`` (``x0``, ``w0`` are the state at
-        ``t_{k0}``; a run of N samples from ``k0`` continues one that ended there, bit for bit)."""
+        ``t_{k0}``; a run of N samples from ``k0`` continues one that ended there, bit for bit);
+        ``noise`` (N + 1, nx): the measurement noise of a noisy :attr:`loop`."""
         k0 = int(k0)
         if k0 < 0:
             raise ValueError(f"k0 = {k0}: must be >= 0 (first sample index)")
-        return self._run_chunk([self.problem if problem is None else problem], 1, k0)[0]
+        noise = None if noise is None else np.asarray(noise, dtype=float)[None]
+        return self._run_chunk([self.problem if problem is None else problem], 1, k0, noise)[0]
+
+    def run_metrics(self, s0: np.ndarray, P: np.ndarray, noise: np.ndarray | None = None,
+                    threads: int = 1, window_start: float = 2.0) -> np.ndarray:
+        """Metrics-only runs from the initial loop states ``s0`` (runs, ns) (see
+        :meth:`initial_state`) with parameters ``P`` (runs, np) and, for a noisy :attr:`loop`,
+        ``noise`` (runs, N + 1, nx): one C call on ``threads`` threads, no trajectory kept.
+        Returns (runs, nm) float64, columns :data:`METRIC_FIELDS`; they equal what
+        :meth:`~validation.sim.results.SimulationResult.metrics` gives for a full run (RMSE
+        and max |error| over ``t >= window_start`` s, peak |u|, G^-on-floor share)."""
+        ref = self.problem
+        c, nx = ref.controller, ref.plant.nx
+        s0, P = np.ascontiguousarray(s0, dtype=float), np.ascontiguousarray(P, dtype=float)
+        if s0.ndim != 2 or s0.shape[1] != self._ns or P.shape != (len(s0), ref.plant.np):
+            raise ValueError(f"s0 {s0.shape}, P {P.shape}: must be (runs, {self._ns}) and "
+                             f"(runs, {ref.plant.np})")
+        offsets, start = {}, 0
+        for name, size in output_layout(ref):
+            offsets[name], start = start, start + size
+        t = self._grid(0)[0]
+        window = np.flatnonzero(t >= window_start)
+        k_window = int(window[0]) if window.size else len(t)
+        layout = np.array([nx, c.nr, c.nu, c.nsteps, offsets["x"], offsets["r"], offsets["u"],
+                           offsets["G_hat"], k_window, *ref.plant.output_states], dtype=np.intc)
+        g_min = np.array([g for ch in c.chains for g in ch.g_min], dtype=float)
+        sizes = {"1": 1, "nr": c.nr, "nu": c.nu, "nsteps": c.nsteps}
+        out = np.empty((len(s0), sum(sizes[k] for _, k in METRIC_FIELDS)))
+        if len(s0):
+            self._lib.metrics(s0, P, self._grid(0)[2], self._check_noise(noise, len(s0)), self._ny,
+                              layout, g_min, ref.divergence_bound, out, threads)
+        return out
 
     def run_batch(self, problems: Sequence[Problem], threads: int = 1,
                   collect: Callable[[SimulationResult], Any] | None = None) -> list:
@@ -399,15 +496,16 @@ _SYMBOLIC: dict[tuple, tuple[str, ca.Function, tuple]] = {}
 _LOCK = threading.Lock()
 
 
-def _library_for(problem: Problem, options: CompileOptions) -> tuple[str, ca.Function, float]:
-    """``(library key, features Function, compile seconds)`` of ``problem``: loaded from memory
-    or disk, else generated and compiled now (about 1-2 s with gcc -O2)."""
-    ident = (id(problem.plant), id(problem.controller), id(problem.reference), problem.Ts, options)
+def _library_for(problem: Problem, options: CompileOptions,
+                 loop: LoopModel) -> tuple[str, ca.Function, float]:
+    """``(library key, features Function, compile seconds)`` of ``problem`` with ``loop``: loaded
+    from memory or disk, else generated and compiled now (about 1-2 s with gcc -O2)."""
+    ident = (id(problem.plant), id(problem.controller), id(problem.reference), problem.Ts, options, loop)
     hit = _SYMBOLIC.get(ident)
     if hit is not None:
         key, features, _ = hit
     else:
-        sample, features = sample_parts(problem)
+        sample, features = sample_parts(problem, loop)
         key = library_key(sample, features, options)
         if len(_SYMBOLIC) >= 16:
             _SYMBOLIC.pop(next(iter(_SYMBOLIC)))
@@ -418,7 +516,7 @@ def _library_for(problem: Problem, options: CompileOptions) -> tuple[str, ca.Fun
         so_path = options.cache_dir / f"nnbs_fast_{key[:32]}.so"
         if not so_path.exists():
             start = time.perf_counter()
-            _compile(sample_parts(problem)[0] if hit is not None else sample, options, so_path)
+            _compile(sample_parts(problem, loop)[0] if hit is not None else sample, options, so_path)
             compile_time = time.perf_counter() - start
             write_json_atomic(so_path.with_suffix(".json"),
                               {"key": key, "problem": problem.name, "Ts": problem.Ts,
@@ -428,17 +526,20 @@ def _library_for(problem: Problem, options: CompileOptions) -> tuple[str, ca.Fun
     return key, features, compile_time
 
 
-def compile_horizon(problem: Problem, options: CompileOptions | None = None) -> CompiledHorizon:
+def compile_horizon(problem: Problem, options: CompileOptions | None = None,
+                    loop: LoopModel | None = None) -> CompiledHorizon:
     """The compiled N-sample loop of ``problem``'s structure (its sample Function and ``N``): from
     the in-process cache, else the disk cache, else generated and compiled now. Any problem with
     the same plant, controller, references and ``Ts`` (e.g. other parameter values, ``x0``,
-    ``w0``) runs on it without recompiling."""
+    ``w0``) runs on it without recompiling. ``loop``: sensor and actuator models
+    (:class:`~validation.sim.loop.LoopModel`, default none)."""
     options = options or CompileOptions()
+    loop = loop or LoopModel()
     with _LOCK:
-        key, features, compile_time = _library_for(problem, options)
+        key, features, compile_time = _library_for(problem, options, loop)
         horizon = _HORIZONS.get((key, problem.samples))
         if horizon is None:
-            horizon = CompiledHorizon(problem, key, _LIBRARIES[key], compile_time, features)
+            horizon = CompiledHorizon(problem, key, _LIBRARIES[key], compile_time, features, loop)
             _HORIZONS[(key, problem.samples)] = horizon
         return horizon
 
