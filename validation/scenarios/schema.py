@@ -467,6 +467,8 @@ _TOP: _Spec = {
     "controller": (_Raw("the [controller] table"), {}),
     "simulation": (_Raw("the [simulation] table"), _REQ),
     "channel": (_Raw("one [[channel]] table per chain of the plant"), _REQ),
+    # a robustness campaign on this scenario: checked by validation.campaign (README "Robustness")
+    "campaign": (_Raw("the [campaign] table"), None),
 }
 
 

@@ -1,0 +1,99 @@
+"""Where a campaign's chunks run: :class:`LocalEngine` (this process, the compiled loop's C
+thread pool) and :class:`DaskEngine` (an embedded ``distributed.LocalCluster`` or an existing
+Dask cluster at a scheduler address). An engine calls ``done(start, values, metrics)`` once per
+chunk, in any order; a chunk lost with its worker is rerun by Dask elsewhere."""
+from __future__ import annotations
+
+from typing import Callable, Sequence
+
+import numpy as np
+
+from .job import CampaignJob, run_chunk
+
+__all__ = ["Engine", "LocalEngine", "DaskEngine", "make_engine"]
+
+Done = Callable[[int, np.ndarray, np.ndarray], None]
+
+
+class Engine:
+    """Runs chunks ``(start, stop)`` of a :class:`~validation.campaign.job.CampaignJob`."""
+
+    name = "engine"
+
+    def run(self, job: CampaignJob, chunks: Sequence[tuple[int, int]], done: Done) -> None:
+        raise NotImplementedError
+
+    def describe(self) -> str:
+        return self.name
+
+
+class LocalEngine(Engine):
+    """Chunks one after another in this process, each on ``threads`` C threads."""
+
+    name = "local"
+
+    def __init__(self, threads: int = 1) -> None:
+        if int(threads) < 1:
+            raise ValueError(f"threads = {threads}: must be >= 1")
+        self.threads = int(threads)
+
+    def run(self, job: CampaignJob, chunks: Sequence[tuple[int, int]], done: Done) -> None:
+        for start, stop in chunks:
+            done(*run_chunk(job, start, stop, self.threads))
+
+    def describe(self) -> str:
+        return f"local ({self.threads} thread{'s' * (self.threads > 1)})"
+
+
+class DaskEngine(Engine):
+    """Chunks as Dask tasks: on an existing cluster (``scheduler`` = ``"tcp://HOST:PORT"``) or
+    on an embedded ``LocalCluster`` of ``workers`` single-threaded worker processes. Each
+    worker process builds the problem from the job's scenario data and compiles the loop once
+    (cached in the process, and on disk where workers share a cache folder)."""
+
+    name = "dask"
+
+    def __init__(self, workers: int | None = None, scheduler: str | None = None) -> None:
+        if workers is not None and int(workers) < 1:
+            raise ValueError(f"workers = {workers}: must be >= 1")
+        self.workers, self.scheduler = workers, scheduler
+
+    def _client(self):
+        from distributed import Client, LocalCluster
+
+        if self.scheduler:
+            return Client(self.scheduler, timeout="20s"), None
+        cluster = LocalCluster(n_workers=self.workers or 2, threads_per_worker=1, processes=True,
+                               dashboard_address=None, silence_logs=40)
+        return Client(cluster), cluster
+
+    def run(self, job: CampaignJob, chunks: Sequence[tuple[int, int]], done: Done) -> None:
+        from distributed import as_completed
+
+        client, cluster = self._client()
+        try:
+            tag = job.ident[:12]
+            futures = [client.submit(run_chunk, job, a, b, 1, key=f"nnbs-campaign-{tag}-{a}-{b}",
+                                     pure=False, retries=2) for a, b in chunks]
+            for future in as_completed(futures):
+                done(*future.result())
+                future.release()
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+
+    def describe(self) -> str:
+        return f"dask ({self.scheduler})" if self.scheduler else f"dask (LocalCluster, {self.workers or 2} workers)"
+
+
+def make_engine(engine: str | Engine = "local", threads: int = 1, workers: int | None = None,
+                scheduler: str | None = None) -> Engine:
+    """An engine by name: "local" (``threads``), "dask" (``workers`` or ``scheduler``)."""
+    if isinstance(engine, Engine):
+        return engine
+    if engine == "local":
+        return LocalEngine(threads)
+    if engine == "dask":
+        return DaskEngine(workers, scheduler)
+    raise ValueError(f"engine = {engine!r}: must be 'local', 'dask' or an Engine")

@@ -1,0 +1,79 @@
+"""Campaign figures (PNG): RMSE histograms per channel, RMSE against each varied key and a
+success/failure map over the two keys that matter most."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from validation.sim.figures import _save  # noqa: E402  (atomic PNG write)
+
+__all__ = ["plot_campaign"]
+
+
+def _slug(key: str) -> str:
+    return key.replace(".", "_").replace("[", "_").replace("]", "")
+
+
+def _title(result) -> str:
+    ok = result.ok
+    return (f"scenario {result.scenario}: {result.runs} runs, seed {result.seed}, "
+            f"{100 * ok.mean():.1f} % finished" if result.runs else result.scenario)
+
+
+def _histograms(result, path: Path) -> Path:
+    n = len(result.channels)
+    fig, axes = plt.subplots(1, n, figsize=(3.2 * n, 3.0), squeeze=False)
+    fig.suptitle(f"RMSE over [{result.window[0]:g}, {result.window[1]:g}] s, {_title(result)}", fontsize=10)
+    for ax, c, unit in zip(axes[0], result.channels, result.units):
+        r = result.rmse(c)[result.ok]
+        ax.hist(r, bins=min(50, max(5, int(np.sqrt(max(1, r.size))))), color="tab:blue")
+        ax.set_xlabel(f"RMSE {c} ({unit})")
+        ax.ticklabel_format(axis="x", style="sci", scilimits=(-2, 3))
+    axes[0][0].set_ylabel("runs")
+    return _save(fig, path)
+
+
+def _against(result, i: int, path: Path) -> Path:
+    key, n = result.keys[i], len(result.channels)
+    fig, axes = plt.subplots(1, n, figsize=(3.2 * n, 3.0), squeeze=False)
+    fig.suptitle(f"RMSE against {key}, {_title(result)}", fontsize=10)
+    x = result.values[:, i]
+    for ax, c, unit in zip(axes[0], result.channels, result.units):
+        ax.plot(x[result.ok], result.rmse(c)[result.ok], ".", ms=2, alpha=0.5)
+        ax.set_xlabel(key)
+        ax.set_ylabel(f"RMSE {c} ({unit})")
+        ax.ticklabel_format(axis="y", style="sci", scilimits=(-2, 3))
+    return _save(fig, path)
+
+
+def _success_map(result, i: int, j: int, path: Path) -> Path:
+    fig, ax = plt.subplots(figsize=(5.5, 4.5))
+    ok = result.ok
+    x, y = result.values[:, i], result.values[:, j]
+    ax.plot(x[ok], y[ok], ".", ms=3, color="tab:green", label=f"finished ({ok.sum()})")
+    ax.plot(x[~ok], y[~ok], "x", ms=5, color="tab:red", label=f"diverged ({(~ok).sum()})")
+    ax.set_xlabel(result.keys[i])
+    ax.set_ylabel(result.keys[j])
+    ax.legend(loc="best", fontsize=8)
+    ax.set_title(f"success / failure, {_title(result)}", fontsize=9)
+    return _save(fig, path)
+
+
+def plot_campaign(result, out_dir, prefix: str = "") -> list[Path]:
+    """Write ``rmse_histograms.png``, ``rmse_vs_<key>.png`` per varied key and, with two or more
+    keys, ``success_map.png`` (the two keys first in the sensitivity ranking) to ``out_dir``."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = [_histograms(result, out / f"{prefix}rmse_histograms.png")]
+    paths += [_against(result, i, out / f"{prefix}rmse_vs_{_slug(k)}.png") for i, k in enumerate(result.keys)]
+    if len(result.keys) >= 2:
+        ranking = result.summary()["sensitivity_ranking"]
+        i, j = result.keys.index(ranking[0]), result.keys.index(ranking[1])
+        paths.append(_success_map(result, i, j, out / f"{prefix}success_map.png"))
+    plt.close("all")
+    return paths

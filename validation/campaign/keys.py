@@ -1,0 +1,142 @@
+"""The dotted keys a campaign varies, mapped onto a :class:`~validation.problem.Problem`:
+runtime parameters (``plant.m``, ``channel.z.deadzone.s_r``, ...: values of
+``Problem.parameters``, no recompile), initial states ``simulation.x0[i]`` and, for a scenario,
+initial bias weights ``channel.<c>.w0_bias[i]`` / ``v0_bias[i]``. Any other scenario field is
+structural (it changes the compiled loop) and is refused with a message saying so."""
+from __future__ import annotations
+
+import difflib
+import math
+import re
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from validation.problem import Problem
+from validation.scenarios.schema import _DEADZONE, _PLANT, _SINUSOID, Scenario, _Num
+
+from .spec import CampaignError, CampaignSpec
+
+__all__ = ["Target", "resolve_keys", "scenario_fields"]
+
+
+@dataclass(frozen=True)
+class Target:
+    """Where a varied key goes: ``kind`` "parameter" (index into ``Problem.p``), "x0" (state
+    index) or "w0" (index into the weight vector); ``nominal`` value; allowed ``[low, high]``
+    (a strict bound is moved one ulp inside), the clip range of a normal draw."""
+
+    key: str
+    kind: str
+    index: int
+    nominal: float
+    low: float = -math.inf
+    high: float = math.inf
+
+
+def _range(rule: Any) -> tuple[float, float]:
+    """``[low, high]`` of a schema number rule (``_Num``)."""
+    if not isinstance(rule, _Num) or rule.low is None:
+        return -math.inf, math.inf
+    return (float(np.nextafter(rule.low, math.inf)) if rule.strict else float(rule.low)), math.inf
+
+
+def _parameter_rule(key: str):
+    """The schema rule of a scenario runtime parameter ``key`` (None: any finite number)."""
+    parts = key.split(".")
+    if parts[0] == "plant" and len(parts) == 2:
+        return _PLANT.get(parts[1], (None,))[0]
+    if parts[0] == "channel" and len(parts) == 4:
+        table = {"deadzone": _DEADZONE, "disturbance": _SINUSOID, "reference": _SINUSOID}.get(parts[2], {})
+        return table.get(parts[3], (None,))[0]
+    return None
+
+
+def scenario_fields(scenario: Scenario) -> list[str]:
+    """Every numeric field of ``scenario`` as a dotted key (lists with ``[i]``, channels by name)."""
+    data = scenario.to_dict()
+    data["channel"] = {c["name"]: {k: v for k, v in c.items() if k != "name"} for c in data["channel"]}
+    out: list[str] = []
+
+    def walk(prefix: str, value: Any) -> None:
+        if isinstance(value, dict):
+            for k, v in value.items():
+                walk(f"{prefix}.{k}" if prefix else k, v)
+        elif isinstance(value, list):
+            if value and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+                out.append(prefix)
+            for i, v in enumerate(value):
+                walk(f"{prefix}[{i}]", v)
+        elif isinstance(value, (int, float)) and not isinstance(value, bool):
+            out.append(prefix)
+
+    walk("", data)
+    return out
+
+
+def _fail(source: str, key: str, value: Any, rule: str) -> CampaignError:
+    return CampaignError(f'{source}: campaign.vary."{key}" = {value!r}: {rule}')
+
+
+def _target(key: str, problem: Problem, scenario: Scenario | None, source: str, dist) -> Target:
+    names = list(problem.parameters)
+    if key in problem.parameters:
+        low, high = _range(_parameter_rule(key)) if scenario is not None else (-math.inf, math.inf)
+        return Target(key, "parameter", names.index(key), problem.parameters[key], low, high)
+    m = re.fullmatch(r"(?:simulation\.)?x0\[(\d+)\]", key)
+    if m and (scenario is not None) == key.startswith("simulation."):
+        i = int(m.group(1))
+        if i >= problem.plant.nx:
+            raise _fail(source, key, dist.to_dict(), f"state index {i} out of range 0..{problem.plant.nx - 1}")
+        return Target(key, "x0", i, float(problem.x0[i]))
+    m = re.fullmatch(r"channel\.(\w+)\.([wv])0_bias\[(\d+)\]", key)
+    if m and scenario is not None:
+        chain, kind, i = m.group(1), m.group(2), int(m.group(3))
+        orders = {c.name: c.order for c in problem.controller.chains}
+        if i >= orders.get(chain, 0) or not scenario.network.bias:
+            raise _fail(source, key, dist.to_dict(), "names no initial bias weight (channels "
+                        f"{problem.channel_names}, steps from 0; needs network.bias = true)")
+        block = problem.controller.layout.block(chain, i + 1, "W" if kind == "w" else "V")
+        index = block.slice.stop - 1
+        return Target(key, "w0", index, float(problem.w0[index]))
+    fields = scenario_fields(scenario) if scenario is not None else []
+    supported = ("runtime parameters (" + ", ".join(names[:4]) + ", ...), "
+                 + ("simulation.x0[i] and channel.<c>.w0_bias[i] / v0_bias[i]" if scenario is not None else "x0[i]"))
+    if key in fields:
+        raise _fail(source, key, dist.to_dict(), "a structural field (it changes the compiled loop, "
+                    f"so every value would need its own compile); a campaign varies {supported}. "
+                    "Vary it with one scenario file per value")
+    close = difflib.get_close_matches(key, names + fields, n=3)
+    raise _fail(source, key, dist.to_dict(), f"names no field of {problem.name!r}"
+                + (f" (did you mean {', '.join(close)}?)" if close else "") + f"; a campaign varies {supported}")
+
+
+def resolve_keys(spec: CampaignSpec, problem: Problem, scenario: Scenario | None = None,
+                 source: str = "<campaign>") -> list[Target]:
+    """The :class:`Target` of every varied key of ``spec`` on ``problem`` (``scenario``: its
+    validated scenario, for field names and allowed ranges), checking each distribution against
+    the field's allowed range and the sensor and actuator sizes. Raises :class:`CampaignError`."""
+    targets = []
+    for key, dist in spec.vary:
+        target = _target(key, problem, scenario, source, dist)
+        ends = {"scale": (dist.a * target.nominal, dist.b * target.nominal),
+                "uniform": (dist.a, dist.b), "normal": (dist.a, dist.a)}[dist.kind]
+        if not all(target.low <= v <= target.high for v in ends):
+            what = {"scale": "the scaled nominal values", "uniform": "the range",
+                    "normal": "the mean"}[dist.kind]
+            raise _fail(source, key, dist.to_dict(), f"{what} {list(ends) if dist.kind != 'normal' else ends[0]} "
+                        f"must lie in the field's allowed range [{target.low:g}, {target.high:g}] "
+                        f"(nominal {target.nominal:g})")
+        targets.append(target)
+    for name, value, n in (("sensor.noise_std", spec.loop.noise_std, problem.plant.nx),
+                           ("actuator.saturation", spec.loop.saturation, problem.controller.nu)):
+        if value is not None and len(value) != n:
+            raise CampaignError(f"{source}: campaign.{name} = {list(value)}: must have {n} entries "
+                                f"(one per {'state' if 'noise' in name else 'input'}), not {len(value)}")
+    if spec.loop.delay_samples >= problem.samples:
+        raise CampaignError(f"{source}: campaign.sensor.delay_samples = {spec.loop.delay_samples}: "
+                            f"must be < the {problem.samples} samples of the horizon")
+    if spec.window_start > problem.T:
+        raise CampaignError(f"{source}: campaign.window_start = {spec.window_start:g}: must be <= T = {problem.T:g} s")
+    return targets

@@ -1,0 +1,152 @@
+"""The result of a campaign: one row per run (the values used and the run's metrics), with
+``to_dict()``, ``summary()`` (success rate, RMSE percentiles, worst runs, Spearman sensitivity),
+the ``runs.csv`` rows and ``.plot()``."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.stats import spearmanr
+
+__all__ = ["CampaignResult", "PERCENTILES", "WORST"]
+
+PERCENTILES = (50, 90, 99)   #: RMSE percentiles of the summary (plus the max)
+WORST = 10                   #: worst runs listed in the summary
+
+
+def _num(v: float) -> float | None:
+    return None if not math.isfinite(v) else float(v)
+
+
+@dataclass(eq=False)
+class CampaignResult:
+    """``keys`` (varied dotted keys), ``values`` (runs, keys) the values used; ``metrics``
+    (runs, nm) in the columns of :data:`validation.sim.fast.horizon.METRIC_FIELDS`;
+    ``channels``/``units``/``input_units`` per chain; ``t`` the sample times (s) of a run
+    (``diverged_at`` is a sample index into it); ``wall_time`` s; ``engine`` description."""
+
+    scenario: str
+    seed: int
+    keys: list[str]
+    values: np.ndarray
+    metrics: np.ndarray
+    channels: list[str]
+    steps: list[str]
+    units: tuple[str, ...]
+    input_units: tuple[str, ...]
+    Ts: float
+    T: float
+    window: tuple[float, float]
+    wall_time: float = 0.0
+    engine: str = ""
+    spec: dict = field(default_factory=dict)
+
+    # -- columns -----------------------------------------------------------------------------
+    @property
+    def runs(self) -> int:
+        return len(self.values)
+
+    def _column(self, name: str, j: int = 0) -> np.ndarray:
+        nr, nu = len(self.channels), len(self.input_units)
+        start = {"diverged_at": 0, "rmse": 1, "max_error": 1 + nr, "peak_u": 1 + 2 * nr,
+                 "floor_fraction": 1 + 2 * nr + nu}[name]
+        return self.metrics[:, start + j]
+
+    @property
+    def ok(self) -> np.ndarray:
+        """(runs,) True for the runs that did not diverge."""
+        return self._column("diverged_at") < 0
+
+    def rmse(self, channel: str) -> np.ndarray:
+        """RMSE over the window per run (NaN for diverged runs), channel unit."""
+        return self._column("rmse", self.channels.index(channel))
+
+    def diverged_at(self) -> list[float | None]:
+        """Time of divergence per run, s (None for runs that finished)."""
+        k = self._column("diverged_at")
+        return [None if v < 0 else float(np.float64(int(v)) * self.Ts) for v in k]
+
+    def header(self) -> list[str]:
+        """The ``runs.csv`` columns: run, seed, the varied keys, status, diverged_at and per
+        channel rmse, max_error, peak_u."""
+        return (["run", "seed", *self.keys, "status", "diverged_at"]
+                + [f"{m}.{c}" for c in self.channels for m in ("rmse", "max_error", "peak_u")])
+
+    def rows(self):
+        """The ``runs.csv`` rows as strings (floats as ``repr``: they read back exactly)."""
+        at = self.diverged_at()
+        fmt = lambda v: "" if not math.isfinite(v) else repr(float(v))   # noqa: E731
+        for k in range(self.runs):
+            row = [str(k), str(self.seed), *(repr(float(v)) for v in self.values[k]),
+                   "ok" if at[k] is None else "diverged", "" if at[k] is None else repr(at[k])]
+            for j in range(len(self.channels)):
+                row += [fmt(self._column("rmse", j)[k]), fmt(self._column("max_error", j)[k]),
+                        fmt(self._column("peak_u", j)[k])]
+            yield row
+
+    # -- summary -----------------------------------------------------------------------------
+    def sensitivity(self) -> dict[str, dict[str, float | None]]:
+        """Spearman rank correlation of each varied key with each channel's RMSE (finished
+        runs only; None when undefined, e.g. a constant column)."""
+        ok = self.ok
+        out = {}
+        for i, key in enumerate(self.keys):
+            out[key] = {}
+            for c in self.channels:
+                x, y = self.values[ok, i], self.rmse(c)[ok]
+                rho = np.nan
+                if ok.sum() > 2 and np.ptp(x) > 0 and np.ptp(y) > 0:
+                    rho = float(spearmanr(x, y).statistic)
+                out[key][c] = _num(rho)
+        return out
+
+    def worst(self, n: int = WORST) -> list[int]:
+        """Run indices of the ``n`` worst runs: diverged ones first (earliest first), then by
+        the largest RMSE relative to that channel's median."""
+        ok = self.ok
+        score = np.zeros(self.runs)
+        for c in self.channels:
+            r = self.rmse(c)
+            med = np.median(r[ok]) if ok.any() else 1.0
+            score = np.maximum(score, np.where(ok, r / (med if med > 0 else 1.0), 0.0))
+        div = self._column("diverged_at")
+        order = sorted(range(self.runs), key=lambda k: (ok[k], div[k] if not ok[k] else -score[k], k))
+        return order[:n]
+
+    def summary(self) -> dict:
+        """Success rate, RMSE percentiles (50/90/99/max) per channel, peak |u| and G^-on-floor
+        share, the worst runs with their values, the Spearman ranking of the varied keys."""
+        ok = self.ok
+        channels = {}
+        for j, c in enumerate(self.channels):
+            r = self.rmse(c)[ok]
+            pct = {f"p{q}": _num(np.percentile(r, q)) if r.size else None for q in PERCENTILES}
+            channels[c] = {"unit": self.units[j], "rmse": {**pct, "max": _num(r.max()) if r.size else None},
+                           "peak_u_max": _num(np.max(self._column("peak_u", j))),
+                           "input_unit": self.input_units[j]}
+        floor = {s: _num(np.mean(self._column("floor_fraction", i))) for i, s in enumerate(self.steps)}
+        sens = self.sensitivity()
+        ranking = sorted(self.keys, key=lambda k: -max((abs(v) for v in sens[k].values() if v is not None),
+                                                      default=-1.0))
+        at = self.diverged_at()
+        worst = [{"run": k, "status": "ok" if at[k] is None else "diverged", "diverged_at": at[k],
+                  "values": {key: float(self.values[k, i]) for i, key in enumerate(self.keys)},
+                  "rmse": {c: _num(self.rmse(c)[k]) for c in self.channels}} for k in self.worst()]
+        return {"scenario": self.scenario, "runs": self.runs, "seed": self.seed,
+                "succeeded": int(ok.sum()), "success_rate": float(ok.mean()) if self.runs else None,
+                "window": list(self.window), "T": self.T, "Ts": self.Ts, "channels": channels,
+                "floor_fraction_mean": floor, "worst": worst, "sensitivity": sens,
+                "sensitivity_ranking": ranking, "wall_time": self.wall_time,
+                "runs_per_second": self.runs / self.wall_time if self.wall_time > 0 else None,
+                "engine": self.engine}
+
+    def to_dict(self) -> dict:
+        """Everything as plain data: the spec, the summary and every run's row."""
+        return {"spec": self.spec, "summary": self.summary(), "header": self.header(),
+                "rows": [list(r) for r in self.rows()]}
+
+    def plot(self, out_dir, prefix: str = "") -> list:
+        """Write the campaign figures (PNG) to ``out_dir``; returns their paths."""
+        from .figures import plot_campaign
+        return plot_campaign(self, out_dir, prefix)

@@ -1,0 +1,81 @@
+"""What run k of a campaign uses, from ``(seed, k)`` alone: its varied values (numpy's
+counter-based Philox generator keyed by the seed, counter k) and the loop inputs of a chunk of
+runs (initial states, parameter vectors, measurement noise tables) for the compiled loop."""
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Sequence
+
+import numpy as np
+
+from validation.problem import Problem
+from validation.sim.loop import noise_table
+
+from .keys import Target
+from .spec import CampaignSpec
+
+__all__ = ["draw_values", "run_problem", "LoopInputs", "loop_inputs"]
+
+
+def _generator(seed: int, run: int) -> np.random.Generator:
+    """The parameter stream of run ``run`` (the noise stream, :func:`noise_table`, uses another
+    counter word, so the two never overlap)."""
+    return np.random.Generator(np.random.Philox(key=int(seed), counter=[0, 0, 0, int(run)]))
+
+
+def draw_values(spec: CampaignSpec, targets: Sequence[Target], runs: Sequence[int]) -> np.ndarray:
+    """The value of every varied key in each of ``runs``: (len(runs), len(targets)), in the
+    fields' units; one uniform or normal draw per key, in the spec's key order."""
+    out = np.empty((len(runs), len(targets)))
+    for row, k in enumerate(runs):
+        rng = _generator(spec.seed, k)
+        for col, ((_, dist), target) in enumerate(zip(spec.vary, targets)):
+            if dist.kind == "normal":
+                value = min(max(dist.a + dist.b * rng.standard_normal(), target.low), target.high)
+            else:
+                value = dist.a + (dist.b - dist.a) * rng.random()
+                if dist.kind == "scale":
+                    value *= target.nominal
+            out[row, col] = value
+    return out
+
+
+def run_problem(problem: Problem, targets: Sequence[Target], values: Sequence[float]) -> Problem:
+    """``problem`` with the values of one run (parameters by ``with_parameters``, no recompile;
+    ``x0``/``w0`` by ``dataclasses.replace``)."""
+    params = {t.key: float(v) for t, v in zip(targets, values) if t.kind == "parameter"}
+    x0, w0 = np.array(problem.x0), np.array(problem.w0)
+    for t, v in zip(targets, values):
+        if t.kind == "x0":
+            x0[t.index] = v
+        elif t.kind == "w0":
+            w0[t.index] = v
+    changed = problem.with_parameters(params) if params else problem
+    if any(t.kind in ("x0", "w0") for t in targets):
+        changed = replace(changed, x0=x0, w0=w0)
+    return changed
+
+
+class LoopInputs:
+    """The compiled loop's inputs for a chunk of runs: ``s0`` (n, ns), ``P`` (n, np),
+    ``noise`` (n, N + 1, nx) or None."""
+
+    def __init__(self, s0: np.ndarray, P: np.ndarray, noise: np.ndarray | None) -> None:
+        self.s0, self.P, self.noise = s0, P, noise
+
+
+def loop_inputs(problem: Problem, spec: CampaignSpec, targets: Sequence[Target], runs: Sequence[int],
+                values: np.ndarray, initial_state) -> LoopInputs:
+    """Arrays for ``runs`` with their drawn ``values`` (see :func:`draw_values`) without making
+    a Problem per run; ``initial_state(x0, w0) -> s0`` of the compiled horizon."""
+    n = len(runs)
+    P = np.tile(problem.p, (n, 1))
+    X0 = np.tile(problem.x0, (n, 1))
+    W0 = np.tile(problem.w0, (n, 1))
+    for col, t in enumerate(targets):
+        {"parameter": P, "x0": X0, "w0": W0}[t.kind][:, t.index] = values[:, col]
+    s0 = np.stack([initial_state(x, w) for x, w in zip(X0, W0)]) if n else np.empty((0, 0))
+    noise = None
+    if spec.loop.noisy:
+        noise = np.stack([noise_table(spec.loop, problem.samples, spec.seed, k) for k in runs])
+    return LoopInputs(s0, P, noise)

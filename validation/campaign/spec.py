@@ -1,0 +1,139 @@
+"""The campaign spec: a ``[campaign]`` TOML table (in a scenario file or a file of its own),
+validated into a :class:`CampaignSpec` before any run (pure data, like the scenario schema; the
+dotted keys are checked against a problem by :mod:`.keys`). Errors read
+``<source>: campaign.<field path> = <value>: <rule>``. See README "Robustness"."""
+from __future__ import annotations
+
+import os
+import pathlib
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+from validation.scenarios.schema import (ScenarioError, _Invalid, _MISSING, _Num, _table, _Vec,
+                                         tomllib)
+from validation.sim.loop import LoopModel
+
+__all__ = ["CampaignError", "Distribution", "CampaignSpec", "parse_campaign", "load_campaign",
+           "DISTRIBUTIONS"]
+
+#: Distributions of a varied key: a uniform factor on the nominal value, a uniform value, a
+#: normal value (clipped to the field's allowed range).
+DISTRIBUTIONS = {"scale": "[low, high] factor on the nominal value, uniform",
+                 "uniform": "[low, high] value, uniform",
+                 "normal": "[mean, std] value, Gaussian, clipped to the field's allowed range"}
+
+
+class CampaignError(ScenarioError):
+    """An invalid campaign spec (a kind of :class:`~validation.scenarios.ScenarioError`, so the
+    CLI reports it the same way): ``<source>: campaign.<path> = <value>: <rule>``."""
+
+
+@dataclass(frozen=True)
+class Distribution:
+    """``kind`` (one of :data:`DISTRIBUTIONS`) with its two numbers ``a``, ``b``."""
+
+    kind: str
+    a: float
+    b: float
+
+    def to_dict(self) -> dict:
+        return {self.kind: [self.a, self.b]}
+
+
+@dataclass(frozen=True)
+class CampaignSpec:
+    """A validated campaign: ``runs`` closed loops, run k drawing its values and its noise from
+    ``(seed, k)`` alone; ``vary``: ``((dotted key, Distribution), ...)`` in file order;
+    ``loop``: the sensor and actuator models of every run; ``window_start``: start of the
+    metrics window, s; ``chunk``: runs per task of an engine."""
+
+    runs: int
+    seed: int = 0
+    vary: tuple[tuple[str, Distribution], ...] = ()
+    loop: LoopModel = LoopModel()
+    window_start: float = 2.0
+    chunk: int = 250
+
+    @property
+    def keys(self) -> list[str]:
+        return [k for k, _ in self.vary]
+
+    def to_dict(self) -> dict:
+        """Plain data in the TOML layout of the ``[campaign]`` table."""
+        out: dict[str, Any] = {"runs": self.runs, "seed": self.seed, "window_start": self.window_start,
+                               "chunk": self.chunk, "vary": {k: d.to_dict() for k, d in self.vary}}
+        sensor = {"delay_samples": self.loop.delay_samples}
+        if self.loop.noise_std is not None:
+            sensor["noise_std"] = list(self.loop.noise_std)
+        out["sensor"] = sensor
+        if self.loop.saturation is not None:
+            out["actuator"] = {"saturation": list(self.loop.saturation)}
+        return out
+
+
+_PAIR = _Vec(_Num(), 2, "two numbers")
+_SENSOR = {"noise_std": (_Vec(_Num(0.0), note="one standard deviation per state, state units"), None),
+           "delay_samples": (_Num(0.0, integer=True, note="samples of measurement delay"), 0)}
+_ACTUATOR = {"saturation": (_Vec(_Num(0.0, strict=True), note="|u| limit per input, input units"), None)}
+_CAMPAIGN = {
+    "runs": (_Num(1.0, integer=True, note="number of closed loops"), _MISSING),
+    "seed": (_Num(0.0, integer=True, note="run k draws from (seed, k)"), 0),
+    "window_start": (_Num(0.0, note="start of the metrics window, s"), 2.0),
+    "chunk": (_Num(1.0, integer=True, note="runs per engine task"), 250),
+    "vary": (lambda v, path: v, {}),
+    "sensor": (lambda v, path: _table(v, path, _SENSOR), {"noise_std": None, "delay_samples": 0}),
+    "actuator": (lambda v, path: _table(v, path, _ACTUATOR), {"saturation": None}),
+}
+for _check in ("vary", "sensor", "actuator"):
+    _CAMPAIGN[_check][0].rule = f"must be a table"        # type: ignore[attr-defined]
+
+
+def _distribution(key: str, value: Any, path: str) -> Distribution:
+    """One ``"key" = { kind = [a, b] }`` entry."""
+    rule = "must be a table with exactly one of " + ", ".join(f"{k} = {v}" for k, v in DISTRIBUTIONS.items())
+    if not isinstance(value, Mapping) or len(value) != 1:
+        raise _Invalid(path, value, rule)
+    (kind, pair), = value.items()
+    if kind not in DISTRIBUTIONS:
+        raise _Invalid(f"{path}.{kind}", pair, f"unknown distribution; {rule}")
+    a, b = _PAIR(pair, f"{path}.{kind}")
+    if kind in ("scale", "uniform") and not a <= b:
+        raise _Invalid(f"{path}.{kind}", list(pair), "must be [low, high] with low <= high")
+    if kind == "normal" and not b > 0:
+        raise _Invalid(f"{path}.{kind}", list(pair), "must be [mean, std] with std > 0")
+    return Distribution(kind, a, b)
+
+
+def parse_campaign(data: Any, source: str = "<dict>") -> CampaignSpec:
+    """Validate the ``[campaign]`` table ``data`` into a :class:`CampaignSpec` (the dotted keys
+    are checked against the problem by :func:`validation.campaign.keys.resolve_keys`). Raises
+    :class:`CampaignError`."""
+    try:
+        top = _table(data, "campaign", _CAMPAIGN)
+        vary = top["vary"]
+        if not isinstance(vary, Mapping):
+            raise _Invalid("campaign.vary", vary, 'must be a table of "dotted.key" = { distribution }')
+        pairs = tuple((key, _distribution(key, v, f'campaign.vary."{key}"')) for key, v in vary.items())
+        sensor, actuator = top["sensor"], top["actuator"]
+        loop = LoopModel(noise_std=sensor["noise_std"], delay_samples=sensor["delay_samples"],
+                         saturation=actuator["saturation"])
+    except _Invalid as exc:
+        raise CampaignError(f"{source}: {exc}") from None
+    return CampaignSpec(runs=top["runs"], seed=top["seed"], vary=pairs, loop=loop,
+                        window_start=top["window_start"], chunk=top["chunk"])
+
+
+def load_campaign(path: str | os.PathLike) -> CampaignSpec:
+    """The ``[campaign]`` table of a TOML file (a campaign file or a scenario file holding one)."""
+    path = pathlib.Path(path)
+    try:
+        with open(path, "rb") as f:
+            data = tomllib.load(f)
+    except OSError as exc:
+        raise CampaignError(f"{path}: cannot read campaign file: {exc.strerror or exc}") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise CampaignError(f"{path}: TOML syntax error: {exc}") from None
+    if "campaign" not in data:
+        raise CampaignError(f"{path}: campaign: missing required key; a [campaign] table "
+                            "(runs, seed, vary, sensor, actuator)")
+    return parse_campaign(data["campaign"], str(path))
