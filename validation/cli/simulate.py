@@ -5,10 +5,10 @@ import argparse
 import io
 from pathlib import Path
 
-from .common import (add_command, add_max_samples_argument, add_out_argument, add_scenario_argument,
-                     check_out_dir, load_checked, number, progress)
+from .common import (UsageError, add_command, add_max_samples_argument, add_out_argument,
+                     add_scenario_argument, check_out_dir, load_checked, number, progress)
 
-__all__ = ["MODES", "add_parser", "run", "run_and_save"]
+__all__ = ["MODES", "add_parser", "run", "run_and_save", "save_run"]
 
 #: Simulation modes (``validation.sim.simulate``).
 MODES = ("sampled", "continuous")
@@ -21,14 +21,20 @@ def _run_dir_name(result) -> str:
 
 def run_and_save(problem, mode: str, out: Path):
     """Simulate ``problem`` in ``mode``; write metrics.json, trajectory.npz and the figures to
-    ``out/<name>-<mode>[-<rate>]/``, all or nothing (staged in a temporary folder, then renamed).
+    ``out/<name>-<mode>[-<rate>]/``, all or nothing (see :func:`save_run`).
     Returns ``(result, metrics, run folder)``."""
-    from codegen.files import staged_folder, write_bytes_atomic, write_json_atomic
     from validation.sim import simulate
 
     result = simulate(problem, mode)
+    return save_run(result, out / _run_dir_name(result))
+
+
+def save_run(result, run_dir: Path):
+    """Write ``result``'s metrics.json, trajectory.npz and figures to ``run_dir``, all or nothing
+    (staged in a temporary folder, then renamed). Returns ``(result, metrics, run_dir)``."""
+    from codegen.files import staged_folder, write_bytes_atomic, write_json_atomic
+
     metrics = result.metrics()
-    run_dir = out / _run_dir_name(result)
     with staged_folder(run_dir) as tmp:
         write_json_atomic(tmp / "metrics.json", metrics)
         buffer = io.BytesIO()
@@ -42,9 +48,30 @@ def run(args: argparse.Namespace) -> int:
     from validation.sim.metrics import format_table
 
     out = check_out_dir(args.out)
+    if args.campaign is not None or args.run is not None:
+        return _replay(args, out)
     problem = load_checked(args, args.mode, args.ts)
     progress(args)(f"simulating {problem.name} ({args.mode}, T = {problem.T:g} s)")
     _, metrics, run_dir = run_and_save(problem, args.mode, out)
+    print(format_table([metrics]))
+    print(f"wrote {run_dir}")
+    return 0
+
+
+def _replay(args: argparse.Namespace, out: Path) -> int:
+    """``--run K`` of a campaign (``--campaign FILE`` or the scenario's own table) alone, with
+    full trajectories and figures; its metrics equal the campaign's runs.csv row K."""
+    from validation.campaign import replay_run
+    from validation.sim.metrics import format_table
+
+    if args.run is None:
+        raise UsageError("--campaign: replays one run of the campaign: give --run K")
+    if args.ts is not None or args.mode != "sampled":
+        raise UsageError("--run: a campaign run is replayed sampled, at the scenario's Ts "
+                         "(leave out --ts and --mode)")
+    progress(args)(f"replaying run {args.run} of the campaign")
+    problem, result = replay_run(args.scenario, args.campaign, args.run, args.plugin)
+    _, metrics, run_dir = save_run(result, out / f"{problem.name}-campaign-run{args.run}")
     print(format_table([metrics]))
     print(f"wrote {run_dir}")
     return 0
@@ -59,6 +86,11 @@ def add_parser(subparsers) -> None:
                         "controller and plant integrated together (CVODES)")
     p.add_argument("--ts", type=number(0.0), default=None,
                    help="sample time in s, instead of the scenario's (sampled mode)")
+    p.add_argument("--campaign", default=None, metavar="FILE",
+                   help="with --run K: the campaign to replay a run of (default: the scenario's "
+                        "own [campaign] table)")
+    p.add_argument("--run", type=number(0, integer=True, strict=False), default=None, metavar="K",
+                   help="replay run K of the campaign alone, with full trajectories and figures")
     add_max_samples_argument(p)
     add_out_argument(p)
     p.set_defaults(func=run)

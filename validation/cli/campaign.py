@@ -1,0 +1,152 @@
+"""``nnbs campaign``: a robustness campaign on a scenario; runs.csv, summary.json, summary.md and
+figures into a folder (all written atomically; ``--resume`` continues an interrupted one)."""
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import json
+import sys
+import time
+from pathlib import Path
+
+from .common import add_out_argument, add_scenario_argument
+
+__all__ = ["add_parser", "run", "format_summary", "write_outputs", "Progress"]
+
+
+class Progress:
+    """Prints ``campaign: done/total runs (x %), r runs/s, ETA s`` to stderr, at most every
+    ``every`` seconds and once at the end."""
+
+    def __init__(self, stream=sys.stderr, every: float = 1.0) -> None:
+        self.stream, self.every, self._last = stream, every, -1e9
+
+    def __call__(self, done: int, total: int, seconds: float) -> None:
+        now = time.perf_counter()
+        if done < total and now - self._last < self.every:
+            return
+        self._last = now
+        rate = done / seconds if seconds > 0 else 0.0
+        eta = (total - done) / rate if rate > 0 else float("nan")
+        print(f"campaign: {done}/{total} runs ({100 * done / max(1, total):.0f} %), {rate:.0f} runs/s, "
+              f"ETA {eta:.0f} s", file=self.stream, flush=True)
+
+
+def _g(v, fmt: str = ".3g") -> str:
+    return "-" if v is None else format(v, fmt)
+
+
+def format_summary(summary: dict) -> str:
+    """The campaign summary as Markdown: success rate, RMSE percentiles per channel, the
+    sensitivity ranking and the worst runs."""
+    s = summary
+    lines = [f"campaign on {s['scenario']}: {s['runs']} runs (seed {s['seed']}), "
+             f"{s['succeeded']} finished ({100 * (s['success_rate'] or 0):.2f} %), "
+             f"RMSE over [{s['window'][0]:g}, {s['window'][1]:g}] s; {s['engine']}, "
+             f"{s['wall_time']:.1f} s ({_g(s['runs_per_second'], '.0f')} runs/s)", "",
+             "| channel | RMSE p50 | RMSE p90 | RMSE p99 | RMSE max | peak abs u (max) |",
+             "|---|---|---|---|---|---|"]
+    for name, c in s["channels"].items():
+        r = c["rmse"]
+        lines.append(f"| {name} | {_g(r['p50'], '.2e')} {c['unit']} | {_g(r['p90'], '.2e')} {c['unit']} | "
+                     f"{_g(r['p99'], '.2e')} {c['unit']} | {_g(r['max'], '.2e')} {c['unit']} | "
+                     f"{_g(c['peak_u_max'])} {c['input_unit']} |")
+    if s["sensitivity"]:
+        chans = list(s["channels"])
+        lines += ["", "Sensitivity (Spearman rank correlation of each varied key with each channel's RMSE, "
+                  "most influential first):", "",
+                  "| key | " + " | ".join(chans) + " |", "|---|" + "---|" * len(chans)]
+        for key in s["sensitivity_ranking"]:
+            lines.append(f"| {key} | " + " | ".join(_g(s["sensitivity"][key][c], "+.2f") for c in chans) + " |")
+    lines += ["", f"Worst {len(s['worst'])} runs:", "",
+              "| run | status | " + " | ".join(f"RMSE {c}" for c in s["channels"]) + " | values |",
+              "|---|---|" + "---|" * len(s["channels"]) + "---|"]
+    for w in s["worst"]:
+        status = w["status"] if w["diverged_at"] is None else f"diverged at {w['diverged_at']:.4g} s"
+        values = ", ".join(f"{k} = {v:.4g}" for k, v in w["values"].items())
+        lines.append(f"| {w['run']} | {status} | " + " | ".join(_g(v, ".2e") for v in w["rmse"].values())
+                     + f" | {values} |")
+    return "\n".join(lines)
+
+
+def write_outputs(result, out: Path, figures: bool = True) -> list[Path]:
+    """runs.csv, summary.json and summary.md in one atomic step, then the figures."""
+    from codegen.files import write_files_atomic
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(result.header())
+    writer.writerows(result.rows())
+    summary = result.summary()
+    files = {out / "runs.csv": buffer.getvalue().encode(),
+             out / "summary.json": (json.dumps({"spec": result.spec, **summary}, indent=2) + "\n").encode(),
+             out / "summary.md": (format_summary(summary) + "\n").encode()}
+    paths = write_files_atomic(files)
+    if figures:
+        paths += result.plot(out)
+    return paths
+
+
+def _bench(args, scenario, spec) -> int:
+    """Runs/s of the local pool, Dask with 1 and with ``--workers`` workers, measured in one go."""
+    from codegen.files import write_json_atomic
+    from validation.campaign import run_campaign
+
+    rows = []
+    for label, kw in (("local", {"engine": "local", "threads": args.threads}),
+                      ("dask x1", {"engine": "dask", "workers": 1}),
+                      (f"dask x{args.workers}", {"engine": "dask", "workers": args.workers})):
+        result = run_campaign(scenario, spec, **kw)
+        rows.append({"engine": label, "runs": result.runs, "seconds": result.wall_time,
+                     "runs_per_second": result.runs / result.wall_time})
+        print(f"{label:>10}: {result.runs} runs in {result.wall_time:.1f} s = "
+              f"{result.runs / result.wall_time:.0f} runs/s", flush=True)
+    local, one, many = (r["runs_per_second"] for r in rows)
+    ratios = {"dask_speedup": many / one, "dask_overhead_vs_local": 1 - many / local}
+    print(f"Dask x{args.workers} / Dask x1 = {ratios['dask_speedup']:.2f}; Dask x{args.workers} "
+          f"overhead against local ({args.threads} threads) = {100 * ratios['dask_overhead_vs_local']:+.1f} %")
+    write_json_atomic(Path(args.out) / "bench.json", {"rows": rows, **ratios})
+    return 0
+
+
+def run(args: argparse.Namespace) -> int:
+    from validation.campaign import run_campaign
+    from validation.campaign.run import Checkpoint, campaign_job
+
+    if args.dask and args.scheduler:
+        print("nnbs: error: --dask starts a local cluster, --scheduler uses an existing one: give one",
+              file=sys.stderr)
+        return 2
+    spec = args.campaign
+    job = campaign_job(args.scenario, spec)         # every check before any run (exits 2 on error)
+    if args.bench:
+        return _bench(args, args.scenario, spec)
+    engine = "dask" if (args.dask or args.scheduler) else "local"
+    out = Path(args.out)
+    result = run_campaign(args.scenario, spec, engine=engine, threads=args.threads, workers=args.workers,
+                          scheduler=args.scheduler, progress=Progress(), checkpoint=out,
+                          resume=args.resume)
+    write_outputs(result, out, figures=not args.no_figures)
+    Checkpoint(out, job).clear()
+    print(format_summary(result.summary()))
+    print(f"wrote {out}")
+    return 0
+
+
+def add_parser(subparsers) -> None:
+    p = subparsers.add_parser("campaign", help="robustness campaign: many perturbed closed loops, "
+                              "locally or on a Dask cluster")
+    add_scenario_argument(p)
+    p.add_argument("--campaign", default=None, metavar="FILE",
+                   help="campaign file with a [campaign] table (default: the scenario file's own)")
+    add_out_argument(p, default=None, what="output folder (runs.csv, summary.json, summary.md, figures)")
+    p.add_argument("--threads", type=int, default=2, help="C threads of the local engine (default: 2)")
+    p.add_argument("--dask", action="store_true", help="run on an embedded distributed.LocalCluster")
+    p.add_argument("--workers", type=int, default=2, help="worker processes of --dask (default: 2)")
+    p.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
+                   help="run on the existing Dask cluster of this scheduler")
+    p.add_argument("--resume", action="store_true", help="continue an interrupted campaign in --out")
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--bench", action="store_true",
+                   help="measure runs/s: local engine, Dask with 1 and with --workers workers")
+    p.set_defaults(func=run)
