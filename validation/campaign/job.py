@@ -7,6 +7,7 @@ from __future__ import annotations
 import hashlib
 import json
 import threading
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any
 
@@ -92,11 +93,20 @@ def run_chunk(job: CampaignJob, start: int, stop: int, threads: int = 1) -> tupl
     runs = np.arange(start, stop)
     values = draw_values(p.spec, p.targets, runs)
     step = NOISY_BATCH if p.spec.loop.noisy else max(1, len(runs))
+    batches = [slice(a, a + step) for a in range(0, len(runs), step)]
+
+    def inputs(b: slice):
+        return loop_inputs(p.problem, p.spec, p.targets, runs[b], values[b], p.horizon.initial_state)
+
     parts = []
-    for a in range(0, len(runs), step):
-        inputs = loop_inputs(p.problem, p.spec, p.targets, runs[a:a + step], values[a:a + step],
-                             p.horizon.initial_state)
-        parts.append(p.horizon.run_metrics(inputs.s0, inputs.P, inputs.noise, threads,
-                                           p.spec.window_start))
+    # the next batch's inputs (its noise tables, ~2 ms per run) are made while C runs this one
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        pending = pool.submit(inputs, batches[0]) if batches else None
+        for n in range(len(batches)):
+            ready = pending.result()
+            if n + 1 < len(batches):
+                pending = pool.submit(inputs, batches[n + 1])
+            parts.append(p.horizon.run_metrics(ready.s0, ready.P, ready.noise, threads,
+                                               p.spec.window_start))
     metrics = np.concatenate(parts) if parts else np.empty((0, 0))
     return start, values, metrics

@@ -107,7 +107,7 @@ def _target(key: str, problem: Problem, scenario: Scenario | None, source: str, 
         raise _fail(source, key, dist.to_dict(), "a structural field (it changes the compiled loop, "
                     f"so every value would need its own compile); a campaign varies {supported}. "
                     "Vary it with one scenario file per value")
-    close = difflib.get_close_matches(key, names + fields, n=3)
+    close = difflib.get_close_matches(key, list(dict.fromkeys(names + fields)), n=3)
     raise _fail(source, key, dist.to_dict(), f"names no field of {problem.name!r}"
                 + (f" (did you mean {', '.join(close)}?)" if close else "") + f"; a campaign varies {supported}")
 

@@ -19,7 +19,7 @@ class Progress:
     """Prints ``campaign: done/total runs (x %), r runs/s, ETA s`` to stderr, at most every
     ``every`` seconds and once at the end."""
 
-    def __init__(self, stream=sys.stderr, every: float = 1.0) -> None:
+    def __init__(self, stream=None, every: float = 1.0) -> None:
         self.stream, self.every, self._last = stream, every, -1e9
 
     def __call__(self, done: int, total: int, seconds: float) -> None:
@@ -30,7 +30,7 @@ class Progress:
         rate = done / seconds if seconds > 0 else 0.0
         eta = (total - done) / rate if rate > 0 else float("nan")
         print(f"campaign: {done}/{total} runs ({100 * done / max(1, total):.0f} %), {rate:.0f} runs/s, "
-              f"ETA {eta:.0f} s", file=self.stream, flush=True)
+              f"ETA {eta:.0f} s", file=self.stream or sys.stderr, flush=True)
 
 
 def _g(v, fmt: str = ".3g") -> str:

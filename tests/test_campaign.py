@@ -1,0 +1,341 @@
+"""Robustness campaigns: spec checks, metrics-only runs against full runs, reproducibility over
+threads and engines (local, embedded LocalCluster, a real scheduler with two worker processes,
+one of them killed mid-campaign), replay of one run, resume."""
+import csv
+import io
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from validation.campaign import CampaignError, parse_campaign, replay_run, run_campaign
+from validation.campaign.engines import LocalEngine
+from validation.campaign.run import campaign_job
+from validation.cli.campaign import write_outputs
+from validation.cli.main import main
+from validation.scenarios import load_scenario
+from validation.scenarios.quadrotor import build_problem
+from validation.scenarios.schema import parse_scenario, scenario_path
+from validation.sim import simulate_sampled
+from validation.sim.fast.horizon import compile_horizon
+from validation.sim.loop import LoopModel, noise_table
+
+T_SHORT = 2.5          # s: the metrics window [2, T] keeps 501 samples
+SPEC = {"runs": 24, "seed": 5, "chunk": 4,
+        "vary": {"plant.m": {"scale": [0.8, 1.2]}, "plant.Ix": {"scale": [0.8, 1.2]},
+                 "channel.z.deadzone.s_r": {"uniform": [0.5, 1.5]},
+                 "channel.phi.deadzone.h_l": {"normal": [0.4, 0.05]},
+                 "simulation.x0[0]": {"uniform": [-0.05, 0.05]}},
+        "sensor": {"noise_std": [1e-3, 1e-2] * 4, "delay_samples": 1},
+        "actuator": {"saturation": [10.0, 1.0, 1.0, 1.0]}}
+
+
+def _toml(spec: dict) -> str:
+    """The ``[campaign]`` table of ``spec`` as TOML text."""
+    lines = ["[campaign]"] + [f"{k} = {v}" for k, v in spec.items() if not isinstance(v, dict)]
+    lines.append("[campaign.vary]")
+    for key, dist in spec["vary"].items():
+        (kind, pair), = dist.items()
+        lines.append(f'"{key}" = {{ {kind} = {pair} }}')
+    for table in ("sensor", "actuator"):
+        if table in spec:
+            lines.append(f"[campaign.{table}]")
+            lines += [f"{k} = {v}" for k, v in spec[table].items()]
+    return "\n".join(lines) + "\n"
+
+
+@pytest.fixture(scope="module")
+def short(tmp_path_factory):
+    """A 2.5 s copy of "paper" as a file, its campaign file and its Scenario."""
+    folder = tmp_path_factory.mktemp("campaign")
+    text = scenario_path("paper").read_text().replace("T = 20.0", f"T = {T_SHORT}", 1)
+    (folder / "short.toml").write_text(text)
+    (folder / "campaign.toml").write_text(_toml(SPEC))
+    return folder / "short.toml", folder / "campaign.toml", load_scenario(folder / "short.toml")
+
+
+def _csv(result) -> str:
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(result.header())
+    writer.writerows(result.rows())
+    return buffer.getvalue()
+
+
+@pytest.fixture(scope="module")
+def local(short):
+    """The reference result: local engine, 2 threads."""
+    return run_campaign(short[2], SPEC, threads=2)
+
+
+# -- the spec ---------------------------------------------------------------------------------
+BAD_SPECS = [
+    ({"seed": 1}, "campaign.runs: missing required key"),
+    ({"runs": 0}, "campaign.runs = 0: must be an integer >= 1"),
+    ({"runs": 2.5}, "campaign.runs = 2.5: must be an integer"),
+    ({"runs": 3, "seed": -1}, "campaign.seed = -1"),
+    ({"runs": 3, "sead": 1}, "campaign.sead = 1: unknown key"),
+    ({"runs": 3, "vary": {"plant.m": {"scale": [1.2, 0.8]}}}, "low <= high"),
+    ({"runs": 3, "vary": {"plant.m": {"gauss": [1, 2]}}}, '"plant.m".gauss = [1, 2]: unknown distribution'),
+    ({"runs": 3, "vary": {"plant.m": {"scale": [0.8]}}}, '"plant.m".scale = [0.8]: must be a list of 2'),
+    ({"runs": 3, "vary": {"plant.m": {"scale": [0.8, 1.2], "uniform": [0, 1]}}}, "exactly one of"),
+    ({"runs": 3, "vary": {"plant.m": {"normal": [0.5, 0.0]}}}, "std > 0"),
+    ({"runs": 3, "vary": {"plant.m": {"uniform": [-0.1, 0.5]}}}, "allowed range"),
+    ({"runs": 3, "vary": {"plant.m": {"scale": [-1.0, 1.2]}}}, "allowed range"),
+    ({"runs": 3, "vary": {"channel.z.deadzone.s_r": {"normal": [-1.0, 0.1]}}}, "the mean -1"),
+    ({"runs": 3, "vary": {"plant.mass": {"scale": [0.8, 1.2]}}}, '"plant.mass" = {\'scale\': [0.8, 1.2]}: names no field of \'paper\' (did you mean plant.m'),
+    ({"runs": 3, "vary": {"channel.x.deadzone.s_r": {"scale": [0.8, 1.2]}}}, "names no field"),
+    ({"runs": 3, "vary": {"channel.z.K[0]": {"scale": [0.8, 1.2]}}}, "a structural field"),
+    ({"runs": 3, "vary": {"simulation.Ts": {"scale": [0.8, 1.2]}}}, "a structural field"),
+    ({"runs": 3, "vary": {"simulation.x0[8]": {"uniform": [0, 1]}}}, "state index 8 out of range"),
+    ({"runs": 3, "vary": {"channel.z.w0_bias[2]": {"uniform": [0, 1]}}}, "names no initial bias weight"),
+    ({"runs": 3, "vary": {"plant.m": [0.8, 1.2]}}, '"plant.m" = [0.8, 1.2]: must be a table'),
+    ({"runs": 3, "sensor": {"noise_std": [0.1] * 7}}, "campaign.sensor.noise_std = [0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1]: must have 8 entries"),
+    ({"runs": 3, "sensor": {"noise_std": [-0.1] * 8}}, "campaign.sensor.noise_std[0] = -0.1"),
+    ({"runs": 3, "sensor": {"delay_samples": 1.5}}, "campaign.sensor.delay_samples = 1.5"),
+    ({"runs": 3, "sensor": {"delay_samples": 10 ** 6}}, "must be < the 2500 samples"),
+    ({"runs": 3, "sensor": {"lag": 1}}, "campaign.sensor.lag = 1: unknown key"),
+    ({"runs": 3, "actuator": {"saturation": [1.0, 0.0, 1.0, 1.0]}}, "campaign.actuator.saturation[1] = 0.0"),
+    ({"runs": 3, "actuator": {"saturation": [1.0] * 3}}, "must have 4 entries (one per input)"),
+    ({"runs": 3, "window_start": 5.0}, "campaign.window_start = 5: must be <= T = 2.5 s"),
+]
+
+
+@pytest.mark.parametrize("spec, message", BAD_SPECS, ids=[m for _, m in BAD_SPECS])
+def test_bad_specs_are_rejected_before_any_run_naming_the_field(short, spec, message):
+    from validation.sim.fast import horizon
+    before = horizon.COMPILE_COUNT[0]
+    with pytest.raises(CampaignError) as info:
+        campaign_job(short[2], spec)
+    assert message in str(info.value), str(info.value)
+    assert horizon.COMPILE_COUNT[0] == before
+
+
+def test_a_bad_campaign_file_exits_2_with_the_source_and_field(short, tmp_path, capsys):
+    path = tmp_path / "bad.toml"
+    path.write_text('[campaign]\nruns = 3\n[campaign.vary]\n"plant.Iq" = { scale = [0.8, 1.2] }\n')
+    assert main(["campaign", "--scenario", str(short[0]), "--campaign", str(path),
+                 "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert f'{path}: campaign.vary."plant.Iq"' in err and "did you mean" in err and "plant.Ix" in err
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_scenario_file_may_hold_its_campaign(short, tmp_path):
+    path = tmp_path / "with.toml"
+    path.write_text(short[0].read_text() + "\n" + _toml({**SPEC, "runs": 4}))
+    assert campaign_job(path).spec == parse_campaign({**SPEC, "runs": 4}).to_dict()
+    result = run_campaign(path)
+    assert result.runs == 4 and result.keys == list(SPEC["vary"])
+
+
+# -- metrics-only runs ------------------------------------------------------------------------
+@pytest.mark.parametrize("loop", [LoopModel(), LoopModel(noise_std=[1e-3, 1e-2] * 4, delay_samples=2,
+                                                         saturation=[9.0, 0.5, 0.5, 0.5]),
+                                  LoopModel(delay_samples=30)], ids=["nominal", "noise-delay-saturation", "diverging"])
+def test_metrics_only_runs_equal_the_metrics_of_full_runs(short, loop):
+    problem = build_problem(short[2])
+    horizon = compile_horizon(problem, loop=loop)
+    problems = [problem, problem.with_parameters({"plant.m": 0.55, "channel.z.deadzone.s_r": 0.6})]
+    noise = np.stack([noise_table(loop, problem.samples, 3, k) for k in range(2)]) if loop.noisy else None
+    s0 = np.stack([horizon.initial_state(p.x0, p.w0) for p in problems])
+    out = horizon.run_metrics(s0, np.stack([p.p for p in problems]), noise, threads=2)
+    for i, p in enumerate(problems):
+        full = horizon.run(p, noise=None if noise is None else noise[i]).metrics()
+        assert (out[i, 0] >= 0) == full["diverged"]
+        if full["diverged"]:
+            assert out[i, 0] * problem.Ts == full["diverged_at"] and full["diverged_at"] < 0.2
+        for j, c in enumerate(full["channels"].values()):
+            nan = lambda v: np.nan if v is None else v   # noqa: E731
+            assert np.array_equal([out[i, 1 + j], out[i, 5 + j], out[i, 9 + j]],
+                                  [nan(c["rmse"]), nan(c["max_error"]), c["peak_u"]], equal_nan=True)
+            assert list(out[i, 13 + 2 * j:15 + 2 * j]) == c["floor_fraction"]
+    if loop.saturation is not None:
+        assert np.all(out[:, 9:13] <= np.array(loop.saturation))
+
+
+def test_the_nominal_loop_model_changes_nothing(short):
+    problem = build_problem(short[2])
+    assert compile_horizon(problem, loop=LoopModel()) is compile_horizon(problem)
+    assert compile_horizon(problem, loop=LoopModel(delay_samples=1)).key != compile_horizon(problem).key
+
+
+def test_delay_makes_the_controller_see_the_past_state(short):
+    """One sample of delay: the controller's first two commands both come from x0."""
+    problem = replace(build_problem(short[2]), x0=[0.3] + [0.0] * 7)
+    delayed = compile_horizon(problem, loop=LoopModel(delay_samples=1)).run(problem)
+    plain = compile_horizon(problem).run(problem)
+    assert np.array_equal(delayed.u[0], plain.u[0]) and np.array_equal(delayed.x[1], plain.x[1])
+    assert not np.array_equal(delayed.u[1], plain.u[1])
+
+
+def test_noise_depends_on_seed_and_run_only():
+    loop = LoopModel(noise_std=[1.0] * 8)
+    a = noise_table(loop, 1000, 1, 7)
+    assert np.array_equal(a, noise_table(loop, 1000, 1, 7))
+    assert not np.array_equal(a, noise_table(loop, 1000, 1, 8))
+    assert not np.array_equal(a, noise_table(loop, 1000, 2, 7))
+    assert abs(a.std() - 1.0) < 0.02 and abs(a.mean()) < 0.02
+
+
+# -- reproducibility ---------------------------------------------------------------------------
+def test_one_or_two_threads_and_chunking_give_the_same_runs(short, local):
+    one = run_campaign(short[2], {**SPEC, "chunk": 7}, threads=1)
+    assert _csv(one) == _csv(local)
+    assert local.runs == 24 and list(np.unique(local.values[:, 0] > 0)) == [True]
+
+
+def test_a_varied_mass_equals_a_plain_simulation_with_that_mass(short):
+    spec = {"runs": 3, "seed": 2, "vary": {"plant.m": {"scale": [0.8, 1.2]}}}
+    result = run_campaign(short[2], spec)
+    for k in range(3):
+        data = short[2].to_dict()
+        data["plant"]["m"] = float(result.values[k, 0])
+        metrics = simulate_sampled(build_problem(parse_scenario(data))).metrics()
+        row = dict(zip(result.header(), list(result.rows())[k]))
+        for name, c in metrics["channels"].items():
+            assert float(row[f"rmse.{name}"]) == c["rmse"] and float(row[f"peak_u.{name}"]) == c["peak_u"]
+            assert float(row[f"max_error.{name}"]) == c["max_error"]
+    assert len(set(result.values[:, 0])) == 3
+
+
+def test_replay_of_run_k_reproduces_its_row_exactly(short, local, tmp_path):
+    out = tmp_path / "replay"
+    assert main(["simulate", "--scenario", str(short[0]), "--campaign", str(short[1]), "--run", "13",
+                 "--out", str(out)]) == 0
+    import json
+    metrics = json.loads((out / "paper-campaign-run13" / "metrics.json").read_text())
+    row = dict(zip(local.header(), list(local.rows())[13]))
+    for name, c in metrics["channels"].items():
+        for key in ("rmse", "max_error", "peak_u"):
+            assert float(row[f"{key}.{name}"]) == c[key]
+    assert (out / "paper-campaign-run13" / "fig2_outputs.png").stat().st_size > 10_000
+    problem, _ = replay_run(short[0], short[1], 13)
+    assert problem.parameters["plant.m"] == float(row["plant.m"])
+    assert problem.x0[0] == float(row["simulation.x0[0]"])
+
+
+class _Interrupt(LocalEngine):
+    """Stops (like Ctrl-C) after ``chunks`` chunks."""
+
+    def __init__(self, chunks: int) -> None:
+        super().__init__(1)
+        self.chunks, self.ran = chunks, []
+
+    def run(self, job, chunks, done):
+        self.ran += list(chunks)
+        for n, c in enumerate(chunks):
+            if n == self.chunks:
+                raise KeyboardInterrupt
+            super().run(job, [c], done)
+
+
+def test_an_interrupted_campaign_leaves_no_output_and_resumes(short, local, tmp_path):
+    with pytest.raises(KeyboardInterrupt):
+        run_campaign(short[2], SPEC, engine=_Interrupt(2), checkpoint=tmp_path)
+    assert not (tmp_path / "runs.csv").exists()
+    rest = _Interrupt(99)
+    result = run_campaign(short[2], SPEC, engine=rest, checkpoint=tmp_path, resume=True)
+    assert len(rest.ran) == 4 and rest.ran[0] == (8, 12)          # 6 chunks of 4, 2 done before
+    assert _csv(result) == _csv(local)
+    write_outputs(result, tmp_path, figures=False)
+    assert (tmp_path / "runs.csv").read_text() == _csv(local)
+
+
+def test_cli_outputs_and_figures(short, local, tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["campaign", "--scenario", str(short[0]), "--campaign", str(short[1]), "--out", str(out),
+                 "--threads", "2"]) == 0
+    assert (out / "runs.csv").read_text() == _csv(local)
+    header = (out / "runs.csv").read_text().splitlines()[0].split(",")
+    assert header == ["run", "seed", *SPEC["vary"], "status", "diverged_at"] + \
+        [f"{m}.{c}" for c in ("z", "phi", "theta", "psi") for m in ("rmse", "max_error", "peak_u")]
+    import json
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["runs"] == 24 and len(summary["worst"]) == 10
+    assert set(summary["sensitivity_ranking"]) == set(SPEC["vary"])
+    rmse_z = np.array([float(r["rmse.z"]) for r in csv.DictReader(io.StringIO(_csv(local)))])
+    assert summary["channels"]["z"]["rmse"]["p50"] == np.percentile(rmse_z, 50)
+    text = capsys.readouterr()
+    assert "| z |" in (out / "summary.md").read_text() and "campaign: 24/24 runs" in text.err
+    for name in ("rmse_histograms", "rmse_vs_plant_m", "success_map"):
+        assert (out / f"{name}.png").stat().st_size > 10_000
+    assert not list(out.glob(".partial-*")) and not list(out.glob("*.tmp*"))
+
+
+# -- Dask --------------------------------------------------------------------------------------
+def test_embedded_local_cluster_gives_the_same_runs(short, local):
+    result = run_campaign(short[2], SPEC, engine="dask", workers=2)
+    assert _csv(result) == _csv(local)
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        proc.terminate()
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(10)
+
+
+@pytest.fixture()
+def cluster(tmp_path):
+    """A real ``dask scheduler`` and two ``dask worker`` processes (no nanny, one thread each)
+    on 127.0.0.1; yields ``(address, worker processes)``; every process is stopped afterwards."""
+    from distributed import Client
+    dask = str(Path(sys.executable).with_name("dask"))
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    procs = []
+    log = open(tmp_path / "dask.log", "w")
+    try:
+        procs.append(subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port),
+                                       "--no-dashboard"], stdout=log, stderr=log, cwd=tmp_path))
+        workers = [subprocess.Popen([dask, "worker", address, "--nthreads", "1", "--no-nanny",
+                                     "--host", "127.0.0.1", "--no-dashboard"], stdout=log, stderr=log,
+                                    cwd=tmp_path) for _ in range(2)]
+        procs += workers
+        with Client(address, timeout="30s") as client:
+            client.wait_for_workers(2, timeout=60)
+        yield address, workers
+    finally:
+        for proc in reversed(procs):
+            _stop(proc)
+        log.close()
+
+
+def test_a_real_scheduler_and_two_workers_give_the_same_runs_csv(short, local, cluster, tmp_path):
+    out = tmp_path / "out"
+    assert main(["campaign", "--scenario", str(short[0]), "--campaign", str(short[1]), "--out", str(out),
+                 "--scheduler", cluster[0], "--no-figures"]) == 0
+    assert (out / "runs.csv").read_text() == _csv(local)
+
+
+def test_killing_a_worker_mid_campaign_still_gives_the_complete_identical_result(short, cluster):
+    spec = {**SPEC, "runs": 60, "chunk": 2}
+    reference = run_campaign(short[2], spec, threads=2)
+    killed = []
+
+    def progress(done, total, seconds):
+        if not killed and done >= 4:
+            os.kill(cluster[1][0].pid, signal.SIGKILL)
+            killed.append(done)
+
+    result = run_campaign(short[2], spec, engine="dask", scheduler=cluster[0], progress=progress)
+    assert killed and killed[0] < 60 and cluster[1][0].wait(10) == -signal.SIGKILL
+    assert cluster[1][1].poll() is None                # the other worker finished the campaign
+    assert _csv(result) == _csv(reference)
