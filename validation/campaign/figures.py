@@ -66,13 +66,16 @@ def _success_map(result, i: int, j: int, path: Path) -> Path:
 
 def plot_campaign(result, out_dir, prefix: str = "") -> list[Path]:
     """Write ``rmse_histograms.png``, ``rmse_vs_<key>.png`` per varied key and, with two or more
-    keys, ``success_map.png`` (the two keys first in the sensitivity ranking) to ``out_dir``."""
+    keys, ``success_map.png`` over the two keys most correlated with divergence (without
+    failures: with the RMSE) to ``out_dir``."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = [_histograms(result, out / f"{prefix}rmse_histograms.png")]
     paths += [_against(result, i, out / f"{prefix}rmse_vs_{_slug(k)}.png") for i, k in enumerate(result.keys)]
     if len(result.keys) >= 2:
-        ranking = result.summary()["sensitivity_ranking"]
+        summary = result.summary()
+        ranking = summary["failure_ranking"] + [k for k in summary["sensitivity_ranking"]
+                                                if k not in summary["failure_ranking"]]
         i, j = result.keys.index(ranking[0]), result.keys.index(ranking[1])
         paths.append(_success_map(result, i, j, out / f"{prefix}success_map.png"))
     plt.close("all")

@@ -101,6 +101,17 @@ class CampaignResult:
                 out[key][c] = _num(rho)
         return out
 
+    def failure_sensitivity(self) -> dict[str, float | None]:
+        """Spearman rank correlation of each varied key with divergence (1 diverged, 0 finished;
+        None without failures or for a constant column)."""
+        failed = (~self.ok).astype(float)
+        out = {}
+        for i, key in enumerate(self.keys):
+            x = self.values[:, i]
+            ok = 0 < failed.sum() < self.runs and np.ptp(x) > 0
+            out[key] = _num(float(spearmanr(x, failed).statistic)) if ok else None
+        return out
+
     def worst(self, n: int = WORST) -> list[int]:
         """Run indices of the ``n`` worst runs: diverged ones first (earliest first), then by
         the largest RMSE relative to that channel's median."""
@@ -116,7 +127,8 @@ class CampaignResult:
 
     def summary(self) -> dict:
         """Success rate, RMSE percentiles (50/90/99/max) per channel, peak |u| and G^-on-floor
-        share, the worst runs with their values, the Spearman ranking of the varied keys."""
+        share, the worst runs with their values, the Spearman ranking of the varied keys (by
+        their correlation with the RMSE of finished runs, and with divergence)."""
         ok = self.ok
         channels = {}
         for j, c in enumerate(self.channels):
@@ -129,6 +141,8 @@ class CampaignResult:
         sens = self.sensitivity()
         ranking = sorted(self.keys, key=lambda k: -max((abs(v) for v in sens[k].values() if v is not None),
                                                       default=-1.0))
+        failure = self.failure_sensitivity()
+        failure_ranking = sorted((k for k in self.keys if failure[k] is not None), key=lambda k: -abs(failure[k]))
         at = self.diverged_at()
         worst = [{"run": k, "status": "ok" if at[k] is None else "diverged", "diverged_at": at[k],
                   "values": {key: float(self.values[k, i]) for i, key in enumerate(self.keys)},
@@ -137,7 +151,8 @@ class CampaignResult:
                 "succeeded": int(ok.sum()), "success_rate": float(ok.mean()) if self.runs else None,
                 "window": list(self.window), "T": self.T, "Ts": self.Ts, "channels": channels,
                 "floor_fraction_mean": floor, "worst": worst, "sensitivity": sens,
-                "sensitivity_ranking": ranking, "wall_time": self.wall_time,
+                "sensitivity_ranking": ranking, "failure_sensitivity": failure,
+                "failure_ranking": failure_ranking, "wall_time": self.wall_time,
                 "runs_per_second": self.runs / self.wall_time if self.wall_time > 0 else None,
                 "engine": self.engine}
 

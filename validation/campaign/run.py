@@ -14,7 +14,7 @@ import numpy as np
 
 from validation.problem import Problem
 from validation.scenarios import Scenario, load_scenario
-from validation.scenarios.schema import scenario_path, scenario_names, tomllib
+from validation.scenarios.schema import scenario_path, scenario_names
 
 from .engines import Engine, make_engine
 from .job import CampaignJob, prepared
@@ -35,10 +35,6 @@ def _spec_of(spec: Any, scenario_file: Path | None) -> tuple[CampaignSpec, str]:
         if scenario_file is None:
             raise CampaignError("<campaign>: campaign: missing required key; give a spec or a "
                                 "scenario file with a [campaign] table")
-        with open(scenario_file, "rb") as f:
-            if "campaign" not in tomllib.load(f):
-                raise CampaignError(f"{scenario_file}: campaign: missing required key; a [campaign] "
-                                    "table in the scenario, or a campaign file (--campaign FILE)")
         return load_campaign(scenario_file), str(scenario_file)
     return load_campaign(spec), os.fspath(spec)
 

@@ -14,7 +14,7 @@ from validation.scenarios.schema import (ScenarioError, _Invalid, _MISSING, _Num
 from validation.sim.loop import LoopModel
 
 __all__ = ["CampaignError", "Distribution", "CampaignSpec", "parse_campaign", "load_campaign",
-           "DISTRIBUTIONS"]
+           "campaign_names", "DISTRIBUTIONS"]
 
 #: Distributions of a varied key: a uniform factor on the nominal value, a uniform value, a
 #: normal value (clipped to the field's allowed range).
@@ -85,7 +85,7 @@ _CAMPAIGN = {
     "actuator": (lambda v, path: _table(v, path, _ACTUATOR), {"saturation": None}),
 }
 for _check in ("vary", "sensor", "actuator"):
-    _CAMPAIGN[_check][0].rule = f"must be a table"        # type: ignore[attr-defined]
+    _CAMPAIGN[_check][0].rule = "must be a table"        # type: ignore[attr-defined]
 
 
 def _distribution(key: str, value: Any, path: str) -> Distribution:
@@ -123,8 +123,16 @@ def parse_campaign(data: Any, source: str = "<dict>") -> CampaignSpec:
                         window_start=top["window_start"], chunk=top["chunk"])
 
 
+def campaign_names() -> list[str]:
+    """Names of the shipped campaign files (``validation/campaign/*.toml``)."""
+    return sorted(p.stem for p in pathlib.Path(__file__).parent.glob("*.toml"))
+
+
 def load_campaign(path: str | os.PathLike) -> CampaignSpec:
-    """The ``[campaign]`` table of a TOML file (a campaign file or a scenario file holding one)."""
+    """The ``[campaign]`` table of a TOML file (a campaign file or a scenario file holding one)
+    or of a shipped campaign by name (``"paper-robustness"``)."""
+    if isinstance(path, str) and path in campaign_names():
+        path = pathlib.Path(__file__).parent / f"{path}.toml"
     path = pathlib.Path(path)
     try:
         with open(path, "rb") as f:
@@ -135,5 +143,6 @@ def load_campaign(path: str | os.PathLike) -> CampaignSpec:
         raise CampaignError(f"{path}: TOML syntax error: {exc}") from None
     if "campaign" not in data:
         raise CampaignError(f"{path}: campaign: missing required key; a [campaign] table "
-                            "(runs, seed, vary, sensor, actuator)")
+                            "(runs, seed, vary, sensor, actuator), in the scenario file or a "
+                            "campaign file (--campaign FILE)")
     return parse_campaign(data["campaign"], str(path))

@@ -59,6 +59,10 @@ def format_summary(summary: dict) -> str:
                   "| key | " + " | ".join(chans) + " |", "|---|" + "---|" * len(chans)]
         for key in s["sensitivity_ranking"]:
             lines.append(f"| {key} | " + " | ".join(_g(s["sensitivity"][key][c], "+.2f") for c in chans) + " |")
+    if s["failure_ranking"]:
+        lines += ["", "Divergence (Spearman rank correlation of each varied key with diverging, most "
+                  "influential first): " + ", ".join(f"{k} {s['failure_sensitivity'][k]:+.2f}"
+                                                     for k in s["failure_ranking"])]
     lines += ["", f"Worst {len(s['worst'])} runs:", "",
               "| run | status | " + " | ".join(f"RMSE {c}" for c in s["channels"]) + " | values |",
               "|---|---|" + "---|" * len(s["channels"]) + "---|"]
@@ -119,6 +123,12 @@ def run(args: argparse.Namespace) -> int:
         return 2
     spec = args.campaign
     job = campaign_job(args.scenario, spec)         # every check before any run (exits 2 on error)
+    if args.runs is not None:
+        if args.runs < 1:
+            print(f"nnbs: error: --runs {args.runs}: must be >= 1", file=sys.stderr)
+            return 2
+        spec = {**job.spec, "runs": args.runs}
+        job = campaign_job(args.scenario, spec)
     if args.bench:
         return _bench(args, args.scenario, spec)
     engine = "dask" if (args.dask or args.scheduler) else "local"
@@ -138,8 +148,9 @@ def add_parser(subparsers) -> None:
                               "locally or on a Dask cluster")
     add_scenario_argument(p)
     p.add_argument("--campaign", default=None, metavar="FILE",
-                   help="campaign file with a [campaign] table (default: the scenario file's own)")
+                   help="paper-robustness | FILE.toml with a [campaign] table (default: the scenario file's own)")
     add_out_argument(p, default=None, what="output folder (runs.csv, summary.json, summary.md, figures)")
+    p.add_argument("--runs", type=int, default=None, help="override the spec's number of runs")
     p.add_argument("--threads", type=int, default=2, help="C threads of the local engine (default: 2)")
     p.add_argument("--dask", action="store_true", help="run on an embedded distributed.LocalCluster")
     p.add_argument("--workers", type=int, default=2, help="worker processes of --dask (default: 2)")
