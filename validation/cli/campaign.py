@@ -92,7 +92,11 @@ def write_outputs(result, out: Path, figures: bool = True) -> list[Path]:
 
 
 def _bench(args, scenario, spec) -> int:
-    """Runs/s of the local pool, Dask with 1 and with ``--workers`` workers, measured in one go."""
+    """Runs/s of the local pool, Dask with 1 and with ``--workers`` workers, measured in one go
+    (with this process's CPU seconds for the local row and the load average around each row:
+    on a shared machine other work takes cores from the campaign)."""
+    import os
+
     from codegen.files import write_json_atomic
     from validation.campaign import run_campaign
 
@@ -100,11 +104,17 @@ def _bench(args, scenario, spec) -> int:
     for label, kw in (("local", {"engine": "local", "threads": args.threads}),
                       ("dask x1", {"engine": "dask", "workers": 1}),
                       (f"dask x{args.workers}", {"engine": "dask", "workers": args.workers})):
+        load, cpu = os.getloadavg()[0], time.process_time()
         result = run_campaign(scenario, spec, **kw)
-        rows.append({"engine": label, "runs": result.runs, "seconds": result.wall_time,
-                     "runs_per_second": result.runs / result.wall_time})
-        print(f"{label:>10}: {result.runs} runs in {result.wall_time:.1f} s = "
-              f"{result.runs / result.wall_time:.0f} runs/s", flush=True)
+        row = {"engine": label, "runs": result.runs, "seconds": result.wall_time,
+               "runs_per_second": result.runs / result.wall_time, "load_before": load,
+               "load_after": os.getloadavg()[0]}
+        if label == "local":
+            row["cpu_seconds"] = time.process_time() - cpu
+        rows.append(row)
+        print(f"{label:>8}: {result.runs} runs in {result.wall_time:.1f} s = {row['runs_per_second']:.0f} "
+              f"runs/s" + (f", {row['cpu_seconds']:.1f} CPU s" if "cpu_seconds" in row else "")
+              + f" (load average {load:.1f} -> {row['load_after']:.1f})", flush=True)
     local, one, many = (r["runs_per_second"] for r in rows)
     ratios = {"dask_speedup": many / one, "dask_overhead_vs_local": 1 - many / local}
     print(f"Dask x{args.workers} / Dask x1 = {ratios['dask_speedup']:.2f}; Dask x{args.workers} "
