@@ -20,8 +20,8 @@ from validation.campaign.run import campaign_job
 from validation.cli.campaign import write_outputs
 from validation.cli.main import main
 from validation.scenarios import load_scenario
-from validation.scenarios.quadrotor import build_problem
-from validation.scenarios.schema import parse_scenario, scenario_path
+from validation.scenarios.build import build_problem
+from validation.scenarios.schema import scenario_path
 from validation.sim import simulate_sampled
 from validation.sim.fast.horizon import compile_horizon
 from validation.sim.loop import LoopModel, noise_table
@@ -195,9 +195,8 @@ def test_a_varied_mass_equals_a_plain_simulation_with_that_mass(short):
     spec = {"runs": 3, "seed": 2, "vary": {"plant.m": {"scale": [0.8, 1.2]}}}
     result = run_campaign(short[2], spec)
     for k in range(3):
-        data = short[2].to_dict()
-        data["plant"]["m"] = float(result.values[k, 0])
-        metrics = simulate_sampled(build_problem(parse_scenario(data))).metrics()
+        scenario = short[2].replace({"plant.m": float(result.values[k, 0])})
+        metrics = simulate_sampled(build_problem(scenario)).metrics()
         row = dict(zip(result.header(), list(result.rows())[k]))
         for name, c in metrics["channels"].items():
             assert float(row[f"rmse.{name}"]) == c["rmse"] and float(row[f"peak_u.{name}"]) == c["peak_u"]

@@ -18,13 +18,13 @@ __all__ = ["run_campaign", "campaign_job", "CampaignResult", "CampaignSpec", "Ca
            "DaskEngine", "draw_values", "run_problem", "replay_run"]
 
 
-def replay_run(target, spec=None, run: int = 0):
+def replay_run(target, spec=None, run: int = 0, plugins=()):
     """Run ``run`` of a campaign alone with full trajectories: ``(problem, SimulationResult)``;
-    its ``metrics()`` equal the campaign's row for that run."""
+    its ``metrics()`` equal the campaign's row for that run (arguments as :func:`run_campaign`)."""
     from validation.sim.loop import noise_table
     from .job import prepared
 
-    job = campaign_job(target, spec)
+    job = campaign_job(target, spec, plugins)
     p = prepared(job)
     if not 0 <= int(run) < p.spec.runs:
         raise CampaignError(f"{job.source}: run = {run}: must be in 0..{p.spec.runs - 1} "

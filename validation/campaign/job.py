@@ -30,17 +30,19 @@ NOISY_BATCH = 16
 class CampaignJob:
     """``scenario``: the scenario as plain data (``Scenario.to_dict()``) or None when ``problem``
     is given directly (local engine only); ``spec``: the ``[campaign]`` table as plain data;
-    ``source``: names the spec in error messages."""
+    ``source``: names the spec in error messages; ``plugins``: Python files of plant models the
+    scenario may name (``--plugin``; every process imports them)."""
 
     scenario: dict | None
     spec: dict
     source: str = "<campaign>"
     problem: Any = None
+    plugins: tuple[str, ...] = ()
 
     @property
     def ident(self) -> str:
         """SHA-256 of the scenario and spec data (names a campaign's resumable partial results)."""
-        data = json.dumps([self.scenario, self.spec], sort_keys=True, default=repr)
+        data = json.dumps([self.scenario, self.spec, list(self.plugins)], sort_keys=True, default=repr)
         if self.problem is not None:
             data += repr((self.problem.name, list(self.problem.parameters.items()),
                           self.problem.x0.tolist(), self.problem.T, self.problem.Ts))
@@ -60,14 +62,17 @@ class _Prepared:
     """A job's problem, spec, targets and compiled horizon in this process."""
 
     def __init__(self, job: CampaignJob) -> None:
-        from validation.scenarios import load_problem
+        from validation.scenarios import known_plants, load_plugin
+        from validation.scenarios.build import build_problem
         from validation.scenarios.schema import parse_scenario
         from validation.sim.fast.horizon import compile_horizon
 
+        plants = known_plants([m for path in job.plugins for m in load_plugin(path)])
         self.spec: CampaignSpec = parse_campaign(job.spec, job.source)
-        self.scenario = parse_scenario(job.scenario, job.source) if job.scenario is not None else None
-        self.problem: Problem = job.problem if job.problem is not None else load_problem(self.scenario)
-        self.targets: list[Target] = resolve_keys(self.spec, self.problem, self.scenario, job.source)
+        self.scenario = parse_scenario(job.scenario, job.source, plants) if job.scenario is not None else None
+        model = plants.get(self.scenario.plant.model) if self.scenario is not None else None
+        self.problem: Problem = job.problem if job.problem is not None else build_problem(self.scenario, plants)
+        self.targets: list[Target] = resolve_keys(self.spec, self.problem, self.scenario, job.source, model)
         self.horizon = compile_horizon(self.problem, loop=self.spec.loop)
 
 

@@ -14,7 +14,8 @@ from typing import Any
 import numpy as np
 
 from validation.problem import Problem
-from validation.scenarios.schema import _DEADZONE, _PLANT, _SINUSOID, Scenario, _Num
+from validation.scenarios.plants import PlantModel
+from validation.scenarios.schema import _DEADZONE, _SINUSOID, Scenario, _Num
 
 from .spec import CampaignError, CampaignSpec
 
@@ -35,22 +36,26 @@ class Target:
     high: float = math.inf
 
 
-def _range(rule: Any) -> tuple[float, float]:
-    """``[low, high]`` of a schema number rule (``_Num``)."""
-    if not isinstance(rule, _Num) or rule.low is None:
+def _range(low: float | None, strict: bool) -> tuple[float, float]:
+    """``[low, high]`` of a lower bound (None: none; ``strict``: the bound excluded)."""
+    if low is None:
         return -math.inf, math.inf
-    return (float(np.nextafter(rule.low, math.inf)) if rule.strict else float(rule.low)), math.inf
+    return (float(np.nextafter(low, math.inf)) if strict else float(low)), math.inf
 
 
-def _parameter_rule(key: str):
-    """The schema rule of a scenario runtime parameter ``key`` (None: any finite number)."""
+def _parameter_range(key: str, model: PlantModel | None) -> tuple[float, float]:
+    """The allowed range of a scenario runtime parameter ``key``: a ``plant.*`` key's from the
+    plant model, a dead-zone's or a sinusoid's from the scenario schema."""
     parts = key.split(".")
-    if parts[0] == "plant" and len(parts) == 2:
-        return _PLANT.get(parts[1], (None,))[0]
+    if parts[0] == "plant" and len(parts) == 2 and model is not None and parts[1] in model.parameters:
+        spec = model.parameters[parts[1]]
+        return _range(spec.low, spec.strict)
     if parts[0] == "channel" and len(parts) == 4:
         table = {"deadzone": _DEADZONE, "disturbance": _SINUSOID, "reference": _SINUSOID}.get(parts[2], {})
-        return table.get(parts[3], (None,))[0]
-    return None
+        rule = table.get(parts[3], (None,))[0]
+        if isinstance(rule, _Num):
+            return _range(rule.low, rule.strict)
+    return -math.inf, math.inf
 
 
 def scenario_fields(scenario: Scenario) -> list[str]:
@@ -79,10 +84,11 @@ def _fail(source: str, key: str, value: Any, rule: str) -> CampaignError:
     return CampaignError(f'{source}: campaign.vary."{key}" = {value!r}: {rule}')
 
 
-def _target(key: str, problem: Problem, scenario: Scenario | None, source: str, dist) -> Target:
+def _target(key: str, problem: Problem, scenario: Scenario | None, model: PlantModel | None,
+            source: str, dist) -> Target:
     names = list(problem.parameters)
     if key in problem.parameters:
-        low, high = _range(_parameter_rule(key)) if scenario is not None else (-math.inf, math.inf)
+        low, high = _parameter_range(key, model) if scenario is not None else (-math.inf, math.inf)
         return Target(key, "parameter", names.index(key), problem.parameters[key], low, high)
     m = re.fullmatch(r"(?:simulation\.)?x0\[(\d+)\]", key)
     if m and (scenario is not None) == key.startswith("simulation."):
@@ -113,13 +119,14 @@ def _target(key: str, problem: Problem, scenario: Scenario | None, source: str, 
 
 
 def resolve_keys(spec: CampaignSpec, problem: Problem, scenario: Scenario | None = None,
-                 source: str = "<campaign>") -> list[Target]:
+                 source: str = "<campaign>", model: PlantModel | None = None) -> list[Target]:
     """The :class:`Target` of every varied key of ``spec`` on ``problem`` (``scenario``: its
-    validated scenario, for field names and allowed ranges), checking each distribution against
-    the field's allowed range and the sensor and actuator sizes. Raises :class:`CampaignError`."""
+    validated scenario, for field names and allowed ranges; ``model``: its plant model, for the
+    ranges of the ``plant.*`` keys), checking each distribution against the field's allowed
+    range and the sensor and actuator sizes. Raises :class:`CampaignError`."""
     targets = []
     for key, dist in spec.vary:
-        target = _target(key, problem, scenario, source, dist)
+        target = _target(key, problem, scenario, model, source, dist)
         ends = {"scale": (dist.a * target.nominal, dist.b * target.nominal),
                 "uniform": (dist.a, dist.b), "normal": (dist.a, dist.a)}[dist.kind]
         if not all(target.low <= v <= target.high for v in ends):

@@ -8,12 +8,12 @@ import os
 import shutil
 import time
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
 from validation.problem import Problem
-from validation.scenarios import Scenario, load_scenario
+from validation.scenarios import Scenario, known_plants, load_plugin, load_scenario
 from validation.scenarios.schema import scenario_path, scenario_names
 
 from .engines import Engine, make_engine
@@ -39,18 +39,21 @@ def _spec_of(spec: Any, scenario_file: Path | None) -> tuple[CampaignSpec, str]:
     return load_campaign(spec), os.fspath(spec)
 
 
-def campaign_job(target: Problem | Scenario | str | os.PathLike, spec: Any = None) -> CampaignJob:
+def campaign_job(target: Problem | Scenario | str | os.PathLike, spec: Any = None,
+                 plugins: Sequence[str | os.PathLike] = ()) -> CampaignJob:
     """The :class:`CampaignJob` of ``target`` (a Problem, a Scenario, a shipped scenario name or
     a scenario file) and ``spec`` (a CampaignSpec, a ``[campaign]`` dict, a TOML file, or None:
-    the scenario file's own ``[campaign]`` table), validated (and compiled) before any run."""
+    the scenario file's own ``[campaign]`` table), validated (and compiled) before any run;
+    ``plugins``: Python files of plant models the scenario may name."""
+    plugins = tuple(str(Path(p).resolve()) for p in plugins)
     scenario_file = None
     if isinstance(target, (str, os.PathLike)):
         name = os.fspath(target)
         scenario_file = scenario_path(name) if name in scenario_names() else Path(name)
-        target = load_scenario(target)
+        target = load_scenario(target, known_plants([m for p in plugins for m in load_plugin(p)]))
     spec, source = _spec_of(spec, scenario_file)
     if isinstance(target, Scenario):
-        job = CampaignJob(target.to_dict(), spec.to_dict(), source)
+        job = CampaignJob(target.to_dict(), spec.to_dict(), source, plugins=plugins)
     elif isinstance(target, Problem):
         job = CampaignJob(None, spec.to_dict(), source, problem=target)
     else:
@@ -86,15 +89,17 @@ class Checkpoint:
 def run_campaign(target: Problem | Scenario | str | os.PathLike, spec: Any = None,
                  engine: str | Engine = "local", threads: int = 1, workers: int | None = None,
                  scheduler: str | None = None, progress: Progress | None = None,
-                 checkpoint: os.PathLike | None = None, resume: bool = False) -> CampaignResult:
+                 checkpoint: os.PathLike | None = None, resume: bool = False,
+                 plugins: Sequence[str | os.PathLike] = ()) -> CampaignResult:
     """Run the campaign ``spec`` on ``target`` (see :func:`campaign_job`) on ``engine``: "local"
     (``threads`` C threads), "dask" (an embedded LocalCluster of ``workers`` processes, or the
     cluster at ``scheduler``, ``"tcp://HOST:PORT"``) or an :class:`~.engines.Engine`.
     ``progress(done, total, seconds)`` is called after every chunk; ``checkpoint``: a folder
-    keeping finished chunks (``resume``: reuse the chunks found there, else start afresh).
+    keeping finished chunks (``resume``: reuse the chunks found there, else start afresh);
+    ``plugins``: Python files of plant models the scenario may name (imported by every worker).
     Run k's values and metrics depend on ``(seed, k)`` alone: any engine gives the same result."""
     start_time = time.perf_counter()
-    job = campaign_job(target, spec)
+    job = campaign_job(target, spec, plugins)
     p = prepared(job)
     runner = make_engine(engine, threads, workers, scheduler)
     runs, chunk = p.spec.runs, p.spec.chunk

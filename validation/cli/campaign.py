@@ -105,7 +105,7 @@ def _bench(args, scenario, spec) -> int:
                       ("dask x1", {"engine": "dask", "workers": 1}),
                       (f"dask x{args.workers}", {"engine": "dask", "workers": args.workers})):
         load, cpu = os.getloadavg()[0], time.process_time()
-        result = run_campaign(scenario, spec, **kw)
+        result = run_campaign(scenario, spec, plugins=args.plugin, **kw)
         row = {"engine": label, "runs": result.runs, "seconds": result.wall_time,
                "runs_per_second": result.runs / result.wall_time, "load_before": load,
                "load_after": os.getloadavg()[0]}
@@ -132,20 +132,20 @@ def run(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return 2
     spec = args.campaign
-    job = campaign_job(args.scenario, spec)         # every check before any run (exits 2 on error)
+    job = campaign_job(args.scenario, spec, args.plugin)   # every check before any run (exits 2)
     if args.runs is not None:
         if args.runs < 1:
             print(f"nnbs: error: --runs {args.runs}: must be >= 1", file=sys.stderr)
             return 2
         spec = {**job.spec, "runs": args.runs}
-        job = campaign_job(args.scenario, spec)
+        job = campaign_job(args.scenario, spec, args.plugin)
     if args.bench:
         return _bench(args, args.scenario, spec)
     engine = "dask" if (args.dask or args.scheduler) else "local"
     out = Path(args.out)
     result = run_campaign(args.scenario, spec, engine=engine, threads=args.threads, workers=args.workers,
                           scheduler=args.scheduler, progress=Progress(), checkpoint=out,
-                          resume=args.resume)
+                          resume=args.resume, plugins=args.plugin)
     write_outputs(result, out, figures=not args.no_figures)
     Checkpoint(out, job).clear()
     print(format_summary(result.summary()))
