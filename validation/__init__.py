@@ -24,6 +24,8 @@ _EXPORTS = {
     "compile_horizon": "validation.sim.fast", "CompileOptions": "validation.sim.fast",
     "analyze": "validation.analysis.report", "verify": "validation.checks.verify",
     "check_faults": "validation.checks.faults", "run_c_in_loop": "validation.checks.loop",
+    "run_campaign": "validation.campaign", "CampaignResult": "validation.campaign",
+    "LoopModel": "validation.sim.loop",
 }
 
 __all__ = sorted(_EXPORTS)

@@ -19,7 +19,7 @@ from .keys import Target, resolve_keys
 from .sampling import draw_values, loop_inputs
 from .spec import CampaignSpec, parse_campaign
 
-__all__ = ["CampaignJob", "run_chunk", "NOISY_BATCH"]
+__all__ = ["CampaignJob", "prepared", "run_chunk", "NOISY_BATCH"]
 
 #: Runs per C call when the loop is noisy (each run's noise table is (N + 1) x nx doubles: 1.3 MB
 #: for 20 s at 1 kHz), so a chunk's memory stays bounded.
