@@ -127,6 +127,18 @@ def test_a_bad_campaign_file_exits_2_with_the_source_and_field(short, tmp_path, 
     assert not (tmp_path / "out").exists()
 
 
+def test_unreadable_and_malformed_campaign_files_name_the_file(tmp_path):
+    from validation.campaign import load_campaign
+    with pytest.raises(CampaignError, match=f"{tmp_path / 'none.toml'}: cannot read campaign file"):
+        load_campaign(tmp_path / "none.toml")
+    (tmp_path / "bad.toml").write_text("[campaign\nruns = 3\n")
+    with pytest.raises(CampaignError, match="bad.toml: TOML syntax error"):
+        load_campaign(tmp_path / "bad.toml")
+    (tmp_path / "empty.toml").write_text("runs = 3\n")
+    with pytest.raises(CampaignError, match=r"empty.toml: campaign: missing required key; a \[campaign\] table"):
+        load_campaign(tmp_path / "empty.toml")
+
+
 def test_a_scenario_file_may_hold_its_campaign(short, tmp_path):
     path = tmp_path / "with.toml"
     path.write_text(short[0].read_text() + "\n" + _toml({**SPEC, "runs": 4}))

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 from validation.scenarios.schema import (ScenarioError, _Invalid, _MISSING, _Num, _table, _Vec,
-                                         tomllib)
+                                         read_toml)
 from validation.sim.loop import LoopModel
 
 __all__ = ["CampaignError", "Distribution", "CampaignSpec", "parse_campaign", "load_campaign",
@@ -134,13 +134,7 @@ def load_campaign(path: str | os.PathLike) -> CampaignSpec:
     if isinstance(path, str) and path in campaign_names():
         path = pathlib.Path(__file__).parent / f"{path}.toml"
     path = pathlib.Path(path)
-    try:
-        with open(path, "rb") as f:
-            data = tomllib.load(f)
-    except OSError as exc:
-        raise CampaignError(f"{path}: cannot read campaign file: {exc.strerror or exc}") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise CampaignError(f"{path}: TOML syntax error: {exc}") from None
+    data = read_toml(path, "campaign", CampaignError)
     if "campaign" not in data:
         raise CampaignError(f"{path}: campaign: missing required key; a [campaign] table "
                             "(runs, seed, vary, sensor, actuator), in the scenario file or a "

@@ -37,7 +37,7 @@ except ModuleNotFoundError:  # Python 3.10
 __all__ = [
     "ScenarioError", "Sinusoid", "DeadZoneConfig", "PlantConfig", "NetworkConfig",
     "FiniteTimeConfig", "ChannelConfig", "SimulationConfig", "Scenario",
-    "load_scenario", "scenario_names", "scenario_path", "parse_scenario",
+    "load_scenario", "read_toml", "scenario_names", "scenario_path", "parse_scenario",
     "CENTRES", "NN_INPUTS",
 ]
 
@@ -628,11 +628,16 @@ def load_scenario(name_or_path: str | os.PathLike, plants: Mapping[str, PlantMod
         path = pathlib.Path(text)
     else:
         path = scenario_path(text)  # raises: unknown name, lists the known ones
+    return parse_scenario(read_toml(path), str(path), plants)
+
+
+def read_toml(path: str | os.PathLike, what: str = "scenario", error: type[Exception] = ScenarioError) -> dict:
+    """The TOML file ``path`` as a dict; an unreadable file or a syntax error raises ``error``
+    with ``<path>: cannot read <what> file: ...`` or ``<path>: TOML syntax error: ...``."""
     try:
         with open(path, "rb") as f:
-            data = tomllib.load(f)
+            return tomllib.load(f)
     except OSError as exc:
-        raise ScenarioError(f"{path}: cannot read scenario file: {exc.strerror or exc}") from None
+        raise error(f"{path}: cannot read {what} file: {exc.strerror or exc}") from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ScenarioError(f"{path}: TOML syntax error: {exc}") from None
-    return parse_scenario(data, str(path), plants)
+        raise error(f"{path}: TOML syntax error: {exc}") from None
