@@ -32,6 +32,14 @@ simulation and serialise the threads. CasADi's ``Function.map(n, "thread")`` is 
 full trajectories its single-threaded output conversion (``DM`` -> numpy) dominates, and its
 nested ``mapaccum`` C copies the state and the outputs at every level of nesting (README,
 "Performance", has the measurements).
+
+**Metrics only.** :meth:`CompiledHorizon.run_metrics` runs the same loop through a second C
+entry point that keeps no trajectory: per run it computes on the fly what
+:meth:`~validation.sim.results.SimulationResult.metrics` computes from a full run (divergence
+sample, RMSE with numpy's pairwise summation, max error, peak ``|u|``, G^-on-floor share), equal
+bit for bit (tested). **Sensor and actuator models** (:class:`~validation.sim.loop.LoopModel`:
+noise, delay, saturation) are compiled into the sample function; the noise of each run is a
+per-sample input table made by the caller (README "Robustness").
 """
 from __future__ import annotations
 
@@ -151,12 +159,11 @@ class _Library:
 
     @staticmethod
     def _inputs(s0: np.ndarray, p: np.ndarray, noise: np.ndarray | None) -> tuple:
-        """Pointers of ``s0``, ``p`` and ``noise`` (valid dummies for np = 0 or no noise)."""
-        runs = len(s0)
-        p_buf = p if p.size else np.zeros((runs, 1))
+        """``((s0, p, noise) buffers, noise entries per sample)``: a one-entry dummy stands in
+        for an empty ``p`` (np = 0) or no noise, so every pointer passed to C is valid."""
+        p_buf = p if p.size else np.zeros((len(s0), 1))
         n_buf = noise if noise is not None else np.zeros(1)
-        keep = (s0, p_buf, n_buf)
-        return keep, 0 if noise is None else noise.shape[-1]
+        return (s0, p_buf, n_buf), 0 if noise is None else noise.shape[-1]
 
     def __call__(self, s0: np.ndarray, p: np.ndarray, e: np.ndarray, d: int, s_blocks: np.ndarray,
                  y: np.ndarray, threads: int, noise: np.ndarray | None = None) -> None:
