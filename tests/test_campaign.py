@@ -23,7 +23,7 @@ from validation.scenarios import load_scenario
 from validation.scenarios.build import build_problem
 from validation.scenarios.schema import scenario_path
 from validation.sim import simulate_sampled
-from validation.sim.fast.horizon import compile_horizon
+from validation.sim.fast.horizon import FAILURES, compile_horizon
 from validation.sim.loop import LoopModel, noise_table
 
 T_SHORT = 2.5          # s: the metrics window [2, T] keeps 501 samples
@@ -124,6 +124,25 @@ def test_a_bad_campaign_file_exits_2_with_the_source_and_field(short, tmp_path, 
                  "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err
     assert f'{path}: campaign.vary."plant.Iq"' in err and "did you mean" in err and "plant.Ix" in err
+    assert len(err.strip().splitlines()) == 1 and not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("argv, parts", [
+    (["--runs", "0"], ["--runs", ">= 1"]),
+    (["--threads", "0"], ["--threads", ">= 1"]),
+    (["--workers", "1.5"], ["--workers", "integer"]),
+    (["--dask", "--scheduler", "tcp://127.0.0.1:1"], ["--dask", "--scheduler", "one of them"]),
+    (["--scheduler", "127.0.0.1:8786"], ["--scheduler 127.0.0.1:8786", "tcp://HOST:8786"]),
+    (["--campaign", "nope.toml"], ["nope.toml: cannot read campaign file"]),
+])
+def test_bad_campaign_flags_are_one_line_naming_the_flag(short, tmp_path, capsys, argv, parts):
+    try:
+        code = main(["campaign", "--scenario", str(short[0]), "--out", str(tmp_path / "out"), *argv])
+    except SystemExit as exc:
+        code = exc.code
+    err = capsys.readouterr().err
+    assert code == 2 and len(err.strip().splitlines()) == 1, err
+    assert all(part in err for part in parts), err
     assert not (tmp_path / "out").exists()
 
 
@@ -160,16 +179,16 @@ def test_metrics_only_runs_equal_the_metrics_of_full_runs(short, loop):
     out = horizon.run_metrics(s0, np.stack([p.p for p in problems]), noise, threads=2)
     for i, p in enumerate(problems):
         full = horizon.run(p, noise=None if noise is None else noise[i]).metrics()
-        assert (out[i, 0] >= 0) == full["diverged"]
+        assert (out[i, 0] >= 0) == full["diverged"] and FAILURES[int(out[i, 1])] == full["status"]
         if full["diverged"]:
             assert out[i, 0] * problem.Ts == full["diverged_at"] and full["diverged_at"] < 0.2
         for j, c in enumerate(full["channels"].values()):
             nan = lambda v: np.nan if v is None else v   # noqa: E731
-            assert np.array_equal([out[i, 1 + j], out[i, 5 + j], out[i, 9 + j]],
-                                  [nan(c["rmse"]), nan(c["max_error"]), c["peak_u"]], equal_nan=True)
-            assert list(out[i, 13 + 2 * j:15 + 2 * j]) == c["floor_fraction"]
+            assert np.array_equal([out[i, 2 + j], out[i, 6 + j], out[i, 10 + j]],
+                                  [nan(c["rmse"]), nan(c["max_error"]), nan(c["peak_u"])], equal_nan=True)
+            assert list(out[i, 14 + 2 * j:16 + 2 * j]) == c["floor_fraction"]
     if loop.saturation is not None:
-        assert np.all(out[:, 9:13] <= np.array(loop.saturation))
+        assert np.all(out[:, 10:14] <= np.array(loop.saturation))
 
 
 def test_the_nominal_loop_model_changes_nothing(short):
@@ -274,7 +293,7 @@ def test_cli_outputs_and_figures(short, local, tmp_path, capsys):
     rmse_z = np.array([float(r["rmse.z"]) for r in csv.DictReader(io.StringIO(_csv(local)))])
     assert summary["channels"]["z"]["rmse"]["p50"] == np.percentile(rmse_z, 50)
     text = capsys.readouterr()
-    assert "| z |" in (out / "summary.md").read_text() and "campaign: 24/24 runs" in text.err
+    assert "| z |" in (out / "summary.md").read_text() and "nnbs campaign: 24/24 runs" in text.err
     for name in ("rmse_histograms", "rmse_vs_plant_m", "success_map"):
         assert (out / f"{name}.png").stat().st_size > 10_000
     assert not list(out.glob(".partial-*")) and not list(out.glob("*.tmp*"))

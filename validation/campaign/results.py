@@ -9,6 +9,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.stats import spearmanr
 
+from validation.sim.fast.horizon import FAILURES, METRIC_FIELDS
+
 __all__ = ["CampaignResult", "PERCENTILES", "WORST"]
 
 PERCENTILES = (50, 90, 99)   #: RMSE percentiles of the summary (plus the max)
@@ -48,22 +50,29 @@ class CampaignResult:
         return len(self.values)
 
     def _column(self, name: str, j: int = 0) -> np.ndarray:
-        nr, nu = len(self.channels), len(self.input_units)
-        start = {"diverged_at": 0, "rmse": 1, "max_error": 1 + nr, "peak_u": 1 + 2 * nr,
-                 "floor_fraction": 1 + 2 * nr + nu}[name]
-        return self.metrics[:, start + j]
+        sizes = {"1": 1, "nr": len(self.channels), "nu": len(self.input_units), "nsteps": len(self.steps)}
+        start = 0
+        for field_name, size in METRIC_FIELDS:
+            if field_name == name:
+                return self.metrics[:, start + j]
+            start += sizes[size]
+        raise KeyError(name)
 
     @property
     def ok(self) -> np.ndarray:
-        """(runs,) True for the runs that did not diverge."""
+        """(runs,) True for the runs that finished (neither diverged nor non-finite)."""
         return self._column("diverged_at") < 0
+
+    def status(self) -> list[str]:
+        """Per run "ok", "diverged" (a state beyond the divergence bound) or "non-finite"."""
+        return [FAILURES[int(c)] for c in self._column("failure")]
 
     def rmse(self, channel: str) -> np.ndarray:
         """RMSE over the window per run (NaN for diverged runs), channel unit."""
         return self._column("rmse", self.channels.index(channel))
 
     def diverged_at(self) -> list[float | None]:
-        """Time of divergence per run, s (None for runs that finished)."""
+        """Time the run failed (diverged or became non-finite), s (None for runs that finished)."""
         k = self._column("diverged_at")
         return [None if v < 0 else float(np.float64(int(v)) * self.Ts) for v in k]
 
@@ -75,11 +84,11 @@ class CampaignResult:
 
     def rows(self):
         """The ``runs.csv`` rows as strings (floats as ``repr``: they read back exactly)."""
-        at = self.diverged_at()
+        at, status = self.diverged_at(), self.status()
         fmt = lambda v: "" if not math.isfinite(v) else repr(float(v))   # noqa: E731
         for k in range(self.runs):
             row = [str(k), str(self.seed), *(repr(float(v)) for v in self.values[k]),
-                   "ok" if at[k] is None else "diverged", "" if at[k] is None else repr(at[k])]
+                   status[k], "" if at[k] is None else repr(at[k])]
             for j in range(len(self.channels)):
                 row += [fmt(self._column("rmse", j)[k]), fmt(self._column("max_error", j)[k]),
                         fmt(self._column("peak_u", j)[k])]
@@ -143,8 +152,8 @@ class CampaignResult:
                                                       default=-1.0))
         failure = self.failure_sensitivity()
         failure_ranking = sorted((k for k in self.keys if failure[k] is not None), key=lambda k: -abs(failure[k]))
-        at = self.diverged_at()
-        worst = [{"run": k, "status": "ok" if at[k] is None else "diverged", "diverged_at": at[k],
+        at, status = self.diverged_at(), self.status()
+        worst = [{"run": k, "status": status[k], "diverged_at": at[k],
                   "values": {key: float(self.values[k, i]) for i, key in enumerate(self.keys)},
                   "rmse": {c: _num(self.rmse(c)[k]) for c in self.channels}} for k in self.worst()]
         return {"scenario": self.scenario, "runs": self.runs, "seed": self.seed,

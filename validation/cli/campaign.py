@@ -10,27 +10,28 @@ import sys
 import time
 from pathlib import Path
 
-from .common import add_out_argument, add_scenario_argument
+from .common import (UsageError, add_command, add_out_argument, add_scenario_argument, check_out_dir,
+                     number)
 
 __all__ = ["add_parser", "run", "format_summary", "write_outputs", "Progress"]
 
 
 class Progress:
-    """Prints ``campaign: done/total runs (x %), r runs/s, ETA s`` to stderr, at most every
-    ``every`` seconds and once at the end."""
+    """Prints ``nnbs campaign: done/total runs (x %), r runs/s, ETA s`` to stderr, at most every
+    ``every`` seconds and once at the end; nothing when ``quiet``."""
 
-    def __init__(self, stream=None, every: float = 1.0) -> None:
-        self.stream, self.every, self._last = stream, every, -1e9
+    def __init__(self, quiet: bool = False, every: float = 1.0) -> None:
+        self.quiet, self.every, self._last = quiet, every, -1e9
 
     def __call__(self, done: int, total: int, seconds: float) -> None:
         now = time.perf_counter()
-        if done < total and now - self._last < self.every:
+        if self.quiet or (done < total and now - self._last < self.every):
             return
         self._last = now
         rate = done / seconds if seconds > 0 else 0.0
         eta = (total - done) / rate if rate > 0 else float("nan")
-        print(f"campaign: {done}/{total} runs ({100 * done / max(1, total):.0f} %), {rate:.0f} runs/s, "
-              f"ETA {eta:.0f} s", file=self.stream or sys.stderr, flush=True)
+        print(f"nnbs campaign: {done}/{total} runs ({100 * done / max(1, total):.0f} %), {rate:.0f} "
+              f"runs/s, ETA {eta:.0f} s", file=sys.stderr, flush=True)
 
 
 def _g(v, fmt: str = ".3g") -> str:
@@ -67,7 +68,7 @@ def format_summary(summary: dict) -> str:
               "| run | status | " + " | ".join(f"RMSE {c}" for c in s["channels"]) + " | values |",
               "|---|---|" + "---|" * len(s["channels"]) + "---|"]
     for w in s["worst"]:
-        status = w["status"] if w["diverged_at"] is None else f"diverged at {w['diverged_at']:.4g} s"
+        status = w["status"] if w["diverged_at"] is None else f"{w['status']} at {w['diverged_at']:.4g} s"
         values = ", ".join(f"{k} = {v:.4g}" for k, v in w["values"].items())
         lines.append(f"| {w['run']} | {status} | " + " | ".join(_g(v, ".2e") for v in w["rmse"].values())
                      + f" | {values} |")
@@ -128,23 +129,21 @@ def run(args: argparse.Namespace) -> int:
     from validation.campaign.run import Checkpoint, campaign_job
 
     if args.dask and args.scheduler:
-        print("nnbs: error: --dask starts a local cluster, --scheduler uses an existing one: give one",
-              file=sys.stderr)
-        return 2
+        raise UsageError("--dask starts a local cluster and --scheduler uses an existing one: give one of them")
+    if args.scheduler and not args.scheduler.startswith(("tcp://", "tls://", "inproc://", "ws://", "wss://")):
+        raise UsageError(f"--scheduler {args.scheduler}: must be a Dask scheduler address such as "
+                         "tcp://HOST:8786")
+    out = check_out_dir(args.out)
     spec = args.campaign
     job = campaign_job(args.scenario, spec, args.plugin)   # every check before any run (exits 2)
     if args.runs is not None:
-        if args.runs < 1:
-            print(f"nnbs: error: --runs {args.runs}: must be >= 1", file=sys.stderr)
-            return 2
         spec = {**job.spec, "runs": args.runs}
         job = campaign_job(args.scenario, spec, args.plugin)
     if args.bench:
         return _bench(args, args.scenario, spec)
     engine = "dask" if (args.dask or args.scheduler) else "local"
-    out = Path(args.out)
     result = run_campaign(args.scenario, spec, engine=engine, threads=args.threads, workers=args.workers,
-                          scheduler=args.scheduler, progress=Progress(), checkpoint=out,
+                          scheduler=args.scheduler, progress=Progress(args.quiet), checkpoint=out,
                           resume=args.resume, plugins=args.plugin)
     write_outputs(result, out, figures=not args.no_figures)
     Checkpoint(out, job).clear()
@@ -154,16 +153,20 @@ def run(args: argparse.Namespace) -> int:
 
 
 def add_parser(subparsers) -> None:
-    p = subparsers.add_parser("campaign", help="robustness campaign: many perturbed closed loops, "
-                              "locally or on a Dask cluster")
+    p = add_command(subparsers, "campaign", "run a robustness campaign of many perturbed closed "
+                    "loops, locally or on a Dask cluster, and write runs.csv, a summary and figures")
     add_scenario_argument(p)
     p.add_argument("--campaign", default=None, metavar="FILE",
-                   help="paper-robustness | FILE.toml with a [campaign] table (default: the scenario file's own)")
+                   help="paper-robustness, paper-parameters or a FILE.toml with a [campaign] table "
+                        "(default: the scenario file's own)")
     add_out_argument(p, default=None, what="output folder (runs.csv, summary.json, summary.md, figures)")
-    p.add_argument("--runs", type=int, default=None, help="override the spec's number of runs")
-    p.add_argument("--threads", type=int, default=2, help="C threads of the local engine (default: 2)")
+    p.add_argument("--runs", type=number(1, integer=True, strict=False), default=None,
+                   help="number of runs instead of the spec's")
+    p.add_argument("--threads", type=number(1, 64, integer=True, strict=False), default=2,
+                   help="C threads of the local engine")
     p.add_argument("--dask", action="store_true", help="run on an embedded distributed.LocalCluster")
-    p.add_argument("--workers", type=int, default=2, help="worker processes of --dask (default: 2)")
+    p.add_argument("--workers", type=number(1, integer=True, strict=False), default=2,
+                   help="worker processes of --dask")
     p.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
                    help="run on the existing Dask cluster of this scheduler")
     p.add_argument("--resume", action="store_true", help="continue an interrupted campaign in --out")

@@ -18,7 +18,8 @@ struct nnbs_fast_job {
   nnbs_fast_run_fn run;
   size_t scratch;                             /* extra work doubles per thread */
   /* nnbs_fast_metrics: layout[] = {nx, nr, nu, nsteps, x_off, r_off, u_off, g_off, k_window,
-     out_state[0..nr-1]}; metrics: runs x (1 + 2 nr + nu + nsteps) */
+     nw, out_state[0..nr-1]}; metrics: runs x (2 + 2 nr + nu + nsteps); d: samples per weight
+     snapshot of a full run (its weights are checked for finiteness at those samples) */
   const int *layout;
   const casadi_real *g_min;
   casadi_real bound, *metrics;
@@ -77,25 +78,38 @@ static casadi_real nnbs_pairwise_sum(const casadi_real *a, long n) {
 /* max with numpy's NaN propagation */
 static casadi_real nnbs_max(casadi_real m, casadi_real v) { return (m != m || !(v <= m)) ? (m != m ? m : v) : m; }
 
+static int nnbs_all_finite(const casadi_real *a, int n) {
+  int j;
+  for (j = 0; j < n; ++j) if (!isfinite(a[j])) return 0;
+  return 1;
+}
+
 static int nnbs_fast_run_metrics(const nnbs_fast_job *job, int i, const casadi_real **arg,
                                  casadi_real **res, casadi_int *iw, casadi_real *w, casadi_real *s) {
   const int *L = job->layout;
   const int N = job->N, ns = job->ns, nx = L[0], nr = L[1], nu = L[2], nsteps = L[3];
-  const int x_off = L[4], r_off = L[5], u_off = L[6], g_off = L[7], kw = L[8];
-  const int *out_state = L + 9;
+  const int x_off = L[4], r_off = L[5], u_off = L[6], g_off = L[7], kw = L[8], nw = L[9];
+  const int *out_state = L + 10;
   const long nwin = (long)N + 1 - kw;
   casadi_real *cur = s, *next = s + ns, *swap, *y = s + 2 * ns, *sq = y + job->ny;
-  casadi_real *m = job->metrics + (size_t)i * (size_t)(1 + 2 * nr + nu + nsteps);
-  casadi_real *rmse = m + 1, *emax = rmse + nr, *peak = emax + nr, *floor = peak + nu;
+  casadi_real *m = job->metrics + (size_t)i * (size_t)(2 + 2 * nr + nu + nsteps);
+  casadi_real *rmse = m + 2, *emax = rmse + nr, *peak = emax + nr, *floor = peak + nu;
   const casadi_real *p = job->p + (size_t)i * job->np;
   int k, j, bad = 0;
-  memset(m, 0, sizeof(casadi_real) * (size_t)(1 + 2 * nr + nu + nsteps));
+  memset(m, 0, sizeof(casadi_real) * (size_t)(2 + 2 * nr + nu + nsteps));
+  for (j = 0; j < nu; ++j) peak[j] = -1.0;                   /* no finite |u| yet */
   memcpy(cur, job->s0 + (size_t)i * ns, sizeof(casadi_real) * ns);
   for (k = 0; k <= N; ++k) {
     nnbs_fast_args(job, i, k, arg, cur, p); res[0] = next; res[1] = y;
     if (ENTRY(arg, res, iw, w, 0)) return 1;
-    for (j = 0; j < nx; ++j) if (!(fabs(y[x_off + j]) <= job->bound)) bad = 1;
-    for (j = 0; j < nu; ++j) peak[j] = nnbs_max(peak[j], fabs(y[u_off + j]));
+    /* validation/sim/results.py first_failure: a finite state beyond the bound ("diverged", 1)
+       wins over a non-finite value ("non-finite", 2) at the same sample; the weights are
+       checked at the samples a full run keeps them (every d) */
+    if (nnbs_all_finite(y + x_off, nx)) {
+      for (j = 0; j < nx; ++j) if (fabs(y[x_off + j]) > job->bound) bad = 1;
+    }
+    if (!bad && (!nnbs_all_finite(y, job->ny) || (k % job->d == 0 && !nnbs_all_finite(cur + nx, nw)))) bad = 2;
+    for (j = 0; j < nu; ++j) if (isfinite(y[u_off + j])) peak[j] = nnbs_max(peak[j], fabs(y[u_off + j]));
     for (j = 0; j < nsteps; ++j) if (y[g_off + j] <= job->g_min[j]) floor[j] += 1.0;
     if (k >= kw) {
       for (j = 0; j < nr; ++j) {
@@ -108,6 +122,8 @@ static int nnbs_fast_run_metrics(const nnbs_fast_job *job, int i, const casadi_r
     swap = cur; cur = next; next = swap;
   }
   m[0] = bad ? (casadi_real)k : -1.0;
+  m[1] = (casadi_real)bad;
+  for (j = 0; j < nu; ++j) if (peak[j] < 0) peak[j] = NAN;
   for (j = 0; j < nsteps; ++j) floor[j] /= (casadi_real)(bad ? k + 1 : N + 1);
   for (j = 0; j < nr; ++j) {
     if (bad || nwin <= 0) { rmse[j] = NAN; emax[j] = NAN; }
@@ -164,11 +180,11 @@ int nnbs_fast_batch(int runs, int threads, const casadi_real *s0, const casadi_r
 
 int nnbs_fast_metrics(int runs, int threads, const casadi_real *s0, const casadi_real *p, int np,
                       const casadi_real *e, int ne, const casadi_real *noise, int nn, int N, int ns,
-                      int ny, const int *layout, const casadi_real *g_min, casadi_real bound,
-                      casadi_real *metrics) {
+                      int ny, int d, const int *layout, const casadi_real *g_min,
+                      casadi_real bound, casadi_real *metrics) {
   nnbs_fast_job job;
   memset(&job, 0, sizeof(job));
-  job.runs = runs; job.N = N; job.d = 1; job.ns = ns; job.ny = ny; job.ne = ne; job.nn = nn;
+  job.runs = runs; job.N = N; job.d = d; job.ns = ns; job.ny = ny; job.ne = ne; job.nn = nn;
   job.np = np; job.s0 = s0; job.p = p; job.e = e; job.noise = noise; job.run = nnbs_fast_run_metrics;
   job.layout = layout; job.g_min = g_min; job.bound = bound; job.metrics = metrics;
   job.scratch = (size_t)ny + (size_t)layout[1] * (size_t)(N + 1);

@@ -68,7 +68,8 @@ from validation.sim.loop import LoopModel
 from validation.sim.sampled import block_length, sampled_step_function
 
 __all__ = ["CompileOptions", "CompiledHorizon", "library_key", "compile_horizon",
-           "simulate_fast", "simulate_batch", "sample_parts", "COMPILE_COUNT", "METRIC_FIELDS"]
+           "simulate_fast", "simulate_batch", "sample_parts", "COMPILE_COUNT", "METRIC_FIELDS",
+           "FAILURES"]
 
 #: Bumped whenever the generated library's interface changes (invalidates the disk cache).
 CACHE_FORMAT = 5
@@ -127,10 +128,14 @@ def library_key(sample: ca.Function, features: ca.Function, options: CompileOpti
 
 
 #: Columns of :meth:`CompiledHorizon.run_metrics` per run, ``(name, size)`` with sizes per
-#: channel (``nr``), input (``nu``) or step (``nsteps``): the sample of divergence (-1: none),
-#: RMSE and max |error| over the window (NaN for a diverged run), peak |u|, G^-on-floor share.
-METRIC_FIELDS = (("diverged_at", "1"), ("rmse", "nr"), ("max_error", "nr"), ("peak_u", "nu"),
-                 ("floor_fraction", "nsteps"))
+#: channel (``nr``), input (``nu``) or step (``nsteps``): the sample where the run failed (-1:
+#: none), how (:data:`FAILURES` index), RMSE and max |error| over the window (NaN for a failed
+#: run), largest finite |u| (NaN: none), G^-on-floor share.
+METRIC_FIELDS = (("diverged_at", "1"), ("failure", "1"), ("rmse", "nr"), ("max_error", "nr"),
+                 ("peak_u", "nu"), ("floor_fraction", "nsteps"))
+#: The ``failure`` codes of :data:`METRIC_FIELDS`: the statuses of
+#: :func:`validation.sim.results.first_failure`.
+FAILURES = ("ok", "diverged", "non-finite")
 
 _Int = ctypes.c_longlong  # casadi_int of the generated code (checked against *_casadi_int_size)
 _RealPtr = ctypes.POINTER(ctypes.c_double)
@@ -153,7 +158,7 @@ class _Library:
         self._batch.restype = c_int
         self._metrics = lib.nnbs_fast_metrics
         self._metrics.argtypes = [c_int, c_int, _RealPtr, _RealPtr, c_int, _RealPtr, c_int, _RealPtr,
-                                  c_int, c_int, c_int, c_int, ctypes.POINTER(c_int), _RealPtr,
+                                  c_int, c_int, c_int, c_int, c_int, ctypes.POINTER(c_int), _RealPtr,
                                   ctypes.c_double, _RealPtr]
         self._metrics.restype = c_int
 
@@ -178,14 +183,15 @@ class _Library:
             raise RuntimeError(f"{self.path}: nnbs_fast_batch() returned {status}")
 
     def metrics(self, s0: np.ndarray, p: np.ndarray, e: np.ndarray, noise: np.ndarray | None,
-                ny: int, layout: np.ndarray, g_min: np.ndarray, bound: float, out: np.ndarray,
-                threads: int) -> None:
-        """Metrics-only runs (``nnbs_fast_metrics``): inputs as :meth:`__call__`; ``layout``
-        int32 ``[nx, nr, nu, nsteps, x_off, r_off, u_off, g_off, k_window, out_state...]``,
+                ny: int, d: int, layout: np.ndarray, g_min: np.ndarray, bound: float,
+                out: np.ndarray, threads: int) -> None:
+        """Metrics-only runs (``nnbs_fast_metrics``): inputs as :meth:`__call__`; ``d``: samples
+        per weight snapshot; ``layout`` int32 ``[nx, nr, nu, nsteps, x_off, r_off, u_off, g_off,
+        k_window, nw, out_state...]``,
         ``g_min`` (nsteps,), ``out`` (runs, nm) written (see :data:`METRIC_FIELDS`)."""
         (s0, p_buf, n_buf), nn = self._inputs(s0, p, noise)
         status = self._metrics(len(s0), threads, _ptr(s0), _ptr(p_buf), p.shape[1], _ptr(e), e.shape[1],
-                               _ptr(n_buf), nn, len(e) - 1, s0.shape[1], ny,
+                               _ptr(n_buf), nn, len(e) - 1, s0.shape[1], ny, d,
                                layout.ctypes.data_as(ctypes.POINTER(ctypes.c_int)), _ptr(g_min),
                                float(bound), _ptr(out))
         if status:
@@ -436,13 +442,14 @@ class CompiledHorizon:
         window = np.flatnonzero(t >= window_start)
         k_window = int(window[0]) if window.size else len(t)
         layout = np.array([nx, c.nr, c.nu, c.nsteps, offsets["x"], offsets["r"], offsets["u"],
-                           offsets["G_hat"], k_window, *ref.plant.output_states], dtype=np.intc)
+                           offsets["G_hat"], k_window, c.layout.nw, *ref.plant.output_states],
+                          dtype=np.intc)
         g_min = np.array([g for ch in c.chains for g in ch.g_min], dtype=float)
         sizes = {"1": 1, "nr": c.nr, "nu": c.nu, "nsteps": c.nsteps}
         out = np.empty((len(s0), sum(sizes[k] for _, k in METRIC_FIELDS)))
         if len(s0):
             self._lib.metrics(s0, P, self._grid(0)[2], self._check_noise(noise, len(s0)), self._ny,
-                              layout, g_min, ref.divergence_bound, out, threads)
+                              self.block_length, layout, g_min, ref.divergence_bound, out, threads)
         return out
 
     def run_batch(self, problems: Sequence[Problem], threads: int = 1,
