@@ -1,4 +1,4 @@
-"""Embedded C for the nnbs controller: generate (CasADi + SPEC 7 wrapper), build, load, targets.
+"""Embedded C for the nnbs controller: generate (CasADi + the C API wrapper of the README, Embedded C), build, load, targets.
 
 Knows nothing about simulation: it takes a symbolic :class:`symbolic.Controller`, a sample time
 and initial weights. Generate, build and load are separate steps, each callable alone.

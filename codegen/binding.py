@@ -11,7 +11,7 @@ from .generate import check_name
 
 __all__ = ["StepError", "CompiledController", "load"]
 
-#: Return codes of ``nnbs_<name>_step`` (SPEC 7), by value.
+#: Return codes of ``nnbs_<name>_step`` (README, Embedded C), by value.
 STATUS = {0: "ok", -1: "input not finite", -2: "result not finite", -3: "CasADi evaluation failed"}
 
 
@@ -87,7 +87,7 @@ class CompiledController:
         return code, self._u.astype(float)
 
     def step(self, x, r) -> np.ndarray:
-        """One sample (SPEC 7): ``u`` (nu,); raises :class:`StepError` on a negative code."""
+        """One sample (README, Embedded C): ``u`` (nu,); raises :class:`StepError` on a negative code."""
         code, u = self.step_status(x, r)
         if code:
             raise StepError(code, u)

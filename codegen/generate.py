@@ -1,4 +1,4 @@
-"""Write the C sources of a controller's sampled-data step (SPEC 4) with the API of SPEC 7.
+"""Write the C sources of a controller's sampled-data step with the C API of the README, Embedded C.
 
 Files for ``name``: ``nnbs_<name>_eval.c/.h`` (CasADi's code generator: ``with_header``, CSE,
 ``casadi_int``/``casadi_real`` from the options), ``nnbs_<name>.c/.h`` (the wrapper: state struct,
@@ -281,7 +281,7 @@ def _chain_wrapper(controller, chains, name: str, real: str, header: str) -> dic
 
 def _initial_weights(w0: np.ndarray, real: str) -> dict[str, str]:
     """Template fields of the initial weights (nw,): the non-zero entries as index and value
-    tables (most weights start at zero: SPEC 6)."""
+    tables (most weights start at zero: README, Deviations)."""
     at = np.flatnonzero(w0)
     rows = lambda items, fmt: ",\n".join("    " + ", ".join(fmt(v) for v in items[k:k + 6])
                                          for k in range(0, len(items), 6)) or "    0"

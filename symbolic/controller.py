@@ -1,4 +1,4 @@
-"""RBFNN adaptive backstepping controller: eqs. (7), (11), (17), (22), per SPEC 4, with the
+"""RBFNN adaptive backstepping controller: eqs. (7), (11), (17), (22), read as the README's deviations list says, with the
 optional finite-time term ``-k_i sig(z_i)^gamma`` in (11), (17) (:mod:`symbolic.finite_time`).
 
 Weight-vector layout (the one place it is defined; :class:`WeightLayout` packs/unpacks it):
@@ -20,7 +20,7 @@ from .rbf import RBFBasis
 
 __all__ = ["NN_INPUTS", "nn_input_dim", "ChainController", "WeightBlock", "WeightLayout", "Controller"]
 
-#: Choices for the RBF input ``X_i`` of step ``i`` (SPEC 4, Deviation: the paper leaves it open).
+#: Choices for the RBF input ``X_i`` of step ``i`` (README, Deviations: the paper leaves it open).
 NN_INPUTS = ("chain_states", "leading_states", "errors")
 
 
@@ -165,7 +165,7 @@ class WeightLayout:
 
 
 def _nn_input(chain: ChainController, i: int, xs: list, zs: list, r):
-    """NN input ``X_i`` of 0-based step ``i`` (SPEC 4, Deviation: the paper leaves it open)."""
+    """NN input ``X_i`` of 0-based step ``i`` (README, Deviations: the paper leaves it open)."""
     if chain.inputs == "chain_states":
         parts = list(xs)
     elif chain.inputs == "leading_states":
@@ -178,7 +178,7 @@ def _nn_input(chain: ChainController, i: int, xs: list, zs: list, r):
 
 
 class Controller:
-    """The controller of SPEC 4 for one or more chains, as CasADi Functions.
+    """The controller (README, Deviations) for one or more chains, as CasADi Functions.
 
     ``chains``: the chain designs (chain j tracks ``r[j]`` and commands ``u[j]``); ``nx``: plant
     state dimension; ``projection``: keep ``W^T Theta`` from being pushed below ``g_min``;
@@ -229,7 +229,7 @@ class Controller:
         return self.layout.pack(parts)
 
     def step(self, Ts: float) -> ca.Function:
-        """Sampled-data step (SPEC 4): ``u`` from the current weights, then one forward-Euler
+        """Sampled-data step (README, Deviations): ``u`` from the current weights, then one forward-Euler
         weight update ``w_next = w + Ts w_dot``. ``Ts`` in seconds, > 0."""
         if not (math.isfinite(Ts) and Ts > 0):
             raise ValueError(f"Controller.step: Ts = {Ts}: must be finite and > 0 (seconds)")
@@ -363,7 +363,7 @@ def _chain_laws(chain: ChainController, xs: list, r, VW: list, K, g_min, couplin
         theta = chain.basis[i](_nn_input(chain, i, xs, laws["z"], r))         # eq. (19)
         V, W = VW[i]
         F_hat, G_raw = ca.dot(V, theta), ca.dot(W, theta)
-        G_hat = ca.if_else(G_raw > g_min[i], G_raw, g_min[i])                  # SPEC 4: floor
+        G_hat = ca.if_else(G_raw > g_min[i], G_raw, g_min[i])                  # README, Deviations: floor
         bracket = -F_hat - K[i] * z
         if finite_time is not None:
             k_ft, gamma = finite_time
@@ -395,7 +395,7 @@ def _chain_weight_updates(laws: dict, xs: list, VW: list, g_min, beta, xi, eta, 
 
 
 def _weight_update(theta, z, drive, V, W, G_raw, g_min, beta, xi, eta, projection: bool, Ts=None):
-    """Eq. (22) (with the SPEC 6 projection when ``projection``: when ``W^T Theta <= g_min`` and
+    """Eq. (22) (with the projection of the README's deviations list when ``projection``: when ``W^T Theta <= g_min`` and
     ``W_dot`` would lower it, its component along ``Theta`` is removed) for one step,
     factored so that every per-weight operation is a scaled sum of ``Theta`` and the weights:
     ``V_dot = (xi z) Theta - (xi eta) V``, ``W_dot = (beta drive z - s) Theta - (beta eta) W`` with

@@ -1,6 +1,6 @@
 """Asymmetric actuator dead-zone, eq. (1) second part, and its decomposition, eq. (2).
 
-All parameters are magnitudes (SPEC 2, Deviation): the paper prints negative left slopes and
+All parameters are magnitudes (README, Deviations): the paper prints negative left slopes and
 breakpoints, which would make the actuator non-monotone.
 """
 from __future__ import annotations
@@ -32,7 +32,7 @@ class DeadZone:
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ValueError(
                     f"DeadZone.{field} = {value!r}: must be a finite number > 0 "
-                    "(slopes and breakpoints are magnitudes, SPEC 2)"
+                    "(slopes and breakpoints are magnitudes, README, Deviations)"
                 )
 
     @property

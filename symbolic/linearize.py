@@ -24,7 +24,7 @@ Conventions (one place):
   evaluated with its ``W`` moved by ``FLOOR_NUDGE`` along ``-Theta`` (``side="floor"``: floor active,
   ``dG^ = 0``) or ``+Theta`` (``side="raw"``). The paper scenario's initial weights are exactly
   on the floor (``W_bias = g_min``).
-* Sampled data (SPEC 4): ``u_k`` is computed from ``x(t_k)`` and held, so the discrete loop is the
+* Sampled data (README, Deviations): ``u_k`` is computed from ``x(t_k)`` and held, so the discrete loop is the
   ZOH plant ``x+ = Ad x + Bd du`` with the static controller ``du = Kx dx + Kr dr (+ Kw dw)`` and
   the weights' Euler step ``w+ = w + Ts w_dot`` (adaptive), not c2d of the closed continuous loop.
 """

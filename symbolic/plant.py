@@ -1,4 +1,4 @@
-"""Strict-feedback plant of one or more chains, eq. (1) (SPEC 1).
+"""Strict-feedback plant of one or more chains, eq. (1).
 
 Chain j: ``x_{j,i}' = f_{j,i}(x) + g_{j,i}(x) x_{j,i+1} + delta_{j,i}(t)`` for ``i < n`` and
 ``x_{j,n}' = f_{j,n}(x) + g_{j,n}(x) Uz_j(u_j) + delta_{j,n}(t)``, output ``y_j = x_{j,1}``.

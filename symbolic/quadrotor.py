@@ -1,4 +1,4 @@
-"""The quadrotor of eqs. (31)-(34) with the parameter table of SPEC 5.
+"""The quadrotor of eqs. (31)-(34) with the Mokhtari/Benallegue parameter table (README, Deviations).
 
 State ``x = [z, z', phi, phi', theta, theta', psi, psi']`` (paper x1..x8); chains (x1,x2),
 (x3,x4), (x5,x6), (x7,x8); inputs u1 thrust (N), u2..u4 torques (N m).
@@ -19,7 +19,7 @@ CHANNELS = ("z", "phi", "theta", "psi")
 
 @dataclass(frozen=True)
 class QuadrotorParameters:
-    """Physical parameters, SI units (defaults: SPEC 5, the Mokhtari/Benallegue table); each may
+    """Physical parameters, SI units (defaults: README, Deviations, the Mokhtari/Benallegue table); each may
     be a runtime parameter (a CasADi SX symbol)."""
 
     m: float = 0.486          # kg
@@ -38,7 +38,7 @@ class QuadrotorParameters:
 def quadrotor_f_g(x, p: QuadrotorParameters) -> tuple[list, list]:
     """``f_j``, ``g_j`` of the second equation of chain j, eqs. (31)-(34), for x (8,).
 
-    SPEC 5 Deviations: dissipative drag signs ``a2 = -Kax3/Ix`` (a5, a8 alike) and the
+    README, Deviations: dissipative drag signs ``a2 = -Kax3/Ix`` (a5, a8 alike) and the
     rigid-body ``a9 = (Ix - Iy)/Iz``.
     """
     a1 = -p.Kaz / p.m

@@ -1,6 +1,6 @@
 """Gaussian radial basis function network, eqs. (6) and (19).
 
-``Theta_k(X) = exp(-||X - c_k||^2 / (2 b_k^2))`` (SPEC 3, Deviation: the paper prints the
+``Theta_k(X) = exp(-||X - c_k||^2 / (2 b_k^2))`` (README, Deviations: the paper prints the
 unsquared norm). An optional constant bias basis ``Theta_{l+1} = 1`` is appended.
 """
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Tests of validation.scenarios.schema: the shipped scenarios hold the SPEC numbers, and bad configs are
+"""Tests of validation.scenarios.schema: the shipped scenarios hold the paper scenario's numbers, and bad configs are
 rejected with a message naming the field and the rule."""
 import json
 import math
@@ -220,7 +220,7 @@ BAD = [
     ("nan-range", setv("network.range.1", NAN), ["network.range[1]", "finite"]),
     # dead-zone slopes and breakpoints are magnitudes
     ("negative-s_l", setv("channel.1.deadzone.s_l", -0.5),
-     ["channel[1] (phi).deadzone.s_l = -0.5", "> 0", "magnitudes, SPEC 2"]),
+     ["channel[1] (phi).deadzone.s_l = -0.5", "> 0", "magnitudes, README, Deviations"]),
     ("zero-s_r", setv("channel.3.deadzone.s_r", 0.0), ["channel[3] (psi).deadzone.s_r", "> 0"]),
     ("negative-h_l", setv("channel.0.deadzone.h_l", -0.4), ["channel[0] (z).deadzone.h_l", "> 0"]),
     ("zero-h_r", setv("channel.2.deadzone.h_r", 0), ["channel[2] (theta).deadzone.h_r", "> 0"]),

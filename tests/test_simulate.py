@@ -1,5 +1,5 @@
 """Closed-loop simulation: CasADi runs against the numpy reference and against each other, and
-the paper's headline behaviour (SPEC 6)."""
+the paper's headline behaviour (README, Deviations)."""
 import numpy as np
 import pytest
 
@@ -29,7 +29,7 @@ def test_paper_tracks_at_1khz(paper_run):
     assert not metrics["diverged"]
     for name, channel in metrics["channels"].items():
         assert channel["rmse"] < 1e-2, name
-    # SPEC 6 orders of magnitude (independent study): z about 3e-3 m, angles about 1e-3 rad,
+    # README, Deviations orders of magnitude (independent study): z about 3e-3 m, angles about 1e-3 rad,
     # peak thrust about 6.4 N and torques about 0.43 N m
     assert 1e-3 < metrics["channels"]["z"]["rmse"] < 1e-2
     assert metrics["channels"]["z"]["peak_u"] == pytest.approx(6.4, rel=0.05)

@@ -1,4 +1,4 @@
-/* ns per controller step of a generated controller (SPEC 7 API) and its exp floor, timed in the
+/* ns per controller step of a generated controller (the nnbs C API) and its exp floor, timed in the
  * same binary: the one host timing harness of nnbs (codegen.targets.step_time_ns, nnbs bench).
  * Not for firmware.
  *

@@ -1,7 +1,7 @@
 /* Fuzz harness of a generated controller (built by tests/test_fuzz.py, with ASan/UBSan or for
  * valgrind). Usage: fuzz CALLS SEED. Drives NNBS_STEP at least CALLS times with in-region,
  * adversarial (NaN, +-Inf, huge, denormal, signed-zero entries) and random-bit x and r, and with
- * corrupted weight vectors, and checks after every call (SPEC 7):
+ * corrupted weight vectors, and checks after every call (README, Embedded C):
  *   - code is 0, -1 (input not finite) or -2 (result not finite); -1 exactly when x or r has a
  *     non-finite entry;
  *   - x and r are not written;

@@ -4,7 +4,7 @@ and compared on RMSE, max error, peak |u| and control energy.
 
 Both baselines get the same information as the NN controller: the state ``x``, the reference
 ``r`` (not its derivatives) and the hover trim command (the NN's only prior knowledge is the same
-hover feed-forward, SPEC 6). Law: ``u = u_trim + K (x_ref(r) - x)`` with ``x_ref`` = ``r_j`` at
+hover feed-forward, README, Deviations). Law: ``u = u_trim + K (x_ref(r) - x)`` with ``x_ref`` = ``r_j`` at
 each chain's output and 0 elsewhere.
 """
 from __future__ import annotations
@@ -92,7 +92,7 @@ class Trial:
 
 
 def simulate_state_feedback(problem: Problem, law: StateFeedback) -> Trial:
-    """The sampled-data loop of SPEC 4 with ``law`` in place of the NN controller: ``u_k`` from
+    """The sampled-data loop of README, Deviations with ``law`` in place of the NN controller: ``u_k`` from
     ``x(t_k)``, ``r(t_k)``, held; dead-zone; one RK4 plant step per sample (one ``mapaccum``)."""
     plant = problem.plant
     x, t = ca.SX.sym("x", plant.nx), ca.SX.sym("t")

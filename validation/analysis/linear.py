@@ -129,7 +129,7 @@ class ClosedLoopJacobians:
 
     def sampled(self, Ts: float, adaptive: bool = False) -> LinearModel:
         """Sampled-data closed loop at ``Ts`` (s): ZOH plant, controller from ``x(t_k)``, weights by
-        forward Euler (SPEC 4). Inputs ``r_k``, outputs ``y_k`` and ``u_k``."""
+        forward Euler (README, Deviations). Inputs ``r_k``, outputs ``y_k`` and ``u_k``."""
         Ad, Bd = zoh(self.A, self.B, Ts)
         K = self.K
         F, G = Ad + Bd @ K["Kx"], Bd @ K["Kr"]

@@ -30,7 +30,7 @@ __all__ = ["BenchConfig", "QUICK", "FULL", "run_bench", "format_table"]
 
 #: Scenario of every row.
 SCENARIO = "paper"
-#: Name of the generated controller (SPEC 7).
+#: Name of the generated controller (README, Embedded C).
 CONTROLLER = "quadrotor"
 
 
@@ -119,7 +119,7 @@ def _exp_count() -> int:
 
 
 def _generate_controller(out_dir: Path, real: str) -> tuple[list[Path], float]:
-    """SPEC 7 sources of the "paper" controller via ``codegen.generate``; (paths, seconds)."""
+    """README, Embedded C sources of the "paper" controller via ``codegen.generate``; (paths, seconds)."""
     from codegen.generate import generate
     from codegen.options import CodegenOptions
     p = _problem()

@@ -4,7 +4,7 @@ The loop is :func:`validation.checks.loop.run_c_in_loop` (the sampled-data loop 
 C controller computing ``u``) with one fault injected through its hook:
 
 * ``sensor_dropout``: every measured state is NaN on ``[start, start + duration)``; the C guard
-  (SPEC 7) rejects those samples (code -1): the weights stay, the last good command is held.
+  (README, Embedded C) rejects those samples (code -1): the weights stay, the last good command is held.
 * ``stuck_actuator``: command ``u[channel]`` reaching the plant is frozen at the value applied
   just before ``start``, on ``[start, start + duration)``; the controller does not know (it keeps
   adapting with the command it computed).

@@ -1,4 +1,4 @@
-"""Soak: the sampled-data loop of a scenario (SPEC 4/6) run for a long time, in segments.
+"""Soak: the sampled-data loop of a scenario (README, Deviations) run for a long time, in segments.
 
 The horizon is cut into segments of at most :data:`SEGMENT` seconds. Each segment is one run of
 the compiled fast path (:meth:`validation.sim.fast.horizon.CompiledHorizon.run` with ``k0``: plant RK4 +

@@ -1,12 +1,12 @@
 """Independent plain-numpy reference implementation (the test oracle of ``symbolic``).
 
-Written from SPEC sections 2-6 alone: it imports neither CasADi nor ``symbolic``, and of the
+Written from the equations alone (the paper's, read as the README's deviations list says): it imports neither CasADi nor ``symbolic``, and of the
 ``validation`` package only :mod:`validation.scenarios.schema` (pure data). Equation numbers are the
 paper's. Everything here is deliberately direct (loops over chains and steps); the only
 concessions to speed are precomputed ``1/(2 b^2)``, reusing ``Theta`` when two steps of a chain have
 the same input and basis, and evaluating the reference/disturbance sinusoids once per time grid.
 
-Weight-vector layout (SPEC 4): chains in order; within a chain steps ``i = 1..n``; within a step
+Weight-vector layout (README, Deviations): chains in order; within a chain steps ``i = 1..n``; within a step
 first ``V_i`` then ``W_i``, each ``size = nodes + bias`` entries, the bias entry last.
 """
 from __future__ import annotations
@@ -33,7 +33,7 @@ __all__ = [
     "simulate_sampled",
 ]
 
-#: Projection is skipped when ``Theta . Theta`` is below this (SPEC 6).
+#: Projection is skipped when ``Theta . Theta`` is below this (README, Deviations).
 PROJECTION_EPS = 1e-12
 
 
@@ -45,11 +45,11 @@ def _check_deadzone(s_r: Any, s_l: Any, h_r: Any, h_l: Any) -> None:
         a = np.asarray(v, dtype=float)
         if not (np.all(np.isfinite(a)) and np.all(a > 0)):
             raise ValueError(f"dead-zone {name} = {v}: slopes and breakpoints must be positive "
-                             f"magnitudes (SPEC 2)")
+                             f"magnitudes (README, Deviations)")
 
 
 def deadzone(u: Any, s_r: Any, s_l: Any, h_r: Any, h_l: Any) -> np.ndarray:
-    """Dead-zone output ``Uz(u)``, eq. (1) (SPEC 2), elementwise; parameters are positive
+    """Dead-zone output ``Uz(u)``, eq. (1) (README, Deviations), elementwise; parameters are positive
     magnitudes and broadcast against ``u``; NaN stays NaN, ``+-inf`` gives ``+-inf``."""
     _check_deadzone(s_r, s_l, h_r, h_l)
     u = np.asarray(u, dtype=float)
@@ -76,7 +76,7 @@ def deadzone_decomposition(u: Any, s_r: Any, s_l: Any, h_r: Any,
 # RBF network, eqs. (6), (19)
 # --------------------------------------------------------------------------------------------
 def rbf(X: Any, centres: Any, widths: Any, bias: bool) -> np.ndarray:
-    """Gaussian basis vector ``Theta(X)``, eq. (6) with the squared norm (SPEC 3, Deviation):
+    """Gaussian basis vector ``Theta(X)``, eq. (6) with the squared norm (README, Deviations):
     ``Theta_k = exp(-||X - c_k||^2 / (2 b_k^2))``, then a trailing 1 if ``bias``.
 
     ``X``: (dim,); ``centres``: (l, dim); ``widths``: scalar or (l,). Returns (l + bias,).
@@ -137,10 +137,10 @@ def _basis_size(basis: Any) -> int:
 # Controller, eqs. (7), (11), (17), (22)
 # --------------------------------------------------------------------------------------------
 class ReferenceController:
-    """Adaptive RBFNN backstepping controller of SPEC 4 for duck-typed chain specs.
+    """Adaptive RBFNN backstepping controller of README, Deviations for duck-typed chain specs.
 
-    ``projection``: the G^ lower-bound projection of SPEC 6 on every ``W_i'``; ``coupling``: add
-    ``-G^_{i-1} z_{i-1}`` to the bracket of step ``i >= 2`` (SPEC 4, Deviation on (11)). A chain
+    ``projection``: the G^ lower-bound projection of README, Deviations on every ``W_i'``; ``coupling``: add
+    ``-G^_{i-1} z_{i-1}`` to the bracket of step ``i >= 2`` (README, Deviations, Deviation on (11)). A chain
     whose ``finite_time`` is set (``gamma``, ``k``) has ``-k_i sig(z_i)^gamma`` in the bracket of
     every step (after ``-K_i z_i``, before the coupling term).
     """
@@ -285,13 +285,13 @@ class ReferenceController:
         return self._evaluate(x, r, w)[1]
 
     def step(self, x: Any, r: Any, w: Any, Ts: float) -> tuple[np.ndarray, np.ndarray]:
-        """Sampled-data step (SPEC 4): ``u`` from the current weights, ``w + Ts * w'``."""
+        """Sampled-data step (README, Deviations): ``u`` from the current weights, ``w + Ts * w'``."""
         diag, wdot = self._evaluate(x, r, w)
         return diag["u"], np.asarray(w, dtype=float).reshape(-1) + Ts * wdot
 
 
 # --------------------------------------------------------------------------------------------
-# From a scenario (SPEC 6)
+# From a scenario (README, Deviations)
 # --------------------------------------------------------------------------------------------
 def _input_dim(inputs: str, n: int, i: int, include_reference: bool) -> int:
     base = n if inputs == "chain_states" else i + 1
@@ -347,7 +347,7 @@ def chains_from_scenario(sc: Any) -> list[RefChain]:
 
 
 def initial_weights(sc: Any) -> np.ndarray:
-    """Initial weights (SPEC 6): zeros, except the bias entries ``V_i,bias = v0_bias[i]`` and
+    """Initial weights (README, Deviations): zeros, except the bias entries ``V_i,bias = v0_bias[i]`` and
     ``W_i,bias = w0_bias[i]`` when the basis has a bias."""
     chains = chains_from_scenario(sc)
     ctrl = ReferenceController(chains, projection=False, coupling=False)
@@ -381,10 +381,10 @@ def _deadzone_scalar(u: float, s_r: float, s_l: float, h_r: float, h_l: float) -
 
 
 # --------------------------------------------------------------------------------------------
-# Quadrotor, eqs. (31)-(34) (SPEC 5)
+# Quadrotor, eqs. (31)-(34) (README, Deviations)
 # --------------------------------------------------------------------------------------------
 def quadrotor_f_g(x: Any, p: Any) -> tuple[np.ndarray, np.ndarray]:
-    """``f_j``, ``g_j`` of the second equation of each chain (SPEC 5, with its sign deviations).
+    """``f_j``, ``g_j`` of the second equation of each chain (README, Deviations, with its sign deviations).
     ``x`` = [z, z', phi, phi', theta, theta', psi, psi'] (paper x1..x8)."""
     x1, x2, x3, x4, x5, x6, x7, x8 = np.asarray(x, dtype=float).reshape(-1).tolist()
     a1 = -p.Kaz / p.m
@@ -441,12 +441,12 @@ def _on_grid(fun: Any, t: np.ndarray) -> np.ndarray:
 
 
 def references(sc: Any, t: float) -> np.ndarray:
-    """References ``r(t) = [z_d, phi_d, theta_d, psi_d]`` (SPEC 6)."""
+    """References ``r(t) = [z_d, phi_d, theta_d, psi_d]`` (README, Deviations)."""
     return np.array([float(ch.reference(t)) for ch in sc.channels])
 
 
 def simulate_sampled(sc: Any, *, Ts: float | None = None) -> dict:
-    """Sampled-data closed loop (SPEC 6): controller at ``t_k = k Ts`` with zero-order hold,
+    """Sampled-data closed loop (README, Deviations): controller at ``t_k = k Ts`` with zero-order hold,
     forward-Euler weight update, plant by one classical RK4 step per sample.
 
     Returns ``t`` (N+1,), ``x`` (N+1, 8), ``u`` (N, 4), ``Uz`` (N, 4), final ``w`` and

@@ -48,7 +48,7 @@ def scenario_parameters(sc: Scenario) -> dict[str, float]:
 
 
 def _basis(net: NetworkConfig, dim: int) -> RBFBasis:
-    """The RBF basis of one step with input dimension ``dim`` (SPEC 3 centre generators)."""
+    """The RBF basis of one step with input dimension ``dim`` (README, Deviations centre generators)."""
     if net.centres == "explicit":
         centres = np.asarray(net.points, dtype=float)
     else:
@@ -60,7 +60,7 @@ def _basis(net: NetworkConfig, dim: int) -> RBFBasis:
 
 def build_problem(sc: Scenario, plants: Mapping[str, PlantModel] | None = None) -> Problem:
     """The problem of a scenario: its model's plant (``plants``: the models it may name, default
-    :func:`~validation.scenarios.plants.known_plants`), the controller per SPEC 4/6, with every
+    :func:`~validation.scenarios.plants.known_plants`), the controller read as the README's deviations list says, with every
     number of :func:`scenario_parameters` a runtime parameter."""
     models = known_plants() if plants is None else plants
     if sc.plant.model not in models:
@@ -106,7 +106,7 @@ def build_problem(sc: Scenario, plants: Mapping[str, PlantModel] | None = None) 
 
 
 def initial_weights(sc: Scenario, controller: Controller) -> np.ndarray:
-    """SPEC 6: all zero except the bias entries (``w0_bias`` of W, ``v0_bias`` of V per step)."""
+    """README, Deviations: all zero except the bias entries (``w0_bias`` of W, ``v0_bias`` of V per step)."""
     parts = {}
     if sc.network.bias:
         for j, ch in enumerate(sc.channels):

@@ -1,4 +1,4 @@
-"""Scenario files: every number of a run, validated into frozen dataclasses (SPEC 2, 4-6).
+"""Scenario files: every number of a run, validated into frozen dataclasses (README, Deviations).
 
 A scenario is a TOML file (see ``validation/scenarios/paper.toml``, the annotated template) or the
 equivalent dict. :func:`parse_scenario` checks everything before anything is returned: unknown keys
@@ -41,8 +41,8 @@ __all__ = [
     "CENTRES", "NN_INPUTS",
 ]
 
-CENTRES = ("diagonal", "grid", "explicit")      #: RBF centre generators (SPEC 3)
-NN_INPUTS = ("chain_states", "leading_states", "errors")   #: NN input choices (SPEC 4)
+CENTRES = ("diagonal", "grid", "explicit")      #: RBF centre generators (README, Deviations)
+NN_INPUTS = ("chain_states", "leading_states", "errors")   #: NN input choices (README, Deviations)
 _DIR = pathlib.Path(__file__).parent
 
 
@@ -71,7 +71,7 @@ class Sinusoid:
 
 @dataclass(frozen=True)
 class DeadZoneConfig:
-    """Dead-zone (SPEC 2): slopes ``s_r``, ``s_l`` (output per input unit) and breakpoints
+    """Dead-zone (README, Deviations): slopes ``s_r``, ``s_l`` (output per input unit) and breakpoints
     ``h_r``, ``h_l`` (input units: N or N m), all magnitudes > 0."""
 
     s_r: float
@@ -97,7 +97,7 @@ class PlantConfig:
 
 @dataclass(frozen=True)
 class NetworkConfig:
-    """RBF network of every step (SPEC 3, 4). ``nodes``: diagonal -> number of nodes, grid -> nodes
+    """RBF network of every step (README, Deviations). ``nodes``: diagonal -> number of nodes, grid -> nodes
     per axis, explicit -> ``len(points)``. ``range``: ``(low, high)`` of the generated centres
     (None for explicit). ``width``: Gaussian width(s) b, one value or one per node."""
 
@@ -111,7 +111,7 @@ class NetworkConfig:
     include_reference: bool = False
 
     def input_dims(self, order: int) -> tuple[int, ...]:
-        """Dimension of the NN input ``X_i`` of each step of a chain of ``order`` (SPEC 4)."""
+        """Dimension of the NN input ``X_i`` of each step of a chain of ``order`` (README, Deviations)."""
         return _input_dims(self.inputs, self.include_reference, order)
 
     def centre_count(self, dim: int) -> int:
@@ -130,7 +130,7 @@ class FiniteTimeConfig:
 
 @dataclass(frozen=True)
 class ChannelConfig:
-    """One chain (SPEC 4, 5): reference ``r(t)`` of its output, disturbance ``delta(t)`` on its last
+    """One chain (README, Deviations): reference ``r(t)`` of its output, disturbance ``delta(t)`` on its last
     equation, dead-zone, and per-step gains ``K`` (> 0), floors ``g_min`` (>= 0), rates ``beta``,
     ``xi``, ``eta`` (>= 0), initial bias weights ``w0_bias`` (W, G^) and ``v0_bias`` (V, F^);
     ``finite_time``: None (the paper's laws) or the :class:`FiniteTimeConfig` option."""
@@ -169,7 +169,7 @@ class SimulationConfig:
 @dataclass(frozen=True)
 class Scenario:
     """A validated scenario: plant, network, one channel per chain of the plant (in its order),
-    controller switches (``projection``, ``coupling``, SPEC 4/6) and simulation settings."""
+    controller switches (``projection``, ``coupling``, README, Deviations) and simulation settings."""
 
     name: str
     description: str
@@ -228,7 +228,7 @@ def _dotted_parent(data: dict, key: str) -> tuple[dict, str]:
 
 
 def _input_dims(inputs: str, include_reference: bool, order: int) -> tuple[int, ...]:
-    """SPEC 4: chain_states -> n; leading_states, errors -> i (1-based step); +1 with r."""
+    """README, Deviations: chain_states -> n; leading_states, errors -> i (1-based step); +1 with r."""
     return tuple((order if inputs == "chain_states" else i + 1) + int(include_reference)
                  for i in range(order))
 
@@ -422,7 +422,7 @@ _SIMULATION: _Spec = {
     "continuous": (_sub(_CONTINUOUS, ContinuousOptions), ContinuousOptions()),
 }
 _SINUSOID: _Spec = {k: (_ANY_NUM, 0.0) for k in ("offset", "sin", "cos", "omega")}
-_DZ_RULE = "dead-zone slopes and breakpoints are magnitudes, SPEC 2"
+_DZ_RULE = "dead-zone slopes and breakpoints are magnitudes, README, Deviations"
 _DEADZONE: _Spec = {k: (_Num(0.0, True, note=_DZ_RULE), _REQ) for k in ("s_r", "s_l", "h_r", "h_l")}
 
 

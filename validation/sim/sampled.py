@@ -102,7 +102,7 @@ def _blocks_per_call(blocks: int, d: int) -> int:
 
 
 def simulate_sampled(problem: Problem) -> SimulationResult:
-    """The sampled-data closed loop of SPEC 4/6 over ``[0, T]``; arrays have N + 1 rows
+    """The sampled-data closed loop of README, Deviations over ``[0, T]``; arrays have N + 1 rows
     (the controller outputs of the last row are computed but never applied). The horizon is
     evaluated in calls of at most :data:`CALL_SAMPLES` samples (the same operations in the
     same order as one call of :func:`horizon_function`)."""

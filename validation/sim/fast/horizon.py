@@ -1,4 +1,4 @@
-"""Compiled fast path of the sampled-data closed loop (SPEC 4/6) and a threaded batch API.
+"""Compiled fast path of the sampled-data closed loop (README, Deviations) and a threaded batch API.
 
 One sample of the loop (plant RK4 + controller step, :func:`validation.sim.sampled.sampled_step_function`)
 is generated as C by CasADi, with its time-only parts (references, disturbances: sin/cos of
