@@ -1,8 +1,12 @@
-"""Shared fixtures: the "paper" scenario and problem, and an ``os.replace`` that fails on cue."""
+"""Shared fixtures: the "paper" scenario and problem, its generated and compiled C controller, and
+an ``os.replace`` that fails on cue. The test folders mirror the packages."""
 import os
 
 import pytest
 
+from codegen.binding import load
+from codegen.build import build
+from validation.checks.loop import generate_variant
 from validation.scenarios.build import build_problem
 from validation.scenarios.schema import load_scenario
 
@@ -21,6 +25,21 @@ def scenario():
 def problem(scenario):
     """The "paper" problem (plant, controller, reference, initial weights)."""
     return build_problem(scenario)
+
+
+@pytest.fixture(scope="module")
+def sources(problem, tmp_path_factory):
+    """{real: folder of freshly generated C sources of the "paper" controller}."""
+    root = tmp_path_factory.mktemp("src")
+    return {real: generate_variant(problem, root / real, real)[0].parent for real in ("double", "float")}
+
+
+@pytest.fixture(scope="module")
+def compiled(sources, tmp_path_factory):
+    """{real: the loaded C controller of :func:`sources`}."""
+    root = tmp_path_factory.mktemp("lib")
+    return {real: load(build(sources[real], C_NAMES[real], root / real), C_NAMES[real])
+            for real in ("double", "float")}
 
 
 @pytest.fixture()

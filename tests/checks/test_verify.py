@@ -3,14 +3,12 @@ from __future__ import annotations
 
 
 import numpy as np
-import pytest
 
 from validation.checks.loop import run_c_in_loop
 from validation.checks.verify import Check, _same_2_digits, format_checks
 from validation.cli.main import build_parser
 from validation.sim.sampled import simulate_sampled
 
-from test_codegen import compiled, sources  # noqa: F401 (fixtures)
 
 
 def _parser():

@@ -24,7 +24,7 @@ from validation.scenarios import ScenarioError, load_problem, load_scenario
 from validation.sim import simulate_continuous, simulate_sampled
 from validation.sim.fast import CompileOptions, compile_horizon, simulate_batch, simulate_fast
 
-PLANTS = Path(__file__).with_name("plants")
+PLANTS = Path(__file__).resolve().parents[1] / "plants"
 sys.path.insert(0, str(PLANTS))
 from third_order import THIRD_ORDER, build  # noqa: E402
 

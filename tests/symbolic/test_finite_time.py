@@ -4,9 +4,6 @@ from __future__ import annotations
 
 import math
 import re
-import subprocess
-import tempfile
-from pathlib import Path
 
 import casadi as ca
 import numpy as np

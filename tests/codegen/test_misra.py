@@ -16,7 +16,7 @@ from codegen.targets import TARGETS
 from validation.checks.loop import generate_variant
 from conftest import C_NAMES
 
-README = Path(__file__).resolve().parents[1] / "generated" / "README.md"
+README = Path(__file__).resolve().parents[2] / "generated" / "README.md"
 
 
 def _misra_missing() -> str | None:

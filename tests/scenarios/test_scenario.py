@@ -16,7 +16,7 @@ except ModuleNotFoundError:  # Python 3.10
 
 from validation.scenarios.schema import (ChannelConfig, NetworkConfig, Scenario, ScenarioError, Sinusoid, load_scenario, parse_scenario, scenario_names, scenario_path)
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def paper_dict() -> dict:

@@ -17,7 +17,7 @@ from validation.scenarios.schema import load_scenario
 from conftest import C_NAMES
 from validation.checks.loop import generate_variant
 
-FUZZ = Path(__file__).resolve().parent / "c" / "fuzz.c"
+FUZZ = Path(__file__).resolve().parents[1] / "c" / "fuzz.c"
 REALS = ("double", "float")
 #: Scenarios whose generated C is fuzzed ("paper-finite-time": the finite-time option on).
 SCENARIOS = ("paper", "paper-finite-time")

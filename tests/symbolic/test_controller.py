@@ -1,7 +1,5 @@
 """CasADi controller Functions (11), (17), (22) against the independent numpy reference."""
-import itertools
 
-import casadi as ca
 import numpy as np
 import pytest
 

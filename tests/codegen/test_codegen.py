@@ -22,22 +22,8 @@ from validation.checks.loop import generate_variant
 from validation.checks.verify import random_points
 from codegen.binding import load
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 REALS = ("double", "float")
-
-
-@pytest.fixture(scope="module")
-def sources(problem, tmp_path_factory):
-    """{real: folder of freshly generated sources}."""
-    root = tmp_path_factory.mktemp("src")
-    return {real: generate_variant(problem, root / real, real)[0].parent for real in REALS}
-
-
-@pytest.fixture(scope="module")
-def compiled(sources, tmp_path_factory):
-    root = tmp_path_factory.mktemp("lib")
-    return {real: load(build(sources[real], C_NAMES[real], root / real), C_NAMES[real])
-            for real in REALS}
 
 
 def _reference(scenario):
