@@ -7,7 +7,7 @@ from dataclasses import replace
 import pytest
 
 from validation.analysis.chatter import StepGain, step_gains
-from validation.checks.verify import Check, _chatter_cause, verdict
+from validation.checks.verify import Check, VerifyResult, _chatter_cause
 from validation.scenarios.build import build_problem
 
 
@@ -55,11 +55,11 @@ def test_verify_names_the_failing_check_and_the_cause(problem):
     assert _chatter_cause(problem) == ""
     checks = [Check("a", 1e-9, 1e-3), Check("20 s loop, C float vs C double: max rel dx", 0.106, 1e-3, cause=cause),
               Check("b", "x / y", "same", False)]
-    line = verdict(checks)
+    line = VerifyResult("paper", tuple(checks)).verdict()
     assert line.startswith("verify: 2 of 3 checks FAILED: 20 s loop, C float vs C double: max rel dx = 0.106, "
                            "bound <= 0.001 (likely cause: theta chatters at this Ts")
     assert line.endswith("b = x / y, bound same") and "\n" not in line
-    assert verdict(checks[:1]) == "verify: all 1 checks passed"
+    assert VerifyResult("paper", tuple(checks[:1])).verdict() == "verify: all 1 checks passed"
 
 
 def test_nnbs_verify_at_2_ms_names_the_failing_checks_and_the_cause(tmp_path):

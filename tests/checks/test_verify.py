@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from validation.checks.loop import run_c_in_loop
-from validation.checks.verify import Check, _same_2_digits, format_checks
+from validation.checks.verify import Check, VerifyResult, _same_2_digits
 from validation.cli.main import build_parser
 from validation.sim.sampled import simulate_sampled
 
@@ -43,6 +43,10 @@ def test_verify_cli_table_and_exit_code(tmp_path, capsys):
 
 
 def test_failed_check_is_reported():
-    table = format_checks([Check("a", 2.0, 1.0), Check("b", "1 / 1", "same", True)])
+    result = VerifyResult("x", (Check("a", 2.0, 1.0), Check("b", "1 / 1", "same", True)))
+    table = result.table()
     assert "| a | 2 | 1 | NO |" in table and "| b | 1 / 1 | same | yes |" in table
+    assert not result.ok and [c.name for c in result.failed] == ["a"]
+    assert result.verdict() == "verify: 1 of 2 checks FAILED: a = 2, bound <= 1"
+    assert result.to_dict()["checks"][0] == {"name": "a", "value": 2.0, "bound": 1.0, "ok": False, "cause": ""}
     assert _same_2_digits(3.41e-3, 3.44e-3) and not _same_2_digits(3.3e-3, 3.44e-3)

@@ -86,7 +86,7 @@ def test_fast_path_and_a_batch_with_one_gain_per_run(problem, options):
 
 
 def test_verify_c_against_casadi_and_numpy(problem, tmp_path):
-    checks = verify(problem, tmp_path, points=500)
+    checks = verify(problem, tmp_path, points=500).checks
     failed = [c for c in checks if not c.ok]
     assert not failed, failed
     names = " ".join(c.name for c in checks)
@@ -108,8 +108,9 @@ def test_check_faults_and_codegen(problem, tmp_path):
     p = replace(problem, T=6.0)
     faults = paper_faults(p, start=3.5)
     assert [f.kind for f in faults] == ["sensor_dropout", "stuck_actuator"]   # no disturbance parameters
-    reports, soak = check_faults(p, tmp_path / "faults", soak_seconds=6.0, faults=faults)
-    assert [r.finite for r in reports] == [True, True] and soak.status == "ok"
+    result = check_faults(p, tmp_path / "faults", soak_seconds=6.0, faults=faults)
+    assert [r.finite for r in result.reports] == [True, True] and result.soak.status == "ok"
+    assert result.to_dict()["scenario"] == "third-order-py" and "| sensor dropout" in result.summary()
     paths = generate_variant(p, tmp_path / "c", "float")
     assert {q.name for q in paths} >= {"nnbs_third_order_py_f32.c", "nnbs_third_order_py_f32.h"}
 

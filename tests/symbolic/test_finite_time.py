@@ -155,7 +155,7 @@ def test_scenario_round_trip_and_default(ft_scenario):
 def test_c_equals_casadi_and_numpy_at_points_and_in_the_loop(ft_problem, tmp_path):
     """The verify checks (C double = CasADi = numpy to 1e-12, float within 1e-3, at random
     points and along the 20 s closed loop) all pass with the option on."""
-    checks = verify(ft_problem, tmp_path, points=1000)
+    checks = verify(ft_problem, tmp_path, points=1000).checks
     failed = [c for c in checks if not c.ok]
     assert not failed, failed
     names = {c.name for c in checks}

@@ -35,13 +35,13 @@ import numpy as np
 from codegen.binding import CompiledController
 
 from validation.checks.loop import CLoopRun, LoopHook, compiled_controller, run_c_in_loop
-from validation.checks.soak import soak, soak_checks
+from validation.checks.soak import SoakResult, soak, soak_checks
 from validation.problem import Problem
 from validation.sim.metrics import settling_time
 
 __all__ = ["FAULT_TIME", "BAND_START", "WEIGHT_GROWTH", "KINDS", "Fault", "paper_faults",
            "disturbance_parameters", "FaultRun", "run_fault", "FaultReport", "assess", "check_faults",
-           "format_report", "report_json"]
+           "FaultsResult"]
 
 #: Onset of every fault, s (see the module docstring).
 FAULT_TIME = 15.0
@@ -214,12 +214,73 @@ def assess(run: FaultRun, nominal: FaultRun) -> FaultReport:
                        run.channel_names, math.isfinite(f.end))
 
 
+@dataclass(eq=False)
+class FaultsResult:
+    """What :func:`check_faults` found: one :class:`FaultReport` per fault and the soak's result."""
+
+    problem: Problem
+    reports: list[FaultReport]
+    soak: SoakResult
+
+    @property
+    def ok(self) -> bool:
+        """Every fault survived (and recovered, where it ends) and every soak check passed."""
+        return all(r.ok for r in self.reports) and all(passed for _, _, passed in soak_checks(self.soak))
+
+    def summary(self) -> str:
+        """The fault and soak tables (Markdown)."""
+        problem, soak_result = self.problem, self.soak
+        lines = [f"Faults: scenario {problem.name!r}, C controller (double) in the loop, {problem.T:g} s at "
+                 f"{1 / problem.Ts / 1000:g} kHz; pre-fault band = max |e| over [{BAND_START:g}, onset) s; "
+                 "recovery = time from the end of the fault (onset of a step) until |e| is back in the "
+                 "band for good.", "",
+                 "| fault | window | finite | rejected samples | max ‖w‖₂ (fault-free) | "
+                 "peak abs(e) / band (worst channel) | recovery (worst channel) | ok |",
+                 "|" + "---|" * 8]
+        for r in self.reports:
+            ratio = [p / b for p, b in zip(r.peak, r.band)]
+            k, w = int(np.argmax(ratio)), r.worst
+            lines.append(f"| {r.name} | {r.window} | {'yes' if r.finite else 'NO'} | "
+                         f"{r.rejected} (expected {r.rejected_expected}) | {r.max_w_norm:.4g} "
+                         f"({r.nominal_max_w_norm:.4g}) | {ratio[k]:.3g} ({r.channel_names[k]}) | "
+                         f"{_seconds(r.recovery[w])} ({r.channel_names[w]}) | {'yes' if r.ok else 'NO'} |")
+        lines += ["", f"Soak: scenario {soak_result.scenario!r}, {soak_result.duration:g} s of simulated "
+                  f"time (wall {soak_result.wall_time:.0f} s).", "", "| check | value | ok |", "|---|---|---|"]
+        lines += [f"| {name} | {value} | {'yes' if ok else 'NO'} |" for name, value, ok in soak_checks(soak_result)]
+        return "\n".join(lines)
+
+    def to_dict(self) -> dict:
+        """JSON-ready: every fault per channel, the soak's windows and checks."""
+        soak_result = self.soak
+
+        def window(w) -> dict:
+            return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in vars(w).items()}
+        return {
+            "scenario": self.problem.name, "fault_time": FAULT_TIME, "band_start": BAND_START,
+            "faults": [{"name": r.name, "window": r.window, "finite": r.finite, "rejected": r.rejected,
+                        "rejected_expected": r.rejected_expected, "max_w_norm": r.max_w_norm,
+                        "nominal_max_w_norm": r.nominal_max_w_norm, "survived": r.survived, "ok": r.ok,
+                        "channels": {n: {"band": b, "peak": p, "recovery_s": rec} for n, b, p, rec in
+                                     zip(r.channel_names, r.band, r.peak, r.recovery)}} for r in self.reports],
+            "soak": {"duration_s": soak_result.duration, "samples": soak_result.samples,
+                     "status": soak_result.status, "status_time": soak_result.status_time,
+                     "max_w_norm": soak_result.max_w_norm, "max_w_norm_time": soak_result.max_w_norm_time,
+                     "first": window(soak_result.first), "last": window(soak_result.last),
+                     "steps": list(soak_result.step_names), "wall_time_s": soak_result.wall_time,
+                     "checks": [{"check": n, "value": v, "ok": ok} for n, v, ok in soak_checks(soak_result)]},
+        }
+
+
+def _seconds(value: float | None) -> str:
+    return "not within band by T" if value is None else f"{value:.3f} s"
+
+
 def check_faults(problem: Problem, work_dir, soak_seconds: float = 3600.0,
                  faults: tuple[Fault, ...] | None = None,
-                 progress: Callable[[str], None] | None = None) -> tuple[list[FaultReport], object]:
+                 progress: Callable[[str], None] | None = None) -> FaultsResult:
     """Generate and build the C controller of ``problem`` under ``work_dir``, run the fault-free
     loop and every fault of ``faults`` (default :func:`paper_faults`), and the soak of
-    ``soak_seconds`` s. Returns ``(fault reports, SoakResult)``; ``progress(text)`` is told
+    ``soak_seconds`` s. Returns a :class:`FaultsResult`; ``progress(text)`` is told
     each phase."""
     say = progress or (lambda text: None)
     say("generating and compiling the C controller")
@@ -230,49 +291,6 @@ def check_faults(problem: Problem, work_dir, soak_seconds: float = 3600.0,
     for f in faults or paper_faults(problem):
         say(f"fault: {f.name}")
         reports.append(assess(run_fault(problem, compiled, f), nominal))
-    return reports, soak(problem, soak_seconds, progress=say)
+    return FaultsResult(problem, reports, soak(problem, soak_seconds, progress=say))
 
 
-def _seconds(value: float | None) -> str:
-    return "not within band by T" if value is None else f"{value:.3f} s"
-
-
-def format_report(problem: Problem, reports: list[FaultReport], soak_result) -> str:
-    """The fault and soak tables (Markdown)."""
-    lines = [f"Faults: scenario {problem.name!r}, C controller (double) in the loop, {problem.T:g} s at "
-             f"{1 / problem.Ts / 1000:g} kHz; pre-fault band = max |e| over [{BAND_START:g}, onset) s; "
-             "recovery = time from the end of the fault (onset of a step) until |e| is back in the "
-             "band for good.", "",
-             "| fault | window | finite | rejected samples | max ‖w‖₂ (fault-free) | "
-             "peak abs(e) / band (worst channel) | recovery (worst channel) | ok |",
-             "|" + "---|" * 8]
-    for r in reports:
-        ratio = [p / b for p, b in zip(r.peak, r.band)]
-        k, w = int(np.argmax(ratio)), r.worst
-        lines.append(f"| {r.name} | {r.window} | {'yes' if r.finite else 'NO'} | "
-                     f"{r.rejected} (expected {r.rejected_expected}) | {r.max_w_norm:.4g} "
-                     f"({r.nominal_max_w_norm:.4g}) | {ratio[k]:.3g} ({r.channel_names[k]}) | "
-                     f"{_seconds(r.recovery[w])} ({r.channel_names[w]}) | {'yes' if r.ok else 'NO'} |")
-    lines += ["", f"Soak: scenario {soak_result.scenario!r}, {soak_result.duration:g} s of simulated "
-              f"time (wall {soak_result.wall_time:.0f} s).", "", "| check | value | ok |", "|---|---|---|"]
-    lines += [f"| {name} | {value} | {'yes' if ok else 'NO'} |" for name, value, ok in soak_checks(soak_result)]
-    return "\n".join(lines)
-
-
-def report_json(problem: Problem, reports: list[FaultReport], soak_result) -> dict:
-    def window(w) -> dict:
-        return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in vars(w).items()}
-    return {
-        "scenario": problem.name, "fault_time": FAULT_TIME, "band_start": BAND_START,
-        "faults": [{"name": r.name, "window": r.window, "finite": r.finite, "rejected": r.rejected,
-                    "rejected_expected": r.rejected_expected, "max_w_norm": r.max_w_norm,
-                    "nominal_max_w_norm": r.nominal_max_w_norm, "survived": r.survived, "ok": r.ok,
-                    "channels": {n: {"band": b, "peak": p, "recovery_s": rec} for n, b, p, rec in
-                                 zip(r.channel_names, r.band, r.peak, r.recovery)}} for r in reports],
-        "soak": {"duration_s": soak_result.duration, "samples": soak_result.samples,
-                 "status": soak_result.status, "status_time": soak_result.status_time,
-                 "max_w_norm": soak_result.max_w_norm, "max_w_norm_time": soak_result.max_w_norm_time,
-                 "first": window(soak_result.first), "last": window(soak_result.last),
-                 "steps": list(soak_result.step_names), "wall_time_s": soak_result.wall_time,
-                 "checks": [{"check": n, "value": v, "ok": ok} for n, v, ok in soak_checks(soak_result)]},
-    }

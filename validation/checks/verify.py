@@ -21,7 +21,7 @@ from validation.oracle.reference import ReferenceController
 from validation.problem import Problem
 from validation.sim.sampled import simulate_sampled
 
-__all__ = ["Check", "random_points", "verify", "format_checks", "verdict"]
+__all__ = ["Check", "VerifyResult", "random_points", "verify"]
 
 #: Operating region of the random points: |x_i| <= 2, |r_j| <= 1, weights w0 +- 0.5.
 STATE_BOUND, REFERENCE_BOUND, WEIGHT_SPREAD = 2.0, 1.0, 0.5
@@ -136,30 +136,53 @@ def _chatter_cause(problem: Problem) -> str:
                      for g in bad) + ": see nnbs analyze"
 
 
-def verdict(checks: list[Check]) -> str:
-    """One line: every check passed, or each failing check with its value, bound and likely cause."""
-    failed = [c for c in checks if not c.ok]
-    if not failed:
-        return f"verify: all {len(checks)} checks passed"
-    parts = []
-    for c in failed:
-        value = c.value if isinstance(c.value, str) else f"{c.value:.3g}"
-        bound = c.bound if isinstance(c.bound, str) else f"<= {c.bound:g}"
-        parts.append(f"{c.name} = {value}, bound {bound}" + (f" (likely cause: {c.cause})" if c.cause else ""))
-    return f"verify: {len(failed)} of {len(checks)} checks FAILED: " + "; ".join(parts)
+@dataclass(frozen=True)
+class VerifyResult:
+    """The checks of :func:`verify` for problem ``name``: ``ok`` when every one passes."""
+
+    name: str
+    checks: tuple[Check, ...]
+
+    @property
+    def ok(self) -> bool:
+        return all(c.ok for c in self.checks)
+
+    @property
+    def failed(self) -> list[Check]:
+        return [c for c in self.checks if not c.ok]
+
+    def table(self) -> str:
+        """The verify table (Markdown)."""
+        lines = ["| check | value | bound | ok |", "|---|---|---|---|"]
+        for chk in self.checks:
+            value = chk.value if isinstance(chk.value, str) else f"{chk.value:.3g}"
+            bound = "-" if chk.bound is None else chk.bound if isinstance(chk.bound, str) else f"{chk.bound:g}"
+            lines.append(f"| {chk.name} | {value} | {bound} | {'yes' if chk.ok else 'NO'} |")
+        return "\n".join(lines)
+
+    def verdict(self) -> str:
+        """One line: every check passed, or each failing check with its value, bound and likely cause."""
+        if self.ok:
+            return f"verify: all {len(self.checks)} checks passed"
+        parts = []
+        for c in self.failed:
+            value = c.value if isinstance(c.value, str) else f"{c.value:.3g}"
+            bound = c.bound if isinstance(c.bound, str) else f"<= {c.bound:g}"
+            parts.append(f"{c.name} = {value}, bound {bound}" + (f" (likely cause: {c.cause})" if c.cause else ""))
+        return f"verify: {len(self.failed)} of {len(self.checks)} checks FAILED: " + "; ".join(parts)
+
+    def summary(self) -> str:
+        """The table and the verdict line."""
+        return self.table() + "\n" + self.verdict()
+
+    def to_dict(self) -> dict:
+        """JSON-ready: the problem's name, ``ok`` and every check."""
+        return {"scenario": self.name, "ok": self.ok,
+                "checks": [{"name": c.name, "value": c.value, "bound": c.bound, "ok": c.ok,
+                            "cause": c.cause} for c in self.checks]}
 
 
-def format_checks(checks: list[Check]) -> str:
-    """The verify table (Markdown)."""
-    lines = ["| check | value | bound | ok |", "|---|---|---|---|"]
-    for chk in checks:
-        value = chk.value if isinstance(chk.value, str) else f"{chk.value:.3g}"
-        bound = "-" if chk.bound is None else chk.bound if isinstance(chk.bound, str) else f"{chk.bound:g}"
-        lines.append(f"| {chk.name} | {value} | {bound} | {'yes' if chk.ok else 'NO'} |")
-    return "\n".join(lines)
-
-
-def verify(problem: Problem, work_dir, points: int = 10_000) -> list[Check]:
+def verify(problem: Problem, work_dir, points: int = 10_000) -> VerifyResult:
     """All checks of the module docstring for ``problem``; sources and libraries go to ``work_dir``."""
     compiled = {real: compiled_controller(problem, work_dir, real) for real in ("double", "float")}
-    return _point_checks(problem, compiled, points) + _loop_checks(problem, compiled)
+    return VerifyResult(problem.name, tuple(_point_checks(problem, compiled, points) + _loop_checks(problem, compiled)))

@@ -22,24 +22,21 @@ def run(args: argparse.Namespace) -> int:
     import json
 
     from codegen.files import write_files_atomic
-    from validation.checks.faults import check_faults, format_report, report_json
-    from validation.checks.soak import soak_checks
+    from validation.checks.faults import check_faults
 
     problem = load_checked(args, "sampled")
     say = progress(args)
     with tempfile.TemporaryDirectory(prefix="nnbs-faults-") as tmp:
-        reports, soak_result = check_faults(problem, tmp, args.soak_seconds, progress=say)
-    text = format_report(problem, reports, soak_result)
-    ok = all(r.ok for r in reports) and all(passed for _, _, passed in soak_checks(soak_result))
+        result = check_faults(problem, tmp, args.soak_seconds, progress=say)
+    text = result.summary()
     print(text)
     stem = f"check-faults-{problem.name}"
     write_files_atomic({out / f"{stem}.md": (text + "\n").encode(),
-                        out / f"{stem}.json": (json.dumps(report_json(problem, reports, soak_result),
-                                                          indent=2) + "\n").encode()})
+                        out / f"{stem}.json": (json.dumps(result.to_dict(), indent=2) + "\n").encode()})
     print(f"wrote {out / stem}.md and .json")
-    if not ok:
+    if not result.ok:
         print("nnbs check-faults: a check FAILED")
-    return 0 if ok else 1
+    return 0 if result.ok else 1
 
 
 def add_parser(subparsers) -> None:

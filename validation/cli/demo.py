@@ -24,12 +24,12 @@ def _verify(out: Path) -> str:
     """Verify "paper" (sources and libraries under ``out/verify``, all or nothing); returns the
     table with its verdict."""
     from codegen.files import staged_folder
-    from validation.checks.verify import format_checks, verdict, verify
+    from validation.checks.verify import verify
     from validation.scenarios import load_problem
 
     with staged_folder(out / "verify") as tmp:
-        checks = verify(load_problem("paper"), tmp, 10_000)
-    return format_checks(checks) + "\n" + verdict(checks)
+        result = verify(load_problem("paper"), tmp, 10_000)
+    return result.summary()
 
 
 def _analysis(out: Path, say) -> str:

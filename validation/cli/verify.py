@@ -17,13 +17,12 @@ def run(args: argparse.Namespace) -> int:
     if args.work is not None:
         check_out_dir(args.work, "--work")
     problem = load_checked(args, "sampled")
-    from validation.checks.verify import format_checks, verdict, verify
+    from validation.checks.verify import verify
 
     with tempfile.TemporaryDirectory(prefix="nnbs-verify-") as tmp:
-        checks = verify(problem, args.work or tmp, args.points)
-    print(format_checks(checks))
-    print(verdict(checks))
-    return 0 if all(c.ok for c in checks) else 1
+        result = verify(problem, args.work or tmp, args.points)
+    print(result.summary())
+    return 0 if result.ok else 1
 
 
 def add_parser(subparsers) -> None:
