@@ -3,6 +3,7 @@ name, checked against the run-size limits (no CasADi imported until a command ru
 from __future__ import annotations
 
 import argparse
+import functools
 import math
 import os
 import sys
@@ -132,10 +133,18 @@ def progress(args: argparse.Namespace) -> Callable[[str], None]:
     return say
 
 
+@functools.lru_cache(maxsize=None)
+def _plugin_models(paths: tuple[str, ...]) -> tuple:
+    """The plant models of the ``--plugin`` files ``paths``, each file imported once per process
+    (a command needs the models for the scenario, a derived scenario and the problem)."""
+    from validation.scenarios import load_plugin
+    return tuple(m for path in paths for m in load_plugin(path))
+
+
 def plant_models(args: argparse.Namespace) -> dict:
     """Name -> plant model: the built-in and installed ones and those of ``--plugin`` files."""
-    from validation.scenarios import known_plants, load_plugin
-    return known_plants([m for path in getattr(args, "plugin", []) for m in load_plugin(path)])
+    from validation.scenarios import known_plants
+    return known_plants(_plugin_models(tuple(map(str, getattr(args, "plugin", [])))))
 
 
 def load_scenario_from(args: argparse.Namespace):
