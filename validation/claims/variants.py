@@ -5,13 +5,12 @@ exactly what a user would get by editing the TOML file; all runs go through the 
 path (:func:`validation.sim.fast.simulate_batch`)."""
 from __future__ import annotations
 
-import copy
 from typing import Any, Callable, Sequence
 
 import numpy as np
 
 from validation.scenarios.build import build_problem
-from validation.scenarios.schema import Scenario, parse_scenario
+from validation.scenarios.schema import Scenario
 from validation.sim.fast import simulate_batch
 
 __all__ = ["edit", "with_horizon", "regulation", "perturbed_start", "learning_off", "network_off", "scale_floors",
@@ -20,10 +19,10 @@ __all__ = ["edit", "with_horizon", "regulation", "perturbed_start", "learning_of
 
 def edit(sc: Scenario, name: str, change: Callable[[dict], None]) -> Scenario:
     """A validated copy of ``sc`` named ``name`` after ``change(data)`` edits its dict in place."""
-    data = copy.deepcopy(sc.to_dict())
-    change(data)
-    data["name"] = name
-    return parse_scenario(data, f"{sc.name} -> {name}")
+    def renamed(data: dict) -> None:
+        change(data)
+        data["name"] = name
+    return sc.edit(renamed, f"{sc.name} -> {name}")
 
 
 def with_horizon(sc: Scenario, T: float, Ts: float | None = None) -> Scenario:

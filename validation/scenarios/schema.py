@@ -184,12 +184,21 @@ class Scenario:
         """A validated copy with the fields named by dotted keys changed, e.g.
         ``{"simulation.Ts": 1e-4, "plant.m": 0.5, "channel.z.deadzone.s_r": 1.2}`` (a channel by
         name; lists whole). Raises :class:`ScenarioError` naming the key."""
-        data = self.to_dict()
-        for key, value in changes.items():
-            table, leaf = _dotted_parent(data, key)
-            table[leaf] = value
+        def change(data: dict) -> None:
+            for key, value in changes.items():
+                table, leaf = _dotted_parent(data, key)
+                table[leaf] = value
         label = ", ".join(f"{k} = {v!r}" for k, v in changes.items())
-        return parse_scenario(data, f"{self.name} with {label}", plants)
+        return self.edit(change, f"{self.name} with {label}", plants)
+
+    def edit(self, change: Callable[[dict], None], source: str,
+             plants: Mapping[str, PlantModel] | None = None) -> Scenario:
+        """A validated copy after ``change(data)`` edited the scenario's plain data (the TOML
+        layout of :meth:`to_dict`, a fresh copy) in place: exactly what editing the file gives.
+        ``source`` names the copy in error messages. Every derived scenario is made here."""
+        data = self.to_dict()
+        change(data)
+        return parse_scenario(data, source, plants)
 
     def to_dict(self) -> dict:
         """Plain data in the TOML layout (lists, no tuples); ``parse_scenario`` round-trips it."""
