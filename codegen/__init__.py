@@ -1,6 +1,6 @@
 """Embedded C for the nnbs controller: generate (CasADi + the C API wrapper of the README, Embedded C), build, load, targets.
 
-Knows nothing about simulation: it takes a symbolic :class:`symbolic.Controller`, a sample time
+Knows nothing about simulation: it takes a symbolic :class:`nnbs.symbolic.Controller`, a sample time
 and initial weights. Generate, build and load are separate steps, each callable alone.
 """
 from .binding import CompiledController, StepError, load

@@ -1,4 +1,4 @@
-"""ctypes binding of a compiled controller library (:func:`codegen.build.build`)."""
+"""ctypes binding of a compiled controller library (:func:`nnbs.codegen.build.build`)."""
 from __future__ import annotations
 
 import ctypes

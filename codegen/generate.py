@@ -60,7 +60,7 @@ def _step_function(controller, Ts: float, eval_name: str, formulation: str) -> c
 def _casadi_sources(funs, options: CodegenOptions, filename: str, null_checks: bool = True,
                     unread_output: int | None = None) -> dict[str, str]:
     """CasADi's ``<filename>.c`` and ``.h`` for the Functions ``funs`` (generated in a scratch
-    folder, then read back), ``fmax`` inlined (:func:`codegen.csource.inline_fmax`);
+    folder, then read back), ``fmax`` inlined (:func:`nnbs.codegen.csource.inline_fmax`);
     ``null_checks=False`` drops the SX null-pointer tests; ``unread_output``: index of an output
     whose stores are dropped (no caller reads it)."""
     # static_aux: CasADi's helpers (casadi_copy, casadi_sq, ...) file-local, so they inline and
@@ -103,7 +103,7 @@ def _state_order(controller) -> list[str]:
 
 def _factor_update(fun: ca.Function):
     """Split the chain Function ``fun`` ``(xs, r, w, p) -> (theta, u, w_next)`` at its weight update.
-    Every ``w_next[k]`` of the SX step (``symbolic.controller._weight_update``) is
+    Every ``w_next[k]`` of the SX step (``nnbs.symbolic.controller._weight_update``) is
     ``w[k] + ((c_b * theta_j) - (d_b * w[k]))`` (form 0), or ``w[k] - ((c_b * theta_j) + (d_b *
     w[k]))`` (form 1, where CasADi moved a negation of the drive ``u`` out), with per-block scalars
     ``c_b``, ``d_b`` (``c_b * 1`` folded to ``c_b`` at a bias entry). Returns ``(Function (xs, r, w,

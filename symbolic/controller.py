@@ -1,5 +1,5 @@
 """RBFNN adaptive backstepping controller: eqs. (7), (11), (17), (22), read as the README's deviations list says, with the
-optional finite-time term ``-k_i sig(z_i)^gamma`` in (11), (17) (:mod:`symbolic.finite_time`).
+optional finite-time term ``-k_i sig(z_i)^gamma`` in (11), (17) (:mod:`nnbs.symbolic.finite_time`).
 
 Weight-vector layout (the one place it is defined; :class:`WeightLayout` packs/unpacks it):
 chains in the order given; within a chain, steps ``i = 1..n``; within a step, first ``V_i``
@@ -33,7 +33,7 @@ class ChainController:
     >= 0). ``basis``: one :class:`RBFBasis` per step, or one shared by every step. ``inputs``: the NN input ``X_i`` of step i: ``"chain_states"``
     (``x_{j,1..n}``), ``"leading_states"`` (``x_{j,1..i}``) or ``"errors"`` (``z_1..z_i``);
     ``include_reference`` appends ``r``. The basis dimension must match. ``finite_time``: None
-    (the paper's laws) or a :class:`~symbolic.finite_time.FiniteTime` (``k`` one per step), which
+    (the paper's laws) or a :class:`~nnbs.symbolic.finite_time.FiniteTime` (``k`` one per step), which
     adds ``-k_i sig(z_i)^gamma`` inside the bracket of (11) and (17).
     """
 

@@ -1,5 +1,5 @@
 """Exact Jacobians (``casadi.jacobian``) of the plant (1) and the controller (11), (17), (22)
-about an operating point (the linear models built from them: :mod:`validation.analysis.linear`).
+about an operating point (the linear models built from them: :mod:`nnbs.analysis.linear`).
 
 Conventions (one place):
 

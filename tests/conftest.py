@@ -4,11 +4,11 @@ import os
 
 import pytest
 
-from codegen.binding import load
-from codegen.build import build
-from validation.checks.loop import generate_variant
-from validation.scenarios.build import build_problem
-from validation.scenarios.schema import load_scenario
+from nnbs.codegen.binding import load
+from nnbs.codegen.build import build
+from nnbs.checks.loop import generate_variant
+from nnbs.scenarios.build import build_problem
+from nnbs.scenarios.schema import load_scenario
 
 
 #: C names of the "paper" controller (the scenario names it "quadrotor"; float appends "_f32").

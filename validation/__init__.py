@@ -12,20 +12,20 @@ from typing import Any
 
 #: Public name -> module that defines it.
 _EXPORTS = {
-    "Problem": "validation.problem", "ProblemError": "validation.problem",
-    "ContinuousOptions": "validation.options",
-    "load_scenario": "validation.scenarios", "load_problem": "validation.scenarios",
-    "ScenarioError": "validation.scenarios", "PlantModel": "validation.scenarios",
-    "ParameterSpec": "validation.scenarios", "ChannelSpec": "validation.scenarios",
-    "load_plugin": "validation.scenarios",
-    "SimulationResult": "validation.sim", "simulate": "validation.sim",
-    "simulate_sampled": "validation.sim", "simulate_continuous": "validation.sim",
-    "simulate_fast": "validation.sim.fast", "simulate_batch": "validation.sim.fast",
-    "compile_horizon": "validation.sim.fast", "CompileOptions": "validation.sim.fast",
-    "analyze": "validation.analysis.report", "verify": "validation.checks.verify",
-    "check_faults": "validation.checks.faults", "run_c_in_loop": "validation.checks.loop",
-    "run_campaign": "validation.campaign", "CampaignResult": "validation.campaign",
-    "LoopModel": "validation.sim.loop",
+    "Problem": "nnbs.problem", "ProblemError": "nnbs.problem",
+    "ContinuousOptions": "nnbs.options",
+    "load_scenario": "nnbs.scenarios", "load_problem": "nnbs.scenarios",
+    "ScenarioError": "nnbs.scenarios", "PlantModel": "nnbs.scenarios",
+    "ParameterSpec": "nnbs.scenarios", "ChannelSpec": "nnbs.scenarios",
+    "load_plugin": "nnbs.scenarios",
+    "SimulationResult": "nnbs.sim", "simulate": "nnbs.sim",
+    "simulate_sampled": "nnbs.sim", "simulate_continuous": "nnbs.sim",
+    "simulate_fast": "nnbs.sim.fast", "simulate_batch": "nnbs.sim.fast",
+    "compile_horizon": "nnbs.sim.fast", "CompileOptions": "nnbs.sim.fast",
+    "analyze": "nnbs.analysis.report", "verify": "nnbs.checks.verify",
+    "check_faults": "nnbs.checks.faults", "run_c_in_loop": "nnbs.checks.loop",
+    "run_campaign": "nnbs.campaign", "CampaignResult": "nnbs.campaign",
+    "LoopModel": "nnbs.sim.loop",
 }
 
 __all__ = sorted(_EXPORTS)
@@ -33,7 +33,7 @@ __all__ = sorted(_EXPORTS)
 
 def __getattr__(name: str) -> Any:
     if name not in _EXPORTS:
-        raise AttributeError(f"module 'validation' has no attribute {name!r}")
+        raise AttributeError(f"module 'nnbs' has no attribute {name!r}")
     return getattr(importlib.import_module(_EXPORTS[name]), name)
 
 

@@ -1,7 +1,7 @@
 """The closed-loop :class:`Problem`: the one input of every stage (simulation, fast path and
 batch, verify, faults, soak, analysis, baselines, code generation, bench).
 
-A scenario file is one way to make a ``Problem`` (:func:`validation.scenarios.load_problem`);
+A scenario file is one way to make a ``Problem`` (:func:`nnbs.scenarios.load_problem`);
 Python is another, with the same power: build the plant and controller from :mod:`symbolic`
 and give everything else or take the defaults.
 """
@@ -15,10 +15,10 @@ from typing import Any, Mapping
 import casadi as ca
 import numpy as np
 
-from symbolic import Controller, StrictFeedbackPlant
+from nnbs.symbolic import Controller, StrictFeedbackPlant
 
-from validation.limits import integrator_work_problem, run_size_problem
-from validation.options import ContinuousOptions
+from nnbs.limits import integrator_work_problem, run_size_problem
+from nnbs.options import ContinuousOptions
 
 __all__ = ["Problem", "ProblemError", "ContinuousOptions"]
 
@@ -91,7 +91,7 @@ class Problem:
     ``parameters``: the value of every runtime parameter of the plant (names: the plant's
     ``parameter_names``; they enter the simulations as inputs, so changing them never
     recompiles). ``x0`` (nx,): initial state (default 0). ``w0``: initial weights: ``"floor"``
-    (default: every G^ starts on its floor, see :meth:`symbolic.Controller.floor_weights`),
+    (default: every G^ starts on its floor, see :meth:`nnbs.symbolic.Controller.floor_weights`),
     ``"zero"``, an array (nw,) or a mapping ``{(chain name or index, step, "V"|"W"): values}``
     (missing blocks 0). ``divergence_bound``: any ``|x_i|`` above it ends a run as diverged.
     ``continuous``: CVODES settings. ``output_units``/``input_units``: one label per chain.
@@ -123,9 +123,9 @@ class Problem:
     def __post_init__(self) -> None:
         set_ = lambda k, v: object.__setattr__(self, k, v)      # noqa: E731 (frozen dataclass)
         if not isinstance(self.plant, StrictFeedbackPlant):
-            raise _fail("plant", self.plant, "must be a symbolic.StrictFeedbackPlant")
+            raise _fail("plant", self.plant, "must be an nnbs.symbolic.StrictFeedbackPlant")
         if not isinstance(self.controller, Controller):
-            raise _fail("controller", self.controller, "must be a symbolic.Controller")
+            raise _fail("controller", self.controller, "must be an nnbs.symbolic.Controller")
         c, plant = self.controller, self.plant
         if c.nx != plant.nx or c.nu != plant.nu:
             raise _fail("controller", self.controller, f"is for nx = {c.nx}, nu = {c.nu}; the plant "
@@ -140,10 +140,10 @@ class Problem:
         too_large = run_size_problem(self.T, self.Ts, rows)
         if too_large:
             raise ProblemError(f"Problem.T = {self.T:g}, Problem.Ts = {self.Ts:g}: {too_large}; "
-                               "split a longer run into segments (see validation.checks.soak)")
+                               "split a longer run into segments (see nnbs.checks.soak)")
         set_("divergence_bound", _positive("divergence_bound", self.divergence_bound))
         if not isinstance(self.continuous, ContinuousOptions):
-            raise _fail("continuous", self.continuous, "must be a validation.options.ContinuousOptions")
+            raise _fail("continuous", self.continuous, "must be an nnbs.options.ContinuousOptions")
         work = integrator_work_problem(self.T, self.continuous.output_dt, self.continuous.max_steps)
         if work:
             raise _fail("continuous", self.continuous, work)

@@ -99,7 +99,7 @@ class Firmware:
 
 
 def firmware_flags(opt: str = "Os") -> list[str]:
-    """Compiler flags of the firmware: the ``cortex-m4`` flags of :data:`codegen.targets.TARGETS`
+    """Compiler flags of the firmware: the ``cortex-m4`` flags of :data:`nnbs.codegen.targets.TARGETS`
     with ``-O<opt>`` instead of ``-Os`` and without ``-fstack-usage``, plus section flags."""
     if opt not in ("Os", "O2"):
         raise ValueError(f"opt = {opt!r}: must be 'Os' or 'O2'")
@@ -142,7 +142,7 @@ def build_firmware(controller_sources: list, include_dirs: list, defines: list[s
     """Compile ``controller_sources`` (C files, unchanged) and the firmware of this package with
     :func:`firmware_flags` and ``defines`` (``-D...``: the ``NNBS_*`` macros of ``main.c``) and
     link them for ``mps2-an386`` with ``--gc-sections`` into ``build_dir/firmware.elf``; any
-    warning fails (:class:`codegen.build.BuildError`)."""
+    warning fails (:class:`nnbs.codegen.build.BuildError`)."""
     cc = _tool("gcc")
     build_dir = Path(build_dir)
     build_dir.mkdir(parents=True, exist_ok=True)

@@ -1,4 +1,4 @@
-"""validation.describing, validation.baselines, validation.analysis (outputs into tmp_path)."""
+"""nnbs.analysis: describing function, baselines and the report (outputs into tmp_path)."""
 import dataclasses as dc
 import json
 import math
@@ -6,15 +6,15 @@ import math
 import numpy as np
 import pytest
 
-from symbolic import DeadZone
-from symbolic.linearize import OperatingPoint, trim_command
-from validation.analysis.linear import linearize_loop, linearize_plant
-from validation.analysis.report import analyze
-from validation.cli.main import build_parser
-from validation.analysis.baselines import design_pole_placement
-from validation.analysis.describing import DeadZoneNonlinearity, first_harmonic
-from validation.scenarios.build import build_problem
-from validation.scenarios.schema import load_scenario
+from nnbs.symbolic import DeadZone
+from nnbs.symbolic.linearize import OperatingPoint, trim_command
+from nnbs.analysis.linear import linearize_loop, linearize_plant
+from nnbs.analysis.report import analyze
+from nnbs.cli.main import build_parser
+from nnbs.analysis.baselines import design_pole_placement
+from nnbs.analysis.describing import DeadZoneNonlinearity, first_harmonic
+from nnbs.scenarios.build import build_problem
+from nnbs.scenarios.schema import load_scenario
 
 
 @pytest.fixture(scope="module")

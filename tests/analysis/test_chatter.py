@@ -1,4 +1,4 @@
-"""The per-step sampled-data gain K g s Ts / g_min (validation.analysis.chatter) against the numbers
+"""The per-step sampled-data gain K g s Ts / g_min (nnbs.analysis.chatter) against the numbers
 worked out by hand for the "paper" scenario, and where it shows up: nnbs analyze and nnbs verify."""
 from __future__ import annotations
 
@@ -6,9 +6,9 @@ from dataclasses import replace
 
 import pytest
 
-from validation.analysis.chatter import StepGain, step_gains
-from validation.checks.verify import Check, VerifyResult, _chatter_cause
-from validation.scenarios.build import build_problem
+from nnbs.analysis.chatter import StepGain, step_gains
+from nnbs.checks.verify import Check, VerifyResult, _chatter_cause
+from nnbs.scenarios.build import build_problem
 
 
 def test_paper_gains_by_hand(problem):
@@ -40,7 +40,7 @@ def test_limits_bring_the_ratio_to_two():
 
 
 def test_analysis_warns_at_2_ms(problem):
-    from validation.analysis.report import analyze
+    from nnbs.analysis.report import analyze
     result = analyze(replace(problem, Ts=2e-3), simulate=False, Ts_grid=[1e-3, 2e-3])
     lines = result.linear_lines()
     assert any(line.startswith("WARNING: theta step 2: K g s Ts / g_min = 3.13 > 2") for line in lines)
@@ -65,10 +65,10 @@ def test_verify_names_the_failing_check_and_the_cause(problem):
 def test_nnbs_verify_at_2_ms_names_the_failing_checks_and_the_cause(tmp_path):
     import subprocess
     import sys
-    from validation.scenarios.schema import scenario_path
+    from nnbs.scenarios.schema import scenario_path
     scenario = tmp_path / "ts2.toml"
     scenario.write_text(scenario_path("paper").read_text().replace("Ts = 0.001 ", "Ts = 0.002 ", 1))
-    proc = subprocess.run([sys.executable, "-m", "validation.cli", "verify", "--scenario", str(scenario),
+    proc = subprocess.run([sys.executable, "-m", "nnbs.cli", "verify", "--scenario", str(scenario),
                            "--points", "100", "--quiet"], capture_output=True, text=True, timeout=300)
     last = proc.stdout.strip().splitlines()[-1]
     assert proc.returncode == 1, proc.stderr

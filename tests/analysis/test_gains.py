@@ -6,11 +6,11 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from symbolic import Chain, ChainController, Controller, DeadZone, RBFBasis, StrictFeedbackPlant, diagonal_centres
-from validation.analysis.chatter import radius_along_run, step_gains
-from validation.problem import Problem
-from validation.options import ContinuousOptions
-from validation.sim import simulate_sampled
+from nnbs.symbolic import Chain, ChainController, Controller, DeadZone, RBFBasis, StrictFeedbackPlant, diagonal_centres
+from nnbs.analysis.chatter import radius_along_run, step_gains
+from nnbs.problem import Problem
+from nnbs.options import ContinuousOptions
+from nnbs.sim import simulate_sampled
 
 
 def third_order(g_min3: float, xi: float) -> Problem:

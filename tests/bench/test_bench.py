@@ -1,4 +1,4 @@
-"""validation.bench: rows run in subprocesses and report time and peak memory, the table prints
+"""nnbs.bench: rows run in subprocesses and report time and peak memory, the table prints
 every section, and ``nnbs bench`` (via the CLI) writes bench.json atomically."""
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ from dataclasses import asdict
 
 import pytest
 
-from validation.bench import runner as bench
-from validation.cli.main import build_parser
+from nnbs.bench import runner as bench
+from nnbs.cli.main import build_parser
 
 TINY = bench.BenchConfig(quick=True, loop_T=0.05, batch_T=0.05, batch_runs=(1, 3), harness_steps=1000, repeats=1)
 
@@ -63,7 +63,7 @@ def test_cli_writes_bench_json(tmp_path, monkeypatch, capsys, report):
 def test_native_row_has_the_anchor_measured_in_the_same_run(monkeypatch):
     """The float step is timed beside the hand-written anchor (same harness call); the table's
     "vs anchor" column and the step goal show the ratio of those measurements, "-" for double."""
-    import codegen.targets as targets
+    import nnbs.codegen.targets as targets
     calls = []
 
     def fake_timings(c_steps, build_dir, options, steps, n_exp, repeats):

@@ -14,17 +14,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from validation.campaign import CampaignError, parse_campaign, replay_run, run_campaign
-from validation.campaign.engines import LocalEngine
-from validation.campaign.run import campaign_job
-from validation.cli.campaign import write_outputs
-from validation.cli.main import main
-from validation.scenarios import load_scenario
-from validation.scenarios.build import build_problem
-from validation.scenarios.schema import scenario_path
-from validation.sim import simulate_sampled
-from validation.sim.fast.horizon import FAILURES, compile_horizon
-from validation.sim.loop import LoopModel, noise_table
+from nnbs.campaign import CampaignError, parse_campaign, replay_run, run_campaign
+from nnbs.campaign.engines import LocalEngine
+from nnbs.campaign.run import campaign_job
+from nnbs.cli.campaign import write_outputs
+from nnbs.cli.main import main
+from nnbs.scenarios import load_scenario
+from nnbs.scenarios.build import build_problem
+from nnbs.scenarios.schema import scenario_path
+from nnbs.sim import simulate_sampled
+from nnbs.sim.fast.horizon import FAILURES, compile_horizon
+from nnbs.sim.loop import LoopModel, noise_table
 
 T_SHORT = 2.5          # s: the metrics window [2, T] keeps 501 samples
 SPEC = {"runs": 24, "seed": 5, "chunk": 4,
@@ -109,7 +109,7 @@ BAD_SPECS = [
 
 @pytest.mark.parametrize("spec, message", BAD_SPECS, ids=[m for _, m in BAD_SPECS])
 def test_bad_specs_are_rejected_before_any_run_naming_the_field(short, spec, message):
-    from validation.sim.fast import horizon
+    from nnbs.sim.fast import horizon
     before = horizon.COMPILE_COUNT[0]
     with pytest.raises(CampaignError) as info:
         campaign_job(short[2], spec)
@@ -147,7 +147,7 @@ def test_bad_campaign_flags_are_one_line_naming_the_flag(short, tmp_path, capsys
 
 
 def test_unreadable_and_malformed_campaign_files_name_the_file(tmp_path):
-    from validation.campaign import load_campaign
+    from nnbs.campaign import load_campaign
     with pytest.raises(CampaignError, match=f"{tmp_path / 'none.toml'}: cannot read campaign file"):
         load_campaign(tmp_path / "none.toml")
     (tmp_path / "bad.toml").write_text("[campaign\nruns = 3\n")

@@ -1,4 +1,4 @@
-"""validation.checks.faults and validation.checks.soak: faults in the closed loop with the C controller, soak,
+"""nnbs.checks.faults and nnbs.checks.soak: faults in the closed loop with the C controller, soak,
 and ``nnbs check-faults`` (with a shortened soak)."""
 from __future__ import annotations
 
@@ -8,13 +8,13 @@ import math
 import numpy as np
 import pytest
 
-from codegen.binding import load
-from codegen.build import build
-from validation.cli.main import build_parser
-from validation.checks.faults import FAULT_TIME, Fault, assess, paper_faults, run_fault
-from validation.checks.soak import soak
+from nnbs.codegen.binding import load
+from nnbs.codegen.build import build
+from nnbs.cli.main import build_parser
+from nnbs.checks.faults import FAULT_TIME, Fault, assess, paper_faults, run_fault
+from nnbs.checks.soak import soak
 from conftest import C_NAMES
-from validation.checks.loop import generate_variant
+from nnbs.checks.loop import generate_variant
 
 #: Soak length in CI (the full hour is ``nnbs check-faults``).
 CI_SOAK_SECONDS = 120.0
@@ -98,7 +98,7 @@ def test_soak_equals_the_casadi_run(problem):
     statistics of one CasADi virtual-machine run of 6 s, bit for bit (snapshots: every sample
     in the soak, every 3rd in the 6 s run)."""
     from dataclasses import replace
-    from validation.sim.sampled import simulate_sampled
+    from nnbs.sim.sampled import simulate_sampled
     ref = simulate_sampled(replace(problem, T=6.0))
     result = soak(problem, 6.0, segment=2.0)
     assert result.segments == 3 and result.samples == 6000 and result.status == "ok"
@@ -112,7 +112,7 @@ def test_soak_equals_the_casadi_run(problem):
 def test_check_faults_command_with_short_soak(tmp_path, capsys, monkeypatch):
     """``nnbs check-faults`` end to end, soak shortened to CI_SOAK_SECONDS; the problem is built
     once for the faults and the soak."""
-    from validation.scenarios import build
+    from nnbs.scenarios import build
     built = []
     monkeypatch.setattr(build, "build_problem", lambda *a, real=build.build_problem: built.append(1) or real(*a))
     parser = build_parser()

@@ -1,4 +1,4 @@
-"""Processor in the loop on QEMU mps2-an386 (validation.checks.pil, codegen.firmware): the float
+"""Processor in the loop on QEMU mps2-an386 (nnbs.checks.pil, nnbs.codegen.firmware): the float
 "paper" controller on the emulated Cortex-M4 agrees with its host build in the closed loop; a
 corrupted weight is caught; a fault or a hang ends the run with a clear error."""
 import json
@@ -6,12 +6,12 @@ import json
 import numpy as np
 import pytest
 
-from codegen.firmware import (FirmwareError, PilSession, PilTimeout, build_plugin,
+from nnbs.codegen.firmware import (FirmwareError, PilSession, PilTimeout, build_plugin,
                               controller_firmware, firmware_flags, qemu_missing)
-from codegen.targets import TARGETS, step_stack_use
-from validation.checks.pil import REL_DU_BOUND, run_pil
-from validation.cli.main import main
-from validation.checks.loop import generate_variant
+from nnbs.codegen.targets import TARGETS, step_stack_use
+from nnbs.checks.pil import REL_DU_BOUND, run_pil
+from nnbs.cli.main import main
+from nnbs.checks.loop import generate_variant
 from conftest import C_NAMES
 
 pytestmark = pytest.mark.skipif(qemu_missing() is not None, reason=str(qemu_missing()))

@@ -1,13 +1,13 @@
-"""validation.checks.verify: C in the closed loop; the verify and codegen command-line parsers."""
+"""nnbs.checks.verify: C in the closed loop; the verify and codegen command-line parsers."""
 from __future__ import annotations
 
 
 import numpy as np
 
-from validation.checks.loop import run_c_in_loop
-from validation.checks.verify import Check, VerifyResult, _same_2_digits
-from validation.cli.main import build_parser
-from validation.sim.sampled import simulate_sampled
+from nnbs.checks.loop import run_c_in_loop
+from nnbs.checks.verify import Check, VerifyResult, _same_2_digits
+from nnbs.cli.main import build_parser
+from nnbs.sim.sampled import simulate_sampled
 
 
 

@@ -1,4 +1,4 @@
-"""validation.claims: the decay classifier and the Theorem 4 algebra on systems whose answer is
+"""nnbs.claims: the decay classifier and the Theorem 4 algebra on systems whose answer is
 known in closed form, the verdict rules on constructed figures, and ``nnbs claims --quick``."""
 from __future__ import annotations
 
@@ -8,10 +8,10 @@ import math
 import numpy as np
 import pytest
 
-from validation.claims import CLAIM_IDS, VERDICTS, fit_decay, lyapunov_algebra, time_to_band
-from validation.claims import verdicts as v
-from validation.claims.decay import EXPONENT_TOLERANCE
-from validation.cli.main import main
+from nnbs.claims import CLAIM_IDS, VERDICTS, fit_decay, lyapunov_algebra, time_to_band
+from nnbs.claims import verdicts as v
+from nnbs.claims.decay import EXPONENT_TOLERANCE
+from nnbs.cli.main import main
 
 
 def _rk4(f, z0: float, t: np.ndarray) -> np.ndarray:
@@ -144,7 +144,7 @@ def test_claims_quick_cli(tmp_path, capsys):
 
 
 def test_failure_boundary_of_a_constructed_sweep():
-    from validation.claims.experiments import _failure_boundary
+    from nnbs.claims.experiments import _failure_boundary
     sweep = {f"breakpoint_x{f:g}": {"factor": f} for f in (0.5, 2.0, 4.0, 10.0)}
     sweep.update({f"slope_x{f:g}": {"factor": f} for f in (0.1, 0.5, 2.0)})
     failures = {"breakpoint_x4": 4.0, "breakpoint_x10": 10.0, "slope_x0.1": 0.1}

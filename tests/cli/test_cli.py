@@ -8,11 +8,11 @@ import sys
 import numpy as np
 import pytest
 
-from validation.scenarios.schema import scenario_path
+from nnbs.scenarios.schema import scenario_path
 
 
 def _nnbs(*args, cwd, umask=-1):
-    return subprocess.run([sys.executable, "-m", "validation.cli", *args], cwd=cwd,
+    return subprocess.run([sys.executable, "-m", "nnbs.cli", *args], cwd=cwd,
                           capture_output=True, text=True, timeout=300, umask=umask)
 
 
@@ -61,9 +61,9 @@ def test_unknown_scenario_name_lists_the_shipped_ones(tmp_path):
 def test_cli_choices_match_the_library():
     """The CLI keeps a few choice lists itself (so ``--help`` imports no CasADi); they must equal
     the library's."""
-    from codegen.options import FORMULATIONS
-    from symbolic.linearize import DEADZONE_SLOPES
-    from validation.cli import analyze, codegen
+    from nnbs.codegen.options import FORMULATIONS
+    from nnbs.symbolic.linearize import DEADZONE_SLOPES
+    from nnbs.cli import analyze, codegen
     assert tuple(codegen.FORMULATIONS) == tuple(FORMULATIONS)
     assert tuple(analyze.DEADZONE_SLOPES) == tuple(DEADZONE_SLOPES)
 
@@ -73,8 +73,8 @@ def test_codegen_ratios_come_from_the_anchor_measured_in_the_run(tmp_path, monke
     """``nnbs codegen --target host|cortex-m4``: the generated / hand-written ratios are those of
     the timings and sizes measured in the run (here faked), and "-" where the anchor (float
     "paper") does not apply."""
-    import codegen.targets as targets
-    from validation.cli.main import build_parser
+    import nnbs.codegen.targets as targets
+    from nnbs.cli.main import build_parser
     name = "quadrotor_f32" if real == "float" else "quadrotor"
     timed = {}
 

@@ -10,8 +10,8 @@ import time
 
 import pytest
 
-from validation.cli.main import main
-from validation.scenarios.schema import scenario_path
+from nnbs.cli.main import main
+from nnbs.scenarios.schema import scenario_path
 
 
 def _run(argv: list[str], capsys) -> tuple[int, str]:
@@ -117,7 +117,7 @@ def _python(code: str) -> subprocess.CompletedProcess:
 
 
 def test_help_and_version_import_no_casadi():
-    proc = _python("import sys\nfrom validation.cli.main import build_parser, main\nbuild_parser()\n"
+    proc = _python("import sys\nfrom nnbs.cli.main import build_parser, main\nbuild_parser()\n"
                    "try:\n    main(['--help'])\nexcept SystemExit:\n    pass\n"
                    "try:\n    main(['simulate', '--help'])\nexcept SystemExit:\n    pass\n"
                    "print('casadi loaded:', 'casadi' in sys.modules)")
@@ -125,13 +125,13 @@ def test_help_and_version_import_no_casadi():
     assert proc.stdout.strip().endswith("casadi loaded: False")
     assert "Adaptive RBF neural-network backstepping" in proc.stdout and "``" not in proc.stdout
     assert "(default: sampled)" in proc.stdout and "(default: 10000000)" in proc.stdout
-    version = subprocess.run([sys.executable, "-m", "validation.cli", "--version"], capture_output=True,
+    version = subprocess.run([sys.executable, "-m", "nnbs.cli", "--version"], capture_output=True,
                              text=True, timeout=60)
     assert version.returncode == 0 and version.stdout.startswith("nnbs 0.")
 
 
 def test_every_command_describes_itself_in_one_sentence():
-    from validation.cli.main import build_parser
+    from nnbs.cli.main import build_parser
     sub = next(a for a in build_parser()._actions if a.dest == "command")
     for name, parser in sub.choices.items():
         assert parser.description.endswith(".") and parser.description.count(". ") == 0, name
@@ -153,6 +153,6 @@ def test_read_only_out_is_refused_before_any_run(tmp_path, capsys):
 def test_cli_constants_match_the_library():
     """The CLI keeps the soak's statistics start itself (so ``--help`` imports no CasADi)."""
     import inspect
-    from validation.checks.soak import soak
-    from validation.cli.check_faults import SOAK_WINDOW_START
+    from nnbs.checks.soak import soak
+    from nnbs.cli.check_faults import SOAK_WINDOW_START
     assert inspect.signature(soak).parameters["window_start"].default == SOAK_WINDOW_START

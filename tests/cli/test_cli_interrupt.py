@@ -13,7 +13,7 @@ import pytest
 
 def _start(args: list[str], cwd) -> subprocess.Popen:
     env = {k: v for k, v in os.environ.items() if k != "NNBS_TRACEBACK"}
-    return subprocess.Popen([sys.executable, "-m", "validation.cli", *args], cwd=cwd, env=env, text=True,
+    return subprocess.Popen([sys.executable, "-m", "nnbs.cli", *args], cwd=cwd, env=env, text=True,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
 
 

@@ -8,19 +8,19 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from codegen.binding import StepError
-from codegen.build import build, compile_program
-from codegen.csource import drop_null_checks, silence_unused_parameters, to_single_precision
-from codegen.generate import check_name, generate
-from codegen.options import CodegenOptions
-from codegen.targets import (TARGETS, SizeReport, ToolchainMissing, cross_compile, cross_compile_step,
+from nnbs.codegen.binding import StepError
+from nnbs.codegen.build import build, compile_program
+from nnbs.codegen.csource import drop_null_checks, silence_unused_parameters, to_single_precision
+from nnbs.codegen.generate import check_name, generate
+from nnbs.codegen.options import CodegenOptions
+from nnbs.codegen.targets import (TARGETS, SizeReport, ToolchainMissing, cross_compile, cross_compile_step,
                              format_size_table, harness_timings)
-from validation.bench.anchor import ANCHOR, anchor_applies
-from validation.oracle.reference import ReferenceController, chains_from_scenario
+from nnbs.bench.anchor import ANCHOR, anchor_applies
+from nnbs.oracle.reference import ReferenceController, chains_from_scenario
 from conftest import C_NAMES
-from validation.checks.loop import generate_variant
-from validation.checks.verify import random_points
-from codegen.binding import load
+from nnbs.checks.loop import generate_variant
+from nnbs.checks.verify import random_points
+from nnbs.codegen.binding import load
 
 REPO = Path(__file__).resolve().parents[2]
 REALS = ("double", "float")

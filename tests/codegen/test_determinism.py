@@ -6,12 +6,12 @@ from pathlib import Path
 
 import pytest
 
-from codegen.generate import generate
-from codegen.options import CodegenOptions
-from validation.sim.fast.horizon import CompileOptions, simulate_fast
-from validation.sim.sampled import simulate_sampled
+from nnbs.codegen.generate import generate
+from nnbs.codegen.options import CodegenOptions
+from nnbs.sim.fast.horizon import CompileOptions, simulate_fast
+from nnbs.sim.sampled import simulate_sampled
 from conftest import C_NAMES
-from validation.checks.loop import generate_variant
+from nnbs.checks.loop import generate_variant
 
 ARRAYS = ("t", "x", "r", "u", "Uz", "z", "G_hat", "t_w", "w")
 

@@ -4,7 +4,7 @@ import stat
 
 import pytest
 
-from codegen.files import write_files_atomic, write_json_atomic, write_text_atomic
+from nnbs.codegen.files import write_files_atomic, write_json_atomic, write_text_atomic
 
 
 def _listing(folder):
@@ -48,7 +48,7 @@ def test_files_follow_the_umask(tmp_path, umask, mode):
 
 
 def test_staged_folder_is_all_or_nothing(tmp_path):
-    from codegen.files import staged_folder
+    from nnbs.codegen.files import staged_folder
     target = tmp_path / "run"
     with staged_folder(target) as tmp:
         (tmp / "a.txt").write_text("first")

@@ -9,13 +9,13 @@ from pathlib import Path
 
 import pytest
 
-from codegen.build import compile_program
-from codegen.options import DEFAULT_CFLAGS, CodegenOptions
-from codegen.targets import TARGETS, step_stack_use
-from validation.scenarios.build import build_problem
-from validation.scenarios.schema import load_scenario
+from nnbs.codegen.build import compile_program
+from nnbs.codegen.options import DEFAULT_CFLAGS, CodegenOptions
+from nnbs.codegen.targets import TARGETS, step_stack_use
+from nnbs.scenarios.build import build_problem
+from nnbs.scenarios.schema import load_scenario
 from conftest import C_NAMES
-from validation.checks.loop import generate_variant
+from nnbs.checks.loop import generate_variant
 
 FUZZ = Path(__file__).resolve().parents[1] / "c" / "fuzz.c"
 REALS = ("double", "float")

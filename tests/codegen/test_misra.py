@@ -9,11 +9,11 @@ from pathlib import Path
 
 import pytest
 
-from codegen.build import run_compiler
-from codegen.csource import drop_output_writes, inline_fmax
-from codegen.firmware import controller_firmware
-from codegen.targets import TARGETS
-from validation.checks.loop import generate_variant
+from nnbs.codegen.build import run_compiler
+from nnbs.codegen.csource import drop_output_writes, inline_fmax
+from nnbs.codegen.firmware import controller_firmware
+from nnbs.codegen.targets import TARGETS
+from nnbs.checks.loop import generate_variant
 from conftest import C_NAMES
 
 README = Path(__file__).resolve().parents[2] / "generated" / "README.md"
@@ -116,7 +116,7 @@ int main(void) {
 
 def test_factor_update_finds_the_weight_blocks_and_refuses_other_forms(problem):
     import casadi as ca
-    from codegen.generate import _factor_update
+    from nnbs.codegen.generate import _factor_update
 
     fun = problem.controller._chain_groups(problem.Ts)[0][0]
     split, blocks = _factor_update(fun)
@@ -132,11 +132,11 @@ def test_unsplit_chain_function_still_generates_the_same_controller(problem, tmp
     import importlib
 
     import numpy as np
-    from codegen.binding import load
-    from codegen.build import build
-    from validation.checks.verify import _c_points, random_points
+    from nnbs.codegen.binding import load
+    from nnbs.codegen.build import build
+    from nnbs.checks.verify import _c_points, random_points
 
-    monkeypatch.setattr(importlib.import_module("codegen.generate"), "_factor_update", lambda fun: None)
+    monkeypatch.setattr(importlib.import_module("nnbs.codegen.generate"), "_factor_update", lambda fun: None)
     generate_variant(problem, tmp_path / "src", "double")
     assert "coef" not in (tmp_path / "src" / "nnbs_quadrotor.c").read_text()
     c = load(build(tmp_path / "src", "quadrotor", tmp_path / "build"), "quadrotor")

@@ -7,7 +7,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from validation.oracle.reference import (RefBasis, RefChain, ReferenceController, chains_from_scenario, deadzone, deadzone_decomposition, _deadzone_scalar, initial_weights, quadrotor_f_g, quadrotor_rhs, rbf, simulate_sampled)
+from nnbs.oracle.reference import (RefBasis, RefChain, ReferenceController, chains_from_scenario, deadzone, deadzone_decomposition, _deadzone_scalar, initial_weights, quadrotor_f_g, quadrotor_rhs, rbf, simulate_sampled)
 
 # s_r = 2, s_l = 3, h_r = 0.5, h_l = 0.4
 DZ = (2.0, 3.0, 0.5, 0.4)
@@ -218,7 +218,7 @@ def test_divergence_reported():
 
 
 def test_paper_scenario_start_is_hover_feedforward():
-    scenario = pytest.importorskip("validation.scenarios.schema")
+    scenario = pytest.importorskip("nnbs.scenarios.schema")
     sc = scenario.load_scenario("paper")
     chains = chains_from_scenario(sc)
     ctrl = ReferenceController(chains, projection=sc.projection, coupling=sc.coupling)

@@ -6,8 +6,8 @@ defined in Python.
 """
 import casadi as ca
 
-from symbolic import Chain, StrictFeedbackPlant
-from validation.scenarios import ChannelSpec, ParameterSpec, PlantModel
+from nnbs.symbolic import Chain, StrictFeedbackPlant
+from nnbs.scenarios import ChannelSpec, ParameterSpec, PlantModel
 
 
 def build(params, deadzones, disturbances, p):

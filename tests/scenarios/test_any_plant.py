@@ -14,15 +14,15 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from symbolic import ChainController, Controller, DeadZone, RBFBasis, diagonal_centres
-from validation.analysis.report import analyze
-from validation.checks.faults import check_faults, paper_faults
-from validation.checks.loop import generate_variant
-from validation.checks.verify import verify
-from validation.problem import Problem
-from validation.scenarios import ScenarioError, load_problem, load_scenario
-from validation.sim import simulate_continuous, simulate_sampled
-from validation.sim.fast import CompileOptions, compile_horizon, simulate_batch, simulate_fast
+from nnbs.symbolic import ChainController, Controller, DeadZone, RBFBasis, diagonal_centres
+from nnbs.analysis.report import analyze
+from nnbs.checks.faults import check_faults, paper_faults
+from nnbs.checks.loop import generate_variant
+from nnbs.checks.verify import verify
+from nnbs.problem import Problem
+from nnbs.scenarios import ScenarioError, load_problem, load_scenario
+from nnbs.sim import simulate_continuous, simulate_sampled
+from nnbs.sim.fast import CompileOptions, compile_horizon, simulate_batch, simulate_fast
 
 PLANTS = Path(__file__).resolve().parents[1] / "plants"
 sys.path.insert(0, str(PLANTS))
@@ -126,7 +126,7 @@ def test_unknown_model_lists_the_known_ones(tmp_path):
 
 
 def _nnbs(*args, cwd, env=None):
-    return subprocess.run([sys.executable, "-m", "validation.cli", *map(str, args)], cwd=cwd,
+    return subprocess.run([sys.executable, "-m", "nnbs.cli", *map(str, args)], cwd=cwd,
                           capture_output=True, text=True, timeout=600, env={**os.environ, **(env or {})})
 
 

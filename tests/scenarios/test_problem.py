@@ -1,4 +1,4 @@
-"""validation.problem: the Problem checks every field when made (one-line errors naming the field),
+"""nnbs.problem: the Problem checks every field when made (one-line errors naming the field),
 fills the defaults, and derives copies with other parameter values."""
 from __future__ import annotations
 
@@ -8,9 +8,9 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from symbolic import Chain, ChainController, Controller, DeadZone, RBFBasis, StrictFeedbackPlant, diagonal_centres
-from validation.options import ContinuousOptions
-from validation.problem import Problem, ProblemError
+from nnbs.symbolic import Chain, ChainController, Controller, DeadZone, RBFBasis, StrictFeedbackPlant, diagonal_centres
+from nnbs.options import ContinuousOptions
+from nnbs.problem import Problem, ProblemError
 
 
 def _parts(g_min=(0.2, 0.5)):

@@ -1,4 +1,4 @@
-"""Tests of validation.scenarios.schema: the shipped scenarios hold the paper scenario's numbers, and bad configs are
+"""Tests of nnbs.scenarios.schema: the shipped scenarios hold the paper scenario's numbers, and bad configs are
 rejected with a message naming the field and the rule."""
 import json
 import math
@@ -14,7 +14,7 @@ try:
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
-from validation.scenarios.schema import (ChannelConfig, NetworkConfig, Scenario, ScenarioError, Sinusoid, load_scenario, parse_scenario, scenario_names, scenario_path)
+from nnbs.scenarios.schema import (ChannelConfig, NetworkConfig, Scenario, ScenarioError, Sinusoid, load_scenario, parse_scenario, scenario_names, scenario_path)
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -334,7 +334,7 @@ BAD = [
     ("missing-s_l", setv("channel.2.deadzone.s_l", DELETE), ["channel[2] (theta).deadzone.s_l", "missing"]),
     ("missing-network", setv("network", DELETE), ["network", "missing", "[network] table"]),
     ("missing-channels", setv("channel", DELETE), ["channel", "missing"]),
-    # limits (validation.limits): refused before any work
+    # limits (nnbs.limits): refused before any work
     ("huge-nodes", setv("network.nodes", 100_000), ["network.nodes = 100000", "<= 1000"]),
     ("huge-grid", lambda d: d["network"].update(centres="grid", nodes=40, width=1.0),
      ["network.nodes = 40", "1600 Gaussian nodes", "limit of 1000"]),
@@ -414,10 +414,9 @@ def test_frozen():
 
 
 def test_no_casadi_import():
-    code = ("import sys, validation.scenarios.schema; "
-            "bad = [m for m in sys.modules if m == 'casadi' or m.startswith(('symbolic', 'casadi.'))]; "
-            "others = [m for m in sys.modules if m.startswith('validation.') "
-            "and m not in ('validation.scenarios', 'validation.scenarios.schema', 'validation.scenarios.plants', 'validation.options', 'validation.limits')]; "
+    code = ("import sys, nnbs.scenarios.schema; "
+            "bad = [m for m in sys.modules if m == 'casadi' or m.startswith(('nnbs.symbolic', 'casadi.'))]; "
+            "others = [m for m in sys.modules if m.startswith('nnbs.') "
+            "and m not in ('nnbs.scenarios', 'nnbs.scenarios.schema', 'nnbs.scenarios.plants', 'nnbs.options', 'nnbs.limits')]; "
             "assert not bad and not others, (bad, others)")
-    subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT,
-                   env={"PYTHONPATH": str(ROOT), "PATH": ""})
+    subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)

@@ -1,4 +1,4 @@
-"""validation.sim.fast.horizon: the compiled horizon and the batch API reproduce the sampled-data run
+"""nnbs.sim.fast.horizon: the compiled horizon and the batch API reproduce the sampled-data run
 (simulate_sampled exactly, the numpy reference to 1e-8) on a short horizon; the cache keys; runtime
 parameters (one compile for many plant variants)."""
 from __future__ import annotations
@@ -8,12 +8,12 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from validation.oracle import reference
-from validation.sim.fast import horizon as fastpath
-from validation.sim.fast.horizon import CompileOptions, compile_horizon, simulate_batch, simulate_fast
-from validation.scenarios.build import build_problem
-from validation.scenarios.schema import load_scenario, parse_scenario
-from validation.sim.sampled import simulate_sampled
+from nnbs.oracle import reference
+from nnbs.sim.fast import horizon as fastpath
+from nnbs.sim.fast.horizon import CompileOptions, compile_horizon, simulate_batch, simulate_fast
+from nnbs.scenarios.build import build_problem
+from nnbs.scenarios.schema import load_scenario, parse_scenario
+from nnbs.sim.sampled import simulate_sampled
 
 FIELDS = ("t", "x", "r", "u", "Uz", "z", "G_hat", "t_w", "w")
 
@@ -76,9 +76,9 @@ def test_library_key_is_the_same_in_a_fresh_process(options):
     """The key hashes the serialized CasADi Functions, so another process finds the library."""
     import subprocess
     import sys
-    code = ("from validation.sim.fast.horizon import CompileOptions, library_key, sample_parts; "
-            "from validation.scenarios import load_scenario; "
-            "from validation.scenarios.build import build_problem; "
+    code = ("from nnbs.sim.fast.horizon import CompileOptions, library_key, sample_parts; "
+            "from nnbs.scenarios import load_scenario; "
+            "from nnbs.scenarios.build import build_problem; "
             f"o = CompileOptions(cache_dir={str(options.cache_dir)!r}); "
             "print(library_key(*sample_parts(build_problem(load_scenario('paper'))), o))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
@@ -153,7 +153,7 @@ def test_run_from_k0_continues_a_long_run(options):
     """Two 0.3 s runs, the second from sample k0 = 300 on the end state of the first, equal the
     0.6 s run bit for bit; and the CasADi VM on the same shifted grid (``sampled_result`` with
     ``k0``) gives the same result."""
-    from validation.sim.sampled import horizon_function, sampled_result
+    from nnbs.sim.sampled import horizon_function, sampled_result
     long = compile_horizon(problem(T=0.6), options).run()
     part = compile_horizon(problem(T=0.3), options)
     first = part.run()
@@ -176,8 +176,8 @@ def test_run_from_k0_continues_a_long_run(options):
 
 def test_sample_parts_equal_the_sample_function(options):
     """The fast path's sample function on the time features is the CasADi sample function."""
-    from validation.sim.fast.horizon import sample_parts
-    from validation.sim.sampled import sampled_step_function
+    from nnbs.sim.fast.horizon import sample_parts
+    from nnbs.sim.sampled import sampled_step_function
     p = build_problem(short())
     full = sampled_step_function(p)
     sample, features = sample_parts(p)

@@ -7,9 +7,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from validation.sim.continuous import simulate_continuous
-from validation.sim.results import mark_divergence
-from validation.sim.sampled import simulate_sampled
+from nnbs.sim.continuous import simulate_continuous
+from nnbs.sim.results import mark_divergence
+from nnbs.sim.sampled import simulate_sampled
 
 
 def overflowing_weights(problem) -> np.ndarray:

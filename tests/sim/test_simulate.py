@@ -3,11 +3,11 @@ the paper's headline behaviour (README, Deviations)."""
 import numpy as np
 import pytest
 
-from validation.oracle import reference
-from validation.scenarios.build import build_problem
-from validation.scenarios.schema import load_scenario
-from validation.sim.continuous import simulate_continuous
-from validation.sim.sampled import simulate_sampled
+from nnbs.oracle import reference
+from nnbs.scenarios.build import build_problem
+from nnbs.scenarios.schema import load_scenario
+from nnbs.sim.continuous import simulate_continuous
+from nnbs.sim.sampled import simulate_sampled
 
 
 @pytest.fixture(scope="module")

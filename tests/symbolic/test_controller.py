@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from symbolic import ChainController, Controller, RBFBasis, diagonal_centres, grid_centres, nn_input_dim
-from validation.oracle.reference import ReferenceController
+from nnbs.symbolic import ChainController, Controller, RBFBasis, diagonal_centres, grid_centres, nn_input_dim
+from nnbs.oracle.reference import ReferenceController
 
 POINTS = 1000
 TS = 1e-3

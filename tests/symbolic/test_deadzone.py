@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from symbolic import DeadZone, deadzone, deadzone_decomposition
+from nnbs.symbolic import DeadZone, deadzone, deadzone_decomposition
 
 positive = st.floats(min_value=1e-3, max_value=1e3, allow_nan=False, allow_infinity=False)
 inputs = st.floats(min_value=-1e4, max_value=1e4, allow_nan=False, allow_infinity=False)

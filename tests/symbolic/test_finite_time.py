@@ -9,15 +9,15 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from codegen.binding import load
-from codegen.build import build
-from codegen.targets import ToolchainMissing, cross_compile
-from symbolic import ChainController, Controller, FiniteTime, RBFBasis, diagonal_centres, sig_power
-from validation.checks.loop import generate_variant, variant_name
-from validation.checks.verify import verify
-from validation.oracle.reference import ReferenceController, chains_from_scenario
-from validation.scenarios.build import build_problem
-from validation.scenarios.schema import ScenarioError, load_scenario, parse_scenario
+from nnbs.codegen.binding import load
+from nnbs.codegen.build import build
+from nnbs.codegen.targets import ToolchainMissing, cross_compile
+from nnbs.symbolic import ChainController, Controller, FiniteTime, RBFBasis, diagonal_centres, sig_power
+from nnbs.checks.loop import generate_variant, variant_name
+from nnbs.checks.verify import verify
+from nnbs.oracle.reference import ReferenceController, chains_from_scenario
+from nnbs.scenarios.build import build_problem
+from nnbs.scenarios.schema import ScenarioError, load_scenario, parse_scenario
 
 from test_controller import _chain, _close, _points
 
@@ -209,7 +209,7 @@ def test_paper_c_unchanged_by_the_option_code(problem, tmp_path):
 
 
 def test_no_linearisation_with_the_option(ft_problem):
-    from symbolic import OperatingPoint, controller_jacobians
+    from nnbs.symbolic import OperatingPoint, controller_jacobians
     point = OperatingPoint(x=np.zeros(8), r=np.zeros(4), w=ft_problem.w0, u=np.zeros(4), t=0.0)
     with pytest.raises(ValueError, match="infinite slope"):
         controller_jacobians(ft_problem.controller, point)
@@ -218,9 +218,9 @@ def test_no_linearisation_with_the_option(ft_problem):
 def test_fast_path_and_numpy_loop_with_the_option(ft_scenario, tmp_path):
     """The compiled fast path (which the claims study runs) equals the CasADi loop bit for bit
     with the option on, and the independent numpy loop to 1e-8, from a perturbed start."""
-    from validation.oracle import reference
-    from validation.sim.fast.horizon import CompileOptions, simulate_fast
-    from validation.sim.sampled import simulate_sampled
+    from nnbs.oracle import reference
+    from nnbs.sim.fast.horizon import CompileOptions, simulate_fast
+    from nnbs.sim.sampled import simulate_sampled
     data = ft_scenario.to_dict()
     data["simulation"]["T"] = 0.5
     data["simulation"]["x0"] = [0.3, 0.0, 0.1, 0.0, -0.1, 0.0, 0.05, 0.0]

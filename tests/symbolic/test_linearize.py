@@ -1,4 +1,4 @@
-"""symbolic.linearize: exact Jacobians against python-control's numerical linearisation, a
+"""nnbs.symbolic.linearize: exact Jacobians against python-control's numerical linearisation, a
 hand-solvable chain, and the sampled-data Ts limit against simulation."""
 import dataclasses as dc
 
@@ -7,13 +7,13 @@ import control
 import numpy as np
 import pytest
 
-from symbolic import ChainController, Chain, Controller, DeadZone, RBFBasis, StrictFeedbackPlant
-from symbolic.linearize import OperatingPoint, deadzone_slopes, trim_command
-from validation.analysis.linear import linearize_loop
-from validation.scenarios.build import build_problem
-from validation.scenarios.schema import load_scenario
-from validation.sim.sampled import simulate_sampled
-from validation.analysis.stability import max_stable_Ts
+from nnbs.symbolic import ChainController, Chain, Controller, DeadZone, RBFBasis, StrictFeedbackPlant
+from nnbs.symbolic.linearize import OperatingPoint, deadzone_slopes, trim_command
+from nnbs.analysis.linear import linearize_loop
+from nnbs.scenarios.build import build_problem
+from nnbs.scenarios.schema import load_scenario
+from nnbs.sim.sampled import simulate_sampled
+from nnbs.analysis.stability import max_stable_Ts
 
 
 def _hover(problem):
@@ -82,7 +82,7 @@ def test_max_stable_Ts_matches_simulation_both_sides():
 def test_floor_jacobian_is_one_sided():
     """At w0 of "paper" every W^T Theta equals g_min (a tie, where CasADi's fmax derivative is
     1/2): side="floor" gives dG^/dW = 0, so u does not depend on W; side="raw" does."""
-    from symbolic.linearize import controller_jacobians
+    from nnbs.symbolic.linearize import controller_jacobians
     p = build_problem(load_scenario("paper"))
     point = _hover(p)
     W_cols = np.concatenate([np.arange(b.start, b.start + b.size) for b in p.controller.layout.blocks

@@ -4,8 +4,8 @@ import numpy as np
 from hypothesis import given, settings, strategies as st
 from hypothesis.extra.numpy import arrays
 
-from validation.scenarios.build import build_problem
-from validation.scenarios.schema import load_scenario
+from nnbs.scenarios.build import build_problem
+from nnbs.scenarios.schema import load_scenario
 
 PROBLEM = build_problem(load_scenario("paper"))
 CTRL = PROBLEM.controller

@@ -5,7 +5,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from symbolic import DeadZone, QuadrotorParameters, quadrotor_f_g, quadrotor_plant
+from nnbs.symbolic import DeadZone, QuadrotorParameters, quadrotor_f_g, quadrotor_plant
 
 P = QuadrotorParameters()
 

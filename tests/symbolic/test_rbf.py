@@ -5,7 +5,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from symbolic import RBFBasis, diagonal_centres, grid_centres
+from nnbs.symbolic import RBFBasis, diagonal_centres, grid_centres
 
 
 def test_values_by_hand():

@@ -15,11 +15,11 @@ import casadi as ca
 import control
 import numpy as np
 
-from validation.analysis.linear import LinearModel, zoh
+from nnbs.analysis.linear import LinearModel, zoh
 
-from validation.problem import Problem
-from validation.sim.results import first_bad_sample
-from validation.sim.plant import plant_step_function
+from nnbs.problem import Problem
+from nnbs.sim.results import first_bad_sample
+from nnbs.sim.plant import plant_step_function
 
 __all__ = ["StateFeedback", "design_lqr", "design_pole_placement", "Trial", "simulate_state_feedback",
            "trial_from_result", "format_comparison"]
@@ -116,7 +116,7 @@ def simulate_state_feedback(problem: Problem, law: StateFeedback) -> Trial:
 
 
 def trial_from_result(result) -> Trial:
-    """A :class:`Trial` view of a :class:`~validation.sim.results.SimulationResult` (the NN run)."""
+    """A :class:`Trial` view of a :class:`~nnbs.sim.results.SimulationResult` (the NN run)."""
     return Trial("NN", result.t, result.error, result.u, "ok" if result.status == "ok" else result.status)
 
 

@@ -100,8 +100,8 @@ def radius_along_run(problem, result, points: int = 12, deadzone: str = "steepes
     """Spectral radius of the sampled loop linearised at ``x = 0`` with the weights frozen at
     ``points`` of the weight records of ``result`` (a run of ``problem``): ``[(t (s), radius)]``.
     Above 1 the loop is locally unstable with the weights learnt by then."""
-    from symbolic.linearize import OperatingPoint, trim_command
-    from validation.analysis.linear import linearize_loop
+    from nnbs.symbolic.linearize import OperatingPoint, trim_command
+    from nnbs.analysis.linear import linearize_loop
     plant = problem.bound_plant
     x0 = np.zeros(plant.nx)
     u0 = trim_command(plant, x0)

@@ -7,7 +7,7 @@ exactly the mean of the two symmetric dead-zones' describing functions,
 ``N_s(A; s, h) = s (1 - (2/pi)(asin(h/A) + (h/A) sqrt(1 - (h/A)^2)))`` for ``A > h``, else 0.
 The bias (mean output) the asymmetry creates is ignored: in the loop it shifts the oscillation's
 centre, which the adaptive bias weights and the integrating plant absorb. ``N`` rises from 0 to
-``(s_r + s_l) / 2`` (the ``deadzone="mean"`` slope of :mod:`symbolic.linearize`).
+``(s_r + s_l) / 2`` (the ``deadzone="mean"`` slope of :mod:`nnbs.symbolic.linearize`).
 """
 from __future__ import annotations
 
@@ -17,8 +17,8 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
-from symbolic import DeadZone
-from validation.analysis.linear import ClosedLoopJacobians
+from nnbs.symbolic import DeadZone
+from nnbs.analysis.linear import ClosedLoopJacobians
 
 __all__ = ["DeadZoneNonlinearity", "first_harmonic", "ChannelDescribing", "describing_analysis"]
 

@@ -1,8 +1,8 @@
-"""Linear models of the loop, built from the exact Jacobians of :mod:`symbolic.linearize`:
+"""Linear models of the loop, built from the exact Jacobians of :mod:`nnbs.symbolic.linearize`:
 :class:`LinearModel` (named matrices, ``control.StateSpace`` on demand), the zero-order hold,
 :class:`ClosedLoopJacobians` (continuous and sampled closed loop, one chain alone, the loop
 broken at a plant input) and the two entry points :func:`linearize_plant`, :func:`linearize_loop`.
-Conventions (dead-zone slope, G^ floor, sampled model): :mod:`symbolic.linearize`."""
+Conventions (dead-zone slope, G^ floor, sampled model): :mod:`nnbs.symbolic.linearize`."""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -10,10 +10,10 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from symbolic.controller import Controller
-from symbolic.linearize import (OperatingPoint, controller_jacobians, deadzone_slopes,
+from nnbs.symbolic.controller import Controller
+from nnbs.symbolic.linearize import (OperatingPoint, controller_jacobians, deadzone_slopes,
                                 plant_jacobians)
-from symbolic.plant import StrictFeedbackPlant
+from nnbs.symbolic.plant import StrictFeedbackPlant
 
 __all__ = ["LinearModel", "ClosedLoopJacobians", "zoh", "linearize_plant", "linearize_loop"]
 

@@ -3,8 +3,8 @@ that holds the plant there (quadrotor: hover, ``u1 = m g / s_r1 + h_r``): plant 
 (initial ``w0`` and the weights at the end of the scenario run) and adaptive; sampled-data
 spectral radius against ``Ts`` and the largest stable ``Ts``, checked by sampled simulation;
 margins at each plant input; the dead-zone describing function; LQR and PD baselines.
-Conventions (dead-zone slope, G^ floor, sampled model): :mod:`symbolic.linearize`; the linear
-models: :mod:`validation.analysis.linear`."""
+Conventions (dead-zone slope, G^ floor, sampled model): :mod:`nnbs.symbolic.linearize`; the linear
+models: :mod:`nnbs.analysis.linear`."""
 from __future__ import annotations
 
 import dataclasses
@@ -15,16 +15,16 @@ from typing import Callable
 import control
 import numpy as np
 
-from symbolic.linearize import DEADZONE_SLOPES, OperatingPoint, trim_command
+from nnbs.symbolic.linearize import DEADZONE_SLOPES, OperatingPoint, trim_command
 
-from validation.analysis.baselines import (design_lqr, design_pole_placement, format_comparison,
+from nnbs.analysis.baselines import (design_lqr, design_pole_placement, format_comparison,
                                            simulate_state_feedback, trial_from_result)
-from validation.analysis.chatter import step_gains
-from validation.analysis.describing import describing_analysis
-from validation.analysis.linear import ClosedLoopJacobians, linearize_loop, linearize_plant
-from validation.problem import Problem
-from validation.sim.sampled import simulate_sampled
-from validation.analysis.stability import eigen, input_margins, max_stable_Ts, sample_time_sweep
+from nnbs.analysis.chatter import step_gains
+from nnbs.analysis.describing import describing_analysis
+from nnbs.analysis.linear import ClosedLoopJacobians, linearize_loop, linearize_plant
+from nnbs.problem import Problem
+from nnbs.sim.sampled import simulate_sampled
+from nnbs.analysis.stability import eigen, input_margins, max_stable_Ts, sample_time_sweep
 
 __all__ = ["CHECK_SAMPLES", "Analysis", "analyze"]
 
@@ -39,10 +39,10 @@ def _fmt(v, spec: str = ".4g") -> str:
 @dataclass(eq=False)
 class Analysis:
     """Results of :func:`analyze`. ``data``: the JSON-ready record (``analysis.json``); the
-    objects behind it: ``loop`` (:class:`~symbolic.linearize.ClosedLoopJacobians` at ``w0``),
+    objects behind it: ``loop`` (:class:`~nnbs.symbolic.linearize.ClosedLoopJacobians` at ``w0``),
     ``sweep``, ``margins`` (sampled), ``describing``, ``eigen`` (frozen at w0, at the end
     weights), ``comparison`` (Markdown table of the baselines), ``gains`` (the
-    :class:`~validation.analysis.chatter.StepGain` of every step)."""
+    :class:`~nnbs.analysis.chatter.StepGain` of every step)."""
 
     problem: Problem
     data: dict
@@ -107,7 +107,7 @@ class Analysis:
         return lines
 
     def gain_lines(self) -> list[str]:
-        """The sampled-data gain of every step (:mod:`validation.analysis.chatter`) and a plain
+        """The sampled-data gain of every step (:mod:`nnbs.analysis.chatter`) and a plain
         warning for each step that chatters or overshoots."""
         gains = self.data["step_gains"]
         per_chain: dict[str, list[str]] = {}
@@ -258,7 +258,7 @@ def analyze(problem: Problem, *, deadzone: str = "mean", Ts_grid=None, Ts_checks
             simulate: bool = True, check_samples: int = CHECK_SAMPLES,
             progress: Callable[[str], None] | None = None) -> Analysis:
     """Linearised analysis of ``problem`` (see the module docstring). ``deadzone``: slope choice
-    of :mod:`symbolic.linearize`; ``Ts_grid``: sample times (s) of the spectral-radius sweep;
+    of :mod:`nnbs.symbolic.linearize`; ``Ts_grid``: sample times (s) of the spectral-radius sweep;
     ``Ts_checks``: sample times simulated against the linear prediction (default: 0.9 and 1.1
     times the predicted limit and 1e-4 .. 1e-2 s); ``simulate=False`` skips every simulation
     (scenario run, checks, baselines); ``progress(text)`` is told each phase as it starts."""

@@ -1,4 +1,4 @@
-"""Linear stability of the linearised loop (:mod:`symbolic.linearize`): eigenvalues and
+"""Linear stability of the linearised loop (:mod:`nnbs.symbolic.linearize`): eigenvalues and
 Hurwitz verdict, spectral radius of the sampled-data loop against the sample time and the largest
 stable ``Ts``, and the loop margins at each plant input (gain, phase, disk; Bode and Nyquist)."""
 from __future__ import annotations
@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
-from validation.analysis.linear import ClosedLoopJacobians
+from nnbs.analysis.linear import ClosedLoopJacobians
 
 __all__ = ["MARGINAL_TOL", "Eigen", "eigen", "SampleTimeSweep", "sample_time_sweep",
            "max_stable_Ts", "InputMargins", "input_margins"]

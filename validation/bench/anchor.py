@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from codegen.build import CStep
+from nnbs.codegen.build import CStep
 
 __all__ = ["ANCHOR_DIR", "ANCHOR_DEFINES", "ANCHOR", "anchor_applies"]
 
@@ -15,7 +15,7 @@ ANCHOR_DIR = Path(__file__).resolve().parent
 ANCHOR_DEFINES = ('-DNNBS_HEADER="anchor_step.h"', "-DNNBS_STATE=nnbs_anchor_state",
                   "-DNNBS_INIT=nnbs_anchor_init", "-DNNBS_STEP=nnbs_anchor_step",
                   *(f"-DNNBS_{k}=NNBS_ANCHOR_{k}" for k in ("NX", "NR", "NU", "NW")))
-#: The anchor as a C step for :mod:`codegen.targets` (sizes, host harness).
+#: The anchor as a C step for :mod:`nnbs.codegen.targets` (sizes, host harness).
 ANCHOR = CStep((ANCHOR_DIR / "anchor_step.c",), ANCHOR_DIR, ANCHOR_DEFINES, "nnbs_anchor_")
 
 

@@ -1,6 +1,6 @@
 """``nnbs bench``: the performance table of issue 5, every row measured in one run.
 
-Each row runs in its own Python subprocess (``python -m validation.bench.runner --row NAME``), so that
+Each row runs in its own Python subprocess (``python -m nnbs.bench.runner --row NAME``), so that
 its peak memory is that process's peak resident set size (``resource.getrusage(RUSAGE_SELF)
 .ru_maxrss``, which includes the interpreter and imports: compare with the ``imports`` row).
 Timings are wall-clock on a shared machine; compare ratios, not absolute figures.
@@ -59,7 +59,7 @@ FULL = BenchConfig(quick=False, loop_T=20.0, batch_T=20.0)
 # ------------------------------------------------------------------------------------------------
 def _scenario(T: float | None = None):
     """The "paper" scenario, with horizon ``T`` (s) if given."""
-    from validation.scenarios import load_scenario
+    from nnbs.scenarios import load_scenario
     sc = load_scenario(SCENARIO)
     return sc if T is None else sc.replace({"simulation.T": T})
 
@@ -67,7 +67,7 @@ def _scenario(T: float | None = None):
 def _problem(T: float | None = None):
     """The problem of the "paper" scenario, with horizon ``T`` (s) if given."""
     from dataclasses import replace
-    from validation.scenarios import load_problem
+    from nnbs.scenarios import load_problem
     problem = load_problem(SCENARIO)
     return problem if T is None else replace(problem, T=T)
 
@@ -95,7 +95,7 @@ def _row_imports(cfg: BenchConfig) -> dict:
 
 
 def _row_step_numpy(cfg: BenchConfig) -> dict:
-    from validation.oracle.reference import (ReferenceController, chains_from_scenario, initial_weights, references)
+    from nnbs.oracle.reference import (ReferenceController, chains_from_scenario, initial_weights, references)
     sc = _scenario()
     ctrl = ReferenceController(chains_from_scenario(sc), projection=sc.projection, coupling=sc.coupling)
     x, r, w = [0.01] * 8, references(sc, 0.3), initial_weights(sc)
@@ -119,9 +119,9 @@ def _exp_count() -> int:
 
 
 def _generate_controller(out_dir: Path, real: str) -> tuple[list[Path], float]:
-    """README, Embedded C sources of the "paper" controller via ``codegen.generate``; (paths, seconds)."""
-    from codegen.generate import generate
-    from codegen.options import CodegenOptions
+    """README, Embedded C sources of the "paper" controller via ``nnbs.codegen.generate``; (paths, seconds)."""
+    from nnbs.codegen.generate import generate
+    from nnbs.codegen.options import CodegenOptions
     p = _problem()
     start = time.perf_counter()
     paths = generate(p.controller, p.Ts, p.w0, CONTROLLER, out_dir, CodegenOptions(real=real))
@@ -129,17 +129,17 @@ def _generate_controller(out_dir: Path, real: str) -> tuple[list[Path], float]:
 
 
 def _harness_options():
-    from codegen.options import CodegenOptions
+    from nnbs.codegen.options import CodegenOptions
     return CodegenOptions(cflags=("-std=c99", "-O2"))
 
 
 def _row_native(cfg: BenchConfig) -> dict:
     """Native C loop (harness, -O2) for double and float, plus codegen + compile time
-    (``codegen.generate`` + ``codegen.build`` of the shared library). For float, the hand-written
+    (``nnbs.codegen.generate`` + ``nnbs.codegen.build`` of the shared library). For float, the hand-written
     anchor step runs in the same harness with the same flags, in turn with the generated one."""
-    from codegen import CStep, build
-    from codegen.targets import harness_timings
-    from validation.bench.anchor import ANCHOR, anchor_applies
+    from nnbs.codegen import CStep, build
+    from nnbs.codegen.targets import harness_timings
+    from nnbs.bench.anchor import ANCHOR, anchor_applies
     n_exp = _exp_count()
     out: dict = {"exp_per_step": n_exp}
     for real in ("double", "float"):
@@ -167,7 +167,7 @@ def _row_native(cfg: BenchConfig) -> dict:
 def _row_step_ctypes(cfg: BenchConfig) -> dict:
     """Compiled controller step through ``codegen``'s ctypes binding (generate, build, load)."""
     import numpy as np
-    from validation.checks.loop import compiled_controller
+    from nnbs.checks.loop import compiled_controller
     with tempfile.TemporaryDirectory(prefix="nnbs-bench-") as tmp:
         with compiled_controller(_problem(), tmp) as binding:
             x, r = np.full(8, 0.01), np.zeros(4)
@@ -180,7 +180,7 @@ def _loop_row(T: float, run: Callable[[], object], repeats: int = 1) -> dict:
 
 
 def _row_loop_python(cfg: BenchConfig) -> dict:
-    from validation.oracle.reference import simulate_sampled
+    from nnbs.oracle.reference import simulate_sampled
     sc = _scenario(cfg.loop_T)
     return _loop_row(cfg.loop_T, lambda: simulate_sampled(sc))
 
@@ -190,7 +190,7 @@ def _row_loop_iosys(cfg: BenchConfig) -> dict:
     update is one sample of the loop (CasADi ``sampled_step_function``), like for like."""
     import control as ct
     import numpy as np
-    from validation.sim.sampled import sampled_step_function
+    from nnbs.sim.sampled import sampled_step_function
     p = _problem(cfg.loop_T)
     sample = sampled_step_function(p)
     system = ct.nlsys(lambda t, s, u, params: np.array(sample(s, t, p.p)[0]).ravel(), None, inputs=0,
@@ -201,7 +201,7 @@ def _row_loop_iosys(cfg: BenchConfig) -> dict:
 
 
 def _row_loop_integrator(cfg: BenchConfig) -> dict:
-    from validation.sim.continuous import simulate_continuous
+    from nnbs.sim.continuous import simulate_continuous
     p = _problem(cfg.loop_T)
     row = _loop_row(cfg.loop_T, lambda: simulate_continuous(p))
     row["method"] = f"CVODES {p.continuous.method}, continuous-time loop"
@@ -209,7 +209,7 @@ def _row_loop_integrator(cfg: BenchConfig) -> dict:
 
 
 def _row_loop_fast(cfg: BenchConfig) -> dict:
-    from validation.sim.fast.horizon import CompileOptions, compile_horizon, simulate_fast
+    from nnbs.sim.fast.horizon import CompileOptions, compile_horizon, simulate_fast
     p = _problem()
     with tempfile.TemporaryDirectory(prefix="nnbs-bench-cache-") as cache:
         options = CompileOptions(cache_dir=Path(cache))
@@ -225,7 +225,7 @@ def _row_batch(cfg: BenchConfig) -> dict:
     from dataclasses import replace
 
     import numpy as np
-    from validation.sim.fast.horizon import CompileOptions, compile_horizon
+    from nnbs.sim.fast.horizon import CompileOptions, compile_horizon
     with tempfile.TemporaryDirectory(prefix="nnbs-bench-cache-") as cache:
         compiled = compile_horizon(_problem(cfg.batch_T), CompileOptions(cache_dir=Path(cache)))
         rng = np.random.default_rng(0)
@@ -262,7 +262,7 @@ def _child(name: str, cfg: BenchConfig) -> dict:
 
 def _run_row(name: str, cfg: BenchConfig) -> dict:
     """Row ``name`` in a fresh subprocess (its peak RSS is that process's)."""
-    cmd = [sys.executable, "-m", "validation.bench.runner", "--row", name, "--config", json.dumps(asdict(cfg))]
+    cmd = [sys.executable, "-m", "nnbs.bench.runner", "--row", name, "--config", json.dumps(asdict(cfg))]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode:
         return {"missing": f"row process failed: {proc.stderr.strip().splitlines()[-1:]}"}
@@ -403,7 +403,7 @@ def format_table(report: dict) -> str:
     for name, label in (("loop_python", "Python per-step loop, numpy reference"),
                         ("loop_iosys", "python-control input_output_response (discrete nlsys, dt = Ts)"),
                         ("loop_integrator", "CasADi integrator (CVODES, continuous-time loop)"),
-                        ("loop_fast", "fast path (compiled horizon, validation.sim.fast.horizon)")):
+                        ("loop_fast", "fast path (compiled horizon, nnbs.sim.fast.horizon)")):
         row = _row(rows, name)
         if "rtf" not in row:
             lines.append((label, _missing(row) or "not measured", "", "", "", ""))
@@ -418,7 +418,7 @@ def format_table(report: dict) -> str:
     for real in ("double", "float"):
         r = native.get(real)
         if r:
-            lines.append((f"controller ({real}): codegen.generate + codegen.build",
+            lines.append((f"controller ({real}): nnbs.codegen.generate + nnbs.codegen.build",
                           f"{r['generate_s']:.3f} s + {r['compile_s']:.3f} s = {r['generate_s'] + r['compile_s']:.2f} s"))
         else:
             lines.append((f"controller ({real})", _missing(native) or "not measured"))
@@ -448,7 +448,7 @@ def format_table(report: dict) -> str:
 
 def _child_main(argv: list[str]) -> int:
     """Entry point of a row subprocess: prints the row as one JSON line."""
-    parser = argparse.ArgumentParser(prog="python -m validation.bench.runner")
+    parser = argparse.ArgumentParser(prog="python -m nnbs.bench.runner")
     parser.add_argument("--row", choices=tuple(ROWS), required=True)
     parser.add_argument("--config", required=True, help="BenchConfig as JSON")
     args = parser.parse_args(argv)

@@ -21,7 +21,7 @@ __all__ = ["run_campaign", "campaign_job", "CampaignResult", "CampaignSpec", "Ca
 def replay_run(target, spec=None, run: int = 0, plugins=()):
     """Run ``run`` of a campaign alone with full trajectories: ``(problem, SimulationResult)``;
     its ``metrics()`` equal the campaign's row for that run (arguments as :func:`run_campaign`)."""
-    from validation.sim.loop import noise_table
+    from nnbs.sim.loop import noise_table
     from .job import prepared
 
     job = campaign_job(target, spec, plugins)

@@ -16,7 +16,7 @@ Done = Callable[[int, np.ndarray, np.ndarray], None]
 
 
 class Engine:
-    """Runs chunks ``(start, stop)`` of a :class:`~validation.campaign.job.CampaignJob`."""
+    """Runs chunks ``(start, stop)`` of a :class:`~nnbs.campaign.job.CampaignJob`."""
 
     name = "engine"
 

@@ -10,7 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from validation.sim.figures import _save  # noqa: E402  (atomic PNG write)
+from nnbs.sim.figures import _save  # noqa: E402  (atomic PNG write)
 
 __all__ = ["plot_campaign", "MAP_BINS"]
 

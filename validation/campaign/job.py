@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from validation.problem import Problem
+from nnbs.problem import Problem
 
 from .keys import Target, resolve_keys
 from .sampling import draw_values, loop_inputs
@@ -62,10 +62,10 @@ class _Prepared:
     """A job's problem, spec, targets and compiled horizon in this process."""
 
     def __init__(self, job: CampaignJob) -> None:
-        from validation.scenarios import known_plants, load_plugin
-        from validation.scenarios.build import build_problem
-        from validation.scenarios.schema import parse_scenario
-        from validation.sim.fast.horizon import compile_horizon
+        from nnbs.scenarios import known_plants, load_plugin
+        from nnbs.scenarios.build import build_problem
+        from nnbs.scenarios.schema import parse_scenario
+        from nnbs.sim.fast.horizon import compile_horizon
 
         plants = known_plants([m for path in job.plugins for m in load_plugin(path)])
         self.spec: CampaignSpec = parse_campaign(job.spec, job.source)
@@ -93,7 +93,7 @@ def prepared(job: CampaignJob) -> _Prepared:
 
 def run_chunk(job: CampaignJob, start: int, stop: int, threads: int = 1) -> tuple[int, np.ndarray, np.ndarray]:
     """Runs ``start .. stop - 1`` of ``job``: ``(start, values (n, keys), metrics (n, nm))``
-    (metrics columns: :data:`validation.sim.fast.horizon.METRIC_FIELDS`)."""
+    (metrics columns: :data:`nnbs.sim.fast.horizon.METRIC_FIELDS`)."""
     p = prepared(job)
     runs = np.arange(start, stop)
     values = draw_values(p.spec, p.targets, runs)

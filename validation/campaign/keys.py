@@ -1,4 +1,4 @@
-"""The dotted keys a campaign varies, mapped onto a :class:`~validation.problem.Problem`:
+"""The dotted keys a campaign varies, mapped onto a :class:`~nnbs.problem.Problem`:
 runtime parameters (``plant.m``, ``channel.z.deadzone.s_r``, ...: values of
 ``Problem.parameters``, no recompile), initial states ``simulation.x0[i]`` and, for a scenario,
 initial bias weights ``channel.<c>.w0_bias[i]`` / ``v0_bias[i]``. Any other scenario field is
@@ -13,9 +13,9 @@ from typing import Any
 
 import numpy as np
 
-from validation.problem import Problem
-from validation.scenarios.plants import PlantModel
-from validation.scenarios.schema import _DEADZONE, _SINUSOID, Scenario, _Num
+from nnbs.problem import Problem
+from nnbs.scenarios.plants import PlantModel
+from nnbs.scenarios.schema import _DEADZONE, _SINUSOID, Scenario, _Num
 
 from .spec import CampaignError, CampaignSpec
 

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.stats import spearmanr
 
-from validation.sim.fast.horizon import FAILURES, METRIC_FIELDS
+from nnbs.sim.fast.horizon import FAILURES, METRIC_FIELDS
 
 __all__ = ["CampaignResult", "PERCENTILES", "WORST"]
 
@@ -24,7 +24,7 @@ def _num(v: float) -> float | None:
 @dataclass(eq=False)
 class CampaignResult:
     """``keys`` (varied dotted keys), ``values`` (runs, keys) the values used; ``metrics``
-    (runs, nm) in the columns of :data:`validation.sim.fast.horizon.METRIC_FIELDS`;
+    (runs, nm) in the columns of :data:`nnbs.sim.fast.horizon.METRIC_FIELDS`;
     ``channels``/``units``/``input_units`` per chain; ``t`` the sample times (s) of a run
     (``diverged_at`` is a sample index into it); ``wall_time`` s; ``engine`` description."""
 

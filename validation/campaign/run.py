@@ -12,9 +12,9 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from validation.problem import Problem
-from validation.scenarios import Scenario, known_plants, load_plugin, load_scenario
-from validation.scenarios.schema import scenario_path, scenario_names
+from nnbs.problem import Problem
+from nnbs.scenarios import Scenario, known_plants, load_plugin, load_scenario
+from nnbs.scenarios.schema import scenario_path, scenario_names
 
 from .engines import Engine, make_engine
 from .job import CampaignJob, prepared
@@ -77,7 +77,7 @@ class Checkpoint:
         return out
 
     def save(self, start: int, values: np.ndarray, metrics: np.ndarray) -> None:
-        from codegen.files import write_bytes_atomic
+        from nnbs.codegen.files import write_bytes_atomic
         buffer = io.BytesIO()
         np.savez(buffer, start=start, values=values, metrics=metrics)
         write_bytes_atomic(self.path / f"chunk-{start:09d}.npz", buffer.getvalue())

@@ -8,8 +8,8 @@ from typing import Sequence
 
 import numpy as np
 
-from validation.problem import Problem
-from validation.sim.loop import noise_table
+from nnbs.problem import Problem
+from nnbs.sim.loop import noise_table
 
 from .keys import Target
 from .spec import CampaignSpec

@@ -9,9 +9,9 @@ import pathlib
 from dataclasses import dataclass
 from typing import Any, Mapping
 
-from validation.scenarios.schema import (ScenarioError, _Invalid, _MISSING, _Num, _table, _Vec,
+from nnbs.scenarios.schema import (ScenarioError, _Invalid, _MISSING, _Num, _table, _Vec,
                                          read_toml)
-from validation.sim.loop import LoopModel
+from nnbs.sim.loop import LoopModel
 
 __all__ = ["CampaignError", "Distribution", "CampaignSpec", "parse_campaign", "load_campaign",
            "campaign_names", "DISTRIBUTIONS"]
@@ -24,7 +24,7 @@ DISTRIBUTIONS = {"scale": "[low, high] factor on the nominal value, uniform",
 
 
 class CampaignError(ScenarioError):
-    """An invalid campaign spec (a kind of :class:`~validation.scenarios.ScenarioError`, so the
+    """An invalid campaign spec (a kind of :class:`~nnbs.scenarios.ScenarioError`, so the
     CLI reports it the same way): ``<source>: campaign.<path> = <value>: <rule>``."""
 
 
@@ -106,7 +106,7 @@ def _distribution(key: str, value: Any, path: str) -> Distribution:
 
 def parse_campaign(data: Any, source: str = "<dict>") -> CampaignSpec:
     """Validate the ``[campaign]`` table ``data`` into a :class:`CampaignSpec` (the dotted keys
-    are checked against the problem by :func:`validation.campaign.keys.resolve_keys`). Raises
+    are checked against the problem by :func:`nnbs.campaign.keys.resolve_keys`). Raises
     :class:`CampaignError`."""
     try:
         top = _table(data, "campaign", _CAMPAIGN)

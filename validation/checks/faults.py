@@ -1,6 +1,6 @@
 """Faults in the closed loop with the generated C controller, and ``nnbs check-faults``.
 
-The loop is :func:`validation.checks.loop.run_c_in_loop` (the sampled-data loop with the compiled
+The loop is :func:`nnbs.checks.loop.run_c_in_loop` (the sampled-data loop with the compiled
 C controller computing ``u``) with one fault injected through its hook:
 
 * ``sensor_dropout``: every measured state is NaN on ``[start, start + duration)``; the C guard
@@ -32,12 +32,12 @@ from typing import Callable
 
 import numpy as np
 
-from codegen.binding import CompiledController
+from nnbs.codegen.binding import CompiledController
 
-from validation.checks.loop import CLoopRun, LoopHook, compiled_controller, run_c_in_loop
-from validation.checks.soak import SoakResult, soak, soak_checks
-from validation.problem import Problem
-from validation.sim.metrics import settling_time
+from nnbs.checks.loop import CLoopRun, LoopHook, compiled_controller, run_c_in_loop
+from nnbs.checks.soak import SoakResult, soak, soak_checks
+from nnbs.problem import Problem
+from nnbs.sim.metrics import settling_time
 
 __all__ = ["FAULT_TIME", "BAND_START", "WEIGHT_GROWTH", "KINDS", "Fault", "paper_faults",
            "disturbance_parameters", "FaultRun", "run_fault", "FaultReport", "assess", "check_faults",
@@ -123,7 +123,7 @@ class FaultRun:
 
 
 class _FaultHook(LoopHook):
-    """:class:`~validation.checks.loop.LoopHook` of one :class:`Fault` (see the module docstring)."""
+    """:class:`~nnbs.checks.loop.LoopHook` of one :class:`Fault` (see the module docstring)."""
 
     def __init__(self, problem: Problem, fault: Fault) -> None:
         self.fault = fault

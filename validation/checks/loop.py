@@ -1,11 +1,11 @@
 """A problem's C controller (generate, build, load) and the closed loop with it: the one runner behind ``nnbs verify`` (C against
 the CasADi loop), the faults of ``nnbs check-faults`` and anyone checking generated code.
 
-The loop is the sampled-data loop of :func:`validation.sim.sampled.simulate_sampled` (controller
+The loop is the sampled-data loop of :func:`nnbs.sim.sampled.simulate_sampled` (controller
 at ``t_k = k Ts``, zero-order hold, one RK4 plant step per sample), with ``u`` from the
-compiled controller (:class:`codegen.binding.CompiledController`). An optional :class:`LoopHook`
+compiled controller (:class:`nnbs.codegen.binding.CompiledController`). An optional :class:`LoopHook`
 changes what the controller measures, what reaches the plant and the plant's parameters, per
-sample (the fault injections of :mod:`validation.checks.faults`).
+sample (the fault injections of :mod:`nnbs.checks.faults`).
 """
 from __future__ import annotations
 
@@ -15,14 +15,14 @@ from pathlib import Path
 
 import numpy as np
 
-from codegen.binding import CompiledController
-from codegen.generate import generate
-from codegen.options import CodegenOptions
-from codegen.pipeline import build_and_load
+from nnbs.codegen.binding import CompiledController
+from nnbs.codegen.generate import generate
+from nnbs.codegen.options import CodegenOptions
+from nnbs.codegen.pipeline import build_and_load
 
-from validation.problem import Problem
-from validation.sim.plant import PlantStepper
-from validation.sim.results import SimulationResult, references
+from nnbs.problem import Problem
+from nnbs.sim.plant import PlantStepper
+from nnbs.sim.results import SimulationResult, references
 
 __all__ = ["LoopHook", "CLoopRun", "run_c_in_loop", "compiled_controller", "generate_variant", "variant_name"]
 
@@ -35,7 +35,7 @@ def variant_name(problem: Problem, real: str) -> str:
 def generate_variant(problem: Problem, out_dir, real: str = "double",
                      formulation: str = "chains") -> list[Path]:
     """Generate the C sources of ``problem``'s controller in precision ``real`` and CasADi
-    ``formulation`` (see :data:`codegen.options.FORMULATIONS`) into ``out_dir``."""
+    ``formulation`` (see :data:`nnbs.codegen.options.FORMULATIONS`) into ``out_dir``."""
     return generate(problem.controller, problem.Ts, problem.w0, variant_name(problem, real), out_dir,
                     CodegenOptions(real=real, formulation=formulation))
 

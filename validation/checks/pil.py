@@ -5,8 +5,8 @@ the plant simulated on the host.
 Per sample ``k``: the host sends ``x_k`` and ``r_k`` to the firmware and gets ``u_k`` and the return
 code back; the same inputs go to the same controller compiled for the host (same precision), whose
 command is recorded beside; the plant advances with the firmware's ``u_k`` by the RK4 step of
-:func:`validation.sim.sampled.simulate_sampled`. Figures: ``max |u_pil - u_host| / peak |u_host|``
-per channel, tracking RMSE of the PIL loop and of :func:`~validation.sim.sampled.simulate_sampled`,
+:func:`nnbs.sim.sampled.simulate_sampled`. Figures: ``max |u_pil - u_host| / peak |u_host|``
+per channel, tracking RMSE of the PIL loop and of :func:`~nnbs.sim.sampled.simulate_sampled`,
 guest instructions per step (QEMU TCG plugin; cross-checked by SysTick under ``-icount``), stack high-water mark of ``step`` (painted stack),
 linked sizes (firmware with minus without the controller). For scenario "paper" in float the
 hand-written anchor step (``validation/bench/anchor_step.c``) runs in the same way, so that every
@@ -20,15 +20,15 @@ from pathlib import Path
 
 import numpy as np
 
-from codegen.binding import load
-from codegen.build import build
-from codegen.firmware import (INSTRUCTIONS_PER_TICK, Firmware, LinkedSizes, PilSession, PilStats,
+from nnbs.codegen.binding import load
+from nnbs.codegen.build import build
+from nnbs.codegen.firmware import (INSTRUCTIONS_PER_TICK, Firmware, LinkedSizes, PilSession, PilStats,
                               build_firmware, build_plugin, controller_firmware, stub_firmware)
 
-from validation.bench.anchor import ANCHOR_DEFINES, ANCHOR_DIR, anchor_applies
-from validation.checks.loop import generate_variant, run_c_in_loop, variant_name
-from validation.problem import Problem
-from validation.sim.sampled import simulate_sampled
+from nnbs.bench.anchor import ANCHOR_DEFINES, ANCHOR_DIR, anchor_applies
+from nnbs.checks.loop import generate_variant, run_c_in_loop, variant_name
+from nnbs.problem import Problem
+from nnbs.sim.sampled import simulate_sampled
 
 __all__ = ["ANCHOR_DIR", "REL_DU_BOUND", "GOALS", "PilRow", "PilResult", "run_pil"]
 
@@ -44,7 +44,7 @@ WALL_PER_20S = 60.0
 @dataclass(eq=False)
 class _LockStep:
     """The firmware and the host controller side by side, shaped like a
-    :class:`codegen.binding.CompiledController` for :func:`validation.checks.loop.run_c_in_loop`:
+    :class:`nnbs.codegen.binding.CompiledController` for :func:`nnbs.checks.loop.run_c_in_loop`:
     ``step_status`` returns the firmware's code and ``u`` and records both commands."""
 
     session: PilSession
@@ -240,7 +240,7 @@ def run_pil(problem: Problem, work_dir, real: str = "float", opt: str = "Os", T:
     ``T`` s (default: the problem's horizon); sources, builds and QEMU logs go to ``work_dir``.
     ``anchor``: also run the hand-written step (default: for scenario "paper" in float).
     ``timeout`` (s) bounds every exchange. ``test_defines``: see
-    :func:`codegen.firmware.controller_firmware`."""
+    :func:`nnbs.codegen.firmware.controller_firmware`."""
     if T is not None:
         problem = replace(problem, T=float(T))
     if anchor is None:

@@ -1,9 +1,9 @@
 """Soak: the sampled-data loop of a scenario (README, Deviations) run for a long time, in segments.
 
 The horizon is cut into segments of at most :data:`SEGMENT` seconds. Each segment is one run of
-the compiled fast path (:meth:`validation.sim.fast.horizon.CompiledHorizon.run` with ``k0``: plant RK4 +
+the compiled fast path (:meth:`nnbs.sim.fast.horizon.CompiledHorizon.run` with ``k0``: plant RK4 +
 controller step in C, bit for bit the CasADi recursion of
-:func:`validation.sim.sampled.horizon_function`) on the absolute sample times ``t_k = k Ts`` of that
+:func:`nnbs.sim.sampled.horizon_function`) on the absolute sample times ``t_k = k Ts`` of that
 segment, started from the state ``[x; w]`` the previous segment ended with, so the chain of
 segments is the same recursion as one long run (bit for bit: tested). Only statistics are kept, not trajectories:
 
@@ -30,8 +30,8 @@ from typing import Callable
 
 import numpy as np
 
-from validation.sim.fast.horizon import CompiledHorizon, CompileOptions, compile_horizon
-from validation.problem import Problem
+from nnbs.sim.fast.horizon import CompiledHorizon, CompileOptions, compile_horizon
+from nnbs.problem import Problem
 
 __all__ = ["SEGMENT", "WINDOW", "RMSE_TOLERANCE", "G_DRIFT_TOLERANCE", "FLOOR_DRIFT_TOLERANCE",
            "WEIGHT_NORM_BOUND", "WindowStats", "SoakResult", "soak", "soak_checks"]
@@ -136,7 +136,7 @@ def soak(problem: Problem, duration: float = 3600.0, window_start: float = 2.0,
     ``duration`` and ``segment`` multiples of ``Ts``) and collect the statistics of the module
     docstring. Stops early, with ``status = "diverged"``, at the first non-finite or
     out-of-bound state. ``options``: how the fast path compiles (default
-    :class:`~validation.sim.fast.horizon.CompileOptions`); ``progress(text)`` is told the
+    :class:`~nnbs.sim.fast.horizon.CompileOptions`); ``progress(text)`` is told the
     simulated time after every segment."""
     say = progress or (lambda text: None)
     start_wall = time.perf_counter()

@@ -1,11 +1,11 @@
-"""The generated C controller of any :class:`~validation.problem.Problem` against the CasADi
+"""The generated C controller of any :class:`~nnbs.problem.Problem` against the CasADi
 Function and the numpy reference, at random points and in the sampled-data closed loop.
 
 (1) random points over the operating region (states, references, weights): compiled C (double,
-float) vs ``Controller.step`` vs :class:`validation.oracle.reference.ReferenceController` (the
+float) vs ``Controller.step`` vs :class:`nnbs.oracle.reference.ReferenceController` (the
 numpy twin, given the controller's design numbers); (2) the closed loop with the compiled C
-controller in the loop (:func:`validation.checks.loop.run_c_in_loop`: the plant advanced by RK4
-exactly as :func:`validation.sim.sampled.simulate_sampled` does) vs the all-Python run; (3) the
+controller in the loop (:func:`nnbs.checks.loop.run_c_in_loop`: the plant advanced by RK4
+exactly as :func:`nnbs.sim.sampled.simulate_sampled` does) vs the all-Python run; (3) the
 float build vs the double build along the loop. Relative errors at the points are normwise per point,
 ``max_k ||a_k - b_k||_inf / ||b_k||_inf``; along the loop relative to the run's peak,
 ``max |a - b| / max |b|``.
@@ -16,10 +16,10 @@ import math
 from dataclasses import dataclass
 import numpy as np
 
-from validation.checks.loop import compiled_controller, run_c_in_loop
-from validation.oracle.reference import ReferenceController
-from validation.problem import Problem
-from validation.sim.sampled import simulate_sampled
+from nnbs.checks.loop import compiled_controller, run_c_in_loop
+from nnbs.oracle.reference import ReferenceController
+from nnbs.problem import Problem
+from nnbs.sim.sampled import simulate_sampled
 
 __all__ = ["Check", "VerifyResult", "random_points", "verify"]
 
@@ -128,7 +128,7 @@ def _loop_checks(problem: Problem, compiled: dict) -> list[Check]:
 def _chatter_cause(problem: Problem) -> str:
     """The steps whose sampled-data gain chatters at ``problem.Ts`` (a chattering command makes
     float and double runs part ways), as a hint; "" when none does."""
-    from validation.analysis.chatter import step_gains
+    from nnbs.analysis.chatter import step_gains
     bad = [g for g in step_gains(problem) if g.level == "chatter"]
     if not bad:
         return ""

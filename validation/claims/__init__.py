@@ -2,8 +2,8 @@
 
 :func:`run_claims` runs every row on one scenario and returns a :class:`ClaimsResult`
 (``to_dict()``, ``summary()``, ``.plot(out_dir)``); the verdict rules are in
-:mod:`validation.claims.verdicts`, the decay classifier in :mod:`validation.claims.decay`, the
-Theorem 4 bound in :mod:`validation.claims.uub`.
+:mod:`nnbs.claims.verdicts`, the decay classifier in :mod:`nnbs.claims.decay`, the
+Theorem 4 bound in :mod:`nnbs.claims.uub`.
 """
 from .decay import DECAY_KINDS, DecayFit, fit_decay, time_to_band
 from .experiments import FULL, QUICK, Claim, ClaimsSettings

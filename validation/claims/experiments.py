@@ -1,14 +1,14 @@
 """The experiments of the claims study, one function per claim: runs (fast path), measured
-figures, verdict (:mod:`validation.claims.verdicts`) and the data of its plot."""
+figures, verdict (:mod:`nnbs.claims.verdicts`) and the data of its plot."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from validation.scenarios.build import build_problem
-from validation.scenarios.schema import Scenario
-from validation.sim.fast import compile_horizon
+from nnbs.scenarios.build import build_problem
+from nnbs.scenarios.schema import Scenario
+from nnbs.sim.fast import compile_horizon
 
 from . import variants as V
 from .decay import fit_decay, time_to_band

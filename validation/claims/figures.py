@@ -9,7 +9,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from validation.sim.figures import _save  # noqa: E402  (tight layout, atomic write)
+from nnbs.sim.figures import _save  # noqa: E402  (tight layout, atomic write)
 
 from .verdicts import DEADZONE_RMSE_FACTOR  # noqa: E402
 

@@ -21,7 +21,7 @@ FIGURES = {
 
 @dataclass
 class ClaimsResult:
-    """``claims``: one :class:`~validation.claims.experiments.Claim` per row; ``ablations``:
+    """``claims``: one :class:`~nnbs.claims.experiments.Claim` per row; ``ablations``:
     name -> ``{rmse: {channel: value}, status, T}``; ``deadzone``: the dead-zone sweep (same
     records plus ``factor``); ``tuned``: RMSE of the scenario and of the tuned one
     (``{scenario name: record}``); ``settings``: the sizes used; ``wall_time`` (s)."""

@@ -5,7 +5,7 @@ import time
 from dataclasses import asdict
 from typing import Callable
 
-from validation.scenarios.schema import Scenario, load_scenario
+from nnbs.scenarios.schema import Scenario, load_scenario
 
 from . import variants as V
 from .experiments import (FULL, ClaimsSettings, deadzone_claim, finite_time_claim, learning_claim,

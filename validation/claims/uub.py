@@ -23,7 +23,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from validation.oracle.reference import (ReferenceController, chains_from_scenario, deadzone_decomposition,
+from nnbs.oracle.reference import (ReferenceController, chains_from_scenario, deadzone_decomposition,
                                         quadrotor_f_g)
 
 __all__ = ["LyapunovAlgebra", "ChainBound", "lyapunov_algebra", "chain_bound"]

@@ -1,17 +1,17 @@
 """Scenario variants of the claims study (pure data edits of a scenario's dict) and one batch runner.
 
-Every variant is a validated :class:`~validation.scenarios.schema.Scenario`, so a variant is
+Every variant is a validated :class:`~nnbs.scenarios.schema.Scenario`, so a variant is
 exactly what a user would get by editing the TOML file; all runs go through the compiled fast
-path (:func:`validation.sim.fast.simulate_batch`)."""
+path (:func:`nnbs.sim.fast.simulate_batch`)."""
 from __future__ import annotations
 
 from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from validation.scenarios.build import build_problem
-from validation.scenarios.schema import Scenario
-from validation.sim.fast import simulate_batch
+from nnbs.scenarios.build import build_problem
+from nnbs.scenarios.schema import Scenario
+from nnbs.sim.fast import simulate_batch
 
 __all__ = ["edit", "with_horizon", "regulation", "perturbed_start", "learning_off", "network_off", "scale_floors",
            "set_rates", "scale_deadzones", "without_finite_time", "run_metrics", "rmse_row"]

@@ -33,7 +33,7 @@ def _share(kinds: Sequence[str], kind: str) -> float:
 
 
 def finite_time_verdict(paper_kinds: Sequence[str], option_kinds: Sequence[str]) -> tuple[str, str]:
-    """Finite-time convergence: ``paper_kinds`` are the decay kinds (:mod:`validation.claims.decay`)
+    """Finite-time convergence: ``paper_kinds`` are the decay kinds (:mod:`nnbs.claims.decay`)
     measured for the paper's laws, ``option_kinds`` those of the finite-time option."""
     if all(k == "undetermined" for k in paper_kinds):
         return "does_not_hold", "no decay could be measured (the runs failed or were too short)"

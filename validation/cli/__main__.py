@@ -1,4 +1,4 @@
-"""``python -m validation.cli``: the ``nnbs`` command."""
+"""``python -m nnbs.cli``: the ``nnbs`` command."""
 import sys
 
 from .main import main

@@ -10,13 +10,13 @@ from .common import (add_command, add_max_samples_argument, add_out_argument, ad
 
 __all__ = ["add_parser", "run"]
 
-#: Dead-zone slope choices (checked against :data:`symbolic.linearize.DEADZONE_SLOPES` by the tests).
+#: Dead-zone slope choices (checked against :data:`nnbs.symbolic.linearize.DEADZONE_SLOPES` by the tests).
 DEADZONE_SLOPES = ("exact", "mean", "steepest")
 
 
 def save_analysis(result, folder: Path) -> None:
     """``analysis.json``, ``analysis.md`` and the figures of ``result`` in ``folder``, all or nothing."""
-    from codegen.files import staged_folder, write_json_atomic, write_text_atomic
+    from nnbs.codegen.files import staged_folder, write_json_atomic, write_text_atomic
     with staged_folder(folder) as tmp:
         figures = result.plot(tmp)
         write_json_atomic(Path(tmp) / "analysis.json", result.to_dict())
@@ -26,7 +26,7 @@ def save_analysis(result, folder: Path) -> None:
 def run(args: argparse.Namespace) -> int:
     out = check_out_dir(args.out)
 
-    from validation.analysis.report import analyze
+    from nnbs.analysis.report import analyze
 
     problem = load_checked(args, "sampled")
     result = analyze(problem, deadzone=args.deadzone, simulate=not args.no_simulate,

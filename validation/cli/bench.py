@@ -11,8 +11,8 @@ __all__ = ["add_parser", "run"]
 def run(args: argparse.Namespace) -> int:
     out = check_out_dir(args.out)
 
-    from codegen.files import write_json_atomic
-    from validation.bench.runner import FULL, QUICK, format_table, run_bench
+    from nnbs.codegen.files import write_json_atomic
+    from nnbs.bench.runner import FULL, QUICK, format_table, run_bench
 
     say = progress(args)
     report = run_bench(QUICK if args.quick else FULL, progress=lambda name: say(f"row {name}"))

@@ -77,7 +77,7 @@ def format_summary(summary: dict) -> str:
 
 def write_outputs(result, out: Path, figures: bool = True) -> list[Path]:
     """runs.csv, summary.json and summary.md in one atomic step, then the figures."""
-    from codegen.files import write_files_atomic
+    from nnbs.codegen.files import write_files_atomic
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(result.header())
@@ -98,8 +98,8 @@ def _bench(args, scenario, spec) -> int:
     on a shared machine other work takes cores from the campaign)."""
     import os
 
-    from codegen.files import write_json_atomic
-    from validation.campaign import run_campaign
+    from nnbs.codegen.files import write_json_atomic
+    from nnbs.campaign import run_campaign
 
     rows = []
     for label, kw in (("local", {"engine": "local", "threads": args.threads}),
@@ -125,8 +125,8 @@ def _bench(args, scenario, spec) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
-    from validation.campaign import run_campaign
-    from validation.campaign.run import Checkpoint, campaign_job
+    from nnbs.campaign import run_campaign
+    from nnbs.campaign.run import Checkpoint, campaign_job
 
     if args.dask and args.scheduler:
         raise UsageError("--dask starts a local cluster and --scheduler uses an existing one: give one of them")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import tempfile
 
-from validation.limits import MAX_SOAK_SECONDS
+from nnbs.limits import MAX_SOAK_SECONDS
 
 from .common import (add_command, add_max_samples_argument, add_out_argument, add_scenario_argument,
                      check_out_dir, load_checked, number, progress)
@@ -13,7 +13,7 @@ from .common import (add_command, add_max_samples_argument, add_out_argument, ad
 __all__ = ["SOAK_WINDOW_START", "add_parser", "run"]
 
 #: The soak's statistics start at this time (s; ``window_start`` of
-#: :func:`validation.checks.soak.soak`, checked by the tests), so the soak must be longer.
+#: :func:`nnbs.checks.soak.soak`, checked by the tests), so the soak must be longer.
 SOAK_WINDOW_START = 2.0
 
 
@@ -21,8 +21,8 @@ def run(args: argparse.Namespace) -> int:
     out = check_out_dir(args.out)
     import json
 
-    from codegen.files import write_files_atomic
-    from validation.checks.faults import check_faults
+    from nnbs.codegen.files import write_files_atomic
+    from nnbs.checks.faults import check_faults
 
     problem = load_checked(args, "sampled")
     say = progress(args)

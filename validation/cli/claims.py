@@ -28,7 +28,7 @@ def _rmse_table(rows: dict, extra: str | None = None) -> str:
 def format_report(result, quick: bool) -> str:
     """claims.md: the verdict table, the rules behind the verdicts, the ablations, the dead-zone
     sweep and the figures."""
-    from validation.claims import verdicts as v
+    from nnbs.claims import verdicts as v
 
     mode = "--quick (shorter horizons, fewer variants)" if quick else "full"
     rules = (f"Verdict rules (`validation/claims/verdicts.py`): decay kinds by majority "
@@ -54,8 +54,8 @@ def run(args) -> int:
     if scenario.plant.model != "quadrotor":
         raise UsageError(f"--scenario {args.scenario}: plant.model = {scenario.plant.model!r}; the "
                          "study is written for the paper's quadrotor (plant.model = 'quadrotor')")
-    from codegen.files import write_json_atomic, write_text_atomic
-    from validation.claims import FULL, QUICK, run_claims
+    from nnbs.codegen.files import write_json_atomic, write_text_atomic
+    from nnbs.claims import FULL, QUICK, run_claims
 
     say = progress(args)
     result = run_claims(scenario, QUICK if args.quick else FULL,

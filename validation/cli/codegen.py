@@ -12,7 +12,7 @@ from .common import add_command, add_out_argument, add_scenario_argument, check_
 __all__ = ["add_parser", "run"]
 
 #: CasADi graphs of the step (kept here so ``--help`` needs no CasADi import; checked against
-#: :data:`codegen.options.FORMULATIONS` by the tests).
+#: :data:`nnbs.codegen.options.FORMULATIONS` by the tests).
 FORMULATIONS = ("chains", "mx", "sx")
 #: Runs of each host timing binary (best of; generated and anchor in turn).
 HARNESS_REPEATS = 3
@@ -23,12 +23,12 @@ NO_ANCHOR = 'generated / hand-written: - (the anchor is the float "paper" step o
 def run(args: argparse.Namespace) -> int:
     out = check_out_dir(args.out)
 
-    from codegen.build import CStep, build
-    from codegen.options import CodegenOptions
-    from codegen.targets import (TARGETS, ToolchainMissing, cross_compile, cross_compile_step,
+    from nnbs.codegen.build import CStep, build
+    from nnbs.codegen.options import CodegenOptions
+    from nnbs.codegen.targets import (TARGETS, ToolchainMissing, cross_compile, cross_compile_step,
                                  format_size_table, harness_timings, step_stack_use)
-    from validation.bench.anchor import ANCHOR, anchor_applies
-    from validation.checks.loop import generate_variant, variant_name
+    from nnbs.bench.anchor import ANCHOR, anchor_applies
+    from nnbs.checks.loop import generate_variant, variant_name
 
     problem = load_problem_from(args)
     name = variant_name(problem, args.real)

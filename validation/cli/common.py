@@ -11,7 +11,7 @@ import tempfile
 from pathlib import Path
 from typing import Callable
 
-from validation.limits import MAX_SAMPLES, run_size_problem
+from nnbs.limits import MAX_SAMPLES, run_size_problem
 
 __all__ = ["SCENARIO_HELP", "UsageError", "Parser", "number", "add_command", "add_scenario_argument",
            "add_out_argument", "add_max_samples_argument", "check_out_dir", "check_run_size",
@@ -90,7 +90,7 @@ def add_out_argument(parser: argparse.ArgumentParser, default: str | None = "out
 
 
 def add_max_samples_argument(parser: argparse.ArgumentParser) -> None:
-    """``--max-samples N``: the bound on the samples of one run (see :mod:`validation.limits`)."""
+    """``--max-samples N``: the bound on the samples of one run (see :mod:`nnbs.limits`)."""
     parser.add_argument("--max-samples", type=number(1, integer=True, strict=False), default=MAX_SAMPLES,
                         help="refuse a run of more samples than this (T / Ts; its outputs take "
                              "about 1.2 kB per sample in memory)")
@@ -119,7 +119,7 @@ def check_out_dir(path: str | os.PathLike, flag: str = "--out") -> Path:
 
 def check_run_size(T: float, dt: float, rows: int, max_samples: int, what: str) -> None:
     """Raise :class:`UsageError` naming ``what`` (the flag or field that set ``dt`` or ``T``) when a
-    run over ``T`` s on a ``dt`` s grid is above the limits (see :mod:`validation.limits`)."""
+    run over ``T`` s on a ``dt`` s grid is above the limits (see :mod:`nnbs.limits`)."""
     problem = run_size_problem(T, dt, rows, max_samples)
     if problem is not None:
         raise UsageError(f"{what}: {problem}; raise the sample time or shorten the horizon")
@@ -137,25 +137,25 @@ def progress(args: argparse.Namespace) -> Callable[[str], None]:
 def _plugin_models(paths: tuple[str, ...]) -> tuple:
     """The plant models of the ``--plugin`` files ``paths``, each file imported once per process
     (a command needs the models for the scenario, a derived scenario and the problem)."""
-    from validation.scenarios import load_plugin
+    from nnbs.scenarios import load_plugin
     return tuple(m for path in paths for m in load_plugin(path))
 
 
 def plant_models(args: argparse.Namespace) -> dict:
     """Name -> plant model: the built-in and installed ones and those of ``--plugin`` files."""
-    from validation.scenarios import known_plants
+    from nnbs.scenarios import known_plants
     return known_plants(_plugin_models(tuple(map(str, getattr(args, "plugin", [])))))
 
 
 def load_scenario_from(args: argparse.Namespace):
     """The scenario ``--scenario`` names (its model may come from ``--plugin``)."""
-    from validation.scenarios import load_scenario
+    from nnbs.scenarios import load_scenario
     return load_scenario(args.scenario, plant_models(args))
 
 
 def load_problem_from(args: argparse.Namespace, scenario=None):
     """The problem of ``scenario`` (default: the one ``--scenario`` names)."""
-    from validation.scenarios.build import build_problem
+    from nnbs.scenarios.build import build_problem
     plants = plant_models(args)
     return build_problem(scenario or load_scenario_from(args), plants)
 
@@ -177,9 +177,9 @@ def output_rows(scenario, mode: str) -> int:
 def load_checked(args: argparse.Namespace, mode: str, ts: float | None = None, scenario=None):
     """The problem of ``scenario`` (default: the one ``--scenario`` names) with sample time ``ts``
     (the ``--ts`` flag) if given, refused with a message naming the flag or field, before any
-    work, when its run is above the limits of :mod:`validation.limits`."""
-    from validation.limits import integrator_work_problem
-    from validation.scenarios import ScenarioError
+    work, when its run is above the limits of :mod:`nnbs.limits`."""
+    from nnbs.limits import integrator_work_problem
+    from nnbs.scenarios import ScenarioError
 
     scenario = scenario or load_scenario_from(args)
     sim = scenario.simulation

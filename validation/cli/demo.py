@@ -23,9 +23,9 @@ DEMO_RUNS = (
 def _verify(out: Path) -> str:
     """Verify "paper" (sources and libraries under ``out/verify``, all or nothing); returns the
     table with its verdict."""
-    from codegen.files import staged_folder
-    from validation.checks.verify import verify
-    from validation.scenarios import load_problem
+    from nnbs.codegen.files import staged_folder
+    from nnbs.checks.verify import verify
+    from nnbs.scenarios import load_problem
 
     with staged_folder(out / "verify") as tmp:
         result = verify(load_problem("paper"), tmp, 10_000)
@@ -35,8 +35,8 @@ def _verify(out: Path) -> str:
 def _analysis(out: Path, say) -> str:
     """Analyse "paper" and "paper-literal" into ``out/<name>-analysis`` (each all or nothing);
     one headline per scenario."""
-    from validation.analysis.report import analyze
-    from validation.scenarios import load_problem
+    from nnbs.analysis.report import analyze
+    from nnbs.scenarios import load_problem
 
     from .analyze import save_analysis
 
@@ -50,12 +50,12 @@ def _analysis(out: Path, say) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from codegen.files import write_files_atomic
-    from validation.sim.metrics import format_table
+    from nnbs.codegen.files import write_files_atomic
+    from nnbs.sim.metrics import format_table
 
     out = check_out_dir(args.out)
     say = progress(args)
-    from validation.scenarios import load_scenario
+    from nnbs.scenarios import load_scenario
     problems = [load_checked(args, mode, ts, load_scenario(name)) for name, mode, ts in DEMO_RUNS]
     all_metrics = []
     for (name, mode, ts), problem in zip(DEMO_RUNS, problems):

@@ -67,8 +67,8 @@ def _install_signal_handlers(received: list[int]) -> dict:
 
 
 def _user_errors() -> tuple[type[BaseException], ...]:
-    from validation.problem import ProblemError
-    from validation.scenarios import PluginError, ScenarioError
+    from nnbs.problem import ProblemError
+    from nnbs.scenarios import PluginError, ScenarioError
     return (UsageError, ScenarioError, PluginError, ProblemError)
 
 

@@ -1,4 +1,4 @@
-"""``nnbs pil``: the processor-in-the-loop run of :mod:`validation.checks.pil` from the command
+"""``nnbs pil``: the processor-in-the-loop run of :mod:`nnbs.checks.pil` from the command
 line (README "Processor in the loop"): prints the table, writes ``pil.json``, exits 1 when a
 bound fails and 2 when the run cannot start or the firmware fails."""
 from __future__ import annotations
@@ -16,11 +16,11 @@ def run(args) -> int:
     out = check_out_dir(args.out)
     if args.work is not None:
         check_out_dir(args.work, "--work")
-    from codegen.build import BuildError
-    from codegen.files import write_json_atomic
-    from codegen.firmware import FirmwareError, qemu_missing
-    from codegen.targets import ToolchainMissing
-    from validation.checks.pil import run_pil
+    from nnbs.codegen.build import BuildError
+    from nnbs.codegen.files import write_json_atomic
+    from nnbs.codegen.firmware import FirmwareError, qemu_missing
+    from nnbs.codegen.targets import ToolchainMissing
+    from nnbs.checks.pil import run_pil
 
     missing = qemu_missing()
     if missing:

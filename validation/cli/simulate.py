@@ -10,7 +10,7 @@ from .common import (UsageError, add_command, add_max_samples_argument, add_out_
 
 __all__ = ["MODES", "add_parser", "run", "run_and_save", "save_run"]
 
-#: Simulation modes (``validation.sim.simulate``).
+#: Simulation modes (``nnbs.sim.simulate``).
 MODES = ("sampled", "continuous")
 
 
@@ -23,7 +23,7 @@ def run_and_save(problem, mode: str, out: Path):
     """Simulate ``problem`` in ``mode``; write metrics.json, trajectory.npz and the figures to
     ``out/<name>-<mode>[-<rate>]/``, all or nothing (see :func:`save_run`).
     Returns ``(result, metrics, run folder)``."""
-    from validation.sim import simulate
+    from nnbs.sim import simulate
 
     result = simulate(problem, mode)
     return save_run(result, out / _run_dir_name(result))
@@ -32,7 +32,7 @@ def run_and_save(problem, mode: str, out: Path):
 def save_run(result, run_dir: Path):
     """Write ``result``'s metrics.json, trajectory.npz and figures to ``run_dir``, all or nothing
     (staged in a temporary folder, then renamed). Returns ``(result, metrics, run_dir)``."""
-    from codegen.files import staged_folder, write_bytes_atomic, write_json_atomic
+    from nnbs.codegen.files import staged_folder, write_bytes_atomic, write_json_atomic
 
     metrics = result.metrics()
     with staged_folder(run_dir) as tmp:
@@ -45,7 +45,7 @@ def save_run(result, run_dir: Path):
 
 
 def run(args: argparse.Namespace) -> int:
-    from validation.sim.metrics import format_table
+    from nnbs.sim.metrics import format_table
 
     out = check_out_dir(args.out)
     if args.campaign is not None or args.run is not None:
@@ -61,8 +61,8 @@ def run(args: argparse.Namespace) -> int:
 def _replay(args: argparse.Namespace, out: Path) -> int:
     """``--run K`` of a campaign (``--campaign FILE`` or the scenario's own table) alone, with
     full trajectories and figures; its metrics equal the campaign's runs.csv row K."""
-    from validation.campaign import replay_run
-    from validation.sim.metrics import format_table
+    from nnbs.campaign import replay_run
+    from nnbs.sim.metrics import format_table
 
     if args.run is None:
         raise UsageError("--campaign: replays one run of the campaign: give --run K")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import tempfile
 
-from validation.limits import MAX_VERIFY_POINTS
+from nnbs.limits import MAX_VERIFY_POINTS
 
 from .common import (add_command, add_max_samples_argument, add_scenario_argument, check_out_dir,
                      load_checked, number)
@@ -17,7 +17,7 @@ def run(args: argparse.Namespace) -> int:
     if args.work is not None:
         check_out_dir(args.work, "--work")
     problem = load_checked(args, "sampled")
-    from validation.checks.verify import verify
+    from nnbs.checks.verify import verify
 
     with tempfile.TemporaryDirectory(prefix="nnbs-verify-") as tmp:
         result = verify(problem, args.work or tmp, args.points)

@@ -1,7 +1,7 @@
 """Independent plain-numpy reference implementation (the test oracle of ``symbolic``).
 
 Written from the equations alone (the paper's, read as the README's deviations list says): it imports neither CasADi nor ``symbolic``, and of the
-``validation`` package only :mod:`validation.scenarios.schema` (pure data). Equation numbers are the
+``validation`` package only :mod:`nnbs.scenarios.schema` (pure data). Equation numbers are the
 paper's. Everything here is deliberately direct (loops over chains and steps); the only
 concessions to speed are precomputed ``1/(2 b^2)``, reusing ``Theta`` when two steps of a chain have
 the same input and basis, and evaluating the reference/disturbance sinusoids once per time grid.

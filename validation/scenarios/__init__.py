@@ -1,6 +1,6 @@
 """Scenario files: the TOML schema and its rules (:mod:`.schema`, pure data, no CasADi), the plant
 models a scenario can name (:mod:`.plants`) and the builder of a scenario's
-:class:`~validation.problem.Problem` (:mod:`.build`); the shipped ``*.toml`` files live here."""
+:class:`~nnbs.problem.Problem` (:mod:`.build`); the shipped ``*.toml`` files live here."""
 from __future__ import annotations
 
 import os
@@ -15,7 +15,7 @@ __all__ = ["ScenarioError", "Scenario", "load_scenario", "load_problem", "parse_
 
 
 def load_problem(name_or_path: str | os.PathLike | Scenario, plugins: Sequence[PlantModel] = ()):
-    """The :class:`~validation.problem.Problem` of a shipped scenario (``"paper"``), a ``.toml``
+    """The :class:`~nnbs.problem.Problem` of a shipped scenario (``"paper"``), a ``.toml``
     file or a validated :class:`Scenario`; ``plugins``: plant models besides the built-in and
     installed ones (e.g. from :func:`load_plugin`)."""
     from .build import build_problem

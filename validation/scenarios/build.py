@@ -1,4 +1,4 @@
-"""Build the :class:`~validation.problem.Problem` of a validated scenario: the plant its model
+"""Build the :class:`~nnbs.problem.Problem` of a validated scenario: the plant its model
 builds, the controller per chain (11), (17), (22), references and initial weights; every number
 of :func:`scenario_parameters` becomes a runtime parameter of the problem."""
 from __future__ import annotations
@@ -9,9 +9,9 @@ from typing import Mapping
 import casadi as ca
 import numpy as np
 
-from symbolic import (ChainController, Controller, DeadZone, FiniteTime, RBFBasis, diagonal_centres,
+from nnbs.symbolic import (ChainController, Controller, DeadZone, FiniteTime, RBFBasis, diagonal_centres,
                       grid_centres, nn_input_dim)
-from validation.problem import Problem
+from nnbs.problem import Problem
 
 from .plants import PlantModel, known_plants
 from .schema import NetworkConfig, Scenario, ScenarioError, Sinusoid
@@ -60,7 +60,7 @@ def _basis(net: NetworkConfig, dim: int) -> RBFBasis:
 
 def build_problem(sc: Scenario, plants: Mapping[str, PlantModel] | None = None) -> Problem:
     """The problem of a scenario: its model's plant (``plants``: the models it may name, default
-    :func:`~validation.scenarios.plants.known_plants`), the controller read as the README's deviations list says, with every
+    :func:`~nnbs.scenarios.plants.known_plants`), the controller read as the README's deviations list says, with every
     number of :func:`scenario_parameters` a runtime parameter."""
     models = known_plants() if plants is None else plants
     if sc.plant.model not in models:

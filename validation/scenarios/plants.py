@@ -2,14 +2,14 @@
 
 A :class:`PlantModel` declares, as plain data, the ``[plant]`` keys it takes (with their defaults
 and ranges) and its channels (name, order, units), and has a ``build`` function that returns the
-:class:`symbolic.StrictFeedbackPlant` from CasADi symbols of those keys, the channels' dead-zones
+:class:`nnbs.symbolic.StrictFeedbackPlant` from CasADi symbols of those keys, the channels' dead-zones
 and disturbances. The quadrotor (31)-(34) is built in. Other models come from
 
 * installed packages, through the entry-point group ``nnbs.plants`` (each entry point names a
   ``PlantModel``; a package registers its plants in its ``pyproject.toml``:
   ``[project.entry-points."nnbs.plants"] my_plant = "my_package.plants:MY_PLANT"``), or
 * a Python file the user names (``--plugin my_plants.py`` on the command line, ``plugins=`` in
-  :func:`validation.scenarios.load_problem`): every ``PlantModel`` at its top level.
+  :func:`nnbs.scenarios.load_problem`): every ``PlantModel`` at its top level.
 
 A scenario file alone never imports or runs code: it can only name a model that one of these
 made known, and an unknown name is an error that lists the known ones. Importing this module
@@ -63,12 +63,12 @@ class ChannelSpec:
 class PlantModel:
     """A plant a scenario can name. ``build(params, deadzones, disturbances, p)``: ``params`` maps
     every key of :attr:`parameters` to its CasADi symbol, ``deadzones`` is one
-    :class:`symbolic.DeadZone` per channel (its slopes and breakpoints symbols too),
+    :class:`nnbs.symbolic.DeadZone` per channel (its slopes and breakpoints symbols too),
     ``disturbances(j, t)`` the disturbance expression of channel j at time ``t`` (to add to the
     last equation of that chain), ``p`` the column of all the problem's parameter symbols, to
-    pass to :class:`symbolic.StrictFeedbackPlant`. It must return a plant whose chains are
+    pass to :class:`nnbs.symbolic.StrictFeedbackPlant`. It must return a plant whose chains are
     :attr:`channels`, in order. ``state_names``, ``state_scale``, ``input_scale``: see
-    :class:`~validation.problem.Problem` (defaults there)."""
+    :class:`~nnbs.problem.Problem` (defaults there)."""
 
     name: str
     parameters: Mapping[str, ParameterSpec]
@@ -87,7 +87,7 @@ class PlantModel:
 
 def _build_quadrotor(params: Mapping[str, Any], deadzones: Sequence[Any],
                      disturbances: Callable[[int, Any], Any], p: Any):
-    from symbolic import QuadrotorParameters, quadrotor_plant
+    from nnbs.symbolic import QuadrotorParameters, quadrotor_plant
     return quadrotor_plant(QuadrotorParameters(**params), deadzones, disturbances, p)
 
 

@@ -5,7 +5,7 @@ equivalent dict. :func:`parse_scenario` checks everything before anything is ret
 at every level, types, finiteness, ranges, lengths and the cross-field rules; a problem raises
 :class:`ScenarioError` with ``<source>: <field path> = <value!r>: <rule>``.
 
-The ``[plant]`` table names a plant model (:mod:`validation.scenarios.plants`: the built-in
+The ``[plant]`` table names a plant model (:mod:`nnbs.scenarios.plants`: the built-in
 quadrotor, installed ones, plugins) whose declaration gives the keys of that table, the channels
 (names, orders) the ``[[channel]]`` tables must follow and the length of ``x0``.
 
@@ -24,8 +24,8 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from validation.limits import MAX_INPUT_DIM, MAX_NAME_LENGTH, MAX_NODES, MAX_STEPS_PER_OUTPUT
-from validation.options import METHODS, ContinuousOptions
+from nnbs.limits import MAX_INPUT_DIM, MAX_NAME_LENGTH, MAX_NODES, MAX_STEPS_PER_OUTPUT
+from nnbs.options import METHODS, ContinuousOptions
 
 from .plants import PlantModel, known_plants
 
@@ -476,7 +476,7 @@ _TOP: _Spec = {
     "controller": (_Raw("the [controller] table"), {}),
     "simulation": (_Raw("the [simulation] table"), _REQ),
     "channel": (_Raw("one [[channel]] table per chain of the plant"), _REQ),
-    # a robustness campaign on this scenario: checked by validation.campaign (README "Robustness")
+    # a robustness campaign on this scenario: checked by nnbs.campaign (README "Robustness")
     "campaign": (_Raw("the [campaign] table"), None),
 }
 
@@ -599,7 +599,7 @@ def _simulation(data: Any, model: PlantModel) -> SimulationConfig:
 def parse_scenario(data: dict, source: str = "<dict>", plants: Mapping[str, PlantModel] | None = None) -> Scenario:
     """Validate a scenario dict (the TOML layout) into a :class:`Scenario`; ``source`` names it in
     error messages; ``plants``: the plant models it may name (default
-    :func:`~validation.scenarios.plants.known_plants`: built-in and installed). Raises
+    :func:`~nnbs.scenarios.plants.known_plants`: built-in and installed). Raises
     :class:`ScenarioError`."""
     try:
         top = _table(data, "", _TOP)

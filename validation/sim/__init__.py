@@ -1,8 +1,8 @@
-"""Closed-loop simulation of a :class:`~validation.problem.Problem`: sampled-data (CasADi
-``mapaccum``), continuous-time (CVODES) and the compiled fast path (:mod:`validation.sim.fast`)."""
+"""Closed-loop simulation of a :class:`~nnbs.problem.Problem`: sampled-data (CasADi
+``mapaccum``), continuous-time (CVODES) and the compiled fast path (:mod:`nnbs.sim.fast`)."""
 from __future__ import annotations
 
-from validation.problem import Problem
+from nnbs.problem import Problem
 
 from .continuous import simulate_continuous
 from .results import SimulationResult

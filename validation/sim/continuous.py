@@ -10,8 +10,8 @@ import time
 import casadi as ca
 import numpy as np
 
-from validation.interrupts import watch_interrupts
-from validation.problem import Problem
+from nnbs.interrupts import watch_interrupts
+from nnbs.problem import Problem
 
 from .results import MAX_WEIGHT_RECORDS, SimulationResult, diagnostics, first_bad_sample, mark_divergence
 

@@ -1,4 +1,4 @@
-"""Tracking metrics of a :class:`~validation.sim.results.SimulationResult` (per channel)."""
+"""Tracking metrics of a :class:`~nnbs.sim.results.SimulationResult` (per channel)."""
 from __future__ import annotations
 
 import numpy as np

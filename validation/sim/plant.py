@@ -5,7 +5,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from validation.problem import Problem
+from nnbs.problem import Problem
 
 __all__ = ["rk4_step", "plant_step_function", "PlantStepper"]
 

@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from validation.problem import Problem
+from nnbs.problem import Problem
 
 __all__ = ["MAX_WEIGHT_RECORDS", "SimulationResult", "first_bad_sample", "first_failure", "mark_divergence", "references",
            "output_layout", "output_rows", "split_outputs", "diagnostics"]
@@ -59,13 +59,13 @@ class SimulationResult:
 
     def metrics(self, window_start: float = 2.0) -> dict:
         """Per-channel RMSE and max |error| on ``[window_start, T]``, peak |u|, 2 % settling
-        time and G^ floor fraction; see :func:`validation.sim.metrics.compute_metrics`."""
-        from validation.sim.metrics import compute_metrics
+        time and G^ floor fraction; see :func:`nnbs.sim.metrics.compute_metrics`."""
+        from nnbs.sim.metrics import compute_metrics
         return compute_metrics(self, window_start=window_start)
 
     def plot(self, out_dir, prefix: str = "") -> list:
         """Write the paper-layout figures (PNG) to ``out_dir``; returns their paths."""
-        from validation.sim.figures import plot_result
+        from nnbs.sim.figures import plot_result
         return plot_result(self, out_dir, prefix=prefix)
 
     def save(self, path) -> None:

@@ -8,7 +8,7 @@ import time
 import casadi as ca
 import numpy as np
 
-from validation.problem import Problem
+from nnbs.problem import Problem
 
 from .loop import LoopModel
 from .plant import plant_step_function
@@ -20,9 +20,9 @@ __all__ = ["sampled_step_function", "block_length", "horizon_function", "simulat
 def sampled_step_function(problem: Problem, loop: LoopModel | None = None) -> ca.Function:
     """One sample of the loop: ``(s_k = [x_k; w_k], t_k, p) -> (s_{k+1}, y_k)`` with the
     stacked outputs ``y_k = [x_k; r_k; u_k; Uz_k; z_k; G_hat_k]`` (see
-    :func:`~validation.sim.results.output_layout`) and ``p`` the plant's runtime parameters.
+    :func:`~nnbs.sim.results.output_layout`) and ``p`` the plant's runtime parameters.
 
-    ``loop`` (:class:`~validation.sim.loop.LoopModel`, default none: the nominal loop): with a
+    ``loop`` (:class:`~nnbs.sim.loop.LoopModel`, default none: the nominal loop): with a
     delay of d samples the state carries the last d states, ``s = [x; w; x_{k-d}; ...; x_{k-1}]``;
     with noise the Function takes a fourth input ``n`` (nx,), the noise of this sample."""
     plant, ctrl = problem.plant, problem.controller

@@ -1,18 +1,18 @@
 """Compiled fast path of the sampled-data closed loop (README, Deviations) and a threaded batch API.
 
-One sample of the loop (plant RK4 + controller step, :func:`validation.sim.sampled.sampled_step_function`)
+One sample of the loop (plant RK4 + controller step, :func:`nnbs.sim.sampled.sampled_step_function`)
 is generated as C by CasADi, with its time-only parts (references, disturbances: sin/cos of
 ``t``) split off by ``casadi.extract_parametric`` into a *feature* Function of ``t`` that is
 evaluated once per time grid (by CasADi, vectorised over the samples) and shared by every run of a
 batch; the C sample function reads the features of its sample instead of ``t`` (the same
 operations on the same numbers: results are bit for bit those of the CasADi virtual machine).
 CasADi's null-pointer tests are dropped from the C (the driver passes every buffer). A small C driver compiled into the same library runs the N-sample
-recursion (the loop :func:`~validation.sim.sampled.horizon_function` expresses as a nested
+recursion (the loop :func:`~nnbs.sim.sampled.horizon_function` expresses as a nested
 ``mapaccum``) writing every sample's outputs straight into the caller's numpy buffers, and runs
 many such runs on a pool of POSIX threads inside one ``ctypes`` call (``ctypes`` releases the GIL).
 The sample after the last one is evaluated too, so the last row of the result (the controller
 outputs at ``t = T``) comes from C as well. Results are the same
-:class:`~validation.sim.results.SimulationResult` as :func:`~validation.sim.sampled.simulate_sampled`.
+:class:`~nnbs.sim.results.SimulationResult` as :func:`~nnbs.sim.sampled.simulate_sampled`.
 
 **Cache.** A compiled library depends only on the CasADi sample function (plant RK4 and
 controller step at ``Ts``; plant parameters, initial state and weights are its run-time inputs,
@@ -35,9 +35,9 @@ nested ``mapaccum`` C copies the state and the outputs at every level of nesting
 
 **Metrics only.** :meth:`CompiledHorizon.run_metrics` runs the same loop through a second C
 entry point that keeps no trajectory: per run it computes on the fly what
-:meth:`~validation.sim.results.SimulationResult.metrics` computes from a full run (divergence
+:meth:`~nnbs.sim.results.SimulationResult.metrics` computes from a full run (divergence
 sample, RMSE with numpy's pairwise summation, max error, peak ``|u|``, G^-on-floor share), equal
-bit for bit (tested). **Sensor and actuator models** (:class:`~validation.sim.loop.LoopModel`:
+bit for bit (tested). **Sensor and actuator models** (:class:`~nnbs.sim.loop.LoopModel`:
 noise, delay, saturation) are compiled into the sample function; the noise of each run is a
 per-sample input table made by the caller (README "Robustness").
 """
@@ -59,13 +59,13 @@ from typing import Any, Callable, Sequence
 import casadi as ca
 import numpy as np
 
-from codegen.csource import drop_null_checks
-from codegen.files import write_json_atomic
-from validation.problem import Problem
-from validation.sim.results import (SimulationResult, mark_divergence, output_layout, output_rows,
+from nnbs.codegen.csource import drop_null_checks
+from nnbs.codegen.files import write_json_atomic
+from nnbs.problem import Problem
+from nnbs.sim.results import (SimulationResult, mark_divergence, output_layout, output_rows,
                                     split_outputs)
-from validation.sim.loop import LoopModel
-from validation.sim.sampled import block_length, sampled_step_function
+from nnbs.sim.loop import LoopModel
+from nnbs.sim.sampled import block_length, sampled_step_function
 
 __all__ = ["CompileOptions", "CompiledHorizon", "library_key", "compile_horizon",
            "simulate_fast", "simulate_batch", "sample_parts", "COMPILE_COUNT", "METRIC_FIELDS",
@@ -134,7 +134,7 @@ def library_key(sample: ca.Function, features: ca.Function, options: CompileOpti
 METRIC_FIELDS = (("diverged_at", "1"), ("failure", "1"), ("rmse", "nr"), ("max_error", "nr"),
                  ("peak_u", "nu"), ("floor_fraction", "nsteps"))
 #: The ``failure`` codes of :data:`METRIC_FIELDS`: the statuses of
-#: :func:`validation.sim.results.first_failure`.
+#: :func:`nnbs.sim.results.first_failure`.
 FAILURES = ("ok", "diverged", "non-finite")
 
 _Int = ctypes.c_longlong  # casadi_int of the generated code (checked against *_casadi_int_size)
@@ -206,7 +206,7 @@ def _ptr(a: np.ndarray):
 
 
 def sample_parts(problem: Problem, loop: LoopModel | None = None) -> tuple[ca.Function, ca.Function]:
-    """:func:`~validation.sim.sampled.sampled_step_function` split by ``casadi.extract_parametric``
+    """:func:`~nnbs.sim.sampled.sampled_step_function` split by ``casadi.extract_parametric``
     into ``(sample (s, e, p[, n]) -> (s_next, y), features (t) -> e)``: ``e`` are the largest
     subexpressions that depend on ``t`` only (references, disturbances), the same operations,
     so ``sample(s, features(t), p)`` equals ``sampled_step_function(problem)(s, t, p)`` bit for bit
@@ -254,7 +254,7 @@ class CompiledHorizon:
     def __init__(self, problem: Problem, key: str, library: _Library, compile_time: float,
                  features: ca.Function, loop: LoopModel | None = None) -> None:
         self.problem = problem
-        #: The sensor and actuator models compiled into this loop (see :mod:`validation.sim.loop`).
+        #: The sensor and actuator models compiled into this loop (see :mod:`nnbs.sim.loop`).
         self.loop = loop or LoopModel()
         self.key = key
         self.compile_time = compile_time
@@ -375,7 +375,7 @@ class CompiledHorizon:
 
     def _results(self, problems: Sequence[Problem], buffers, per_run: float, k0: int) -> list[SimulationResult]:
         """The results of a chunk from its C buffers: one vectorised divergence check for the
-        whole chunk, and :func:`~validation.sim.results.mark_divergence` only for runs that fail it."""
+        whole chunk, and :func:`~nnbs.sim.results.mark_divergence` only for runs that fail it."""
         n = len(problems)
         s_blocks, y = buffers[0][:n], buffers[1][:n]
         nx = self.problem.plant.nx
@@ -396,7 +396,7 @@ class CompiledHorizon:
 
     def _result(self, problem: Problem, s_blocks: np.ndarray, y: np.ndarray, k0: int = 0,
                 scan: bool = True) -> SimulationResult:
-        """What :func:`~validation.sim.sampled.sampled_result` assembles, from the C buffers (views,
+        """What :func:`~nnbs.sim.sampled.sampled_result` assembles, from the C buffers (views,
         no copies): ``s_blocks`` (N/d + 1, ns) initial and block-end states, ``y`` (N + 1, ny)
         outputs incl. ``t = T``;
         ``scan``: look for divergence (False when the caller has checked the whole chunk)."""
@@ -411,7 +411,7 @@ class CompiledHorizon:
     def run(self, problem: Problem | None = None, k0: int = 0,
             noise: np.ndarray | None = None) -> SimulationResult:
         """Simulate ``problem`` (default: :attr:`problem`; it must have this structure, e.g. from
-        :meth:`~validation.problem.Problem.with_parameters` or ``dataclasses.replace(problem, x0=..., w0=...)``) from sample
+        :meth:`~nnbs.problem.Problem.with_parameters` or ``dataclasses.replace(problem, x0=..., w0=...)``) from sample
         ``k0`` on: time grid ``t_k = (k0 + k) Ts``, ``k = 0..N`` (``x0``, ``w0`` are the state at
         ``t_{k0}``; a run of N samples from ``k0`` continues one that ended there, bit for bit);
         ``noise`` (N + 1, nx): the measurement noise of a noisy :attr:`loop`."""
@@ -427,7 +427,7 @@ class CompiledHorizon:
         :meth:`initial_state`) with parameters ``P`` (runs, np) and, for a noisy :attr:`loop`,
         ``noise`` (runs, N + 1, nx): one C call on ``threads`` threads, no trajectory kept.
         Returns (runs, nm) float64, columns :data:`METRIC_FIELDS`; they equal what
-        :meth:`~validation.sim.results.SimulationResult.metrics` gives for a full run (RMSE
+        :meth:`~nnbs.sim.results.SimulationResult.metrics` gives for a full run (RMSE
         and max |error| over ``t >= window_start`` s, peak |u|, G^-on-floor share)."""
         ref = self.problem
         c, nx = ref.controller, ref.plant.nx
@@ -504,7 +504,7 @@ def _unreferenced(buffers: list) -> bool:
 _LIBRARIES: dict[str, _Library] = {}
 _HORIZONS: dict[tuple[str, int], CompiledHorizon] = {}
 #: ``(plant, controller, reference, Ts, options)`` -> ``(library key, features)`` for the last few
-#: problems (a problem and its :meth:`~validation.problem.Problem.with_parameters` copies share
+#: problems (a problem and its :meth:`~nnbs.problem.Problem.with_parameters` copies share
 #: those objects, so the sample Function is built and hashed once for all of them).
 _SYMBOLIC: dict[tuple, tuple[str, ca.Function, tuple]] = {}
 _LOCK = threading.Lock()
@@ -546,7 +546,7 @@ def compile_horizon(problem: Problem, options: CompileOptions | None = None,
     the in-process cache, else the disk cache, else generated and compiled now. Any problem with
     the same plant, controller, references and ``Ts`` (e.g. other parameter values, ``x0``,
     ``w0``) runs on it without recompiling. ``loop``: sensor and actuator models
-    (:class:`~validation.sim.loop.LoopModel`, default none)."""
+    (:class:`~nnbs.sim.loop.LoopModel`, default none)."""
     options = options or CompileOptions()
     loop = loop or LoopModel()
     with _LOCK:
@@ -559,7 +559,7 @@ def compile_horizon(problem: Problem, options: CompileOptions | None = None,
 
 
 def simulate_fast(problem: Problem, options: CompileOptions | None = None) -> SimulationResult:
-    """:func:`~validation.sim.sampled.simulate_sampled` of ``problem`` through the compiled horizon
+    """:func:`~nnbs.sim.sampled.simulate_sampled` of ``problem`` through the compiled horizon
     (compiled on first use; ``wall_time`` excludes compilation)."""
     return compile_horizon(problem, options).run(problem)
 
@@ -568,7 +568,7 @@ def simulate_batch(problems: Sequence[Problem], threads: int = 1,
                    collect: Callable[[SimulationResult], Any] | None = None,
                    options: CompileOptions | None = None) -> list:
     """Run many problems; those with the same structure (see :func:`compile_horizon`: e.g. one
-    problem's :meth:`~validation.problem.Problem.with_parameters` copies) share one compiled
+    problem's :meth:`~nnbs.problem.Problem.with_parameters` copies) share one compiled
     library and run on ``threads`` threads. Returns ``collect(result)`` per problem, in order."""
     groups: dict[int, list[int]] = {}
     horizons: dict[int, CompiledHorizon] = {}
