@@ -1,0 +1,103 @@
+"""The controllers a flight can put in the loop, one interface: ``init()`` and
+``command(t, x, r, s) -> (code, u)`` with the paper's state ``x`` (8,) as measured, the
+references ``r`` (4,), RotorPy's true state ``s`` (20,) (only RotorPy's own controller reads it)
+and the return code (0 ok, negative: the step failed).
+
+- :class:`StepController`: anything with ``step_status(x, r) -> (code, u)``: the generated C
+  through :class:`nnbs.codegen.binding.CompiledController` (double or float) or the firmware on
+  QEMU through :class:`nnbs.codegen.firmware.PilSession` (``step(x, r)``, wrapped).
+- :class:`StateFeedbackController`: the PD/LQR baselines of :mod:`nnbs.analysis.baselines`.
+- :class:`SE3Controller`: RotorPy's geometric ``SE3Control`` on position ``(x0, y0, z_d(t))``
+  and yaw ``psi_d(t)``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+
+from nnbs.analysis.baselines import StateFeedback
+
+from .rotorpy_link import rotorpy_module
+
+__all__ = ["StepController", "SessionController", "StateFeedbackController", "SE3Controller"]
+
+
+@dataclass(eq=False)
+class StepController:
+    """``stepper`` with ``init()`` and ``step_status(x, r) -> (code, u)`` (a compiled controller)."""
+
+    stepper: Any
+    label: str = "C"
+
+    def init(self) -> None:
+        self.stepper.init()
+
+    def command(self, t: float, x: np.ndarray, r: np.ndarray, s: np.ndarray) -> tuple[int, np.ndarray]:
+        return self.stepper.step_status(x, r)
+
+
+@dataclass(eq=False)
+class SessionController:
+    """A running :class:`~nnbs.codegen.firmware.PilSession` (the firmware initialised itself
+    at boot): ``command`` is one exchange ``session.step(x, r)``."""
+
+    session: Any
+    label: str = "PIL"
+
+    def init(self) -> None:
+        """Nothing: the firmware's weights were set when it booted."""
+
+    def command(self, t: float, x: np.ndarray, r: np.ndarray, s: np.ndarray) -> tuple[int, np.ndarray]:
+        return self.session.step(x, r)
+
+
+@dataclass(eq=False)
+class StateFeedbackController:
+    """``u = u_trim + K (x_ref(r) - x)`` of ``law`` with ``x_ref`` = ``r_j`` at the states
+    ``output_states`` and 0 elsewhere (the baselines' law)."""
+
+    law: StateFeedback
+    output_states: tuple[int, ...]
+    label: str = ""
+
+    def __post_init__(self) -> None:
+        self.label = self.label or self.law.name
+
+    def init(self) -> None:
+        """Stateless."""
+
+    def command(self, t: float, x: np.ndarray, r: np.ndarray, s: np.ndarray) -> tuple[int, np.ndarray]:
+        x_ref = np.zeros(len(x))
+        x_ref[list(self.output_states)] = r
+        return 0, self.law.u_trim + self.law.K @ (x_ref - x)
+
+
+@dataclass(eq=False)
+class SE3Controller:
+    """RotorPy's ``SE3Control`` for ``params`` (the vehicle's parameter dict) holding the
+    horizontal position ``xy`` (2,) m and following ``z_d(t)`` and ``psi_d(t)`` from
+    ``reference(t) -> r`` (4,) (roll and pitch references do not apply: SE3 chooses its
+    attitude from the position error). Reads RotorPy's true state, as RotorPy's examples do."""
+
+    params: dict
+    reference: Callable[[float], np.ndarray]
+    xy: tuple[float, float] = (0.0, 0.0)
+    label: str = "RotorPy SE3Control"
+    _control: Any = field(init=False, repr=False, default=None)
+
+    def init(self) -> None:
+        self._control = rotorpy_module("controllers.quadrotor_control").SE3Control(self.params)
+
+    def command(self, t: float, x: np.ndarray, r: np.ndarray, s: np.ndarray) -> tuple[int, np.ndarray]:
+        h = 1e-4
+        z = [float(self.reference(t + d)[0]) for d in (-h, 0.0, h)]
+        flat = {"x": np.array([self.xy[0], self.xy[1], z[1]]),
+                "x_dot": np.array([0.0, 0.0, (z[2] - z[0]) / (2 * h)]),
+                "x_ddot": np.array([0.0, 0.0, (z[2] - 2 * z[1] + z[0]) / h ** 2]),
+                "x_dddot": np.zeros(3), "x_ddddot": np.zeros(3),
+                "yaw": float(r[3]), "yaw_dot": 0.0}
+        state = {"x": s[0:3], "v": s[3:6], "q": s[6:10], "w": s[10:13]}
+        out = self._control.update(t, state, flat)
+        return 0, np.concatenate([[out["cmd_thrust"]], out["cmd_moment"]])

@@ -1,0 +1,212 @@
+"""The sampled loop of a flight: at ``t_k = k Ts`` the controller gets the paper's state from
+RotorPy's (optionally through RotorPy's motion-capture noise and a delay of whole samples), its
+command goes through the actuator model (the scenario's dead-zones) and is held over the sample
+while RotorPy's vehicle (motors, limits, aerodynamics, wind) is integrated
+(:class:`~nnbs.flight.physics.RotorPyPlant`). The run ends at the first failure (an attitude
+or altitude error beyond its bound, a non-finite state, a non-zero controller return code) with
+its time; it never runs past ``T``.
+"""
+from __future__ import annotations
+
+import math
+import time
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from nnbs.problem import Problem
+from nnbs.sim.results import references
+
+from .physics import RotorPyPlant
+from .rotorpy_link import rotorpy_module
+from .state import controller_state
+from .vehicles import Vehicle
+from .wind import WindSpec
+
+__all__ = ["SENSORS", "ActuatorModel", "FlightSettings", "FlightRun", "initial_rotorpy_state", "fly_loop"]
+
+SENSORS = ("state", "mocap")
+
+
+@dataclass(frozen=True)
+class ActuatorModel:
+    """What acts on the commands before RotorPy's motors: ``deadzone`` True applies the
+    scenario's dead-zones ``D(u)`` of (1)-(2) to u1..u4 (the actuator model of the paper);
+    ``motor_tau`` (s) replaces RotorPy's motor time constant ``tau_m`` (None: the vehicle's)."""
+
+    deadzone: bool = True
+    motor_tau: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.motor_tau is not None and not (math.isfinite(self.motor_tau) and self.motor_tau > 0):
+            raise ValueError(f"ActuatorModel.motor_tau = {self.motor_tau!r}: must be a finite number > 0 (s)")
+
+
+@dataclass(frozen=True)
+class FlightSettings:
+    """One flight's settings: ``wind``; ``sensor`` "state" (RotorPy's true state) or "mocap"
+    (RotorPy's ``MotionCapture`` noise, no artifacts); ``delay_samples`` whole samples between
+    measuring and acting; ``actuator``; ``payload`` extra mass as a share of the vehicle's;
+    ``T`` horizon (s, None: the scenario's); ``integrator`` of :class:`RotorPyPlant`;
+    ``aero`` RotorPy's aerodynamics; ``seed`` of the noise and gusts (numpy's legacy global
+    generator, which RotorPy's sensor and wind use); failure bounds ``attitude_bound`` (rad, on
+    |phi| and |theta|) and ``altitude_bound`` (m, on |z - z_d|)."""
+
+    wind: WindSpec = field(default_factory=WindSpec)
+    sensor: str = "state"
+    delay_samples: int = 0
+    actuator: ActuatorModel = field(default_factory=ActuatorModel)
+    payload: float = 0.0
+    T: float | None = None
+    integrator: str = "midpoint"
+    aero: bool = True
+    seed: int = 0
+    attitude_bound: float = 1.0
+    altitude_bound: float = 2.0
+
+    def __post_init__(self) -> None:
+        if self.sensor not in SENSORS:
+            raise ValueError(f"FlightSettings.sensor = {self.sensor!r}: must be one of {SENSORS}")
+        if isinstance(self.delay_samples, bool) or int(self.delay_samples) != self.delay_samples \
+                or self.delay_samples < 0:
+            raise ValueError(f"FlightSettings.delay_samples = {self.delay_samples!r}: must be an integer >= 0")
+        if not (math.isfinite(self.payload) and 0 <= self.payload <= 2):
+            raise ValueError(f"FlightSettings.payload = {self.payload!r}: must be in [0, 2] (share of the mass)")
+
+    def to_dict(self) -> dict:
+        """Plain data for flight.json."""
+        return {"wind": str(self.wind), "sensor": self.sensor, "delay_samples": self.delay_samples,
+                "deadzone": self.actuator.deadzone, "motor_tau": self.actuator.motor_tau,
+                "payload": self.payload, "T": self.T, "integrator": self.integrator, "aero": self.aero,
+                "seed": self.seed, "attitude_bound": self.attitude_bound,
+                "altitude_bound": self.altitude_bound}
+
+
+@dataclass(eq=False)
+class FlightRun:
+    """One flight on the grid ``t`` (K,) s: true paper state ``x`` and what the controller saw
+    ``x_seen`` (K, 8), references ``r`` (K, 4), commands ``u`` and their dead-zone ``Du`` (K, 4),
+    RotorPy's rotor speeds ``rotor_speeds`` and commanded ``rotor_commands`` (K, 4) rad/s,
+    ``at_limit`` (K,) a rotor command at a speed limit, ``position`` (K, 3) m, ``wind`` (K, 3)
+    m/s, ``codes`` (K,) controller return codes; ``status`` "ok" or "failed", ``failure`` the
+    reason and ``failure_time`` (s) when failed; ``speed_limits`` (min, max) rad/s."""
+
+    label: str
+    t: np.ndarray
+    x: np.ndarray
+    x_seen: np.ndarray
+    r: np.ndarray
+    u: np.ndarray
+    Du: np.ndarray
+    rotor_speeds: np.ndarray
+    rotor_commands: np.ndarray
+    at_limit: np.ndarray
+    position: np.ndarray
+    wind: np.ndarray
+    codes: np.ndarray
+    status: str
+    failure: str
+    failure_time: float | None
+    speed_limits: tuple[float, float]
+    wall_time: float
+
+    @property
+    def error(self) -> np.ndarray:
+        """Tracking errors ``y - r`` (K, 4): z, phi, theta, psi."""
+        return self.x[:, 0::2] - self.r
+
+
+def initial_rotorpy_state(vehicle: Vehicle, x0: np.ndarray) -> np.ndarray:
+    """RotorPy state (20,) of the paper's state ``x0`` (8,): height and climb rate, ZYX angles,
+    body rates from the Euler-angle rates (inverse kinematic transform), x = y = 0, no wind,
+    rotors at hover speed."""
+    z, vz, phi, dphi, theta, dtheta, psi, dpsi = (float(v) for v in x0)
+    s = np.zeros(20)
+    s[2], s[5] = z, vz
+    s[6:10] = Rotation.from_euler("ZYX", [psi, theta, phi]).as_quat()
+    # w = E^-1 eta': p = phi' - psi' sin theta, q = theta' cos phi + psi' sin phi cos theta,
+    # r = -theta' sin phi + psi' cos phi cos theta
+    s[10:13] = [dphi - dpsi * math.sin(theta),
+                dtheta * math.cos(phi) + dpsi * math.sin(phi) * math.cos(theta),
+                -dtheta * math.sin(phi) + dpsi * math.cos(phi) * math.cos(theta)]
+    s[16:] = vehicle.hover_rotor_speed
+    return s
+
+
+def _failure(s: np.ndarray, x: np.ndarray, r: np.ndarray, settings: FlightSettings) -> str:
+    """Why the state ``s`` (paper state ``x``, references ``r``) ends the flight, or ``""``."""
+    if not np.all(np.isfinite(s)):
+        return "non-finite state"
+    worst = max(abs(x[2]), abs(x[4]))
+    if worst > settings.attitude_bound:
+        return f"attitude beyond {settings.attitude_bound:g} rad"
+    if abs(x[0] - r[0]) > settings.altitude_bound:
+        return f"altitude error beyond {settings.altitude_bound:g} m"
+    return ""
+
+
+def fly_loop(problem: Problem, vehicle: Vehicle, controller, settings: FlightSettings,
+             x0: np.ndarray | None = None) -> FlightRun:
+    """Fly ``vehicle`` (already changed for payload and motors) with ``controller`` (see
+    :mod:`nnbs.flight.controllers`) on ``problem``'s references and sample time over
+    ``settings.T`` (default the problem's ``T``); ``x0`` (8,): the start (default the problem's)."""
+    start = time.perf_counter()
+    Ts = problem.Ts
+    T = problem.T if settings.T is None else settings.T
+    N = int(round(T / Ts))
+    t = np.arange(N + 1) * Ts
+    R = references(problem, t)
+    plant = RotorPyPlant(vehicle, aero=settings.aero, integrator=settings.integrator)
+    wind = settings.wind.profile(Ts)
+    np.random.seed(settings.seed)
+    mocap = rotorpy_module("sensors.external_mocap").MotionCapture(1.0 / Ts) if settings.sensor == "mocap" else None
+    deadzone = problem.plant.deadzones
+    p = problem.p
+    s = initial_rotorpy_state(vehicle, problem.x0 if x0 is None else x0)
+    rows = {k: np.full((N + 1, n), np.nan) for k, n in
+            (("x", 8), ("x_seen", 8), ("u", 4), ("Du", 4), ("rotor_speeds", 4), ("rotor_commands", 4),
+             ("position", 3), ("wind", 3))}
+    at_limit, codes = np.zeros(N + 1, dtype=bool), np.zeros(N + 1, dtype=int)
+    past: deque = deque(maxlen=settings.delay_samples + 1)
+    controller.init()
+    failure, k_end = "", N
+    for k in range(N + 1):
+        s[13:16] = wind.update(t[k], s[0:3])
+        x = controller_state(s[0:3], s[3:6], s[6:10], s[10:13])
+        if mocap is not None:
+            m = mocap.measurement({"x": s[0:3], "v": s[3:6], "q": s[6:10], "w": s[10:13]}, with_noise=True)
+            seen = controller_state(m["x"], m["v"], m["q"], m["w"])
+        else:
+            seen = x
+        past.append(seen)
+        seen = past[0] if len(past) > settings.delay_samples else controller_state_of_start(x0, problem)
+        rows["x"][k], rows["x_seen"][k], rows["position"][k], rows["wind"][k] = x, seen, s[0:3], s[13:16]
+        rows["rotor_speeds"][k] = s[16:]
+        failure = _failure(s, x, R[k], settings)
+        if failure:
+            k_end = k
+            break
+        code, u = controller.command(t[k], seen, R[k], s)
+        codes[k], rows["u"][k] = code, u
+        if code != 0:
+            failure, k_end = f"controller returned {code}", k
+            break
+        du = np.array(deadzone(u, p)).ravel() if settings.actuator.deadzone else np.asarray(u, dtype=float)
+        rows["Du"][k] = du
+        if k == N:
+            break
+        s, rows["rotor_commands"][k], at_limit[k] = plant.step(s, du[0], du[1:], Ts)
+    K = k_end + 1
+    failed = bool(failure)
+    return FlightRun(getattr(controller, "label", "controller"), t[:K], rows["x"][:K], rows["x_seen"][:K],
+                     R[:K], rows["u"][:K], rows["Du"][:K], rows["rotor_speeds"][:K], rows["rotor_commands"][:K],
+                     at_limit[:K], rows["position"][:K], rows["wind"][:K], codes[:K],
+                     "failed" if failed else "ok", failure, float(t[k_end]) if failed else None,
+                     plant.speed_limits, time.perf_counter() - start)
+
+
+def controller_state_of_start(x0: np.ndarray | None, problem: Problem) -> np.ndarray:
+    """What a delayed measurement shows before the first sample: the start state (8,)."""
+    return np.array(problem.x0 if x0 is None else x0, dtype=float)

@@ -1,0 +1,65 @@
+"""Wind for a flight: none, RotorPy's constant wind, or RotorPy's Dryden gusts (zero mean,
+intensity per axis), parsed from the text of ``--wind``."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .rotorpy_link import dryden_gust_class, rotorpy_module
+
+__all__ = ["WIND_HELP", "WindError", "WindSpec", "parse_wind"]
+
+WIND_HELP = "none | constant:VX,VY,VZ (m/s, world axes) | dryden[:SX,SY,SZ] (gust intensity, m/s; default 1,1,1)"
+#: Largest wind speed or gust intensity accepted (m/s): a gale is about 20 m/s.
+MAX_WIND = 50.0
+
+
+class WindError(ValueError):
+    """A wind text that cannot be parsed; the message names ``--wind`` and the allowed forms."""
+
+
+@dataclass(frozen=True)
+class WindSpec:
+    """``kind`` "none", "constant" or "dryden"; ``values`` (3,) m/s: the constant wind (world
+    x, y, z) or the Dryden intensities per axis."""
+
+    kind: str = "none"
+    values: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def __str__(self) -> str:
+        if self.kind == "none":
+            return "none"
+        return f"{self.kind}:{','.join(f'{v:g}' for v in self.values)}"
+
+    def profile(self, Ts: float):
+        """A RotorPy wind object (``update(t, position) -> (3,)`` m/s, world axes) sampled every
+        ``Ts`` s (the Dryden filter's step)."""
+        winds = rotorpy_module("wind.default_winds")
+        if self.kind == "none":
+            return winds.NoWind()
+        if self.kind == "constant":
+            return winds.ConstantWind(*self.values)
+        return dryden_gust_class()(dt=Ts, avg_wind=np.zeros(3), sig_wind=np.array(self.values))
+
+
+def parse_wind(text: str, flag: str = "--wind") -> WindSpec:
+    """The :class:`WindSpec` of ``text`` (see :data:`WIND_HELP`); :class:`WindError` names ``flag``."""
+    kind, _, rest = str(text).partition(":")
+    bad = WindError(f"{flag} {text!r}: must be {WIND_HELP}, each value a number of at most "
+                    f"{MAX_WIND:g} m/s in magnitude (intensities >= 0)")
+    if kind == "none" and not rest:
+        return WindSpec()
+    if kind not in ("constant", "dryden") or (kind == "constant" and not rest):
+        raise bad
+    if kind == "dryden" and not rest:
+        return WindSpec("dryden", (1.0, 1.0, 1.0))
+    try:
+        values = tuple(float(v) for v in rest.split(","))
+    except ValueError:
+        raise bad from None
+    if len(values) != 3 or not all(math.isfinite(v) and abs(v) <= MAX_WIND for v in values) \
+            or (kind == "dryden" and min(values) < 0):
+        raise bad
+    return WindSpec(kind, values)
