@@ -27,8 +27,12 @@ def paper_dict() -> dict:
 # ------------------------------------------------------------------------------------------------
 # The shipped scenarios
 # ------------------------------------------------------------------------------------------------
+#: The scenarios of the paper's quadrotor (the vehicle scenarios of `nnbs fly` have RotorPy's numbers).
+PAPER_FAMILY = ["paper", "paper-finite-time", "paper-literal", "tuned"]
+
+
 def test_shipped_names_and_paths():
-    assert scenario_names() == ["paper", "paper-finite-time", "paper-literal", "tuned"]
+    assert scenario_names() == ["crazyflie", "hummingbird"] + PAPER_FAMILY
     for name in scenario_names():
         assert scenario_path(name).is_file()
         assert load_scenario(name).name == name
@@ -36,7 +40,7 @@ def test_shipped_names_and_paths():
 
 
 def test_common_spec5_numbers():
-    for name in scenario_names():
+    for name in PAPER_FAMILY:
         sc = load_scenario(name)
         p = sc.plant
         assert (p.m, p.g, p.Ix, p.Iy, p.Iz) == (0.486, 9.81, 3.8278e-3, 3.8278e-3, 7.6566e-3)
