@@ -1,0 +1,56 @@
+"""Figures of merit of a flight (flight.json): per channel RMSE and max |error| over
+``[window_start, T]`` (None unless the flight finished), peak |u| and |D(u)|; the share of samples
+with a rotor command at a speed limit; the horizontal drift (x, y are not controlled by the
+paper's controller); and the same error figures for the own-model run."""
+from __future__ import annotations
+
+import numpy as np
+
+from nnbs.sim.results import SimulationResult
+
+from .loop import FlightRun
+
+__all__ = ["CHANNELS", "UNITS", "channel_metrics", "flight_metrics", "own_model_metrics"]
+
+CHANNELS = ("z", "phi", "theta", "psi")
+UNITS = ("m", "rad", "rad", "rad")
+
+
+def _peak(a: np.ndarray) -> float | None:
+    finite = np.abs(a[np.isfinite(a)])
+    return float(finite.max()) if finite.size else None
+
+
+def channel_metrics(t: np.ndarray, error: np.ndarray, u: np.ndarray, du: np.ndarray, finished: bool,
+                    window_start: float = 2.0) -> dict:
+    """``{channel: {rmse, max_error, peak_u, peak_Du}}`` from ``error`` (K, 4), commands ``u``
+    and their dead-zone ``du`` (K, 4) on the grid ``t`` (K,) s."""
+    window = t >= window_start
+    out = {}
+    for j, name in enumerate(CHANNELS):
+        e = error[window, j]
+        ok = finished and e.size > 0
+        out[name] = {"rmse": float(np.sqrt(np.mean(e ** 2))) if ok else None,
+                     "max_error": float(np.max(np.abs(e))) if ok else None,
+                     "peak_u": _peak(u[:, j]), "peak_Du": _peak(du[:, j])}
+    return out
+
+
+def flight_metrics(run: FlightRun, window_start: float = 2.0) -> dict:
+    """The metrics of a :class:`FlightRun` (see the module docstring)."""
+    applied = np.isfinite(run.rotor_commands[:, 0])
+    xy = run.position[:, :2]
+    return {"label": run.label, "status": run.status, "failure": run.failure or None,
+            "failure_time": run.failure_time, "T_flown": float(run.t[-1]),
+            "channels": channel_metrics(run.t, run.error, run.u, run.Du, run.status == "ok", window_start),
+            "rotor_limit_share": float(np.mean(run.at_limit[applied])) if applied.any() else None,
+            "drift": {"max_abs_x": float(np.max(np.abs(xy[:, 0]))), "max_abs_y": float(np.max(np.abs(xy[:, 1]))),
+                      "final_x": float(xy[-1, 0]), "final_y": float(xy[-1, 1])},
+            "wall_time": run.wall_time}
+
+
+def own_model_metrics(own: SimulationResult, window_start: float = 2.0) -> dict:
+    """The same error figures for the own-model run (``simulate_sampled``)."""
+    return {"status": own.status, "failure_time": own.status_time,
+            "channels": channel_metrics(own.t, own.error, own.u, own.Uz, own.status == "ok", window_start),
+            "wall_time": own.wall_time}

@@ -1,0 +1,173 @@
+"""The result of ``nnbs fly``: the flight, the own-model run at the same settings, the baselines in
+the same RotorPy loop (and RotorPy's ``SE3Control`` on the hover task), the firmware-against-C
+agreement of a PIL flight, with ``to_dict`` (flight.json), ``summary`` (the printed tables),
+``plot`` (figures) and ``save`` (every file of the output folder, written atomically)."""
+from __future__ import annotations
+
+import io
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from nnbs.codegen.files import write_files_atomic
+from nnbs.sim.results import SimulationResult
+
+from .figures import path_figure, rotor_figure, tracking_figure
+from .loop import FlightRun, FlightSettings
+from .metrics import CHANNELS, flight_metrics, own_model_metrics
+
+__all__ = ["ATTITUDE_RATIO_GOAL", "WALL_PER_20S", "REL_DU_BOUND", "FlightResult", "max_rel_du"]
+
+#: Goal: attitude RMSE of the flight within this factor of the own-model run's.
+ATTITUDE_RATIO_GOAL = 1.5
+#: Wall-time goals per 20 s flown (s): the C controller, the firmware.
+WALL_PER_20S = {"c": 20.0, "c-float": 20.0, "pil": 60.0}
+#: Bound on ``max |u_pil - u_c| / peak |u_c|`` per channel.
+REL_DU_BOUND = 1e-4
+
+
+def max_rel_du(u: np.ndarray, u_ref: np.ndarray) -> float:
+    """Worst channel of ``max_k |u - u_ref| / max_k |u_ref|`` over the common samples."""
+    n = min(len(u), len(u_ref))
+    peak = np.maximum(np.max(np.abs(u_ref[:n]), axis=0), 1e-300)
+    return float(np.max(np.max(np.abs(u[:n] - u_ref[:n]), axis=0) / peak))
+
+
+def _num(v, spec: str = ".3g") -> str:
+    return "-" if v is None else format(v, spec)
+
+
+@dataclass(eq=False)
+class FlightResult:
+    """``scenario`` name; ``vehicle`` its numbers (:func:`~nnbs.flight.vehicles.vehicle_summary`);
+    ``controller`` "c", "c-float" or "pil"; ``settings``; ``flight`` the run; ``own`` the
+    own-model run (None if skipped); ``others`` the same loop with other controllers (PD, LQR,
+    SE3Control, and for "pil" the float C controller); ``task`` "scenario" or "hover";
+    ``wall_time`` (s) of the whole command's work."""
+
+    scenario: str
+    vehicle: dict
+    controller: str
+    settings: FlightSettings
+    flight: FlightRun
+    own: SimulationResult | None = None
+    others: list[FlightRun] = field(default_factory=list)
+    task: str = "scenario"
+    wall_time: float = 0.0
+    scenario_T: float = 0.0
+
+    @property
+    def ok(self) -> bool:
+        """True when the flight flew its whole horizon."""
+        return self.flight.status == "ok"
+
+    @property
+    def horizon(self) -> float:
+        """The horizon asked for (s): the settings' T, else the scenario's (the flight may end earlier)."""
+        return self.settings.T if self.settings.T is not None else self.scenario_T
+
+    def attitude_ratio(self) -> float | None:
+        """Worst of phi, theta, psi: flight RMSE / own-model RMSE (None when either failed)."""
+        if self.own is None:
+            return None
+        mine = flight_metrics(self.flight)["channels"]
+        own = own_model_metrics(self.own)["channels"]
+        ratios = [mine[c]["rmse"] / own[c]["rmse"] for c in CHANNELS[1:]
+                  if mine[c]["rmse"] is not None and own[c]["rmse"]]
+        return max(ratios) if len(ratios) == 3 else None
+
+    def pil_agreement(self) -> float | None:
+        """``max rel du`` of the firmware's commands against the float C controller's in the
+        same flight (None unless the controller is "pil")."""
+        ref = [o for o in self.others if o.label == "C float"]
+        return max_rel_du(self.flight.u, ref[0].u) if self.controller == "pil" and ref else None
+
+    def checks(self) -> list[tuple[str, str, bool]]:
+        """``(what, value, ok)``: flew the horizon, attitude ratio, wall time, PIL agreement."""
+        out = [("flew the whole horizon", self.flight.status if self.ok else
+                f"failed at {self.flight.failure_time:g} s", self.ok)]
+        ratio = self.attitude_ratio()
+        if ratio is not None:
+            out.append((f"attitude RMSE / own model <= {ATTITUDE_RATIO_GOAL:g}", f"{ratio:.2f}x",
+                        ratio <= ATTITUDE_RATIO_GOAL))
+        per_20 = self.flight.wall_time * 20.0 / max(float(self.flight.t[-1]), 1e-9)
+        goal = WALL_PER_20S[self.controller]
+        out.append((f"wall time per 20 s flown <= {goal:g} s", f"{per_20:.1f} s", per_20 <= goal))
+        du = self.pil_agreement()
+        if du is not None:
+            out.append((f"PIL vs C float max rel du <= {REL_DU_BOUND:g}", f"{du:.1e}", du <= REL_DU_BOUND))
+        return out
+
+    def to_dict(self) -> dict:
+        """flight.json: the flight's metrics (status, failure time, RMSE and max error per channel
+        over [2, T], peak |u| and |D(u)|, rotor-limit share, drift, wall time), the own-model run's
+        and the other controllers' beside them, the checks and the settings."""
+        return {"scenario": self.scenario, "vehicle": self.vehicle, "controller": self.controller,
+                "task": self.task, "settings": self.settings.to_dict(), "Ts": float(self.flight.t[1] - self.flight.t[0])
+                if len(self.flight.t) > 1 else None,
+                **flight_metrics(self.flight),
+                "own_model": own_model_metrics(self.own) if self.own is not None else None,
+                "others": [flight_metrics(o) for o in self.others],
+                "attitude_ratio": self.attitude_ratio(), "pil_max_rel_du": self.pil_agreement(),
+                "checks": [{"check": c, "value": v, "ok": ok} for c, v, ok in self.checks()],
+                "command_wall_time": self.wall_time}
+
+    def summary(self) -> str:
+        """Markdown: the settings line, one row per run, the checks."""
+        s, v = self.settings, self.vehicle
+        tau = s.actuator.motor_tau if s.actuator.motor_tau is not None else v["tau_m"]
+        lines = [f"Flight: {self.scenario} ({self.task}) on RotorPy {v['name']} (cmd_ctbm), controller "
+                 f"{self.controller}, T {self.horizon:g} s, "
+                 f"wind {s.wind}, sensor {s.sensor}, delay {s.delay_samples} samples, dead-zones "
+                 f"{'on' if s.actuator.deadzone else 'off'}, motors {1e3 * tau:g} ms, payload "
+                 f"{100 * s.payload:g} %, integrator {s.integrator}", "",
+                 "| run | status | RMSE z [2,T] (m) | RMSE phi/theta/psi [2,T] (rad) | max abs err z (m) | "
+                 "max abs err phi/theta/psi (rad) | peak abs u1 (N) | peak abs u2/u3/u4 (N m) | "
+                 "rotor at limit | max abs x / y (m) | wall (s) |", "|" + "---|" * 11]
+        rows = [(f"{self.flight.label} on RotorPy", flight_metrics(self.flight))]
+        if self.own is not None:
+            rows.append(("own model (simulate_sampled)", own_model_metrics(self.own)))
+        rows += [(f"{o.label} on RotorPy", flight_metrics(o)) for o in self.others]
+        for label, m in rows:
+            ch = m["channels"]
+            status = m["status"] if m["status"] == "ok" or m.get("failure_time") is None else \
+                f"{m['status']} at {m['failure_time']:g} s" + (f" ({m['failure']})" if m.get("failure") else "")
+            drift = m.get("drift")
+            drift_text = "-" if drift is None else f"{drift['max_abs_x']:.3g} / {drift['max_abs_y']:.3g}"
+            share = m.get("rotor_limit_share")
+            share_text = "-" if share is None else f"{100 * share:.1f} %"
+            lines.append(
+                f"| {label} | {status} | {_num(ch['z']['rmse'])} | "
+                f"{'/'.join(_num(ch[c]['rmse']) for c in CHANNELS[1:])} | {_num(ch['z']['max_error'])} | "
+                f"{'/'.join(_num(ch[c]['max_error']) for c in CHANNELS[1:])} | {_num(ch['z']['peak_u'])} | "
+                f"{'/'.join(_num(ch[c]['peak_u']) for c in CHANNELS[1:])} | {share_text} | {drift_text} | "
+                f"{m['wall_time']:.1f} |")
+        lines += ["", "| check | value | ok |", "|---|---|---|"]
+        lines += [f"| {c} | {val} | {'yes' if ok else 'NO'} |" for c, val, ok in self.checks()]
+        return "\n".join(lines)
+
+    def plot(self) -> list:
+        """``[tracking, rotor speeds, 3-D path]`` as matplotlib figures."""
+        return [tracking_figure(self), rotor_figure(self), path_figure(self)]
+
+    def save(self, out_dir) -> list[Path]:
+        """Write ``flight.json``, ``trajectory.npz`` and the figures (PNG) into ``out_dir``, all
+        or nothing; returns the paths."""
+        import json
+        out = Path(out_dir)
+        files = {out / "flight.json": (json.dumps(self.to_dict(), indent=2) + "\n").encode()}
+        buffer = io.BytesIO()
+        run = self.flight
+        arrays = {"t": run.t, "x": run.x, "x_seen": run.x_seen, "r": run.r, "u": run.u, "Du": run.Du,
+                  "rotor_speeds": run.rotor_speeds, "rotor_commands": run.rotor_commands,
+                  "at_limit": run.at_limit, "position": run.position, "wind": run.wind, "codes": run.codes}
+        if self.own is not None:
+            arrays.update(own_t=self.own.t, own_x=self.own.x, own_u=self.own.u)
+        np.savez_compressed(buffer, **arrays)
+        files[out / "trajectory.npz"] = buffer.getvalue()
+        for name, fig in zip(("tracking.png", "rotors.png", "path.png"), self.plot()):
+            png = io.BytesIO()
+            fig.savefig(png, format="png", dpi=110)
+            files[out / name] = png.getvalue()
+        return write_files_atomic(files)
