@@ -12,13 +12,13 @@ import signal
 import sys
 import traceback
 
-from . import analyze, bench, campaign, check_faults, claims, codegen, demo, pil, simulate, verify
+from . import analyze, bench, campaign, check_faults, claims, codegen, demo, fly, pil, simulate, verify
 from .common import Parser, UsageError
 
 __all__ = ["COMMANDS", "DESCRIPTION", "build_parser", "main"]
 
 #: The command modules, in the order ``nnbs --help`` lists them; each has ``add_parser(subparsers)``.
-COMMANDS = (simulate, demo, codegen, verify, analyze, check_faults, pil, bench, claims, campaign)
+COMMANDS = (simulate, demo, codegen, verify, analyze, check_faults, pil, bench, claims, campaign, fly)
 #: What ``nnbs --help`` says first.
 DESCRIPTION = ("Adaptive RBF neural-network backstepping control of strict-feedback plants with "
                "actuator dead-zones: simulate it, analyse it and generate its embedded C.")

@@ -41,15 +41,23 @@ class StepController:
 @dataclass(eq=False)
 class SessionController:
     """A running :class:`~nnbs.codegen.firmware.PilSession` (the firmware initialised itself
-    at boot): ``command`` is one exchange ``session.step(x, r)``."""
+    at boot): ``command`` is one exchange ``session.step(x, r)``. ``host``: the same controller
+    compiled for the host (same precision), stepped in lock step on the same ``x``, ``r``; its
+    commands are kept in ``u_host`` (as ``nnbs pil`` does)."""
 
     session: Any
+    host: Any = None
     label: str = "PIL"
+    u_host: list = field(default_factory=list)
 
     def init(self) -> None:
-        """Nothing: the firmware's weights were set when it booted."""
+        """The host twin starts from its initial weights (the firmware set its own at boot)."""
+        if self.host is not None:
+            self.host.init()
 
     def command(self, t: float, x: np.ndarray, r: np.ndarray, s: np.ndarray) -> tuple[int, np.ndarray]:
+        if self.host is not None:
+            self.u_host.append(self.host.step_status(x, r)[1])
         return self.session.step(x, r)
 
 

@@ -43,8 +43,10 @@ class FlightResult:
     """``scenario`` name; ``vehicle`` its numbers (:func:`~nnbs.flight.vehicles.vehicle_summary`);
     ``controller`` "c", "c-float" or "pil"; ``settings``; ``flight`` the run; ``own`` the
     own-model run (None if skipped); ``others`` the same loop with other controllers (PD, LQR,
-    SE3Control, and for "pil" the float C controller); ``task`` "scenario" or "hover";
-    ``wall_time`` (s) of the whole command's work."""
+    SE3Control, and for "pil" the float C controller flying on its own); ``task`` "scenario" or
+    "hover"; ``wall_time`` (s) of the whole command's work; ``scenario_T`` the scenario's horizon
+    (s); ``lockstep_u`` (K, 4): for "pil", the float C controller's commands on the firmware's
+    inputs, sample by sample."""
 
     scenario: str
     vehicle: dict
@@ -56,6 +58,7 @@ class FlightResult:
     task: str = "scenario"
     wall_time: float = 0.0
     scenario_T: float = 0.0
+    lockstep_u: np.ndarray | None = None
 
     @property
     def ok(self) -> bool:
@@ -78,8 +81,13 @@ class FlightResult:
         return max(ratios) if len(ratios) == 3 else None
 
     def pil_agreement(self) -> float | None:
-        """``max rel du`` of the firmware's commands against the float C controller's in the
-        same flight (None unless the controller is "pil")."""
+        """``max rel du`` of the firmware's commands against the float C controller's on the same
+        inputs, in lock step (None unless the controller is "pil")."""
+        return None if self.lockstep_u is None else max_rel_du(self.flight.u, self.lockstep_u)
+
+    def separate_flights_du(self) -> float | None:
+        """``max rel du`` of the firmware's flight against the float C controller's own flight
+        (two closed loops: rounding differences grow where the loop amplifies them)."""
         ref = [o for o in self.others if o.label == "C float"]
         return max_rel_du(self.flight.u, ref[0].u) if self.controller == "pil" and ref else None
 
@@ -96,7 +104,8 @@ class FlightResult:
         out.append((f"wall time per 20 s flown <= {goal:g} s", f"{per_20:.1f} s", per_20 <= goal))
         du = self.pil_agreement()
         if du is not None:
-            out.append((f"PIL vs C float max rel du <= {REL_DU_BOUND:g}", f"{du:.1e}", du <= REL_DU_BOUND))
+            out.append((f"PIL vs C float (lock step) max rel du <= {REL_DU_BOUND:g}", f"{du:.1e}",
+                        du <= REL_DU_BOUND))
         return out
 
     def to_dict(self) -> dict:
@@ -110,6 +119,7 @@ class FlightResult:
                 "own_model": own_model_metrics(self.own) if self.own is not None else None,
                 "others": [flight_metrics(o) for o in self.others],
                 "attitude_ratio": self.attitude_ratio(), "pil_max_rel_du": self.pil_agreement(),
+                "pil_vs_c_float_flight_max_rel_du": self.separate_flights_du(),
                 "checks": [{"check": c, "value": v, "ok": ok} for c, v, ok in self.checks()],
                 "command_wall_time": self.wall_time}
 

@@ -43,25 +43,28 @@ def hover_scenario(scenario: Scenario, height: float = HOVER_HEIGHT) -> Scenario
 
 
 def fly_controller(problem: Problem, vehicle: Vehicle, controller: str, settings: FlightSettings,
-                   work_dir, timeout: float = 10.0) -> list[FlightRun]:
+                   work_dir, timeout: float = 10.0) -> tuple[list[FlightRun], np.ndarray | None]:
     """Fly ``problem``'s controller of kind ``controller`` (see :data:`CONTROLLERS`), built under
-    ``work_dir``; for "pil" also the float C controller in the same loop (the agreement).
-    ``timeout`` (s) bounds every firmware exchange. Returns ``[flight]`` or ``[pil, C float]``."""
+    ``work_dir``. For "pil" the float C controller runs in lock step beside the firmware (same
+    measured state and references each sample) and flies the same loop on its own afterwards.
+    ``timeout`` (s) bounds every firmware exchange. Returns ``([flight], None)`` or
+    ``([pil, C float], lock-step host commands (K, 4))``."""
     work = Path(work_dir)
     if controller in ("c", "c-float"):
         real = "double" if controller == "c" else "float"
         compiled = compiled_controller(problem, work, real)
-        return [fly_loop(problem, vehicle, StepController(compiled, f"C {real}"), settings)]
+        return [fly_loop(problem, vehicle, StepController(compiled, f"C {real}"), settings)], None
     if controller != "pil":
         raise ValueError(f"controller = {controller!r}: must be one of {CONTROLLERS}")
     name = variant_name(problem, "float")
     generate_variant(problem, work / "src" / name, "float")
     firmware = controller_firmware(work / "src" / name, name, work / "fw", "Os")
-    with PilSession(firmware, work / "run", None, timeout) as session:
-        pil = fly_loop(problem, vehicle, SessionController(session, "PIL float (Cortex-M4F)"), settings)
-        session.finish()
     host = compiled_controller(problem, work, "float")
-    return [pil, fly_loop(problem, vehicle, StepController(host, "C float"), settings)]
+    with PilSession(firmware, work / "run", None, timeout) as session:
+        lock = SessionController(session, host, "PIL float (Cortex-M4F)")
+        pil = fly_loop(problem, vehicle, lock, settings)
+        session.finish()
+    return [pil, fly_loop(problem, vehicle, StepController(host, "C float"), settings)], np.array(lock.u_host)
 
 
 def fly(problem: Problem, vehicle: Vehicle, controller: str = "c", settings: FlightSettings | None = None,
@@ -83,7 +86,7 @@ def fly(problem: Problem, vehicle: Vehicle, controller: str = "c", settings: Fli
     flown = vehicle.with_changes(settings.actuator.motor_tau, settings.payload)
     with tempfile.TemporaryDirectory(prefix="nnbs-fly-") as tmp:
         say(f"flying {problem.name} on {vehicle.name} with controller {controller}")
-        runs = fly_controller(problem, flown, controller, settings, work_dir or tmp, timeout)
+        runs, lockstep = fly_controller(problem, flown, controller, settings, work_dir or tmp, timeout)
     own, others = None, runs[1:]
     if compare:
         say("own-model run (simulate_sampled)")
@@ -96,4 +99,4 @@ def fly(problem: Problem, vehicle: Vehicle, controller: str = "c", settings: Fli
             reference = lambda t: np.array(problem.reference(t, problem.p)).ravel()   # noqa: E731
             others.append(fly_loop(problem, flown, SE3Controller(flown.params, reference), settings))
     return FlightResult(problem.name, vehicle_summary(flown), controller, settings, runs[0], own, others,
-                        task, time.perf_counter() - start, scenario_T)
+                        task, time.perf_counter() - start, scenario_T, lockstep)

@@ -1,0 +1,72 @@
+"""The fixed-step integration against RotorPy's own ``solve_ivp`` step: the same flight (the double C
+controller) with every integrator of :class:`~nnbs.flight.physics.RotorPyPlant`, the largest
+difference of the paper's state and of the commands from the ``solve_ivp`` flight, and the wall
+time of each."""
+from __future__ import annotations
+
+import tempfile
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from nnbs.checks.loop import compiled_controller
+from nnbs.problem import Problem
+
+from .controllers import StepController
+from .gap import STATE_NAMES
+from .loop import FlightRun, FlightSettings, fly_loop
+from .physics import INTEGRATORS
+from .result import max_rel_du
+from .vehicles import Vehicle
+
+__all__ = ["IntegratorComparison", "compare_integrators"]
+
+
+@dataclass(frozen=True)
+class IntegratorComparison:
+    """``runs[integrator]``: the flight with that integrator (the last one is ``solve_ivp``)."""
+
+    scenario: str
+    vehicle: str
+    runs: dict
+
+    def differences(self, name: str) -> np.ndarray:
+        """``max_t |x_name - x_solve_ivp|`` per state (8,) over the common samples."""
+        a, b = self.runs[name].x, self.runs["solve_ivp"].x
+        n = min(len(a), len(b))
+        return np.max(np.abs(a[:n] - b[:n]), axis=0)
+
+    def to_dict(self) -> dict:
+        ref = self.runs["solve_ivp"]
+        return {"scenario": self.scenario, "vehicle": self.vehicle, "states": list(STATE_NAMES),
+                "runs": {k: {"status": r.status, "wall_time": r.wall_time, "T_flown": float(r.t[-1]),
+                             "max_abs_difference": self.differences(k).tolist(),
+                             "max_rel_du": max_rel_du(r.u, ref.u)} for k, r in self.runs.items()}}
+
+    def summary(self) -> str:
+        """Markdown: one row per integrator."""
+        lines = [f"Integrators: {self.scenario} on RotorPy {self.vehicle}, C double, "
+                 f"{float(self.runs['solve_ivp'].t[-1]):g} s; difference from RotorPy's solve_ivp step", "",
+                 "| integrator | status | " + " | ".join(f"max abs d{n}" for n in STATE_NAMES) +
+                 " | max rel du | wall (s) |", "|" + "---|" * (len(STATE_NAMES) + 4)]
+        ref = self.runs["solve_ivp"]
+        for name, run in self.runs.items():
+            lines.append(f"| {name} | {run.status} | " + " | ".join(f"{v:.1e}" for v in self.differences(name)) +
+                         f" | {max_rel_du(run.u, ref.u):.1e} | {run.wall_time:.1f} |")
+        return "\n".join(lines)
+
+
+def compare_integrators(problem: Problem, vehicle: Vehicle, settings: FlightSettings | None = None,
+                        work_dir=None) -> IntegratorComparison:
+    """Fly ``problem``'s double C controller on ``vehicle`` with each integrator of
+    :data:`~nnbs.flight.physics.INTEGRATORS` (``solve_ivp`` last) under ``settings``."""
+    settings = settings or FlightSettings()
+    if settings.T is not None:
+        problem = replace(problem, T=float(settings.T))
+    flown = vehicle.with_changes(settings.actuator.motor_tau, settings.payload)
+    runs: dict[str, FlightRun] = {}
+    with tempfile.TemporaryDirectory(prefix="nnbs-integrators-") as tmp:
+        compiled = compiled_controller(problem, work_dir or tmp, "double")
+        for name in INTEGRATORS:
+            runs[name] = fly_loop(problem, flown, StepController(compiled, "C double"), replace(settings, integrator=name))
+    return IntegratorComparison(problem.name, vehicle.name, runs)
