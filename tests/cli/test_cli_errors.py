@@ -80,7 +80,11 @@ BAD = [
     (["pil", "--timeout", "-1"], ["--timeout", "'-1'"]),
     (["pil", "--out", "FILE"], ["--out", "is a file"]),
     (["claims", "--out", "FILE"], ["--out", "is a file"]),
-    (["fly"], ["invalid choice: 'fly'", "simulate"]),
+    (["fly", "--motor-tau", "-1"], ["--motor-tau", "'-1'", "> 0"]),
+    (["fly", "--wind", "breeze"], ["--wind 'breeze'", "constant:VX,VY,VZ"]),
+    (["fly", "--vehicle", "nope"], ["--vehicle nope", "hummingbird, crazyflie"]),
+    (["fly", "--out", "FILE"], ["--out", "is a file"]),
+    (["soar"], ["invalid choice: 'soar'", "simulate"]),
     ([], ["COMMAND", "required"]),
 ]
 

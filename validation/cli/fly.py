@@ -32,18 +32,20 @@ def _motor_taus(text: str) -> tuple[float, ...]:
 
 
 def _settings(args):
-    from nnbs.flight.loop import ActuatorModel, FlightSettings
+    """The :class:`FlightSettings` of the flags (``--wind`` parsed before CasADi is imported)."""
     from nnbs.flight.wind import WindError, parse_wind
     try:
         wind = parse_wind(args.wind)
     except WindError as exc:
         raise UsageError(str(exc)) from None
+    from nnbs.flight.loop import ActuatorModel, FlightSettings
     return FlightSettings(wind=wind, sensor=args.sensor, delay_samples=args.delay_samples,
                           actuator=ActuatorModel(not args.no_deadzone, args.motor_tau), payload=args.payload,
                           T=args.seconds, integrator=args.integrator, seed=args.seed)
 
 
 def _vehicle(args):
+    """The vehicle of ``--vehicle`` (a file is checked before RotorPy is imported)."""
     from nnbs.flight.vehicles import VehicleError, load_vehicle
     try:
         return load_vehicle(args.vehicle)
@@ -53,14 +55,18 @@ def _vehicle(args):
 
 def run(args) -> int:
     out = check_out_dir(args.out)
-    from nnbs.flight.rotorpy_link import rotorpy_missing
+    settings = _settings(args)
+    taus = _motor_taus(args.sweep_motor_tau) if args.sweep_motor_tau else None
+    from nnbs.flight.rotorpy_link import FlightUnavailable, rotorpy_missing
+    try:
+        vehicle = _vehicle(args)
+    except FlightUnavailable as exc:
+        print(f"nnbs fly: {exc}", file=sys.stderr)
+        return 2
     missing = rotorpy_missing()
     if missing:
         print(f"nnbs fly: {missing}", file=sys.stderr)
         return 2
-    settings = _settings(args)
-    taus = _motor_taus(args.sweep_motor_tau) if args.sweep_motor_tau else None
-    vehicle = _vehicle(args)
     scenario = None
     if args.hover:
         from nnbs.flight.run import hover_scenario

@@ -25,7 +25,8 @@ from .state import controller_state
 from .vehicles import Vehicle
 from .wind import WindSpec
 
-__all__ = ["SENSORS", "ActuatorModel", "FlightSettings", "FlightRun", "initial_rotorpy_state", "fly_loop"]
+__all__ = ["SENSORS", "ActuatorModel", "FlightSettings", "FlightRun", "DeadZones", "initial_rotorpy_state",
+           "fly_loop", "controller_state_of_start"]
 
 SENSORS = ("state", "mocap")
 
@@ -135,6 +136,24 @@ def initial_rotorpy_state(vehicle: Vehicle, x0: np.ndarray) -> np.ndarray:
     return s
 
 
+class DeadZones:
+    """``D(u)`` (4,) of the problem's dead-zones at its parameters through CasADi's buffer
+    interface (one evaluation per sample, no per-call conversions)."""
+
+    def __init__(self, problem: Problem) -> None:
+        self._u, self._out = np.zeros(problem.controller.nu), np.zeros(problem.controller.nu)
+        self._p = np.array(problem.p, dtype=float)
+        self._buffer, self._eval = problem.plant.deadzones.buffer()
+        self._buffer.set_arg(0, memoryview(self._u))
+        self._buffer.set_arg(1, memoryview(self._p))
+        self._buffer.set_res(0, memoryview(self._out))
+
+    def __call__(self, u: np.ndarray) -> np.ndarray:
+        self._u[:] = u
+        self._eval()
+        return self._out.copy()
+
+
 def _failure(s: np.ndarray, x: np.ndarray, r: np.ndarray, settings: FlightSettings) -> str:
     """Why the state ``s`` (paper state ``x``, references ``r``) ends the flight, or ``""``."""
     if not np.all(np.isfinite(s)):
@@ -162,8 +181,7 @@ def fly_loop(problem: Problem, vehicle: Vehicle, controller, settings: FlightSet
     wind = settings.wind.profile(Ts)
     np.random.seed(settings.seed)
     mocap = rotorpy_module("sensors.external_mocap").MotionCapture(1.0 / Ts) if settings.sensor == "mocap" else None
-    deadzone = problem.plant.deadzones
-    p = problem.p
+    deadzone = DeadZones(problem)
     s = initial_rotorpy_state(vehicle, problem.x0 if x0 is None else x0)
     rows = {k: np.full((N + 1, n), np.nan) for k, n in
             (("x", 8), ("x_seen", 8), ("u", 4), ("Du", 4), ("rotor_speeds", 4), ("rotor_commands", 4),
@@ -193,7 +211,7 @@ def fly_loop(problem: Problem, vehicle: Vehicle, controller, settings: FlightSet
         if code != 0:
             failure, k_end = f"controller returned {code}", k
             break
-        du = np.array(deadzone(u, p)).ravel() if settings.actuator.deadzone else np.asarray(u, dtype=float)
+        du = deadzone(u) if settings.actuator.deadzone else np.asarray(u, dtype=float)
         rows["Du"][k] = du
         if k == N:
             break

@@ -62,8 +62,8 @@ class RotorPyPlant:
         (4,) rad/s, clipped to the limits, and whether any rotor was clipped (at a limit)."""
         raw = self.model.get_cmd_motor_speeds(None, {"cmd_thrust": float(thrust),
                                                      "cmd_moment": np.asarray(moments, dtype=float)})
-        clipped = np.clip(raw, self._low, self._high)
-        return clipped, bool(np.any(raw <= self._low) or np.any(raw >= self._high))
+        low, high = float(raw.min()), float(raw.max())
+        return np.clip(raw, self._low, self._high), low <= self._low or high >= self._high
 
     def substeps(self, Ts: float) -> int:
         """Fixed steps per sample of ``Ts`` s: ``ceil(Ts / tau_m)``, at least 1."""
