@@ -167,7 +167,7 @@ def test_wind_texts():
     assert parse_wind("constant:2,0,0").values == (2.0, 0.0, 0.0)
     assert parse_wind("dryden").values == (1.0, 1.0, 1.0)
     assert parse_wind("dryden:0.5,0.5,0.2").kind == "dryden"
-    for bad in ("constant", "constant:a,b,c", "gale", "constant:100,0,0", "none:1"):
+    for bad in ("constant", "constant:a,b,c", "gale", "constant:100,0,0", "dryden:2000,0,0", "none:1"):
         with pytest.raises(WindError, match="--wind"):
             parse_wind(bad)
 

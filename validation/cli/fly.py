@@ -116,9 +116,11 @@ def run(args) -> int:
         run_ = result.flight
         print(f"nnbs fly: the flight failed at t = {run_.failure_time:g} s: {run_.failure}")
         return 1
+    from nnbs.flight.result import REL_DU_BOUND
     agreement = result.pil_agreement()
-    if agreement is not None and not [ok for c, _, ok in result.checks() if c.startswith("PIL")][0]:
-        print("nnbs fly: the firmware's commands differ from the C controller's beyond the bound")
+    if agreement is not None and agreement > REL_DU_BOUND:
+        print(f"nnbs fly: the firmware's commands differ from the C controller's by {agreement:.1e} "
+              f"of peak |u| (bound {REL_DU_BOUND:g})")
         return 1
     return 0
 
@@ -133,7 +135,8 @@ def add_parser(subparsers) -> None:
     p.add_argument("--controller", choices=("c", "c-float", "pil"), default="c",
                    help="generated C (double), generated C (float), float firmware on QEMU's Cortex-M4")
     p.add_argument("--wind", default="none", help="none | constant:VX,VY,VZ (m/s) | dryden[:SX,SY,SZ] "
-                   "(gust intensities, m/s; default 1,1,1)")
+                   "(RotorPy's gust intensities, default 1,1,1; at 1 kHz an intensity of 1 gives gusts of "
+                   "about 0.012 m/s std)")
     p.add_argument("--sensor", choices=("state", "mocap"), default="state",
                    help="RotorPy's true state or its motion-capture noise")
     p.add_argument("--delay-samples", type=number(0, MAX_DELAY, integer=True, strict=False), default=0,

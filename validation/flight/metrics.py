@@ -1,7 +1,8 @@
 """Figures of merit of a flight (flight.json): per channel RMSE and max |error| over
 ``[window_start, T]`` (None unless the flight finished), peak |u| and |D(u)|; the share of samples
 with a rotor command at a speed limit; the horizontal drift (x, y are not controlled by the
-paper's controller); and the same error figures for the own-model run."""
+paper's controller); the wind met (mean and standard deviation per world axis); and the same error
+figures for the own-model run."""
 from __future__ import annotations
 
 import numpy as np
@@ -46,6 +47,7 @@ def flight_metrics(run: FlightRun, window_start: float = 2.0) -> dict:
             "rotor_limit_share": float(np.mean(run.at_limit[applied])) if applied.any() else None,
             "drift": {"max_abs_x": float(np.max(np.abs(xy[:, 0]))), "max_abs_y": float(np.max(np.abs(xy[:, 1]))),
                       "final_x": float(xy[-1, 0]), "final_y": float(xy[-1, 1])},
+            "wind": {"mean": np.mean(run.wind, axis=0).tolist(), "std": np.std(run.wind, axis=0).tolist()},
             "wall_time": run.wall_time}
 
 

@@ -126,12 +126,15 @@ class FlightResult:
     def summary(self) -> str:
         """Markdown: the settings line, one row per run, the checks."""
         s, v = self.settings, self.vehicle
+        wind = flight_metrics(self.flight)["wind"]
         tau = s.actuator.motor_tau if s.actuator.motor_tau is not None else v["tau_m"]
         lines = [f"Flight: {self.scenario} ({self.task}) on RotorPy {v['name']} (cmd_ctbm), controller "
                  f"{self.controller}, T {self.horizon:g} s, "
                  f"wind {s.wind}, sensor {s.sensor}, delay {s.delay_samples} samples, dead-zones "
                  f"{'on' if s.actuator.deadzone else 'off'}, motors {1e3 * tau:g} ms, payload "
-                 f"{100 * s.payload:g} %, integrator {s.integrator}", "",
+                 f"{100 * s.payload:g} %, integrator {s.integrator}; wind met: mean "
+                 f"{'/'.join(f'{w:.3g}' for w in wind['mean'])} m/s, std {'/'.join(f'{w:.3g}' for w in wind['std'])} m/s",
+                 "",
                  "| run | status | RMSE z [2,T] (m) | RMSE phi/theta/psi [2,T] (rad) | max abs err z (m) | "
                  "max abs err phi/theta/psi (rad) | peak abs u1 (N) | peak abs u2/u3/u4 (N m) | "
                  "rotor at limit | max abs x / y (m) | wall (s) |", "|" + "---|" * 11]

@@ -9,11 +9,16 @@ import numpy as np
 
 from .rotorpy_link import dryden_gust_class, rotorpy_module
 
-__all__ = ["WIND_HELP", "WindError", "WindSpec", "parse_wind"]
+__all__ = ["WIND_HELP", "MAX_WIND", "MAX_INTENSITY", "WindError", "WindSpec", "parse_wind"]
 
-WIND_HELP = "none | constant:VX,VY,VZ (m/s, world axes) | dryden[:SX,SY,SZ] (gust intensity, m/s; default 1,1,1)"
-#: Largest wind speed or gust intensity accepted (m/s): a gale is about 20 m/s.
+WIND_HELP = ("none | constant:VX,VY,VZ (m/s, world axes) | dryden[:SX,SY,SZ] (RotorPy's gust "
+             "intensities; default 1,1,1)")
+#: Largest constant wind accepted (m/s): a gale is about 20 m/s.
 MAX_WIND = 50.0
+#: Largest Dryden intensity accepted. RotorPy's ``DrydenGust`` drives its filter with one uniform
+#: number in [-1, 1] per step, not scaled by the step: stepped every 1 ms, an intensity of 1 gives
+#: gusts of about 0.012 m/s standard deviation (the flight reports what it met).
+MAX_INTENSITY = 1000.0
 
 
 class WindError(ValueError):
@@ -22,8 +27,8 @@ class WindError(ValueError):
 
 @dataclass(frozen=True)
 class WindSpec:
-    """``kind`` "none", "constant" or "dryden"; ``values`` (3,) m/s: the constant wind (world
-    x, y, z) or the Dryden intensities per axis."""
+    """``kind`` "none", "constant" or "dryden"; ``values`` (3,): the constant wind (m/s, world
+    x, y, z) or RotorPy's Dryden intensities per axis (see :data:`MAX_INTENSITY`)."""
 
     kind: str = "none"
     values: tuple[float, float, float] = (0.0, 0.0, 0.0)
@@ -47,8 +52,8 @@ class WindSpec:
 def parse_wind(text: str, flag: str = "--wind") -> WindSpec:
     """The :class:`WindSpec` of ``text`` (see :data:`WIND_HELP`); :class:`WindError` names ``flag``."""
     kind, _, rest = str(text).partition(":")
-    bad = WindError(f"{flag} {text!r}: must be {WIND_HELP}, each value a number of at most "
-                    f"{MAX_WIND:g} m/s in magnitude (intensities >= 0)")
+    bad = WindError(f"{flag} {text!r}: must be {WIND_HELP}; wind speeds at most {MAX_WIND:g} m/s in "
+                    f"magnitude, intensities in [0, {MAX_INTENSITY:g}]")
     if kind == "none" and not rest:
         return WindSpec()
     if kind not in ("constant", "dryden") or (kind == "constant" and not rest):
@@ -59,7 +64,8 @@ def parse_wind(text: str, flag: str = "--wind") -> WindSpec:
         values = tuple(float(v) for v in rest.split(","))
     except ValueError:
         raise bad from None
-    if len(values) != 3 or not all(math.isfinite(v) and abs(v) <= MAX_WIND for v in values) \
+    limit = MAX_WIND if kind == "constant" else MAX_INTENSITY
+    if len(values) != 3 or not all(math.isfinite(v) and abs(v) <= limit for v in values) \
             or (kind == "dryden" and min(values) < 0):
         raise bad
     return WindSpec(kind, values)
