@@ -15,6 +15,7 @@ from nnbs.problem import Problem
 from .controllers import StepController
 from .gap import STATE_NAMES
 from .loop import FlightRun, FlightSettings, fly_loop
+from .metrics import CHANNELS, flight_metrics
 from .physics import INTEGRATORS
 from .result import max_rel_du
 from .vehicles import Vehicle
@@ -48,11 +49,13 @@ class IntegratorComparison:
         lines = [f"Integrators: {self.scenario} on RotorPy {self.vehicle}, C double, "
                  f"{float(self.runs['solve_ivp'].t[-1]):g} s; difference from RotorPy's solve_ivp step", "",
                  "| integrator | status | " + " | ".join(f"max abs d{n}" for n in STATE_NAMES) +
-                 " | max rel du | wall (s) |", "|" + "---|" * (len(STATE_NAMES) + 4)]
+                 " | max rel du | RMSE z, phi/theta/psi [2,T] | wall (s) |", "|" + "---|" * (len(STATE_NAMES) + 5)]
         ref = self.runs["solve_ivp"]
         for name, run in self.runs.items():
+            ch = flight_metrics(run)["channels"]
+            rmse = "/".join("-" if ch[c]["rmse"] is None else f"{ch[c]['rmse']:.4g}" for c in CHANNELS)
             lines.append(f"| {name} | {run.status} | " + " | ".join(f"{v:.1e}" for v in self.differences(name)) +
-                         f" | {max_rel_du(run.u, ref.u):.1e} | {run.wall_time:.1f} |")
+                         f" | {max_rel_du(run.u, ref.u):.1e} | {rmse} | {run.wall_time:.1f} |")
         return "\n".join(lines)
 
 
