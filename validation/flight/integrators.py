@@ -49,7 +49,7 @@ class IntegratorComparison:
         lines = [f"Integrators: {self.scenario} on RotorPy {self.vehicle}, C double, "
                  f"{float(self.runs['solve_ivp'].t[-1]):g} s; difference from RotorPy's solve_ivp step", "",
                  "| integrator | status | " + " | ".join(f"max abs d{n}" for n in STATE_NAMES) +
-                 " | max rel du | RMSE z, phi/theta/psi [2,T] | wall (s) |", "|" + "---|" * (len(STATE_NAMES) + 5)]
+                 " | max rel du | RMSE z/phi/theta/psi [2,T] | wall (s) |", "|" + "---|" * (len(STATE_NAMES) + 5)]
         ref = self.runs["solve_ivp"]
         for name, run in self.runs.items():
             ch = flight_metrics(run)["channels"]
