@@ -6,8 +6,9 @@ Three integrators: ``"midpoint"`` (default, explicit RK2) and ``"rk4"`` (classic
 RotorPy's state derivative (``Multirotor._s_dot_fn``, the function its own ``step`` hands to
 ``solve_ivp``; RotorPy's public ``statedot`` returns only v' and w') with ``ceil(Ts / tau_m)``
 fixed steps per sample so that a step never exceeds the motor time constant; and
-``"solve_ivp"``, RotorPy's own ``step`` (``scipy.integrate.solve_ivp``, RK45) unchanged. After every sample the quaternion is
-renormalised and the rotor speeds clipped to their limits, as RotorPy's ``step`` does. State
+``"solve_ivp"``, RotorPy's own ``step`` (``scipy.integrate.solve_ivp``, RK45) unchanged. After
+every sample the quaternion is renormalised and the rotor speeds clipped to their limits, as
+RotorPy's ``step`` does. State
 vector (20,): position (3) m, velocity (3) m/s, quaternion ``[qx, qy, qz, qw]``, body rates (3)
 rad/s, wind (3) m/s, rotor speeds (4) rad/s (RotorPy's packing).
 """
