@@ -92,16 +92,18 @@ class FlightResult:
         return max_rel_du(self.flight.u, ref[0].u) if self.controller == "pil" and ref else None
 
     def checks(self) -> list[tuple[str, str, bool]]:
-        """``(what, value, ok)``: flew the horizon, attitude ratio, wall time, PIL agreement."""
+        """``(what, value, ok)``: flew the horizon, attitude ratio, wall time (of a flight that
+        flew), PIL agreement."""
         out = [("flew the whole horizon", self.flight.status if self.ok else
                 f"failed at {self.flight.failure_time:g} s", self.ok)]
         ratio = self.attitude_ratio()
         if ratio is not None:
             out.append((f"attitude RMSE / own model <= {ATTITUDE_RATIO_GOAL:g}", f"{ratio:.2f}x",
                         ratio <= ATTITUDE_RATIO_GOAL))
-        per_20 = self.flight.wall_time * 20.0 / max(float(self.flight.t[-1]), 1e-9)
-        goal = WALL_PER_20S[self.controller]
-        out.append((f"wall time per 20 s flown <= {goal:g} s", f"{per_20:.1f} s", per_20 <= goal))
+        if self.ok:
+            per_20 = self.flight.wall_time * 20.0 / max(float(self.flight.t[-1]), 1e-9)
+            goal = WALL_PER_20S[self.controller]
+            out.append((f"wall time per 20 s flown <= {goal:g} s", f"{per_20:.1f} s", per_20 <= goal))
         du = self.pil_agreement()
         if du is not None:
             out.append((f"PIL vs C float (lock step) max rel du <= {REL_DU_BOUND:g}", f"{du:.1e}",
