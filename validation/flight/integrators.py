@@ -40,7 +40,7 @@ class IntegratorComparison:
     def to_dict(self) -> dict:
         ref = self.runs["solve_ivp"]
         return {"scenario": self.scenario, "vehicle": self.vehicle, "states": list(STATE_NAMES),
-                "runs": {k: {"status": r.status, "wall_time": r.wall_time, "T_flown": float(r.t[-1]),
+                "runs": {k: {"status": r.status, "wall_time": r.wall_time, "cpu_time": r.cpu_time, "T_flown": float(r.t[-1]),
                              "max_abs_difference": self.differences(k).tolist(),
                              "max_rel_du": max_rel_du(r.u, ref.u)} for k, r in self.runs.items()}}
 

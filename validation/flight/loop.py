@@ -92,7 +92,9 @@ class FlightRun:
     RotorPy's rotor speeds ``rotor_speeds`` and commanded ``rotor_commands`` (K, 4) rad/s,
     ``at_limit`` (K,) a rotor command at a speed limit, ``position`` (K, 3) m, ``wind`` (K, 3)
     m/s, ``codes`` (K,) controller return codes; ``status`` "ok" or "failed", ``failure`` the
-    reason and ``failure_time`` (s) when failed; ``speed_limits`` (min, max) rad/s."""
+    reason and ``failure_time`` (s) when failed; ``speed_limits`` (min, max) rad/s; ``wall_time``
+    and ``cpu_time`` (s) of the loop (this process's CPU time: on a shared machine the wall time
+    also holds the waits for a core)."""
 
     label: str
     t: np.ndarray
@@ -112,6 +114,7 @@ class FlightRun:
     failure_time: float | None
     speed_limits: tuple[float, float]
     wall_time: float
+    cpu_time: float = 0.0
 
     @property
     def error(self) -> np.ndarray:
@@ -171,7 +174,7 @@ def fly_loop(problem: Problem, vehicle: Vehicle, controller, settings: FlightSet
     """Fly ``vehicle`` (already changed for payload and motors) with ``controller`` (see
     :mod:`nnbs.flight.controllers`) on ``problem``'s references and sample time over
     ``settings.T`` (default the problem's ``T``); ``x0`` (8,): the start (default the problem's)."""
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
     Ts = problem.Ts
     T = problem.T if settings.T is None else settings.T
     N = int(round(T / Ts))
@@ -222,7 +225,7 @@ def fly_loop(problem: Problem, vehicle: Vehicle, controller, settings: FlightSet
                      R[:K], rows["u"][:K], rows["Du"][:K], rows["rotor_speeds"][:K], rows["rotor_commands"][:K],
                      at_limit[:K], rows["position"][:K], rows["wind"][:K], codes[:K],
                      "failed" if failed else "ok", failure, float(t[k_end]) if failed else None,
-                     plant.speed_limits, time.perf_counter() - start)
+                     plant.speed_limits, time.perf_counter() - start, time.process_time() - cpu_start)
 
 
 def controller_state_of_start(x0: np.ndarray | None, problem: Problem) -> np.ndarray:

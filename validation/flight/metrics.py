@@ -48,7 +48,7 @@ def flight_metrics(run: FlightRun, window_start: float = 2.0) -> dict:
             "drift": {"max_abs_x": float(np.max(np.abs(xy[:, 0]))), "max_abs_y": float(np.max(np.abs(xy[:, 1]))),
                       "final_x": float(xy[-1, 0]), "final_y": float(xy[-1, 1])},
             "wind": {"mean": np.mean(run.wind, axis=0).tolist(), "std": np.std(run.wind, axis=0).tolist()},
-            "wall_time": run.wall_time}
+            "wall_time": run.wall_time, "cpu_time": run.cpu_time}
 
 
 def own_model_metrics(own: SimulationResult, window_start: float = 2.0) -> dict:

@@ -101,9 +101,10 @@ class FlightResult:
             out.append((f"attitude RMSE / own model <= {ATTITUDE_RATIO_GOAL:g}", f"{ratio:.2f}x",
                         ratio <= ATTITUDE_RATIO_GOAL))
         if self.ok:
-            per_20 = self.flight.wall_time * 20.0 / max(float(self.flight.t[-1]), 1e-9)
+            per_20 = 20.0 / max(float(self.flight.t[-1]), 1e-9)
             goal = WALL_PER_20S[self.controller]
-            out.append((f"wall time per 20 s flown <= {goal:g} s", f"{per_20:.1f} s", per_20 <= goal))
+            wall = self.flight.wall_time * per_20
+            out.append((f"wall time per 20 s flown <= {goal:g} s", f"{wall:.1f} s", wall <= goal))
         du = self.pil_agreement()
         if du is not None:
             out.append((f"PIL vs C float (lock step) max rel du <= {REL_DU_BOUND:g}", f"{du:.1e}",
