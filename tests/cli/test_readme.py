@@ -1,5 +1,6 @@
 """The README's commands and its Python example stay true."""
 import re
+import subprocess
 from pathlib import Path
 
 import pytest
@@ -14,9 +15,13 @@ def _blocks(lang: str) -> list[str]:
 def test_readme_starts_with_the_two_commands():
     bash = _blocks("bash")
     assert bash[0].strip().endswith("pip install -e . && nnbs demo")
-    assert bash[1].strip().endswith('pip install -e ".[test]" && python -m pytest -q')
+    assert bash[1].strip().endswith('pip install -e ".[test]" && python -m pytest -q -n auto')
     ci = (README.parent / ".ci" / "run").read_text()
-    assert bash[1].strip() in ci
+    # CI runs the README's second bash block verbatim: the line it extracts is that block
+    extract = re.search(r"test_command=\$\((awk .*) README\.md\)", ci).group(1)
+    out = subprocess.run(["bash", "-c", f"{extract} README.md"], cwd=README.parent,
+                         capture_output=True, text=True, check=True).stdout
+    assert out.strip() == bash[1].strip()
 
 
 def test_own_plant_example_runs_and_tracks(tmp_path, monkeypatch):
