@@ -2,12 +2,11 @@
 from __future__ import annotations
 
 import ctypes
-import weakref
-from pathlib import Path
 
 import numpy as np
 
 from .generate import check_name
+from .native import SharedLibrary
 
 __all__ = ["StepError", "CompiledController", "load"]
 
@@ -23,38 +22,45 @@ class StepError(RuntimeError):
         self.code, self.u = code, u
 
 
-def _dlclose(handle: int) -> None:
-    ctypes.CDLL(None).dlclose(ctypes.c_void_p(handle))
-
-
 class CompiledController:
     """One controller instance in a loaded library (own state buffer; instances independent).
 
-    ``nx, nr, nu, nw`` sizes, ``real`` "double" or "float", ``weights`` (nw,) copy of the current
-    weights (assignable, for tests). ``step(x, r)`` returns ``u`` (nu,) or raises
-    :class:`StepError`; ``step_status(x, r)`` returns ``(code, u)`` instead."""
+    Parameters
+    ----------
+    lib_path : str or Path
+        The shared library of :func:`nnbs.codegen.build.build`.
+    name : str
+        Controller name (its symbols are ``nnbs_<name>_*``).
+
+    Attributes
+    ----------
+    nx, nr, nu, nw : int
+        Sizes of ``x``, ``r``, ``u`` and the weights.
+    real : str
+        "double" or "float".
+    weights : ndarray (nw,)
+        Copy of the current weights (assignable, for tests).
+
+    ``step(x, r)`` returns ``u`` (nu,) or raises :class:`StepError`; ``step_status(x, r)``
+    returns ``(code, u)`` instead.
+    """
 
     def __init__(self, lib_path, name: str) -> None:
         check_name(name)
-        lib = ctypes.CDLL(str(Path(lib_path).resolve()))
+        self._lib = lib = SharedLibrary(lib_path)
         prefix = f"nnbs_{name}"
-        real_size = getattr(lib, f"{prefix}_eval_casadi_real_size")
-        real_size.argtypes, real_size.restype = [], ctypes.c_int
+        real_size = lib.function(f"{prefix}_eval_casadi_real_size", [], ctypes.c_int)
         self.real = {8: "double", 4: "float"}[real_size()]
         self._ctype = ctypes.c_double if self.real == "double" else ctypes.c_float
         self._dtype = np.float64 if self.real == "double" else np.float32
-        dims = getattr(lib, f"{prefix}_dims")
-        dims.argtypes, dims.restype = [ctypes.POINTER(ctypes.c_int)] * 4, None
+        dims = lib.function(f"{prefix}_dims", [ctypes.POINTER(ctypes.c_int)] * 4, None)
         sizes = [ctypes.c_int() for _ in range(4)]
         dims(*(ctypes.byref(v) for v in sizes))
         self.nx, self.nr, self.nu, self.nw = (v.value for v in sizes)
-        state_size = getattr(lib, f"{prefix}_state_size")
-        state_size.argtypes, state_size.restype = [], ctypes.c_ulong
+        state_size = lib.function(f"{prefix}_state_size", [], ctypes.c_ulong)
         real_p = ctypes.POINTER(self._ctype)
-        self._init = getattr(lib, f"{prefix}_init")
-        self._init.argtypes, self._init.restype = [ctypes.c_void_p], None
-        self._step = getattr(lib, f"{prefix}_step")
-        self._step.argtypes, self._step.restype = [ctypes.c_void_p, real_p, real_p, real_p], ctypes.c_int
+        self._init = lib.function(f"{prefix}_init", [ctypes.c_void_p], None)
+        self._step = lib.function(f"{prefix}_step", [ctypes.c_void_p, real_p, real_p, real_p], ctypes.c_int)
         self._state = ctypes.create_string_buffer(state_size())
         # ``w`` is the first member of the state struct
         self._w = np.frombuffer(self._state, dtype=self._dtype, count=self.nw)
@@ -63,8 +69,6 @@ class CompiledController:
         self._u = np.zeros(self.nu, self._dtype)
         self._ptrs = (ctypes.cast(self._state, ctypes.c_void_p),
                       *(a.ctypes.data_as(real_p) for a in (self._x, self._r, self._u)))
-        self._lib = lib
-        self._finalizer = weakref.finalize(self, _dlclose, lib._handle)
         self.init()
 
     def init(self) -> None:
@@ -95,7 +99,7 @@ class CompiledController:
 
     def close(self) -> None:
         """Release the library handle (also done when the object is garbage-collected)."""
-        self._finalizer()
+        self._lib.close()
 
     def __enter__(self) -> "CompiledController":
         return self
@@ -105,5 +109,6 @@ class CompiledController:
 
 
 def load(lib_path, name: str) -> CompiledController:
-    """A :class:`CompiledController` for controller ``name`` in the shared library ``lib_path``."""
+    """A :class:`CompiledController` for controller ``name`` in the shared library ``lib_path``
+    (the file of :func:`nnbs.codegen.build.build`)."""
     return CompiledController(lib_path, name)

@@ -1,77 +1,90 @@
-"""Compile generated sources: a host shared library (cached by a hash stamp) and small programs."""
+"""Compile generated sources: a host shared library (skipped when unchanged) and small programs
+around a controller step (harnesses), through :func:`nnbs.codegen.native.run_compiler`."""
 from __future__ import annotations
 
-import hashlib
-import os
-import subprocess
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Mapping, Sequence
 
 from .generate import check_name, source_files
+from .native import CompilerOptions, run_compiler
 from .options import CodegenOptions
 
-__all__ = ["BuildError", "CStep", "run_compiler", "build", "compile_program", "compile_step_program",
-           "harness_defines"]
+__all__ = ["CStep", "build", "compile_program", "compile_step_program", "harness_defines"]
 
-
-class BuildError(RuntimeError):
-    """A compiler run failed; the message holds the command and its output."""
-
-
-def run_compiler(cmd: list[str]) -> None:
-    """Run the compiler command ``cmd``; any failure or any output on stderr (a warning) raises
-    :class:`BuildError` with the command and its output."""
-    proc = subprocess.run(cmd, capture_output=True, text=True)
-    if proc.returncode != 0 or proc.stderr.strip():
-        raise BuildError(f"{' '.join(cmd)}\n{proc.stdout}{proc.stderr}")
-
-
-def _stamp(paths: list[Path], cmd: list[str]) -> str:
-    """sha256 of the command and of every input file (name and bytes)."""
-    h = hashlib.sha256("\0".join(cmd).encode())
-    for p in paths:
-        h.update(p.name.encode() + b"\0" + p.read_bytes())
-    return h.hexdigest()
+#: Sizes of the nnbs C API that a harness reads as ``NNBS_<K>``.
+SIZES = ("NX", "NR", "NU", "NW")
 
 
 def build(src_dir, name: str, build_dir=None, options: CodegenOptions | None = None) -> Path:
-    """Compile ``nnbs_<name>*.c`` of ``src_dir`` into ``build_dir/libnnbs_<name>.so`` with
-    ``options.cc``/``options.cflags`` (+ ``-fPIC -shared -lm``); any compiler warning fails.
-    The build is skipped when sources, headers and command are unchanged (``.sha256`` stamp)."""
+    """Compile controller ``name``'s sources into a host shared library.
+
+    Parameters
+    ----------
+    src_dir : str or Path
+        Folder of ``nnbs_<name>*.c/.h`` (from :func:`nnbs.codegen.generate.generate`).
+    name : str
+        Controller name.
+    build_dir : str or Path, optional
+        Folder of the library (default ``src_dir``).
+    options : CodegenOptions, optional
+        Its ``compiler`` is used, with ``-fPIC -shared -lm``; any warning fails.
+
+    Returns
+    -------
+    Path
+        ``build_dir/libnnbs_<name>.so``; the build is skipped when sources, headers and command
+        are unchanged (stamp cache of :func:`~nnbs.codegen.native.run_compiler`).
+    """
     options = options or CodegenOptions()
     src_dir = Path(src_dir)
-    build_dir = Path(build_dir or src_dir)
-    build_dir.mkdir(parents=True, exist_ok=True)
-    lib = build_dir / f"libnnbs_{check_name(name)}.so"
+    lib = Path(build_dir or src_dir) / f"libnnbs_{check_name(name)}.so"
     sources = [src_dir / f for f in source_files(name)]
-    inputs = sources + sorted(src_dir.glob(f"nnbs_{name}*.h"))
-    cmd = [options.cc, *options.cflags, "-fPIC", "-shared", "-I", str(src_dir), *map(str, sources), "-lm"]
-    stamp_file = lib.with_suffix(".sha256")
-    stamp = _stamp(inputs, cmd)
-    if lib.exists() and stamp_file.exists() and stamp_file.read_text() == stamp:
-        return lib
-    tmp = lib.with_name(f".{lib.name}.{os.getpid()}.tmp")
-    run_compiler(cmd + ["-o", str(tmp)])
-    os.replace(tmp, lib)          # atomic: a loaded old library stays mapped intact
-    stamp_file.write_text(stamp)
-    return lib
+    headers = sorted(src_dir.glob(f"nnbs_{name}*.h"))
+    return run_compiler(options.compiler, ["-fPIC", "-shared", "-I", src_dir, *sources, "-lm"], lib,
+                        inputs=sources + headers)
 
 
-def harness_defines(name: str) -> list[str]:
-    """``-D`` flags that point a generic C harness at controller ``name``: ``NNBS_HEADER``,
-    ``NNBS_STATE``, ``NNBS_INIT``, ``NNBS_STEP``, ``NNBS_NX/NR/NU/NW``."""
-    upper = check_name(name).upper()
-    return [f'-DNNBS_HEADER="nnbs_{name}.h"', f"-DNNBS_STATE=nnbs_{name}_state",
-            f"-DNNBS_INIT=nnbs_{name}_init", f"-DNNBS_STEP=nnbs_{name}_step",
-            *(f"-DNNBS_{k}=NNBS_{upper}_{k}" for k in ("NX", "NR", "NU", "NW"))]
+def harness_defines(header: str, prefix: str, sizes: Mapping[str, int] | None = None) -> tuple[str, ...]:
+    """The ``-D`` flags that point a generic C harness (``templates/bench.c``, the firmware's
+    ``main.c``, the test harnesses) at a step with the nnbs C API (README, Embedded C).
+
+    Parameters
+    ----------
+    header : str
+        Header to include, e.g. ``"nnbs_quadrotor.h"`` (``NNBS_HEADER``).
+    prefix : str
+        Prefix of the step's symbols: ``NNBS_STATE``, ``NNBS_INIT``, ``NNBS_STEP`` are
+        ``<prefix>_state``, ``<prefix>_init``, ``<prefix>_step``.
+    sizes : mapping, optional
+        ``{"NX": n, "NR": n, "NU": n, "NW": n}`` as numbers; default: the header's macros
+        ``<PREFIX>_NX`` ... (upper-case prefix).
+
+    Returns
+    -------
+    tuple of str
+    """
+    values = {k: str(sizes[k]) for k in SIZES} if sizes else {k: f"{prefix.upper()}_{k}" for k in SIZES}
+    return (f'-DNNBS_HEADER="{header}"', f"-DNNBS_STATE={prefix}_state", f"-DNNBS_INIT={prefix}_init",
+            f"-DNNBS_STEP={prefix}_step", *(f"-DNNBS_{k}={v}" for k, v in values.items()))
 
 
 @dataclass(frozen=True)
 class CStep:
-    """The C of one controller step as a harness sees it: ``sources`` (C files), ``include``
-    (folder of its header), ``defines`` (the ``-D`` flags of :func:`harness_defines`' form that
-    point a harness at it) and ``prefix`` (prefix of its own symbols, e.g. ``nnbs_quadrotor_``).
-    A generated controller is :meth:`generated`; a hand-written one is described by its owner."""
+    """The C of one controller step as a harness sees it. A generated controller is
+    :meth:`generated`; a hand-written one is described by its owner.
+
+    Parameters
+    ----------
+    sources : tuple of Path
+        Its C files.
+    include : Path
+        Folder of its header.
+    defines : tuple of str
+        The ``-D`` flags of :func:`harness_defines` that point a harness at it.
+    prefix : str
+        Prefix of its own symbols, e.g. ``nnbs_quadrotor_``.
+    """
 
     sources: tuple[Path, ...]
     include: Path
@@ -83,23 +96,37 @@ class CStep:
         """Controller ``name`` generated into ``src_dir``."""
         src_dir = Path(src_dir)
         return cls(tuple(src_dir / f for f in source_files(check_name(name))), src_dir,
-                   tuple(harness_defines(name)), f"nnbs_{name}_")
+                   harness_defines(f"nnbs_{name}.h", f"nnbs_{name}"), f"nnbs_{name}_")
 
 
-def compile_program(programs: list, src_dir, name: str, output, options: CodegenOptions | None = None,
-                    extra_flags: tuple[str, ...] = ()) -> Path:
-    """Link the C files ``programs`` with controller ``name``'s sources of ``src_dir`` into the
-    host executable ``output`` (flags: ``options.cflags``, :func:`harness_defines`, ``extra_flags``)."""
-    return compile_step_program(programs, CStep.generated(src_dir, name), output, options, extra_flags)
+def compile_program(programs: Sequence, src_dir, name: str, output, compiler: CompilerOptions | None = None,
+                    extra_flags: Sequence[str] = ()) -> Path:
+    """:func:`compile_step_program` for controller ``name`` generated into ``src_dir``."""
+    return compile_step_program(programs, CStep.generated(src_dir, name), output, compiler, extra_flags)
 
 
-def compile_step_program(programs: list, step: CStep, output, options: CodegenOptions | None = None,
-                         extra_flags: tuple[str, ...] = ()) -> Path:
-    """Link the C files ``programs`` with ``step``'s sources into the host executable ``output``
-    (flags: ``options.cflags``, ``extra_flags``, ``step.defines``)."""
-    options = options or CodegenOptions()
-    output = Path(output)
-    output.parent.mkdir(parents=True, exist_ok=True)
-    run_compiler([options.cc, *options.cflags, *extra_flags, *step.defines, "-I", str(step.include),
-          *map(str, programs), *map(str, step.sources), "-lm", "-o", str(output)])
-    return output
+def compile_step_program(programs: Sequence, step: CStep, output, compiler: CompilerOptions | None = None,
+                         extra_flags: Sequence[str] = ()) -> Path:
+    """Link C programs with a step's sources into a host executable.
+
+    Parameters
+    ----------
+    programs : sequence of Path
+        The harness's C files.
+    step : CStep
+        The step they call (its ``defines`` and include folder are passed).
+    output : str or Path
+        The executable.
+    compiler : CompilerOptions, optional
+        Default :class:`~nnbs.codegen.native.CompilerOptions` (``$NNBS_CC``, ``$NNBS_CFLAGS``).
+    extra_flags : sequence of str
+        Flags after the compiler's own (e.g. ``-I`` of a golden-data header).
+
+    Returns
+    -------
+    Path
+        ``output``.
+    """
+    return run_compiler(compiler or CompilerOptions(),
+                        [*extra_flags, *step.defines, "-I", step.include, *programs, *step.sources, "-lm"],
+                        output)

@@ -1,4 +1,5 @@
-"""Targets: cross-compile for a microcontroller and report sizes; time a step on the host."""
+"""Targets: cross-compile for a microcontroller and report sizes and stack use; time a step on
+the host (the harness ``templates/bench.c``)."""
 from __future__ import annotations
 
 import re
@@ -7,20 +8,21 @@ import subprocess
 from dataclasses import dataclass
 from pathlib import Path
 
-from .build import CStep, run_compiler, compile_step_program
+from .build import CStep, compile_step_program
 from .generate import TEMPLATES, source_files
-from .options import CodegenOptions
+from .native import CompilerOptions, run_compiler
 
-__all__ = ["TARGETS", "ToolchainMissing", "SizeReport", "StackUse", "cross_compile",
-           "cross_compile_step", "step_stack_use", "step_time_ns", "step_timing", "harness_timings",
-           "format_size_table"]
+__all__ = ["TARGETS", "ToolchainMissing", "SizeReport", "StackUse", "target_tool", "cross_compile",
+           "cross_compile_step", "step_stack_use", "step_timing", "harness_timings", "format_size_table"]
 
-#: Cross-compilers and flags per target name.
+#: Cross-compiler and flags per target name.
 TARGETS = {
-    "cortex-m4": ("arm-none-eabi-gcc", ("-std=c99", "-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16",
-                                        "-mfloat-abi=hard", "-Os", "-fstack-usage", "-Wall", "-Wextra",
-                                        "-Werror", "-pedantic")),
+    "cortex-m4": CompilerOptions("arm-none-eabi-gcc", (
+        "-std=c99", "-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard", "-Os",
+        "-fstack-usage", "-Wall", "-Wextra", "-Werror", "-pedantic")),
 }
+#: Debian packages of each target's toolchain (named when it is missing).
+PACKAGES = {"cortex-m4": "gcc-arm-none-eabi libnewlib-arm-none-eabi"}
 
 
 class ToolchainMissing(RuntimeError):
@@ -29,9 +31,20 @@ class ToolchainMissing(RuntimeError):
 
 @dataclass(frozen=True)
 class SizeReport:
-    """Sizes in bytes of the objects for ``target`` (``text`` includes read-only data, as
-    ``size`` prints it); ``max_stack``: largest stack frame (bytes) and its function;
-    ``undefined``: symbols the objects need from libraries."""
+    """Sizes of a step's objects for one target.
+
+    Parameters
+    ----------
+    target : str
+        A key of :data:`TARGETS`.
+    text, data, bss : int
+        Bytes (``text`` includes read-only data, as ``size`` prints it).
+    max_stack : int
+        Largest stack frame, bytes, of function ``max_stack_function``.
+    max_stack_function : str
+    undefined : tuple of str
+        Symbols the objects need from libraries.
+    """
 
     target: str
     text: int
@@ -42,19 +55,22 @@ class SizeReport:
     undefined: tuple[str, ...]
 
 
-def _tool(target: str, tool: str) -> str:
-    cc = TARGETS[target][0]
-    path = shutil.which(cc[: -len("gcc")] + tool)
+def target_tool(target: str, tool: str) -> str:
+    """Path of ``tool`` ("gcc", "nm", "size", ...) of ``target``'s toolchain (the compiler's
+    prefix, e.g. ``arm-none-eabi-nm``); raises :class:`ToolchainMissing` naming the packages."""
+    prefix = TARGETS[target].cc[: -len("gcc")]
+    path = shutil.which(prefix + tool)
     if path is None:
-        raise ToolchainMissing(f"{cc[: -len('gcc')] + tool} not found: install the {cc} toolchain "
-                               f"(Debian: gcc-arm-none-eabi) to compile for {target}")
+        raise ToolchainMissing(f"{prefix + tool} not found: install Debian packages "
+                               f"{PACKAGES[target]} to compile for {target}")
     return path
 
 
 def cross_compile(src_dir, name: str, build_dir, target: str = "cortex-m4") -> SizeReport:
     """Compile controller ``name`` of ``src_dir`` to objects in ``build_dir`` for ``target``
-    (warnings fail) and report ``.text/.data/.bss`` (arm-none-eabi-size), the largest frame of
-    the ``-fstack-usage`` files and the undefined symbols (``nm -u``)."""
+    (a key of :data:`TARGETS`; warnings fail) and return their :class:`SizeReport`:
+    ``.text/.data/.bss`` (``size``), the largest frame of the ``-fstack-usage`` files and the
+    undefined symbols (``nm -u``)."""
     return cross_compile_step(CStep.generated(src_dir, name), build_dir, target)
 
 
@@ -62,49 +78,58 @@ def cross_compile_step(step: CStep, build_dir, target: str = "cortex-m4") -> Siz
     """:func:`cross_compile` for any C step (e.g. a hand-written one to compare with)."""
     if target not in TARGETS:
         raise ValueError(f"target {target!r}: must be one of {sorted(TARGETS)}")
-    cc, flags = _tool(target, "gcc"), TARGETS[target][1]
-    build_dir = Path(build_dir)
-    build_dir.mkdir(parents=True, exist_ok=True)
-    objects = []
-    for source in step.sources:
-        obj = build_dir / Path(source).with_suffix(".o").name
-        run_compiler([cc, *flags, "-I", str(step.include), "-c", str(source), "-o", str(obj)])
-        objects.append(obj)
-    sizes = subprocess.run([_tool(target, "size"), *map(str, objects)], capture_output=True,
+    compiler = CompilerOptions(target_tool(target, "gcc"), TARGETS[target].flags)
+    objects = [run_compiler(compiler, ["-I", step.include, "-c", source],
+                            Path(build_dir) / Path(source).with_suffix(".o").name)
+               for source in step.sources]
+    sizes = subprocess.run([target_tool(target, "size"), *map(str, objects)], capture_output=True,
                            text=True, check=True).stdout.splitlines()[1:]
     text, data, bss = (sum(int(line.split()[k]) for line in sizes) for k in range(3))
     frames = [(int(line.split("\t")[1]), line.split("\t")[0].rsplit(":", 1)[-1])
               for obj in objects for line in obj.with_suffix(".su").read_text().splitlines()]
     stack, function = max(frames)
-    nm = subprocess.run([_tool(target, "nm"), "-u", *map(str, objects)], capture_output=True,
+    nm = subprocess.run([target_tool(target, "nm"), "-u", *map(str, objects)], capture_output=True,
                         text=True, check=True).stdout
     undefined = sorted(s for s in {line.split()[-1] for line in nm.splitlines() if line.strip().startswith("U ")}
                        if not s.startswith(step.prefix))          # defined in another of its objects
     return SizeReport(target, text, data, bss, stack, function, tuple(undefined))
 
 
-def step_time_ns(src_dir, name: str, build_dir, options: CodegenOptions | None = None,
-                 steps: int = 200_000) -> float:
-    """Host time per ``step`` call in ns, from the C harness ``templates/bench.c`` (-O2 by default)."""
-    return step_timing(src_dir, name, build_dir, options, steps)[0]
-
-
-def step_timing(src_dir, name: str, build_dir, options: CodegenOptions | None = None,
+def step_timing(src_dir, name: str, build_dir, compiler: CompilerOptions | None = None,
                 steps: int = 200_000, n_exp: int = 36, repeats: int = 1) -> tuple[float, float]:
-    """``(step_ns, floor_ns)``: host ns per ``step`` call and per ``n_exp`` calls of ``exp``
-    (``expf`` for float), timed in the same binary (``templates/bench.c``); best of ``repeats``."""
-    return harness_timings({name: CStep.generated(src_dir, name)}, build_dir, options, steps, n_exp,
+    """:func:`harness_timings` of controller ``name`` generated into ``src_dir`` alone:
+    ``(step_ns, floor_ns)``."""
+    return harness_timings({name: CStep.generated(src_dir, name)}, build_dir, compiler, steps, n_exp,
                            repeats)[name]
 
 
-def harness_timings(c_steps: dict[str, CStep], build_dir, options: CodegenOptions | None = None,
+def harness_timings(c_steps: dict[str, CStep], build_dir, compiler: CompilerOptions | None = None,
                     steps: int = 200_000, n_exp: int = 36, repeats: int = 1) -> dict[str, tuple[float, float]]:
-    """``{label: (step_ns, floor_ns)}`` for each C step of ``c_steps``: the harness
-    ``templates/bench.c`` built for each with the same compiler and flags, the binaries run in
-    turn ``repeats`` times (one run, so that ratios between them compare like with like); best of
-    ``repeats`` per figure."""
+    """Host time per step of each C step, from the harness ``templates/bench.c``.
+
+    Parameters
+    ----------
+    c_steps : dict of str to CStep
+        The steps, by label.
+    build_dir : str or Path
+        Folder of the harness binaries (one per step).
+    compiler : CompilerOptions, optional
+        The same compiler and flags for every binary (default ``$NNBS_CC``, ``$NNBS_CFLAGS``).
+    steps : int
+        Steps timed per run.
+    n_exp : int
+        Calls of ``exp`` (``expf`` for float) per step of the floor loop timed in the same binary.
+    repeats : int
+        The binaries run in turn this many times (one run, so that ratios between them compare
+        like with like); best of ``repeats`` per figure.
+
+    Returns
+    -------
+    dict of str to (float, float)
+        ``{label: (step_ns, floor_ns)}``, ns per step and per ``n_exp`` exponentials.
+    """
     exes = {label: compile_step_program([TEMPLATES / "bench.c"], step, Path(build_dir) / f"bench_{label}",
-                                        options, ("-D_POSIX_C_SOURCE=199309L",))
+                                        compiler, ("-D_POSIX_C_SOURCE=199309L",))
             for label, step in c_steps.items()}
     runs: dict[str, list[tuple[float, float]]] = {label: [] for label in exes}
     for _ in range(repeats):
@@ -154,17 +179,17 @@ class StackUse:
                 f"{', '.join(self.external) or '-'}")
 
 
-def step_stack_use(src_dir, name: str, build_dir, cc: str, flags) -> StackUse:
-    """Compile controller ``name`` of ``src_dir`` with ``cc`` and ``flags`` and return the worst-case
-    stack of ``nnbs_<name>_step``. Raises ``ValueError`` on dynamic stack use or recursion."""
-    src, build_dir = Path(src_dir), Path(build_dir)
-    build_dir.mkdir(parents=True, exist_ok=True)
+def step_stack_use(src_dir, name: str, build_dir, compiler: CompilerOptions) -> StackUse:
+    """Compile controller ``name`` of ``src_dir`` with ``compiler`` (host or a target's, e.g.
+    ``TARGETS["cortex-m4"]``) into ``build_dir`` and return the worst-case stack of
+    ``nnbs_<name>_step`` (:class:`StackUse`). Raises ``ValueError`` on dynamic stack use or
+    recursion."""
+    src = Path(src_dir)
     frames: dict[str, int] = {}
     edges: dict[str, set[str]] = {}
     for source in source_files(name):
-        obj = build_dir / source.replace(".c", ".o")
-        run_compiler([cc, *flags, "-fstack-usage", "-fcallgraph-info=su", "-I", str(src), "-c",
-              str(src / source), "-o", str(obj)])
+        obj = run_compiler(compiler, ["-fstack-usage", "-fcallgraph-info=su", "-I", src, "-c", src / source],
+                           Path(build_dir) / source.replace(".c", ".o"))
         graph = obj.with_suffix(".ci").read_text()
         for fn, size, kind in _NODE.findall(graph):
             if kind != "static":

@@ -8,6 +8,7 @@ import pytest
 
 from nnbs.codegen.firmware import (FirmwareError, PilSession, PilTimeout, build_plugin,
                               controller_firmware, firmware_flags, qemu_missing)
+from nnbs.codegen.native import CompilerOptions
 from nnbs.codegen.targets import TARGETS, step_stack_use
 from nnbs.checks.pil import REL_DU_BOUND, run_pil
 from nnbs.cli.main import main
@@ -55,8 +56,8 @@ def test_pil_figures(pil_2s, problem, tmp_path):
     assert set(d["rmse"]) == set(d["rmse_host"]) == set(problem.channel_names)
     assert d["text_bytes"] > 0 and d["by_origin"]["libm"]["text"] > 0
     # the painted stack holds at least the static frames of step and the chain function
-    static = step_stack_use(work / "src" / NAME, NAME, tmp_path, TARGETS["cortex-m4"][0],
-                            firmware_flags("Os"))
+    static = step_stack_use(work / "src" / NAME, NAME, tmp_path,
+                            CompilerOptions(TARGETS["cortex-m4"].cc, firmware_flags("Os")))
     assert static.bytes <= d["stack_high_water_bytes"] < 4096
     json.dumps(d)
 

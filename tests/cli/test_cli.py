@@ -91,7 +91,7 @@ def test_codegen_ratios_come_from_the_anchor_measured_in_the_run(tmp_path, monke
     host = capsys.readouterr().out.splitlines()[-1]
     assert set(timed) == ({name, "anchor"} if real == "float" else {name})
     assert ("generated / anchor 3.00x" in host) == (real == "float") and ("- (the anchor" in host) == (real == "double")
-    if shutil.which(targets.TARGETS["cortex-m4"][0]) is None:
+    if shutil.which(targets.TARGETS["cortex-m4"].cc) is None:
         pytest.skip("arm-none-eabi-gcc not installed")
     args = parser.parse_args([*base, "--target", "cortex-m4"])
     assert args.func(args) == 0

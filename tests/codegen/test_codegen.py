@@ -12,10 +12,11 @@ from nnbs.codegen.binding import StepError
 from nnbs.codegen.build import build, compile_program
 from nnbs.codegen.csource import drop_null_checks, silence_unused_parameters, to_single_precision
 from nnbs.codegen.generate import check_name, generate
+from nnbs.codegen.native import CompilerOptions
 from nnbs.codegen.options import CodegenOptions
 from nnbs.codegen.targets import (TARGETS, SizeReport, ToolchainMissing, cross_compile, cross_compile_step,
                              format_size_table, harness_timings)
-from nnbs.bench.anchor import ANCHOR, anchor_applies
+from nnbs.codegen.anchor import ANCHOR, anchor_applies
 from nnbs.oracle.reference import ReferenceController, chains_from_scenario
 from conftest import C_NAMES
 from nnbs.checks.loop import generate_variant
@@ -126,9 +127,9 @@ def test_anchor_compiles_strict_for_host_and_cortex_m4(tmp_path):
     """The hand-written anchor builds warning-free under the product's C99 flags: in the host
     timing harness (and runs there) and for the Cortex-M4 (sizes like the generated objects)."""
     timings = harness_timings({"anchor": ANCHOR}, tmp_path / "host",
-                              CodegenOptions(cflags=(*STRICT, "-O2")), steps=1000, n_exp=4)
+                              CompilerOptions(flags=(*STRICT, "-O2")), steps=1000, n_exp=4)
     assert min(timings["anchor"]) > 0
-    assert set(STRICT) <= set(TARGETS["cortex-m4"][1])
+    assert set(STRICT) <= set(TARGETS["cortex-m4"].flags)
     try:
         report = cross_compile_step(ANCHOR, tmp_path / "m4", "cortex-m4")
     except ToolchainMissing as exc:
@@ -179,7 +180,7 @@ def test_options_and_names_are_validated(monkeypatch):
     with pytest.raises(ValueError, match="C identifier"):
         check_name("Quad-rotor")
     monkeypatch.setenv("NNBS_CFLAGS", "-O1 -std=c99")
-    assert CodegenOptions().cflags == ("-O1", "-std=c99")
+    assert CodegenOptions().compiler.flags == ("-O1", "-std=c99")
 
 
 def test_c_source_transforms():

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from nnbs.codegen.build import compile_program
-from nnbs.codegen.options import DEFAULT_CFLAGS, CodegenOptions
+from nnbs.codegen.native import DEFAULT_CFLAGS, CompilerOptions
 from nnbs.codegen.targets import TARGETS, step_stack_use
 from nnbs.scenarios.build import build_problem
 from nnbs.scenarios.schema import load_scenario
@@ -54,7 +54,7 @@ def _gcc() -> str:
 
 
 def _fuzz_exe(src, real, out, flags) -> Path:
-    return compile_program([FUZZ], src, C_NAMES[real], out, CodegenOptions(cc=_gcc(), cflags=WARNINGS), flags)
+    return compile_program([FUZZ], src, C_NAMES[real], out, CompilerOptions(_gcc(), WARNINGS), flags)
 
 
 def _run(cmd, env=None) -> subprocess.CompletedProcess:
@@ -116,12 +116,12 @@ def test_step_stack_use(sources, tmp_path, target, real):
     """Worst-case stack of ``step`` (its frames and its callees'; libm/libgcc callees not
     counted) is static and small."""
     if target == "host":
-        cc, flags = _gcc(), tuple(DEFAULT_CFLAGS.split())
+        compiler = CompilerOptions(_gcc(), tuple(DEFAULT_CFLAGS.split()))
     else:
-        cc, flags = TARGETS[target]
-        if shutil.which(cc) is None:
-            pytest.skip(f"{cc} not found: install it (Debian: gcc-arm-none-eabi) for the {target} stack figure")
-    use = step_stack_use(sources[real], C_NAMES[real], tmp_path, cc, flags)
+        compiler = TARGETS[target]
+        if shutil.which(compiler.cc) is None:
+            pytest.skip(f"{compiler.cc} not found: install it (Debian: gcc-arm-none-eabi) for the {target} stack figure")
+    use = step_stack_use(sources[real], C_NAMES[real], tmp_path, compiler)
     print(f"{target} {real}: max stack of step {use}")
     assert use.chain[0] == f"nnbs_{C_NAMES[real]}_step" and len(use.chain) >= 2
     assert use.bytes <= 1024

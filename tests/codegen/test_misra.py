@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from nnbs.codegen.build import run_compiler
+from nnbs.codegen.native import CompilerOptions, run_compiler
 from nnbs.codegen.csource import drop_output_writes, inline_fmax
 from nnbs.codegen.firmware import controller_firmware
 from nnbs.codegen.targets import TARGETS
@@ -75,12 +75,12 @@ def test_deviation_table_is_not_empty():
     assert {"10.3", "20.10"} <= documented_deviations()
 
 
-@pytest.mark.skipif(shutil.which(TARGETS["cortex-m4"][0]) is None, reason="arm-none-eabi-gcc not found: "
+@pytest.mark.skipif(shutil.which(TARGETS["cortex-m4"].cc) is None, reason="arm-none-eabi-gcc not found: "
                     "install Debian packages gcc-arm-none-eabi libnewlib-arm-none-eabi")
 def test_firmware_drops_the_unused_casadi_entry_points(sources, tmp_path):
     src, name = sources
     fw = controller_firmware(src, name, tmp_path, "Os")
-    nm = subprocess.run([shutil.which(TARGETS["cortex-m4"][0])[:-3] + "nm", str(fw.elf)],
+    nm = subprocess.run([shutil.which(TARGETS["cortex-m4"].cc)[:-3] + "nm", str(fw.elf)],
                         capture_output=True, text=True, check=True).stdout
     linked = {line.split()[-1] for line in nm.splitlines()}
     compiled = set(re.findall(r"^CASADI_SYMBOL_EXPORT [^(]*?\b(nnbs_\w+)\(", (src / f"nnbs_{name}_eval.c").read_text(), re.M))
@@ -110,7 +110,7 @@ int main(void) {
   return bad;
 }
 """)
-    run_compiler(["cc", "-std=c99", "-O2", str(prog), "-lm", "-o", str(tmp_path / "fmax")])
+    run_compiler(CompilerOptions("cc", ("-std=c99", "-O2")), [prog, "-lm"], tmp_path / "fmax")
     assert subprocess.run([str(tmp_path / "fmax")]).returncode == 0
 
 

@@ -129,8 +129,8 @@ def _generate_controller(out_dir: Path, real: str) -> tuple[list[Path], float]:
 
 
 def _harness_options():
-    from nnbs.codegen.options import CodegenOptions
-    return CodegenOptions(cflags=("-std=c99", "-O2"))
+    from nnbs.codegen.native import CompilerOptions
+    return CompilerOptions(flags=("-std=c99", "-O2"))
 
 
 def _row_native(cfg: BenchConfig) -> dict:
@@ -139,7 +139,7 @@ def _row_native(cfg: BenchConfig) -> dict:
     anchor step runs in the same harness with the same flags, in turn with the generated one."""
     from nnbs.codegen import CStep, build
     from nnbs.codegen.targets import harness_timings
-    from nnbs.bench.anchor import ANCHOR, anchor_applies
+    from nnbs.codegen.anchor import ANCHOR, anchor_applies
     n_exp = _exp_count()
     out: dict = {"exp_per_step": n_exp}
     for real in ("double", "float"):
@@ -394,7 +394,7 @@ def format_table(report: dict) -> str:
                           f"{r['anchor_ratio']:.2f}x", "1x", ""))
             lines.append((f"exp floor, anchor's binary ({native['exp_per_step']} exp)", f"{r['anchor_floor_ns']:.0f} ns",
                           "1x", "", ""))
-    out += ["1. One controller step (vs anchor: generated / hand-written anchor step, validation/bench/anchor_step.c;"
+    out += ["1. One controller step (vs anchor: generated / hand-written anchor step, codegen/anchor/anchor_step.c;"
             " \"-\": the anchor is the float step only)",
             *_table(("path", "time per step", "step/floor", "vs anchor", "peak memory"), lines), ""]
     # 2. the paper loop

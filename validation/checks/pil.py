@@ -9,7 +9,7 @@ command is recorded beside; the plant advances with the firmware's ``u_k`` by th
 per channel, tracking RMSE of the PIL loop and of :func:`~nnbs.sim.sampled.simulate_sampled`,
 guest instructions per step (QEMU TCG plugin; cross-checked by SysTick under ``-icount``), stack high-water mark of ``step`` (painted stack),
 linked sizes (firmware with minus without the controller). For scenario "paper" in float the
-hand-written anchor step (``validation/bench/anchor_step.c``) runs in the same way, so that every
+hand-written anchor step (``codegen/anchor/anchor_step.c``) runs in the same way, so that every
 ratio comes from one run on one machine.
 """
 from __future__ import annotations
@@ -22,15 +22,15 @@ import numpy as np
 
 from nnbs.codegen.binding import load
 from nnbs.codegen.build import build
+from nnbs.codegen.anchor import ANCHOR, anchor_applies
 from nnbs.codegen.firmware import (INSTRUCTIONS_PER_TICK, Firmware, LinkedSizes, PilSession, PilStats,
-                              build_firmware, build_plugin, controller_firmware, stub_firmware)
+                                   build_firmware, build_plugin, controller_firmware, stub_firmware)
 
-from nnbs.bench.anchor import ANCHOR_DEFINES, ANCHOR_DIR, anchor_applies
 from nnbs.checks.loop import generate_variant, run_c_in_loop, variant_name
 from nnbs.problem import Problem
 from nnbs.sim.sampled import simulate_sampled
 
-__all__ = ["ANCHOR_DIR", "REL_DU_BOUND", "GOALS", "PilRow", "PilResult", "run_pil"]
+__all__ = ["REL_DU_BOUND", "GOALS", "PilRow", "PilResult", "run_pil"]
 
 #: Bound on ``max |u_pil - u_host| / peak |u_host|`` per channel.
 REL_DU_BOUND = 1e-4
@@ -257,8 +257,7 @@ def run_pil(problem: Problem, work_dir, real: str = "float", opt: str = "Os", T:
     rows = [_loop(problem, fw, bare, load(host_lib, name), plugin, work / f"run-{name}-{opt}",
                   f"generated {name}", real, timeout)]
     if anchor:
-        afw = build_firmware([ANCHOR_DIR / "anchor_step.c"], [ANCHOR_DIR], ANCHOR_DEFINES,
-                             work / f"fw-anchor-{opt}", opt)
+        afw = build_firmware(ANCHOR, work / f"fw-anchor-{opt}", opt)
         rows.append(_loop(problem, afw, bare, load(host_lib, name), plugin, work / f"run-anchor-{opt}",
                           "hand-written anchor", real, timeout))
     host = simulate_sampled(problem).metrics()["channels"]

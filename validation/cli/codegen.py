@@ -23,11 +23,11 @@ NO_ANCHOR = 'generated / hand-written: - (the anchor is the float "paper" step o
 def run(args: argparse.Namespace) -> int:
     out = check_out_dir(args.out)
 
+    from nnbs.codegen.anchor import ANCHOR, anchor_applies
     from nnbs.codegen.build import CStep, build
-    from nnbs.codegen.options import CodegenOptions
+    from nnbs.codegen.native import CompilerOptions
     from nnbs.codegen.targets import (TARGETS, ToolchainMissing, cross_compile, cross_compile_step,
-                                 format_size_table, harness_timings, step_stack_use)
-    from nnbs.bench.anchor import ANCHOR, anchor_applies
+                                      format_size_table, harness_timings, step_stack_use)
     from nnbs.checks.loop import generate_variant, variant_name
 
     problem = load_problem_from(args)
@@ -57,9 +57,8 @@ def run(args: argparse.Namespace) -> int:
         except ToolchainMissing as exc:
             print(f"nnbs codegen: {exc}")
             return 1
-        options = CodegenOptions(real=args.real)
-        stacks = {"host": step_stack_use(out, name, Path(tmp) / "stack-host", options.cc, options.cflags),
-                  args.target: step_stack_use(out, name, Path(tmp) / "stack-target", *TARGETS[args.target])}
+        stacks = {"host": step_stack_use(out, name, Path(tmp) / "stack-host", CompilerOptions()),
+                  args.target: step_stack_use(out, name, Path(tmp) / "stack-target", TARGETS[args.target])}
     print(format_size_table([(f"{name} ({args.real})", report, ns)], anchor))
     if not with_anchor:
         print(NO_ANCHOR)

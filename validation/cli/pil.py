@@ -16,7 +16,7 @@ def run(args) -> int:
     out = check_out_dir(args.out)
     if args.work is not None:
         check_out_dir(args.work, "--work")
-    from nnbs.codegen.build import BuildError
+    from nnbs.codegen.native import BuildError
     from nnbs.codegen.files import write_json_atomic
     from nnbs.codegen.firmware import FirmwareError, qemu_missing
     from nnbs.codegen.targets import ToolchainMissing
