@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from nnbs.oracle import reference
-from nnbs.sim.fast import horizon as fastpath
+from nnbs.sim.fast import cache, horizon as fastpath
 from nnbs.sim.fast.horizon import CompileOptions, compile_horizon, simulate_batch, simulate_fast
 from nnbs.scenarios.build import build_problem
 from nnbs.scenarios.schema import load_scenario, parse_scenario
@@ -58,7 +58,7 @@ def test_fast_path_equals_simulate_sampled_and_numpy_reference(options):
 
 
 def test_cache_in_process_and_on_disk(options, monkeypatch):
-    monkeypatch.setattr(fastpath, "_LIBRARIES", {})       # as in a fresh process (other tests
+    monkeypatch.setattr(cache, "_LIBRARIES", {})          # as in a fresh process (other tests
     monkeypatch.setattr(fastpath, "_HORIZONS", {})        # loaded the same library elsewhere)
     first = compile_horizon(problem(), options)
     assert compile_horizon(first.problem, options) is first                      # in-process
@@ -103,12 +103,12 @@ def test_hundred_masses_compile_once_and_equal_fresh_runs(options, monkeypatch):
     base["simulation"]["T"] = 0.05
     masses = np.linspace(0.3, 0.7, 100)
     nominal = build_problem(parse_scenario(base))
-    monkeypatch.setattr(fastpath, "COMPILE_COUNT", [0])
-    monkeypatch.setattr(fastpath, "_LIBRARIES", {})
+    monkeypatch.setattr(cache, "COMPILE_COUNT", [0])
+    monkeypatch.setattr(cache, "_LIBRARIES", {})
     fresh_cache = CompileOptions(cache_dir=options.cache_dir / "masses")
     results = simulate_batch([nominal.with_parameters({"plant.m": m}) for m in masses], threads=2,
                              options=fresh_cache)
-    assert fastpath.COMPILE_COUNT[0] == 1
+    assert cache.COMPILE_COUNT[0] == 1
     for m, result in zip(masses, results):
         data = load_scenario("paper").to_dict()
         data["simulation"]["T"], data["plant"]["m"] = 0.05, float(m)

@@ -14,27 +14,21 @@ The sample after the last one is evaluated too, so the last row of the result (t
 outputs at ``t = T``) comes from C as well. Results are the same
 :class:`~nnbs.sim.results.SimulationResult` as :func:`~nnbs.sim.sampled.simulate_sampled`.
 
-**Cache.** A compiled library depends only on the CasADi sample function (plant RK4 and
-controller step at ``Ts``; plant parameters, initial state and weights are its run-time inputs,
-the horizon ``N`` an argument of the driver): its key is the SHA-256 of the serialized sample and
-feature Functions, the driver's source, the CasADi version and the compiler and flags. So problems
-that differ only in parameter values, ``x0``, ``w0``, ``T``, ``name`` or ``divergence_bound``
-share one library, and a changed controller or plant can never reuse a stale one. Libraries are
-kept in-process and on disk under :attr:`CompileOptions.cache_dir` (default ``$NNBS_CACHE``, else
-``~/.cache/nnbs``), written atomically (compile to a temporary name, rename).
+**Cache** (:mod:`nnbs.sim.fast.cache`). A compiled library depends only on the CasADi sample
+function: problems that differ only in parameter values, ``x0``, ``w0``, ``T``, ``name`` or
+``divergence_bound`` share one library, kept in-process and on disk.
 
 **Batch.** :meth:`CompiledHorizon.run_batch` hands chunks of runs to the C driver, which splits
 each chunk over ``threads`` POSIX threads (each with its own work arrays); Python then only
 slices the output buffers into results (views, no copies; no CasADi call per run; one vectorised
 divergence check per chunk). Output buffers are pooled per horizon and reused once no result
-refers to them: fresh memory costs a page fault per 4 KiB, which can cost as much as the
-simulation and serialise the threads. CasADi's ``Function.map(n, "thread")`` is not used: with
+refers to them (:class:`~nnbs.sim.fast.library.BufferPool`). CasADi's ``Function.map(n, "thread")`` is not used: with
 full trajectories its single-threaded output conversion (``DM`` -> numpy) dominates, and its
 nested ``mapaccum`` C copies the state and the outputs at every level of nesting (README,
 "Performance", has the measurements).
 
-**Metrics only.** :meth:`CompiledHorizon.run_metrics` runs the same loop through a second C
-entry point that keeps no trajectory: per run it computes on the fly what
+**Metrics only** (:mod:`nnbs.sim.fast.metrics`). :meth:`CompiledHorizon.run_metrics` runs the
+same loop through a second C entry point that keeps no trajectory: per run it computes on the fly what
 :meth:`~nnbs.sim.results.SimulationResult.metrics` computes from a full run (divergence
 sample, RMSE with numpy's pairwise summation, max error, peak ``|u|``, G^-on-floor share), equal
 bit for bit (tested). **Sensor and actuator models** (:class:`~nnbs.sim.loop.LoopModel`:
@@ -43,205 +37,30 @@ per-sample input table made by the caller (README "Robustness").
 """
 from __future__ import annotations
 
-import ctypes
-import hashlib
-import os
-import shutil
-import subprocess
-import sys
-import tempfile
 import threading
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
 import casadi as ca
 import numpy as np
 
-from nnbs.codegen.csource import drop_null_checks
-from nnbs.codegen.files import write_json_atomic
 from nnbs.problem import Problem
-from nnbs.sim.results import (SimulationResult, mark_divergence, output_layout, output_rows,
-                                    split_outputs)
 from nnbs.sim.loop import LoopModel
-from nnbs.sim.sampled import block_length, sampled_step_function
+from nnbs.sim.results import SimulationResult, mark_divergence, output_rows, split_outputs
+from nnbs.sim.sampled import block_length
+
+from .cache import COMPILE_COUNT, CompileOptions, library_key, load_library, sample_parts
+from .library import BufferPool, LoopLibrary
+from .metrics import FAILURES, METRIC_FIELDS, metric_columns, metrics_layout
 
 __all__ = ["CompileOptions", "CompiledHorizon", "library_key", "compile_horizon",
            "simulate_fast", "simulate_batch", "sample_parts", "COMPILE_COUNT", "METRIC_FIELDS",
            "FAILURES"]
 
-#: Bumped whenever the generated library's interface changes (invalidates the disk cache).
-CACHE_FORMAT = 5
-#: Name of the generated one-sample C function (CasADi names its entry points after it) and of
-#: the C file (CasADi prefixes the file-level helpers, e.g. ``nnbs_horizon_casadi_int_size``).
-ENTRY = "nnbs_sample"
-SOURCE = "nnbs_horizon"
 #: Bytes of output buffers per batch chunk (runs go to C in chunks this size: small enough that
 #: the allocator reuses the buffers instead of page-faulting fresh ones in every chunk).
 CHUNK_BYTES = 16 << 20
-#: Output-buffer sets kept per compiled horizon for reuse (see ``CompiledHorizon._buffers``).
-POOL_SIZE = 2
-
-#: The C driver appended to CasADi's code of the sample function ``nnbs_sample(s, e, p) ->
-#: (s_next, y)``. ``nnbs_fast_batch`` runs ``runs`` horizons of ``N`` samples from the initial
-#: states ``s0`` (runs x ns) with the parameters ``p`` (runs x np) and the time features ``e``
-#: ((N + 1) x ne, row k = sample k) on ``threads`` threads: run i writes ``y`` (ny x (N + 1),
-#: column k = sample k, column N = the outputs at ``t_N`` with the final state) to
-#: ``y + i (N + 1) ny``, and its initial state and the state at the end of every block of ``d``
-#: samples to ``s_blocks + i (N / d + 1) ns``.
-DRIVER = (Path(__file__).with_name("driver.c")).read_text()
-
-
-def _default_cache_dir() -> Path:
-    return Path(os.environ.get("NNBS_CACHE") or Path.home() / ".cache" / "nnbs")
-
-
-@dataclass(frozen=True)
-class CompileOptions:
-    """How the horizon is compiled. ``compiler``: C compiler (default ``$CC``, else ``gcc``);
-    ``flags``: optimisation flags (``-shared -fPIC`` and ``-lm`` are always added);
-    ``cache_dir``: folder of the compiled libraries (default ``$NNBS_CACHE`` or ``~/.cache/nnbs``)."""
-
-    compiler: str = field(default_factory=lambda: os.environ.get("CC", "gcc"))
-    flags: tuple[str, ...] = ("-O2",)
-    cache_dir: Path = field(default_factory=_default_cache_dir)
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "flags", tuple(self.flags))
-        object.__setattr__(self, "cache_dir", Path(self.cache_dir))
-        if shutil.which(self.compiler) is None:
-            raise ValueError(f"CompileOptions.compiler = {self.compiler!r}: not found on PATH")
-
-
-#: Libraries compiled by this process (the tests count compiles with it).
-COMPILE_COUNT = [0]
-
-
-def library_key(sample: ca.Function, features: ca.Function, options: CompileOptions) -> str:
-    """Hex SHA-256 of everything a compiled library depends on (see the module docstring)."""
-    digest = hashlib.sha256()
-    for part in (sample.serialize(), features.serialize(), DRIVER, str(CACHE_FORMAT), ca.__version__,
-                 options.compiler, *options.flags):
-        digest.update(part.encode() + b"\0")
-    return digest.hexdigest()
-
-
-#: Columns of :meth:`CompiledHorizon.run_metrics` per run, ``(name, size)`` with sizes per
-#: channel (``nr``), input (``nu``) or step (``nsteps``): the sample where the run failed (-1:
-#: none), how (:data:`FAILURES` index), RMSE and max |error| over the window (NaN for a failed
-#: run), largest finite |u| (NaN: none), G^-on-floor share.
-METRIC_FIELDS = (("diverged_at", "1"), ("failure", "1"), ("rmse", "nr"), ("max_error", "nr"),
-                 ("peak_u", "nu"), ("floor_fraction", "nsteps"))
-#: The ``failure`` codes of :data:`METRIC_FIELDS`: the statuses of
-#: :func:`nnbs.sim.results.first_failure`.
-FAILURES = ("ok", "diverged", "non-finite")
-
-_Int = ctypes.c_longlong  # casadi_int of the generated code (checked against *_casadi_int_size)
-_RealPtr = ctypes.POINTER(ctypes.c_double)
-
-
-class _Library:
-    """``ctypes`` binding of one compiled horizon library (``nnbs_fast_batch`` of :data:`DRIVER`)."""
-
-    def __init__(self, path: Path) -> None:
-        self.path = path
-        self._lib = lib = ctypes.CDLL(str(path))
-        int_size = getattr(lib, f"{SOURCE}_casadi_int_size")
-        int_size.argtypes, int_size.restype = [], ctypes.c_int
-        if int_size() != ctypes.sizeof(_Int):
-            raise RuntimeError(f"{path}: casadi_int is {int_size()} bytes, expected {ctypes.sizeof(_Int)}")
-        self._batch = lib.nnbs_fast_batch
-        c_int = ctypes.c_int
-        self._batch.argtypes = [c_int, c_int, _RealPtr, _RealPtr, c_int, _RealPtr, c_int, _RealPtr,
-                                c_int, c_int, c_int, c_int, c_int, _RealPtr, _RealPtr]
-        self._batch.restype = c_int
-        self._metrics = lib.nnbs_fast_metrics
-        self._metrics.argtypes = [c_int, c_int, _RealPtr, _RealPtr, c_int, _RealPtr, c_int, _RealPtr,
-                                  c_int, c_int, c_int, c_int, c_int, ctypes.POINTER(c_int), _RealPtr,
-                                  ctypes.c_double, _RealPtr]
-        self._metrics.restype = c_int
-
-    @staticmethod
-    def _inputs(s0: np.ndarray, p: np.ndarray, noise: np.ndarray | None) -> tuple:
-        """``((s0, p, noise) buffers, noise entries per sample)``: a one-entry dummy stands in
-        for an empty ``p`` (np = 0) or no noise, so every pointer passed to C is valid."""
-        p_buf = p if p.size else np.zeros((len(s0), 1))
-        n_buf = noise if noise is not None else np.zeros(1)
-        return (s0, p_buf, n_buf), 0 if noise is None else noise.shape[-1]
-
-    def __call__(self, s0: np.ndarray, p: np.ndarray, e: np.ndarray, d: int, s_blocks: np.ndarray,
-                 y: np.ndarray, threads: int, noise: np.ndarray | None = None) -> None:
-        """Run ``len(s0)`` horizons of ``len(e) - 1`` samples (C-contiguous float64 buffers
-        ``s0`` (runs, ns), parameters ``p`` (runs, np), time features ``e`` (N + 1, ne),
-        ``noise`` (runs, N + 1, nx) or None, ``s_blocks`` (runs, N/d + 1, ns), ``y`` (runs,
-        N + 1, ny)) on ``threads`` threads; the GIL is released during the call."""
-        (s0, p_buf, n_buf), nn = self._inputs(s0, p, noise)
-        status = self._batch(len(s0), threads, _ptr(s0), _ptr(p_buf), p.shape[1], _ptr(e), e.shape[1],
-                             _ptr(n_buf), nn, len(e) - 1, d, s0.shape[1], y.shape[2], _ptr(s_blocks), _ptr(y))
-        if status:
-            raise RuntimeError(f"{self.path}: nnbs_fast_batch() returned {status}")
-
-    def metrics(self, s0: np.ndarray, p: np.ndarray, e: np.ndarray, noise: np.ndarray | None,
-                ny: int, d: int, layout: np.ndarray, g_min: np.ndarray, bound: float,
-                out: np.ndarray, threads: int) -> None:
-        """Metrics-only runs (``nnbs_fast_metrics``): inputs as :meth:`__call__`; ``d``: samples
-        per weight snapshot; ``layout`` int32 ``[nx, nr, nu, nsteps, x_off, r_off, u_off, g_off,
-        k_window, nw, out_state...]``,
-        ``g_min`` (nsteps,), ``out`` (runs, nm) written (see :data:`METRIC_FIELDS`)."""
-        (s0, p_buf, n_buf), nn = self._inputs(s0, p, noise)
-        status = self._metrics(len(s0), threads, _ptr(s0), _ptr(p_buf), p.shape[1], _ptr(e), e.shape[1],
-                               _ptr(n_buf), nn, len(e) - 1, s0.shape[1], ny, d,
-                               layout.ctypes.data_as(ctypes.POINTER(ctypes.c_int)), _ptr(g_min),
-                               float(bound), _ptr(out))
-        if status:
-            raise RuntimeError(f"{self.path}: nnbs_fast_metrics() returned {status}")
-
-
-def _ptr(a: np.ndarray):
-    """``a``'s data as ``double *`` (``a`` must be C-contiguous float64)."""
-    if a.dtype != np.float64 or not a.flags.c_contiguous:
-        raise ValueError("fast path buffers must be C-contiguous float64")
-    return a.ctypes.data_as(_RealPtr)
-
-
-def sample_parts(problem: Problem, loop: LoopModel | None = None) -> tuple[ca.Function, ca.Function]:
-    """:func:`~nnbs.sim.sampled.sampled_step_function` split by ``casadi.extract_parametric``
-    into ``(sample (s, e, p[, n]) -> (s_next, y), features (t) -> e)``: ``e`` are the largest
-    subexpressions that depend on ``t`` only (references, disturbances), the same operations,
-    so ``sample(s, features(t), p)`` equals ``sampled_step_function(problem)(s, t, p)`` bit for bit
-    (``n``: the measurement noise of a noisy ``loop``)."""
-    full = sampled_step_function(problem, loop)
-    s, t, p, *noise = full.sx_in()
-    outs, symbols, parametric = ca.extract_parametric(full.call([s, t, p, *noise]), t)
-    e, e_expr = ca.vertcat(*symbols), ca.vertcat(*parametric)
-    if e.numel() == 0:                       # no time-only terms: one unused feature
-        e, e_expr = ca.SX.sym("e_unused"), ca.SX(1, 1)
-    sample = ca.Function(ENTRY, [s, e, p, *noise], outs, ["s", "e", "p"] + ["n"] * len(noise),
-                         full.name_out(), {"cse": True})
-    return sample, ca.Function("features", [t], [e_expr], ["t"], ["e"])
-
-
-def _compile(sample: ca.Function, options: CompileOptions, so_path: Path) -> None:
-    """Generate the C code of the sample Function (:func:`sample_parts`) plus :data:`DRIVER` and
-    compile it to ``so_path`` atomically."""
-    COMPILE_COUNT[0] += 1
-    so_path.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=so_path.parent, prefix=".build-") as tmp:
-        source = Path(tmp) / f"{SOURCE}.c"
-        # static_aux: CasADi's helpers (casadi_sq, ...) file-local, so the compiler inlines them
-        gen = ca.CodeGenerator(source.name, {"with_header": False, "static_aux": True})
-        gen.add(sample)
-        gen.generate(str(Path(tmp)) + os.sep)
-        driver = DRIVER.replace("ENTRY_WORK", f"{ENTRY}_work").replace("ENTRY", ENTRY)
-        source.write_text(drop_null_checks(source.read_text()) + driver)
-        target = Path(tmp) / so_path.name
-        cmd = [options.compiler, *options.flags, "-shared", "-fPIC", "-pthread", "-o", str(target),
-               str(source), "-lm"]
-        proc = subprocess.run(cmd, capture_output=True, text=True)
-        if proc.returncode:
-            raise RuntimeError(f"compiling the fast path failed ({' '.join(cmd)}):\n{proc.stderr[-2000:]}")
-        os.replace(target, so_path)
 
 
 class CompiledHorizon:
@@ -251,7 +70,7 @@ class CompiledHorizon:
     compiling in this process (0.0 when loaded from the cache); ``block_length``: samples per
     weight snapshot."""
 
-    def __init__(self, problem: Problem, key: str, library: _Library, compile_time: float,
+    def __init__(self, problem: Problem, key: str, library: LoopLibrary, compile_time: float,
                  features: ca.Function, loop: LoopModel | None = None) -> None:
         self.problem = problem
         #: The sensor and actuator models compiled into this loop (see :mod:`nnbs.sim.loop`).
@@ -269,8 +88,8 @@ class CompiledHorizon:
         #: ``python_s`` seconds assembling and collecting results (overlaps the C of the next
         #: chunk), ``wall_s``, ``cpu_s`` (process CPU time, all threads), ``chunks``.
         self.batch_stats: dict[str, float] = {}
-        self._pool: list[list[np.ndarray]] = []     # output buffers of earlier runs (see _buffers)
-        self._pool_lock = threading.Lock()
+        N, d = problem.samples, self.block_length
+        self._pool = BufferPool(((N // d + 1, self._ns), (N + 1, self._ny)))   # of earlier runs
 
     def _grid(self, k0: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(t, t_w, e)`` of the run starting at sample ``k0``: sample times ``(k0 + k) Ts``
@@ -299,6 +118,7 @@ class CompiledHorizon:
 
     @property
     def library_path(self) -> Path:
+        """The compiled library's file."""
         return self._lib.path
 
     def _initial_states(self, problems: Sequence[Problem]) -> tuple[np.ndarray, np.ndarray]:
@@ -307,6 +127,7 @@ class CompiledHorizon:
         ref = self.problem
         s0 = np.empty((len(problems), self._ns))
         P = np.empty((len(problems), ref.plant.np))
+        names: dict[int, tuple[str, ...]] = {}      # per plant: its parameter order, read once
         for i, p in enumerate(problems):
             if (p.samples, p.Ts, p.plant.nx, p.controller.layout.nw, p.plant.np) != \
                     (ref.samples, ref.Ts, ref.plant.nx, ref.controller.layout.nw, ref.plant.np):
@@ -314,7 +135,9 @@ class CompiledHorizon:
                                  f"{ref.samples}, Ts = {ref.Ts:g} s, nx = {ref.plant.nx}, nw = "
                                  f"{ref.controller.layout.nw}, np = {ref.plant.np}): use compile_horizon(problem)")
             s0[i] = self.initial_state(p.x0, p.w0)
-            P[i] = p.p
+            if id(p.plant) not in names:
+                names[id(p.plant)] = p.plant.parameter_names
+            P[i] = [p.parameters[n] for n in names[id(p.plant)]]
         return s0, P
 
     def initial_state(self, x0: np.ndarray, w0: np.ndarray) -> np.ndarray:
@@ -340,7 +163,7 @@ class CompiledHorizon:
         try:
             return self._results(problems, buffers, wall, k0)
         finally:
-            self._recycle(buffers)
+            self._pool.give(buffers)
 
     def _simulate_chunk(self, problems: Sequence[Problem], threads: int, k0: int,
                         buffers: list | None = None, noise: np.ndarray | None = None):
@@ -351,27 +174,10 @@ class CompiledHorizon:
         d, n = self.block_length, len(problems)
         s0, P = self._initial_states(problems)
         if buffers is None or len(buffers[0]) < n:
-            buffers = self._buffers(n)
+            buffers = self._pool.take(n)
         s_blocks, y = buffers[0][:n], buffers[1][:n]
         self._lib(s0, P, self._grid(k0)[2], d, s_blocks, y, threads, self._check_noise(noise, n))
         return buffers, (time.perf_counter() - start) / max(1, n)
-
-    def _buffers(self, n: int) -> list[np.ndarray]:
-        """Output buffers ``[s_blocks, y]`` for ``n`` runs: a pooled set that no result refers to
-        any more (checked now), else fresh ones (see the module docstring); the pool keeps the last
-        :data:`POOL_SIZE` sets (at most that many chunks of :data:`CHUNK_BYTES`)."""
-        with self._pool_lock:
-            for k, buffers in enumerate(self._pool):
-                if len(buffers[0]) >= n and _unreferenced(buffers):
-                    return self._pool.pop(k)
-        N, d = self.problem.samples, self.block_length
-        return [np.empty((n, N // d + 1, self._ns)), np.empty((n, N + 1, self._ny))]
-
-    def _recycle(self, buffers: list[np.ndarray]) -> None:
-        """Offer ``buffers`` to the pool (reused only once no result refers to them)."""
-        with self._pool_lock:
-            self._pool.append(buffers)
-            del self._pool[:-POOL_SIZE]
 
     def _results(self, problems: Sequence[Problem], buffers, per_run: float, k0: int) -> list[SimulationResult]:
         """The results of a chunk from its C buffers: one vectorised divergence check for the
@@ -430,26 +236,16 @@ class CompiledHorizon:
         :meth:`~nnbs.sim.results.SimulationResult.metrics` gives for a full run (RMSE
         and max |error| over ``t >= window_start`` s, peak |u|, G^-on-floor share)."""
         ref = self.problem
-        c, nx = ref.controller, ref.plant.nx
         s0, P = np.ascontiguousarray(s0, dtype=float), np.ascontiguousarray(P, dtype=float)
         if s0.ndim != 2 or s0.shape[1] != self._ns or P.shape != (len(s0), ref.plant.np):
             raise ValueError(f"s0 {s0.shape}, P {P.shape}: must be (runs, {self._ns}) and "
                              f"(runs, {ref.plant.np})")
-        offsets, start = {}, 0
-        for name, size in output_layout(ref):
-            offsets[name], start = start, start + size
-        t = self._grid(0)[0]
-        window = np.flatnonzero(t >= window_start)
-        k_window = int(window[0]) if window.size else len(t)
-        layout = np.array([nx, c.nr, c.nu, c.nsteps, offsets["x"], offsets["r"], offsets["u"],
-                           offsets["G_hat"], k_window, c.layout.nw, *ref.plant.output_states],
-                          dtype=np.intc)
-        g_min = np.array([g for ch in c.chains for g in ch.g_min], dtype=float)
-        sizes = {"1": 1, "nr": c.nr, "nu": c.nu, "nsteps": c.nsteps}
-        out = np.empty((len(s0), sum(sizes[k] for _, k in METRIC_FIELDS)))
+        t, _, e = self._grid(0)
+        layout, g_min = metrics_layout(ref, t, window_start)
+        out = np.empty((len(s0), metric_columns(ref)))
         if len(s0):
-            self._lib.metrics(s0, P, self._grid(0)[2], self._check_noise(noise, len(s0)), self._ny,
-                              self.block_length, layout, g_min, ref.divergence_bound, out, threads)
+            self._lib.metrics(s0, P, e, self._check_noise(noise, len(s0)), self._ny, self.block_length,
+                              layout, g_min, ref.divergence_bound, out, threads)
         return out
 
     def run_batch(self, problems: Sequence[Problem], threads: int = 1,
@@ -489,55 +285,14 @@ class CompiledHorizon:
         for part in chunks:
             buffers, per_run = simulate(part)
             finish(part, buffers, per_run)
-            self._recycle(buffers)
+            self._pool.give(buffers)
             del buffers
         stats.update(wall_s=time.perf_counter() - start, cpu_s=time.process_time() - cpu)
         return out
 
 
-def _unreferenced(buffers: list) -> bool:
-    """True when nothing but the list ``buffers`` refers to its arrays (no result views
-    survive): a reference from the list, one from ``getrefcount``'s argument."""
-    return all(sys.getrefcount(buffers[i]) == 2 for i in range(len(buffers)))
-
-
-_LIBRARIES: dict[str, _Library] = {}
 _HORIZONS: dict[tuple[str, int], CompiledHorizon] = {}
-#: ``(plant, controller, reference, Ts, options)`` -> ``(library key, features)`` for the last few
-#: problems (a problem and its :meth:`~nnbs.problem.Problem.with_parameters` copies share
-#: those objects, so the sample Function is built and hashed once for all of them).
-_SYMBOLIC: dict[tuple, tuple[str, ca.Function, tuple]] = {}
 _LOCK = threading.Lock()
-
-
-def _library_for(problem: Problem, options: CompileOptions,
-                 loop: LoopModel) -> tuple[str, ca.Function, float]:
-    """``(library key, features Function, compile seconds)`` of ``problem`` with ``loop``: loaded
-    from memory or disk, else generated and compiled now (about 1-2 s with gcc -O2)."""
-    ident = (id(problem.plant), id(problem.controller), id(problem.reference), problem.Ts, options, loop)
-    hit = _SYMBOLIC.get(ident)
-    if hit is not None:
-        key, features, _ = hit
-    else:
-        sample, features = sample_parts(problem, loop)
-        key = library_key(sample, features, options)
-        if len(_SYMBOLIC) >= 16:
-            _SYMBOLIC.pop(next(iter(_SYMBOLIC)))
-        # the objects themselves are kept so that their ids are not reused while cached
-        _SYMBOLIC[ident] = (key, features, (problem.plant, problem.controller, problem.reference))
-    compile_time = 0.0
-    if key not in _LIBRARIES:
-        so_path = options.cache_dir / f"nnbs_fast_{key[:32]}.so"
-        if not so_path.exists():
-            start = time.perf_counter()
-            _compile(sample_parts(problem, loop)[0] if hit is not None else sample, options, so_path)
-            compile_time = time.perf_counter() - start
-            write_json_atomic(so_path.with_suffix(".json"),
-                              {"key": key, "problem": problem.name, "Ts": problem.Ts,
-                               "parameters": list(problem.parameters), "options":
-                               {"compiler": options.compiler, "flags": list(options.flags)}})
-        _LIBRARIES[key] = _Library(so_path)
-    return key, features, compile_time
 
 
 def compile_horizon(problem: Problem, options: CompileOptions | None = None,
@@ -550,10 +305,10 @@ def compile_horizon(problem: Problem, options: CompileOptions | None = None,
     options = options or CompileOptions()
     loop = loop or LoopModel()
     with _LOCK:
-        key, features, compile_time = _library_for(problem, options, loop)
+        key, features, compile_time, library = load_library(problem, options, loop)
         horizon = _HORIZONS.get((key, problem.samples))
         if horizon is None:
-            horizon = CompiledHorizon(problem, key, _LIBRARIES[key], compile_time, features, loop)
+            horizon = CompiledHorizon(problem, key, library, compile_time, features, loop)
             _HORIZONS[(key, problem.samples)] = horizon
         return horizon
 

@@ -1,0 +1,161 @@
+"""The ``ctypes`` binding of a compiled loop library (the driver's ``nnbs_fast_batch`` and
+``nnbs_fast_metrics``) and the pool of output buffers the runs write into.
+
+Output buffers are pooled per horizon and reused once no result refers to them: fresh memory
+costs a page fault per 4 KiB, which can cost as much as the simulation and serialise the threads.
+"""
+from __future__ import annotations
+
+import ctypes
+import sys
+import threading
+from pathlib import Path
+
+import numpy as np
+
+from nnbs.codegen.native import SharedLibrary
+
+__all__ = ["LoopLibrary", "BufferPool", "POOL_SIZE"]
+
+#: Output-buffer sets kept per compiled horizon for reuse (see :class:`BufferPool`).
+POOL_SIZE = 2
+
+_Int = ctypes.c_longlong  # casadi_int of the generated code (checked against *_casadi_int_size)
+_RealPtr = ctypes.POINTER(ctypes.c_double)
+
+
+def _ptr(a: np.ndarray):
+    """``a``'s data as ``double *`` (``a`` must be C-contiguous float64)."""
+    if a.dtype != np.float64 or not a.flags.c_contiguous:
+        raise ValueError("fast path buffers must be C-contiguous float64")
+    return a.ctypes.data_as(_RealPtr)
+
+
+def _inputs(s0: np.ndarray, p: np.ndarray, noise: np.ndarray | None) -> tuple:
+    """``((s0, p, noise) buffers, noise entries per sample)``: a one-entry dummy stands in for an
+    empty ``p`` (np = 0) or no noise, so every pointer passed to C is valid."""
+    p_buf = p if p.size else np.zeros((len(s0), 1))
+    n_buf = noise if noise is not None else np.zeros(1)
+    return (s0, p_buf, n_buf), 0 if noise is None else noise.shape[-1]
+
+
+class LoopLibrary:
+    """A compiled loop library loaded through :class:`~nnbs.codegen.native.SharedLibrary`.
+
+    Parameters
+    ----------
+    path : Path
+        The library file.
+    source : str
+        Name of its C file (CasADi prefixes the file-level helpers with it, e.g.
+        ``<source>_casadi_int_size``).
+    """
+
+    def __init__(self, path: Path, source: str) -> None:
+        self.path = path
+        self._lib = lib = SharedLibrary(path)
+        int_size = lib.function(f"{source}_casadi_int_size", [], ctypes.c_int)()
+        if int_size != ctypes.sizeof(_Int):
+            raise RuntimeError(f"{path}: casadi_int is {int_size} bytes, expected {ctypes.sizeof(_Int)}")
+        c_int = ctypes.c_int
+        common = [c_int, c_int, _RealPtr, _RealPtr, c_int, _RealPtr, c_int, _RealPtr, c_int, c_int, c_int,
+                  c_int, c_int]
+        self._batch = lib.function("nnbs_fast_batch", [*common, _RealPtr, _RealPtr], c_int)
+        self._metrics = lib.function("nnbs_fast_metrics", [*common, ctypes.POINTER(c_int), _RealPtr,
+                                                           ctypes.c_double, _RealPtr], c_int)
+
+    def __call__(self, s0: np.ndarray, p: np.ndarray, e: np.ndarray, d: int, s_blocks: np.ndarray,
+                 y: np.ndarray, threads: int, noise: np.ndarray | None = None) -> None:
+        """Run ``len(s0)`` horizons of ``len(e) - 1`` samples on ``threads`` threads; the GIL is
+        released during the call.
+
+        Parameters
+        ----------
+        s0 : ndarray (runs, ns)
+            Initial loop states.
+        p : ndarray (runs, np)
+            Plant parameters.
+        e : ndarray (N + 1, ne)
+            Time features, row k = sample k.
+        d : int
+            Samples per weight snapshot.
+        s_blocks : ndarray (runs, N/d + 1, ns)
+            Written: the initial state and the state after every block of ``d`` samples.
+        y : ndarray (runs, N + 1, ny)
+            Written: the outputs of every sample.
+        threads : int
+        noise : ndarray (runs, N + 1, nx), optional
+            Measurement noise of a noisy loop.
+
+        All buffers are C-contiguous float64.
+        """
+        (s0, p_buf, n_buf), nn = _inputs(s0, p, noise)
+        status = self._batch(len(s0), threads, _ptr(s0), _ptr(p_buf), p.shape[1], _ptr(e), e.shape[1],
+                             _ptr(n_buf), nn, len(e) - 1, d, s0.shape[1], y.shape[2], _ptr(s_blocks), _ptr(y))
+        if status:
+            raise RuntimeError(f"{self.path}: nnbs_fast_batch() returned {status}")
+
+    def metrics(self, s0: np.ndarray, p: np.ndarray, e: np.ndarray, noise: np.ndarray | None,
+                ny: int, d: int, layout: np.ndarray, g_min: np.ndarray, bound: float,
+                out: np.ndarray, threads: int) -> None:
+        """Metrics-only runs (``nnbs_fast_metrics``), inputs as :meth:`__call__`.
+
+        Parameters
+        ----------
+        ny : int
+            Outputs per sample.
+        d : int
+            Samples per weight snapshot of a full run (its weights are checked there).
+        layout : ndarray of int32
+            ``[nx, nr, nu, nsteps, x_off, r_off, u_off, g_off, k_window, nw, out_state...]``.
+        g_min : ndarray (nsteps,)
+            The G^ floors.
+        bound : float
+            Divergence bound on ``|x_i|``.
+        out : ndarray (runs, nm)
+            Written: the metrics (:data:`nnbs.sim.fast.metrics.METRIC_FIELDS`).
+        """
+        (s0, p_buf, n_buf), nn = _inputs(s0, p, noise)
+        status = self._metrics(len(s0), threads, _ptr(s0), _ptr(p_buf), p.shape[1], _ptr(e), e.shape[1],
+                               _ptr(n_buf), nn, len(e) - 1, s0.shape[1], ny, d,
+                               layout.ctypes.data_as(ctypes.POINTER(ctypes.c_int)), _ptr(g_min),
+                               float(bound), _ptr(out))
+        if status:
+            raise RuntimeError(f"{self.path}: nnbs_fast_metrics() returned {status}")
+
+
+def _unreferenced(buffers: list) -> bool:
+    """True when nothing but the list ``buffers`` refers to its arrays (no result views
+    survive): a reference from the list, one from ``getrefcount``'s argument."""
+    return all(sys.getrefcount(buffers[i]) == 2 for i in range(len(buffers)))
+
+
+class BufferPool:
+    """Output buffers ``[s_blocks, y]`` of one horizon, reused once no result refers to them.
+
+    Parameters
+    ----------
+    shapes : tuple of (int, int)
+        Per run, the shape of ``s_blocks`` ``(N/d + 1, ns)`` and of ``y`` ``(N + 1, ny)``.
+    """
+
+    def __init__(self, shapes: tuple[tuple[int, int], tuple[int, int]]) -> None:
+        self.shapes = shapes
+        self._pool: list[list[np.ndarray]] = []
+        self._lock = threading.Lock()
+
+    def take(self, n: int) -> list[np.ndarray]:
+        """Buffers for ``n`` runs: a pooled set that no result refers to any more (checked now),
+        else fresh ones."""
+        with self._lock:
+            for k, buffers in enumerate(self._pool):
+                if len(buffers[0]) >= n and _unreferenced(buffers):
+                    return self._pool.pop(k)
+        return [np.empty((n, *shape)) for shape in self.shapes]
+
+    def give(self, buffers: list[np.ndarray]) -> None:
+        """Offer ``buffers`` back (reused only once no result refers to them); the pool keeps the
+        last :data:`POOL_SIZE` sets."""
+        with self._lock:
+            self._pool.append(buffers)
+            del self._pool[:-POOL_SIZE]
