@@ -22,7 +22,7 @@ from nnbs.codegen.pipeline import build_and_load
 
 from nnbs.problem import Problem
 from nnbs.sim.plant import PlantStepper
-from nnbs.sim.results import SimulationResult, references
+from nnbs.sim.results import SimulationResult
 
 __all__ = ["LoopHook", "CLoopRun", "run_c_in_loop", "compiled_controller", "generate_variant", "variant_name"]
 
@@ -102,13 +102,29 @@ class CLoopRun:
 
 
 def run_c_in_loop(problem: Problem, compiled: CompiledController, hook: LoopHook | None = None) -> CLoopRun:
-    """The closed loop of ``problem`` over ``[0, T]`` with ``compiled`` computing ``u`` (after
-    ``init``), and ``hook``'s changes (see :class:`LoopHook`)."""
+    """The closed loop of ``problem`` over ``[0, T]`` with ``compiled`` computing ``u``.
+
+    Parameters
+    ----------
+    problem : Problem
+        Plant, references, horizon, initial state and parameter values.
+    compiled : CompiledController
+        The C controller (``init`` is called first); anything with its ``init``,
+        ``step_status`` and ``weights`` serves (the PIL lock step).
+    hook : LoopHook, optional
+        Per-sample changes (see :class:`LoopHook`); default none.
+
+    Returns
+    -------
+    CLoopRun
+        The run; the problem's parameter vector is built once per run, not per sample.
+    """
     start = time.perf_counter()
     hook = hook or LoopHook()
     N, Ts, nx, nu = problem.samples, problem.Ts, problem.plant.nx, problem.controller.nu
+    nominal = problem.p                                   # (np,): once per run
     t = np.arange(N + 1) * Ts
-    R = references(problem, t)
+    R = np.array(problem.reference.map(N + 1)(t[None, :], nominal)).T.reshape(N + 1, -1)
     X, U, Ua = np.empty((N + 1, nx)), np.empty((N + 1, nu)), np.empty((N + 1, nu))
     W, codes = np.empty((N + 1, problem.controller.layout.nw)), np.empty(N + 1, dtype=int)
     steppers: dict[bytes, PlantStepper] = {}
@@ -120,7 +136,7 @@ def run_c_in_loop(problem: Problem, compiled: CompiledController, hook: LoopHook
         ua = Ua[k] = hook.apply(t[k], U[k], ua)
         if k < N:
             p = hook.parameters(t[k])
-            p = problem.p if p is None else p
+            p = nominal if p is None else p
             stepper = steppers.get(p.tobytes())
             if stepper is None:
                 stepper = steppers[p.tobytes()] = PlantStepper(problem, p)
