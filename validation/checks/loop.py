@@ -94,7 +94,7 @@ class CLoopRun:
         weights), comparable with ``simulate_sampled``."""
         p, K = self.problem, len(self.t)
         _, z, _, _, G_hat = p.controller.control.map(K)(self.x.T, self.r.T, self.w.T)
-        Uz = np.array(p.plant.deadzones.map(K)(self.u_applied.T, p.p)).T
+        Uz = np.array(p.plant.deadzones.map(K, [False, True], [False])(self.u_applied.T, p.p)).T
         result = SimulationResult(p, f"C {self.real}", self.t, self.x, self.r, self.u, Uz,
                                   np.array(z).T, np.array(G_hat).T, t_w=self.t, w=self.w, Ts=p.Ts)
         result.wall_time = self.wall_time
@@ -124,7 +124,8 @@ def run_c_in_loop(problem: Problem, compiled: CompiledController, hook: LoopHook
     N, Ts, nx, nu = problem.samples, problem.Ts, problem.plant.nx, problem.controller.nu
     nominal = problem.p                                   # (np,): once per run
     t = np.arange(N + 1) * Ts
-    R = np.array(problem.reference.map(N + 1)(t[None, :], nominal)).T.reshape(N + 1, -1)
+    # p is not mapped (reduce_in): one copy, not N + 1 (a scenario's 51 values x 20001 samples)
+    R = np.array(problem.reference.map(N + 1, [False, True], [False])(t[None, :], nominal)).T
     X, U, Ua = np.empty((N + 1, nx)), np.empty((N + 1, nu)), np.empty((N + 1, nu))
     W, codes = np.empty((N + 1, problem.controller.layout.nw)), np.empty(N + 1, dtype=int)
     steppers: dict[bytes, PlantStepper] = {}
