@@ -7,15 +7,15 @@ from dataclasses import asdict
 
 import pytest
 
-from nnbs.bench import runner as bench
+from nnbs.bench import report as bench_report, rows as bench_rows, runner as bench_runner
 from nnbs.cli.main import build_parser
 
-TINY = bench.BenchConfig(quick=True, loop_T=0.05, batch_T=0.05, batch_runs=(1, 3), harness_steps=1000, repeats=1)
+TINY = bench_rows.BenchConfig(quick=True, loop_T=0.05, batch_T=0.05, batch_runs=(1, 3), harness_steps=1000, repeats=1)
 
 
 @pytest.fixture(scope="module")
 def report():
-    return bench.run_bench(TINY, rows=("imports", "step_numpy", "loop_python", "batch"))
+    return bench_runner.run_bench(TINY, rows=("imports", "step_numpy", "loop_python", "batch"))
 
 
 def test_rows_measured_with_memory(report):
@@ -27,7 +27,7 @@ def test_rows_measured_with_memory(report):
 
 
 def test_table_sections_and_missing_rows(report):
-    text = bench.format_table(report)
+    text = bench_report.format_table(report)
     for title in ("1. One controller step", "2. The 20 s", "3. Code generation", "4. Batch throughput", "Performance goals"):
         assert title in text
     assert "issue" not in text.lower()                  # headings speak to the reader, not the tracker
@@ -38,8 +38,8 @@ def test_table_sections_and_missing_rows(report):
 def test_failing_row_is_reported(monkeypatch):
     def boom(cfg):
         raise RuntimeError("no compiler")
-    monkeypatch.setitem(bench.ROWS, "imports", boom)
-    row = bench._child("imports", TINY)
+    monkeypatch.setitem(bench_rows.ROWS, "imports", boom)
+    row = bench_rows.measure_row("imports", TINY)
     assert row["missing"] == "RuntimeError: no compiler" and "peak_rss_mib" in row
 
 
@@ -49,11 +49,11 @@ def test_cli_writes_bench_json(tmp_path, monkeypatch, capsys, report):
     def fake_run(cfg, progress=None, **kw):
         seen["cfg"] = cfg
         return report
-    monkeypatch.setattr(bench, "run_bench", fake_run)
+    monkeypatch.setattr(bench_runner, "run_bench", fake_run)
     parser = build_parser()
     args = parser.parse_args(["bench", "--quick", "--out", str(tmp_path)])
     assert args.func(args) == 0
-    assert seen["cfg"] is bench.QUICK
+    assert seen["cfg"] is bench_rows.QUICK
     data = json.loads((tmp_path / "bench.json").read_text())
     assert "1. One controller step" in data["table"] and data["rows"]["step_numpy"]["us"] > 0
     assert "1. One controller step" in capsys.readouterr().out
@@ -68,15 +68,30 @@ def test_native_row_has_the_anchor_measured_in_the_same_run(monkeypatch):
 
     def fake_timings(c_steps, build_dir, options, steps, n_exp, repeats):
         calls.append(sorted(c_steps))
-        return {label: (400.0, 100.0) if label == bench.CONTROLLER else (160.0, 80.0) for label in c_steps}
+        return {label: (400.0, 100.0) if label == bench_rows.CONTROLLER else (160.0, 80.0) for label in c_steps}
     monkeypatch.setattr(targets, "harness_timings", fake_timings)
-    native = bench._row_native(TINY)
-    assert calls == [[bench.CONTROLLER], ["anchor", bench.CONTROLLER]]
+    native = bench_rows.ROWS["native"](TINY)
+    assert calls == [[bench_rows.CONTROLLER], ["anchor", bench_rows.CONTROLLER]]
     assert "vs_anchor" not in native["double"]
     assert native["float"]["vs_anchor"] == 2.5 and native["float"]["anchor_ratio"] == 2.0
-    text = bench.format_table({"rows": {"native": native}, "config": asdict(TINY),
+    text = bench_report.format_table({"rows": {"native": native}, "config": asdict(TINY),
                                "machine": {"cpu": "cpu", "cores": 2, "python": "3"}, "casadi": "3"})
     float_row = next(line for line in text.splitlines() if line.startswith("| native C loop, float"))
     double_row = next(line for line in text.splitlines() if line.startswith("| native C loop, double"))
     assert float_row.split("|")[4].strip() == "2.50x" and double_row.split("|")[4].strip() == "-"
     assert "hand-written anchor, float" in text and "2.50x the hand-written anchor (160 ns" in text
+
+
+def test_c_loop_row_runs_the_scenario_problem_and_the_same_plant_built_in_python():
+    """The C-in-the-loop row times run_c_in_loop for the scenario's problem (runtime parameters)
+    and for the same plant built in Python (none); the two loops agree and the table says so."""
+    row = bench_rows.ROWS["c_loop"](TINY)
+    assert row["scenario"]["parameters"] > 0 and row["python"]["parameters"] == 0
+    assert row["scenario"]["T"] == row["python"]["T"] == TINY.loop_T
+    assert row["scenario"]["wall_s"] > 0 and row["python"]["wall_s"] > 0
+    assert row["max_dx"] <= 1e-12                       # the same plant, to rounding
+    text = bench_report.format_table({"rows": {"c_loop": row}, "config": asdict(TINY),
+                                      "machine": {"cpu": "cpu", "cores": 2, "python": "3"}, "casadi": "3"})
+    assert (f"problem from the scenario file ({row['scenario']['parameters']} runtime parameters)"
+            in text and "the same plant built in Python (0 runtime parameters)" in text)
+    assert "scenario-built / Python-built wall" in text

@@ -1,1 +1,2 @@
-"""``nnbs bench``: the benchmark rows, each measured in a subprocess, and their report."""
+"""``nnbs bench``: the benchmark rows (:mod:`.rows`), each measured in its own process
+(:mod:`.runner`), and their report (:mod:`.report`)."""

@@ -1,0 +1,165 @@
+"""The ``nnbs bench`` report: the Markdown table of every section (peak memory per row) and the
+performance goals, from the result of :func:`nnbs.bench.runner.run_bench`."""
+from __future__ import annotations
+
+__all__ = ["format_table"]
+
+
+def _mem(row: dict) -> str:
+    return f"{row['peak_rss_mib']:.0f} MiB" if "peak_rss_mib" in row else ""
+
+
+def _row(rows: dict, name: str) -> dict:
+    return rows.get(name) or {"missing": "row not run"}
+
+
+def _missing(row: dict) -> str | None:
+    return f"not measured: {row['missing']}" if "missing" in row else None
+
+
+def _table(header: tuple[str, ...], lines: list[tuple]) -> list[str]:
+    cells = [header] + [tuple(str(c) for c in line) for line in lines]
+    widths = [max(len(c[i]) for c in cells) for i in range(len(header))]
+    fmt = lambda c: "| " + " | ".join(v.ljust(w) for v, w in zip(c, widths)) + " |"
+    return [fmt(header), "|" + "|".join("-" * (w + 2) for w in widths) + "|"] + [fmt(c) for c in cells[1:]]
+
+
+def _goals(rows: dict) -> list[tuple[str, bool | None, str]]:
+    """(goal, met (None: not measured), measured figure and what limits it)."""
+    goals = []
+    fast, native = rows.get("loop_fast", {}), rows.get("native", {})
+    if "rtf" in fast:
+        goals.append(("fast path >= 2000x real time", fast["rtf"] >= 2000,
+                      f"{fast['rtf']:.0f}x ({fast['per_sample_ns']:.0f} ns per sample: RK4 plant + "
+                      f"controller step; the step alone is ~{native.get('double', {}).get('step_ns', float('nan')):.0f} ns in C)"))
+        for name, label in (("loop_iosys", "input_output_response"), ("loop_python", "Python per-step loop")):
+            row = rows.get(name, {})
+            if "rtf" in row:
+                ratio = fast["rtf"] / row["rtf"]
+                goals.append((f"fast path >= 100x faster than {label}", ratio >= 100, f"{ratio:.0f}x"))
+    for real in ("double", "float"):
+        if real in native:
+            r = native[real]
+            vs = (f"; {r['vs_anchor']:.2f}x the hand-written anchor ({r['anchor_ns']:.0f} ns, "
+                  f"{r['anchor_ratio']:.1f}x its floor)" if "vs_anchor" in r else "")
+            goals.append((f"native C step ({real}) <= 1.5x its exp floor", r["ratio"] <= 1.5,
+                          f"{r['ratio']:.1f}x ({r['step_ns']:.0f} ns vs {r['floor_ns']:.0f} ns for "
+                          f"{native['exp_per_step']} exp: the rest is the 160-weight update (22) with projection{vs})"))
+    if "double" in native:
+        total = native["double"]["generate_s"] + native["double"]["compile_s"]
+        goals.append(("codegen + compile <= 2 s", total <= 2.0, f"{total:.2f} s"))
+    batch = rows.get("batch", {}).get("table", {})
+    sizes = sorted({v["runs"] for v in batch.values()})
+    if sizes and f"{sizes[-1]}x2" in batch:
+        big = sizes[-1]
+        speed = batch[f"{big}x2"]["runs_per_s"] / batch[f"{big}x1"]["runs_per_s"]
+        goals.append(("batch: 2 threads >= 1.7x 1 thread", speed >= 1.7,
+                      f"{speed:.2f}x at {big} runs" + _batch_cause(batch[f"{big}x1"], batch[f"{big}x2"])))
+    return goals
+
+
+def _batch_cause(one: dict, two: dict) -> str:
+    """What the measured batch figures say limits 2 threads vs 1 (from ``run_batch``'s stats)."""
+    if "c_s" not in one or "c_s" not in two:
+        return ""
+    c_speed = one["c_s"] / max(two["c_s"], 1e-12)
+    text = (f" (C calls {1e3 * one['c_s']:.0f} -> {1e3 * two['c_s']:.0f} ms = {c_speed:.2f}x; Python assembling "
+            f"results {1e3 * two['python_s']:.0f} ms, serial; process used {two['cores_used']:.2f} cores")
+    if c_speed < 1.7 and two["cores_used"] < 1.7:
+        text += ": the 2 C threads kept fewer than 2 cores busy inside run_batch"
+    elif two["python_s"] > 0.5 * two["wall_s"]:
+        text += ": Python assembly of the results dominates"
+    return text + ")"
+
+
+def format_table(report: dict) -> str:
+    """The bench table of issue 5 as Markdown (sections 1-4, peak memory per row, goals)."""
+    rows, cfg = report["rows"], report["config"]
+    out = [f"nnbs bench{' --quick' if cfg['quick'] else ''}: {report['machine']['cpu']}, "
+           f"{report['machine']['cores']} cores, Python {report['machine']['python']}, CasADi {report['casadi']}",
+           "Peak memory: peak RSS of the row's own subprocess (resource.getrusage ru_maxrss), "
+           f"interpreter and imports included (imports alone: {_mem(_row(rows, 'imports'))}).", ""]
+    # 1. one controller step
+    lines = []
+    for name, label in (("step_numpy", "numpy reference (ReferenceController.step)"),
+                        ("step_casadi", "CasADi Function call from Python (Controller.step)"),
+                        ("step_ctypes", "compiled C through ctypes (codegen binding)")):
+        row = _row(rows, name)
+        lines.append((label, _missing(row) or f"{row['us']:.2f} us", "", "", _mem(row)))
+    native = _row(rows, "native")
+    for real in ("double", "float"):
+        r = native.get(real)
+        if r is None:
+            lines.append((f"native C loop, {real}", _missing(native) or "not measured", "", "", ""))
+            continue
+        vs = f"{r['vs_anchor']:.2f}x" if "vs_anchor" in r else "-"
+        lines.append((f"native C loop, {real} (harness, -O2)", f"{r['step_ns']:.0f} ns", f"{r['ratio']:.2f}x", vs,
+                      _mem(native)))
+        lines.append((f"exp floor, {real} ({native['exp_per_step']} exp, same harness)", f"{r['floor_ns']:.0f} ns",
+                      "1x", "", ""))
+        if "anchor_ns" in r:
+            lines.append((f"hand-written anchor, {real} (same harness, flags and run)", f"{r['anchor_ns']:.0f} ns",
+                          f"{r['anchor_ratio']:.2f}x", "1x", ""))
+            lines.append((f"exp floor, anchor's binary ({native['exp_per_step']} exp)", f"{r['anchor_floor_ns']:.0f} ns",
+                          "1x", "", ""))
+    out += ["1. One controller step (vs anchor: generated / hand-written anchor step, codegen/anchor/anchor_step.c;"
+            " \"-\": the anchor is the float step only)",
+            *_table(("path", "time per step", "step/floor", "vs anchor", "peak memory"), lines), ""]
+    # 2. the paper loop
+    fast, c_loop = _row(rows, "loop_fast"), _row(rows, "c_loop")
+    entries = [(label, _row(rows, name), _mem(_row(rows, name))) for name, label in (
+        ("loop_python", "Python per-step loop, numpy reference"),
+        ("loop_iosys", "python-control input_output_response (discrete nlsys, dt = Ts)"),
+        ("loop_integrator", "CasADi integrator (CVODES, continuous-time loop)"),
+        ("loop_fast", "fast path (compiled horizon, nnbs.sim.fast.horizon)"))]
+    for key, what, mem in (("scenario", "problem from the scenario file", _mem(c_loop)),
+                           ("python", "the same plant built in Python", "")):
+        row = c_loop.get(key, c_loop)
+        entries.append((f"C controller in the loop (run_c_in_loop), {what} "
+                        f"({row.get('parameters', '?')} runtime parameters)", row, mem))
+    lines = []
+    for label, row, mem in entries:
+        if "rtf" not in row:
+            lines.append((label, _missing(row) or "not measured", "", "", "", ""))
+            continue
+        ratio = f"{fast['rtf'] / row['rtf']:.0f}x" if "rtf" in fast else "n/a"
+        lines.append((label, f"{row['T']:g} s", f"{row['wall_s']:.3f} s", f"{row['rtf']:.0f}x", ratio, mem))
+    out += ["2. The 20 s \"paper\" loop at 1 kHz" + (f" (--quick: slow rows over {cfg['loop_T']:g} s; "
+            "ratios are per simulated second)" if cfg["quick"] else ""),
+            *_table(("path", "horizon", "wall", "real-time factor", "time / fast path", "peak memory"), lines)]
+    if "max_dx" in c_loop:
+        out.append(f"C controller in the loop: scenario-built / Python-built wall "
+                   f"{c_loop['scenario']['wall_s'] / c_loop['python']['wall_s']:.2f}x; max |dx| between "
+                   f"the two runs {c_loop['max_dx']:.2g}")
+    out.append("")
+    # 3. codegen + compile
+    lines = []
+    for real in ("double", "float"):
+        r = native.get(real)
+        if r:
+            lines.append((f"controller ({real}): nnbs.codegen.generate + nnbs.codegen.build",
+                          f"{r['generate_s']:.3f} s + {r['compile_s']:.3f} s = {r['generate_s'] + r['compile_s']:.2f} s"))
+        else:
+            lines.append((f"controller ({real})", _missing(native) or "not measured"))
+    if "compile_s" in fast:
+        lines.append(("fast path horizon: CasADi C + gcc -O2 -shared", f"{fast['compile_s']:.2f} s"))
+    out += ["3. Code generation + compile time", *_table(("what", "time"), lines), ""]
+    # 4. batch
+    batch = _row(rows, "batch")
+    if "table" in batch:
+        tab = batch["table"]
+        threads = cfg["threads"]
+        lines = []
+        for n in cfg["batch_runs"]:
+            rates = [tab[f"{n}x{k}"]["runs_per_s"] for k in threads]
+            lines.append((n, *(f"{v:.1f}" for v in rates), f"{rates[-1] / rates[0]:.2f}x"))
+        title = f"4. Batch throughput (runs/s, {batch['T']:g} s horizon per run"
+        title += ", --quick: shorter runs)" if cfg["quick"] else ")"
+        out += [title + f", peak memory {_mem(batch)}",
+                *_table(("runs", *(f"{k} thread{'s' if k > 1 else ''}" for k in threads),
+                         f"{threads[-1]}/{threads[0]}"), lines), ""]
+    else:
+        out += ["4. Batch throughput: " + (_missing(batch) or "not measured"), ""]
+    lines = [(g, "met" if ok else ("missed" if ok is False else "n/a"), fig) for g, ok, fig in _goals(rows)]
+    out += ["Performance goals", *_table(("goal", "status", "measured"), lines)]
+    return "\n".join(out)
