@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import re
 
+from .template import fill
+
 __all__ = ["to_single_precision", "silence_unused_parameters", "drop_null_checks", "drop_output_writes",
            "inline_fmax", "DOUBLE_MATH"]
 
@@ -68,8 +70,7 @@ def inline_fmax(source: str) -> str:
     """Replace the body of CasADi's ``casadi_fmax`` (a call of ``fmax``, which newlib implements
     with two ``fpclassify`` calls) by ``(y != y || x > y) ? x : y``: the same value as C99 ``fmax``
     for every pair (the other argument when one is NaN; NaN when both are), without a library
-    call. Sources without ``casadi_fmax`` are returned unchanged."""
-    body = ("static casadi_real casadi_fmax(casadi_real x, casadi_real y) {\n"
-            "  /* C99 fmax without the library call: x if y is NaN, else the larger (nnbs) */\n"
-            "  return ((y != y) || (x > y)) ? x : y;\n}\n")
+    call (the body: ``templates/casadi_fmax.c.in``). Sources without ``casadi_fmax`` are
+    returned unchanged."""
+    body = fill("casadi_fmax.c.in", {})
     return _FMAX.sub(lambda _: body, source, count=1)

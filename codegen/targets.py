@@ -9,8 +9,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .build import CStep, compile_step_program
-from .generate import TEMPLATES, source_files
+from .generate import source_files
 from .native import CompilerOptions, run_compiler
+from .template import TEMPLATES
 
 __all__ = ["TARGETS", "ToolchainMissing", "SizeReport", "StackUse", "target_tool", "cross_compile",
            "cross_compile_step", "step_stack_use", "step_timing", "harness_timings", "format_size_table"]

@@ -2,9 +2,11 @@
 
 Knows nothing about files, simulation or C.
 """
-from .controller import NN_INPUTS, ChainController, nn_input_dim, Controller, WeightBlock, WeightLayout
+from .adaptation import FactoredUpdate, factor_weight_update
+from .controller import NN_INPUTS, ChainController, ChainGroup, Controller, nn_input_dim
 from .deadzone import DeadZone, deadzone, deadzone_decomposition
 from .finite_time import FiniteTime, sig_power
+from .layout import WeightBlock, WeightLayout
 from .linearize import (DEADZONE_SLOPES, OperatingPoint, controller_jacobians, deadzone_slopes,
                         floor_gaps, plant_jacobians, trim_command)
 from .plant import Chain, StrictFeedbackPlant
@@ -12,7 +14,8 @@ from .quadrotor import CHANNELS, QuadrotorParameters, quadrotor_f_g, quadrotor_p
 from .rbf import RBFBasis, diagonal_centres, grid_centres
 
 __all__ = [
-    "NN_INPUTS", "nn_input_dim", "ChainController", "Controller", "WeightBlock", "WeightLayout",
+    "NN_INPUTS", "nn_input_dim", "ChainController", "ChainGroup", "Controller", "WeightBlock", "WeightLayout",
+    "FactoredUpdate", "factor_weight_update",
     "DeadZone", "deadzone", "deadzone_decomposition", "FiniteTime", "sig_power",
     "DEADZONE_SLOPES", "OperatingPoint", "controller_jacobians", "deadzone_slopes", "floor_gaps",
     "plant_jacobians", "trim_command",

@@ -1,5 +1,5 @@
 /* pil_stub.h: a controller that computes nothing (u := x[0..NU-1] mod NX), linked instead of the
- * real one to measure the firmware without a controller (codegen.firmware.linked_sizes). The
+ * real one to measure the firmware without a controller (codegen.firmware.stub_firmware). The
  * build passes NNBS_NX, NNBS_NR, NNBS_NU, NNBS_NW as numbers and PIL_STUB_REAL as the real type. */
 #ifndef PIL_STUB_H
 #define PIL_STUB_H

@@ -1,8 +1,8 @@
 /* ns per controller step of a generated controller (the nnbs C API) and its exp floor, timed in the
- * same binary: the one host timing harness of nnbs (codegen.targets.step_time_ns, nnbs bench).
+ * same binary: the one host timing harness of nnbs (nnbs.codegen.targets.harness_timings, nnbs bench).
  * Not for firmware.
  *
- * Build (codegen.targets.step_time_ns does this, with codegen.build.harness_defines):
+ * Build (nnbs.codegen.targets.harness_timings does this, with nnbs.codegen.build.harness_defines):
  *   cc -std=c99 -O2 -D_POSIX_C_SOURCE=199309L -DNNBS_HEADER='"nnbs_quadrotor.h"'
  *      -DNNBS_STATE=nnbs_quadrotor_state -DNNBS_INIT=nnbs_quadrotor_init
  *      -DNNBS_STEP=nnbs_quadrotor_step -DNNBS_NX=8 -DNNBS_NR=4 -DNNBS_NU=4

@@ -114,33 +114,20 @@ int main(void) {
     assert subprocess.run([str(tmp_path / "fmax")]).returncode == 0
 
 
-def test_factor_update_finds_the_weight_blocks_and_refuses_other_forms(problem):
-    import casadi as ca
-    from nnbs.codegen.generate import _factor_update
-
-    fun = problem.controller._chain_groups(problem.Ts)[0][0]
-    split, blocks = _factor_update(fun)
-    assert blocks == [(0, 10, 0), (10, 10, 0), (20, 10, 0), (30, 10, 0)]     # V1 W1 V2 W2
-    assert split.nnz_out(0) == 10 and split.nnz_out(2) == 8                  # shared theta; (c, d) x 4
-    args = fun.sx_in()
-    theta, u, w_next = fun.call(args)
-    assert _factor_update(ca.Function("f", args, [theta, u, 2 * w_next])) is None
-
-
 def test_unsplit_chain_function_still_generates_the_same_controller(problem, tmp_path, monkeypatch):
     """The fall-back when the update does not factor: CasADi's whole chain function, theta unread."""
-    import importlib
-
     import numpy as np
+    from nnbs.codegen import wrapper
     from nnbs.codegen.binding import load
     from nnbs.codegen.build import build
-    from nnbs.checks.verify import _c_points, random_points
+    from nnbs.checks.verify import random_points
 
-    monkeypatch.setattr(importlib.import_module("nnbs.codegen.generate"), "_factor_update", lambda fun: None)
+    monkeypatch.setattr(wrapper, "factor_weight_update", lambda fun: None)
     generate_variant(problem, tmp_path / "src", "double")
     assert "coef" not in (tmp_path / "src" / "nnbs_quadrotor.c").read_text()
     c = load(build(tmp_path / "src", "quadrotor", tmp_path / "build"), "quadrotor")
     X, R, W = random_points(problem, 200)
     U_ca, W_ca = (np.array(a).T for a in problem.controller.step(problem.Ts).map(200)(X.T, R.T, W.T))
-    U, WN = _c_points(c, X, R, W)
-    assert np.array_equal(U, U_ca) and np.array_equal(WN, W_ca)
+    for x, r, w, u_ca, w_ca in zip(X, R, W, U_ca, W_ca):
+        c.weights = w
+        assert np.array_equal(c.step(x, r), u_ca) and np.array_equal(c.weights, w_ca)
