@@ -17,6 +17,7 @@ from nnbs.checks.loop import generate_variant
 from conftest import C_NAMES
 
 README = Path(__file__).resolve().parents[2] / "generated" / "README.md"
+FMAX_PROGRAM = Path(__file__).resolve().parents[1] / "c" / "fmax.c"
 
 
 def _misra_missing() -> str | None:
@@ -98,19 +99,9 @@ def test_inline_fmax_keeps_c99_fmax(tmp_path):
               "#if __STDC_VERSION__ < 199901L\n  return x>y ? x : y;\n#else\n  return fmax(x, y);\n#endif\n}\n")
     body = inline_fmax(casadi)
     assert "fmax(x, y)" not in body and inline_fmax("int f(void);\n") == "int f(void);\n"
-    prog = tmp_path / "fmax.c"
-    prog.write_text("#include <math.h>\n#include <stdio.h>\n#define casadi_real double\n" + body + """
-int main(void) {
-  const double v[] = {0.0, -0.0, 1.0, -2.5, INFINITY, -INFINITY, NAN, 1e-12};
-  int i, j, bad = 0;
-  for (i = 0; i < 8; ++i) for (j = 0; j < 8; ++j) {
-    double a = casadi_fmax(v[i], v[j]), b = fmax(v[i], v[j]);
-    if (!(a == b || (isnan(a) && isnan(b)))) { printf("%g %g\\n", v[i], v[j]); bad = 1; }
-  }
-  return bad;
-}
-""")
-    run_compiler(CompilerOptions("cc", ("-std=c99", "-O2")), [prog, "-lm"], tmp_path / "fmax")
+    (tmp_path / "casadi_fmax.h").write_text(body)
+    run_compiler(CompilerOptions("cc", ("-std=c99", "-O2")), ["-I", tmp_path, FMAX_PROGRAM, "-lm"],
+                 tmp_path / "fmax")
     assert subprocess.run([str(tmp_path / "fmax")]).returncode == 0
 
 
