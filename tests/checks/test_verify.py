@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from nnbs.checks.loop import run_c_in_loop
-from nnbs.checks.verify import Check, VerifyResult, _same_2_digits
+from nnbs.checks.verify import Check, VerifyResult, same_to_2_digits
 from nnbs.cli.main import build_parser
 from nnbs.sim.sampled import simulate_sampled
 
@@ -26,7 +26,7 @@ def test_c_in_the_loop_matches_python_and_float_matches_double(problem, compiled
     mf, mc = f.metrics()["channels"], c.metrics()["channels"]
     for ch in mc:
         for key in ("rmse", "peak_u", "max_error"):
-            assert _same_2_digits(mf[ch][key], mc[ch][key]), (ch, key)
+            assert same_to_2_digits(mf[ch][key], mc[ch][key]), (ch, key)
 
 
 def test_codegen_cli_writes_sources(tmp_path, capsys):
@@ -49,4 +49,4 @@ def test_failed_check_is_reported():
     assert not result.ok and [c.name for c in result.failed] == ["a"]
     assert result.verdict() == "verify: 1 of 2 checks FAILED: a = 2, bound <= 1"
     assert result.to_dict()["checks"][0] == {"name": "a", "value": 2.0, "bound": 1.0, "ok": False, "cause": ""}
-    assert _same_2_digits(3.41e-3, 3.44e-3) and not _same_2_digits(3.3e-3, 3.44e-3)
+    assert same_to_2_digits(3.41e-3, 3.44e-3) and not same_to_2_digits(3.3e-3, 3.44e-3)

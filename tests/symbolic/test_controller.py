@@ -10,7 +10,7 @@ POINTS = 1000
 TS = 1e-3
 
 
-def _chain(order: int, states, bias: bool, inputs: str, include_reference: bool, seed: int):
+def random_chain(order: int, states, bias: bool, inputs: str, include_reference: bool, seed: int):
     rng = np.random.default_rng(seed)
     basis = []
     for i in range(order):
@@ -41,14 +41,14 @@ CASES = [
 def _pair(orders, bias, projection, coupling, inputs, include_reference):
     chains, start = [], 0
     for k, n in enumerate(orders):
-        chains.append(_chain(n, tuple(range(start, start + n)), bias, inputs, include_reference, seed=10 * k + n))
+        chains.append(random_chain(n, tuple(range(start, start + n)), bias, inputs, include_reference, seed=10 * k + n))
         start += n
     sym = Controller(chains, start, projection=projection, coupling=coupling)
     ref = ReferenceController(chains, projection=projection, coupling=coupling)
     return sym, ref
 
 
-def _points(ctrl, seed=0):
+def random_inputs(ctrl, seed=0):
     rng = np.random.default_rng(seed)
     x = rng.uniform(-2, 2, (POINTS, ctrl.nx))
     r = rng.uniform(-1, 1, (POINTS, ctrl.nr))
@@ -56,7 +56,7 @@ def _points(ctrl, seed=0):
     return x, r, w
 
 
-def _close(a, b):
+def assert_close(a, b):
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     scale = np.maximum(np.abs(b).max(), 1e-300)
     np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12 * scale)
@@ -65,7 +65,7 @@ def _close(a, b):
 @pytest.mark.parametrize("case", CASES, ids=[f"orders{c[0]}-bias{c[1]}-proj{c[2]}-coup{c[3]}-{c[4]}" for c in CASES])
 def test_functions_equal_reference(case):
     sym, ref = _pair(*case)
-    x, r, w = _points(sym)
+    x, r, w = random_inputs(sym)
     u, z, alpha, F_hat, G_hat = (np.array(v).T for v in sym.control.map(POINTS)(x.T, r.T, w.T))
     w_dot = np.array(sym.adaptation.map(POINTS)(x.T, r.T, w.T)).T
     u_step, w_next = (np.array(v).T for v in sym.step(TS).map(POINTS)(x.T, r.T, w.T))
@@ -78,16 +78,16 @@ def test_functions_equal_reference(case):
         expected["w_next"].append(ref.step(x[k], r[k], w[k], TS)[1])
     for key, got in (("u", u), ("z", z), ("F_hat", F_hat), ("G_hat", G_hat), ("w_dot", w_dot),
                      ("w_next", w_next)):
-        _close(got, expected[key])
+        assert_close(got, expected[key])
     if alpha.size:
-        _close(alpha, expected["alpha"])
-    _close(u_step, expected["u"])
+        assert_close(alpha, expected["alpha"])
+    assert_close(u_step, expected["u"])
 
 
 def test_points_exercise_both_branches():
     """The random points hit the floor and the projection both on and off."""
     sym, _ = _pair((2,), True, True, False, "chain_states", False)
-    x, r, w = _points(sym)
+    x, r, w = random_inputs(sym)
     G_hat = np.array(sym.control.map(POINTS)(x.T, r.T, w.T)[4])
     on_floor = np.isclose(G_hat, np.array(sym.chains[0].g_min)[:, None], rtol=0, atol=0)
     assert 0.1 < on_floor.mean() < 0.9

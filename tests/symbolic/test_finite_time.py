@@ -19,7 +19,7 @@ from nnbs.oracle.reference import ReferenceController, chains_from_scenario
 from nnbs.scenarios.build import build_problem
 from nnbs.scenarios.schema import ScenarioError, load_scenario, parse_scenario
 
-from test_controller import _chain, _close, _points
+from test_controller import assert_close, random_chain, random_inputs
 
 SCENARIO = "paper-finite-time"
 REALS = ("double", "float")
@@ -87,7 +87,7 @@ def test_functions_equal_reference(orders, projection, coupling):
     chains, start = [], 0
     rng = np.random.default_rng(len(orders))
     for k, n in enumerate(orders):
-        base = _chain(n, tuple(range(start, start + n)), True, "chain_states", False, seed=10 * k + n)
+        base = random_chain(n, tuple(range(start, start + n)), True, "chain_states", False, seed=10 * k + n)
         ft = FiniteTime(float(rng.uniform(0.3, 0.9)), tuple(rng.uniform(0.0, 3.0, n)))
         chains.append(ChainController(**{**base.__dict__, "finite_time": ft}))
         start += n
@@ -95,16 +95,16 @@ def test_functions_equal_reference(orders, projection, coupling):
     ref = ReferenceController(chains, projection=projection, coupling=coupling)
     plain = Controller([ChainController(**{**c.__dict__, "finite_time": None}) for c in chains], start,
                        projection=projection, coupling=coupling)
-    x, r, w = _points(sym)
+    x, r, w = random_inputs(sym)
     u = np.array(sym.control.map(len(x))(x.T, r.T, w.T)[0]).T
     u_step, w_next = (np.array(v).T for v in sym.step(1e-3).map(len(x))(x.T, r.T, w.T))
     u_mx, w_mx = (np.array(v).T for v in sym.step_mx(1e-3).map(len(x))(x.T, r.T, w.T))
     expected = [ref.step(x[k], r[k], w[k], 1e-3) for k in range(len(x))]
-    _close(u, [e[0] for e in expected])
-    _close(u_step, [e[0] for e in expected])
-    _close(w_next, [e[1] for e in expected])
-    _close(u_mx, u_step)
-    _close(w_mx, w_next)
+    assert_close(u, [e[0] for e in expected])
+    assert_close(u_step, [e[0] for e in expected])
+    assert_close(w_next, [e[1] for e in expected])
+    assert_close(u_mx, u_step)
+    assert_close(w_mx, w_next)
     u_plain = np.array(plain.control.map(len(x))(x.T, r.T, w.T)[0]).T
     assert np.mean(np.abs(u - u_plain) > 1e-6) > 0.9              # the term is really there
 

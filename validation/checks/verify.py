@@ -21,7 +21,7 @@ from nnbs.oracle.reference import ReferenceController
 from nnbs.problem import Problem
 from nnbs.sim.sampled import simulate_sampled
 
-__all__ = ["Check", "VerifyResult", "random_points", "verify"]
+__all__ = ["Check", "VerifyResult", "random_points", "same_to_2_digits", "verify"]
 
 #: Operating region of the random points: |x_i| <= 2, |r_j| <= 1, weights w0 +- 0.5.
 STATE_BOUND, REFERENCE_BOUND, WEIGHT_SPREAD = 2.0, 1.0, 0.5
@@ -96,7 +96,7 @@ def _point_checks(problem: Problem, compiled: dict, n: int) -> list[Check]:
     return checks
 
 
-def _same_2_digits(a: float | None, b: float | None) -> bool:
+def same_to_2_digits(a: float | None, b: float | None) -> bool:
     """``a`` equals ``b`` to 2 significant digits (|a - b| <= half a unit of the 2nd digit of b)."""
     if a is None or b is None:
         return a is b
@@ -121,7 +121,7 @@ def _loop_checks(problem: Problem, compiled: dict) -> list[Check]:
             text = " / ".join("-" if v is None else f"{v:.4g}" for v in values.values())
             checks.append(Check(f"{T}, {ch} {key} (Python / C double / C float)", text,
                                 "float = double to 2 digits",
-                                _same_2_digits(values["C float"], values["C double"]), cause))
+                                same_to_2_digits(values["C float"], values["C double"]), cause))
     return checks
 
 
