@@ -15,7 +15,15 @@ STATUS = {0: "ok", -1: "input not finite", -2: "result not finite", -3: "CasADi 
 
 
 class StepError(RuntimeError):
-    """``step`` returned a negative code (``.code``); ``.u`` is the last good command it gave."""
+    """``step`` returned a negative code.
+
+    Parameters
+    ----------
+    code : int
+        The return code (see :data:`STATUS`), kept as ``.code``.
+    u : ndarray (nu,)
+        The last good command ``step`` gave instead, kept as ``.u``.
+    """
 
     def __init__(self, code: int, u: np.ndarray) -> None:
         super().__init__(f"nnbs step returned {code}: {STATUS.get(code, 'unknown')}")
@@ -77,6 +85,7 @@ class CompiledController:
 
     @property
     def weights(self) -> np.ndarray:
+        """Copy of the current weights (nw,), float64; assigning sets them."""
         return self._w.astype(float)
 
     @weights.setter
@@ -84,14 +93,40 @@ class CompiledController:
         self._w[:] = np.asarray(w, dtype=float).reshape(self.nw)
 
     def step_status(self, x, r) -> tuple[int, np.ndarray]:
-        """One sample: ``(code, u)``; code 0 or negative (see :data:`STATUS`)."""
+        """One sample of the controller.
+
+        Parameters
+        ----------
+        x : array_like (nx,)
+            Sampled state (plant units), rounded to the controller's real type.
+        r : array_like (nr,)
+            References.
+
+        Returns
+        -------
+        code : int
+            0, or negative (see :data:`STATUS`): then ``u`` is the last good command.
+        u : ndarray (nu,)
+            The command (before the actuator dead-zone), float64.
+        """
         self._x[:] = x
         self._r[:] = r
         code = self._step(*self._ptrs)
         return code, self._u.astype(float)
 
     def step(self, x, r) -> np.ndarray:
-        """One sample (README, Embedded C): ``u`` (nu,); raises :class:`StepError` on a negative code."""
+        """One sample (README, Embedded C), as :meth:`step_status`.
+
+        Parameters
+        ----------
+        x : array_like (nx,)
+        r : array_like (nr,)
+
+        Returns
+        -------
+        ndarray (nu,)
+            The command; a negative code raises :class:`StepError`.
+        """
         code, u = self.step_status(x, r)
         if code:
             raise StepError(code, u)
@@ -109,6 +144,18 @@ class CompiledController:
 
 
 def load(lib_path, name: str) -> CompiledController:
-    """A :class:`CompiledController` for controller ``name`` in the shared library ``lib_path``
-    (the file of :func:`nnbs.codegen.build.build`)."""
+    """Load controller ``name`` from a shared library.
+
+    Parameters
+    ----------
+    lib_path : str or Path
+        The file of :func:`nnbs.codegen.build.build`.
+    name : str
+        Controller name.
+
+    Returns
+    -------
+    CompiledController
+        A new instance (its own state), initialised.
+    """
     return CompiledController(lib_path, name)

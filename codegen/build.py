@@ -93,7 +93,17 @@ class CStep:
 
     @classmethod
     def generated(cls, src_dir, name: str) -> "CStep":
-        """Controller ``name`` generated into ``src_dir``."""
+        """Controller ``name`` generated into ``src_dir``.
+
+        Parameters
+        ----------
+        src_dir : str or Path
+        name : str
+
+        Returns
+        -------
+        CStep
+        """
         src_dir = Path(src_dir)
         return cls(tuple(src_dir / f for f in source_files(check_name(name))), src_dir,
                    harness_defines(f"nnbs_{name}.h", f"nnbs_{name}"), f"nnbs_{name}_")
@@ -101,7 +111,26 @@ class CStep:
 
 def compile_program(programs: Sequence, src_dir, name: str, output, compiler: CompilerOptions | None = None,
                     extra_flags: Sequence[str] = ()) -> Path:
-    """:func:`compile_step_program` for controller ``name`` generated into ``src_dir``."""
+    """:func:`compile_step_program` for controller ``name`` generated into ``src_dir``.
+
+    Parameters
+    ----------
+    programs : sequence of Path
+        The harness's C files.
+    src_dir : str or Path
+        Folder of the controller's sources.
+    name : str
+        Controller name.
+    output : str or Path
+        The executable.
+    compiler : CompilerOptions, optional
+    extra_flags : sequence of str
+
+    Returns
+    -------
+    Path
+        ``output``.
+    """
     return compile_step_program(programs, CStep.generated(src_dir, name), output, compiler, extra_flags)
 
 

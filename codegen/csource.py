@@ -23,7 +23,18 @@ _DEFINITION = re.compile(r"^[A-Za-z_][^;#]*\(([^()]*)\) \{$")
 def to_single_precision(source: str) -> str:
     """Make C code written for ``double`` single-precision throughout: ``exp(`` -> ``expf(`` (every
     name of :data:`DOUBLE_MATH`) and every floating literal gets an ``f`` suffix, so that with
-    ``casadi_real = float`` nothing is promoted to double. Raises if ``double`` remains."""
+    ``casadi_real = float`` nothing is promoted to double.
+
+    Parameters
+    ----------
+    source : str
+        C source without the word ``double``.
+
+    Returns
+    -------
+    str
+        The single-precision source; raises ``ValueError`` if ``double`` remains.
+    """
     out = _LITERAL.sub(r"\1f", _FUNCTION.sub(r"\1f\2", source))
     if re.search(r"\bdouble\b", out):
         raise ValueError("to_single_precision: the source still names 'double'")
@@ -32,7 +43,16 @@ def to_single_precision(source: str) -> str:
 
 def silence_unused_parameters(source: str) -> str:
     """Insert ``(void)p;`` at the top of every function definition (CasADi style: the header line
-    ends in ``) {`` and the body ends with ``}`` at column 0) whose body does not use ``p``."""
+    ends in ``) {`` and the body ends with ``}`` at column 0) whose body does not use ``p``.
+
+    Parameters
+    ----------
+    source : str
+
+    Returns
+    -------
+    str
+    """
     lines = source.split("\n")
     out, k = [], 0
     while k < len(lines):
@@ -55,14 +75,34 @@ def drop_null_checks(source: str) -> str:
     """Remove the null-pointer tests of CasADi's SX code: ``a1=arg[0]? arg[0][3] : 0;`` ->
     ``a1=arg[0][3];`` and ``if (res[1]!=0) res[1][2]=a1;`` -> ``res[1][2]=a1;``. Only for
     functions whose every caller passes every input and output buffer (the wrapper of the
-    "chains" formulation); the arithmetic is untouched."""
+    "chains" formulation); the arithmetic is untouched.
+
+    Parameters
+    ----------
+    source : str
+
+    Returns
+    -------
+    str
+    """
     return _RES_WRITE.sub(r"\2", _ARG_READ.sub(r"arg[\1][\2];", source))
 
 
 def drop_output_writes(source: str, index: int) -> str:
     """Remove every store ``res[index][k]=...;`` of CasADi's SX code (one statement per line, after
     :func:`drop_null_checks`): for an output that exists only to order the algorithm (the chain
-    function's ``theta``, which puts every ``exp`` before the sums) and that no caller reads."""
+    function's ``theta``, which puts every ``exp`` before the sums) and that no caller reads.
+
+    Parameters
+    ----------
+    source : str
+    index : int
+        The output's index.
+
+    Returns
+    -------
+    str
+    """
     return re.sub(rf"^  res\[{index}\]\[\d+\]=[^;\n]*;\n", "", source, flags=re.M)
 
 
@@ -70,7 +110,16 @@ def inline_fmax(source: str) -> str:
     """Replace the body of CasADi's ``casadi_fmax`` (a call of ``fmax``, which newlib implements
     with two ``fpclassify`` calls) by ``(y != y || x > y) ? x : y``: the same value as C99 ``fmax``
     for every pair (the other argument when one is NaN; NaN when both are), without a library
-    call (the body: ``templates/casadi_fmax.c.in``). Sources without ``casadi_fmax`` are
-    returned unchanged."""
+    call (the body: ``templates/casadi_fmax.c.in``).
+
+    Parameters
+    ----------
+    source : str
+
+    Returns
+    -------
+    str
+        The source with the body replaced; unchanged without ``casadi_fmax``.
+    """
     body = fill("casadi_fmax.c.in", {})
     return _FMAX.sub(lambda _: body, source, count=1)

@@ -55,7 +55,18 @@ def _backup(path: Path) -> Path | None:
 
 def write_files_atomic(files: Mapping[Path, bytes]) -> list[Path]:
     """Write every ``{path: data}`` or none: stage all, then rename them into place; on any
-    failure the files replaced so far are restored, new ones removed, temporaries deleted."""
+    failure the files replaced so far are restored, new ones removed, temporaries deleted.
+
+    Parameters
+    ----------
+    files : mapping of Path to bytes
+        Each file's full contents (parent folders are created).
+
+    Returns
+    -------
+    list of Path
+        The written paths, in the mapping's order.
+    """
     staged: dict[Path, Path] = {}
     backups: dict[Path, Path | None] = {}
     try:
@@ -81,17 +92,48 @@ def write_files_atomic(files: Mapping[Path, bytes]) -> list[Path]:
 
 
 def write_bytes_atomic(path, data: bytes) -> Path:
-    """Write ``data`` to ``path`` atomically (parent folders are created)."""
+    """Write ``data`` (bytes) to ``path`` atomically (parent folders are created); returns
+    ``path`` as a Path.
+
+    Parameters
+    ----------
+    path : str or Path
+    data : bytes
+
+    Returns
+    -------
+    Path
+    """
     return write_files_atomic({Path(path): data})[0]
 
 
 def write_text_atomic(path, text: str) -> Path:
-    """Write UTF-8 ``text`` to ``path`` atomically."""
+    """Write UTF-8 ``text`` to ``path`` atomically.
+
+    Parameters
+    ----------
+    path : str or Path
+    text : str
+
+    Returns
+    -------
+    Path
+    """
     return write_bytes_atomic(path, text.encode("utf-8"))
 
 
 def write_json_atomic(path, obj) -> Path:
-    """Write ``obj`` as indented JSON to ``path`` atomically."""
+    """Write ``obj`` as indented JSON to ``path`` atomically.
+
+    Parameters
+    ----------
+    path : str or Path
+    obj : JSON-serialisable object
+
+    Returns
+    -------
+    Path
+    """
     return write_text_atomic(path, json.dumps(obj, indent=2) + "\n")
 
 
@@ -99,7 +141,18 @@ def write_json_atomic(path, obj) -> Path:
 def staged_folder(path) -> Iterator[Path]:
     """All-or-nothing folder: yields a new temporary folder beside ``path``; when the block ends
     normally it takes the place of ``path`` (a previous folder of that name is removed), when it
-    raises (an error, an interrupt) it is deleted. ``path`` is never seen half-written."""
+    raises (an error, an interrupt) it is deleted. ``path`` is never seen half-written.
+
+    Parameters
+    ----------
+    path : str or Path
+        The folder to write.
+
+    Returns
+    -------
+    Iterator of Path
+        Yields the temporary folder to write into.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent))

@@ -30,14 +30,34 @@ __all__ = ["generate", "source_files", "check_name"]
 
 
 def check_name(name: str) -> str:
-    """``name`` if it is a lower-case C identifier (it prefixes every file and symbol)."""
+    """Check a controller name (it prefixes every file and symbol).
+
+    Parameters
+    ----------
+    name : str
+
+    Returns
+    -------
+    str
+        ``name``, if it is a lower-case C identifier; else ``ValueError`` names the rule.
+    """
     if not re.fullmatch(r"[a-z][a-z0-9_]*", name or ""):
         raise ValueError(f"controller name {name!r}: must match [a-z][a-z0-9_]* (a C identifier)")
     return name
 
 
 def source_files(name: str) -> tuple[str, ...]:
-    """The C files a build compiles, for controller ``name``."""
+    """The C files a build compiles, for controller ``name``.
+
+    Parameters
+    ----------
+    name : str
+
+    Returns
+    -------
+    tuple of str
+        File names (no folder).
+    """
     return (f"nnbs_{name}.c", f"nnbs_{name}_eval.c")
 
 

@@ -56,7 +56,17 @@ class CompilerOptions:
         object.__setattr__(self, "flags", tuple(str(f) for f in self.flags))
 
     def command(self, args: Sequence[Any], output: Path) -> list[str]:
-        """The command line ``cc flags args -o output`` (arguments as strings)."""
+        """The command line ``cc flags args -o output``.
+
+        Parameters
+        ----------
+        args : sequence of str or Path
+        output : Path
+
+        Returns
+        -------
+        list of str
+        """
         return [self.cc, *self.flags, *map(str, args), "-o", str(output)]
 
 
@@ -157,8 +167,19 @@ class SharedLibrary:
         self._finalizer = weakref.finalize(self, _dlclose, self._cdll._handle)
 
     def function(self, name: str, argtypes: Sequence[Any], restype: Any) -> Any:
-        """The C function ``name`` with ``argtypes`` (list of ctypes types) and ``restype``
-        (ctypes type or None) set."""
+        """The C function ``name`` with its signature set.
+
+        Parameters
+        ----------
+        name : str
+            The symbol.
+        argtypes : sequence of ctypes types
+        restype : ctypes type or None
+
+        Returns
+        -------
+        ctypes function pointer
+        """
         fn = getattr(self._cdll, name)
         fn.argtypes, fn.restype = list(argtypes), restype
         return fn

@@ -14,7 +14,7 @@ from .native import CompilerOptions, run_compiler
 from .template import TEMPLATES
 
 __all__ = ["TARGETS", "ToolchainMissing", "SizeReport", "StackUse", "target_tool", "cross_compile",
-           "cross_compile_step", "step_stack_use", "step_timing", "harness_timings", "format_size_table"]
+           "cross_compile_step", "step_stack_use", "harness_timings", "format_size_table"]
 
 #: Cross-compiler and flags per target name.
 TARGETS = {
@@ -57,8 +57,20 @@ class SizeReport:
 
 
 def target_tool(target: str, tool: str) -> str:
-    """Path of ``tool`` ("gcc", "nm", "size", ...) of ``target``'s toolchain (the compiler's
-    prefix, e.g. ``arm-none-eabi-nm``); raises :class:`ToolchainMissing` naming the packages."""
+    """A tool of a target's toolchain.
+
+    Parameters
+    ----------
+    target : str
+        A key of :data:`TARGETS`.
+    tool : str
+        "gcc", "nm", "size", ...: appended to the compiler's prefix (``arm-none-eabi-nm``).
+
+    Returns
+    -------
+    str
+        Its path; :class:`ToolchainMissing` (naming the packages) when it is not on PATH.
+    """
     prefix = TARGETS[target].cc[: -len("gcc")]
     path = shutil.which(prefix + tool)
     if path is None:
@@ -68,15 +80,41 @@ def target_tool(target: str, tool: str) -> str:
 
 
 def cross_compile(src_dir, name: str, build_dir, target: str = "cortex-m4") -> SizeReport:
-    """Compile controller ``name`` of ``src_dir`` to objects in ``build_dir`` for ``target``
-    (a key of :data:`TARGETS`; warnings fail) and return their :class:`SizeReport`:
-    ``.text/.data/.bss`` (``size``), the largest frame of the ``-fstack-usage`` files and the
-    undefined symbols (``nm -u``)."""
+    """Cross-compile a generated controller and measure its objects.
+
+    Parameters
+    ----------
+    src_dir : str or Path
+        Folder of the controller's sources.
+    name : str
+        Controller name.
+    build_dir : str or Path
+        Folder of the objects.
+    target : str
+        A key of :data:`TARGETS`.
+
+    Returns
+    -------
+    SizeReport
+        ``.text/.data/.bss`` (``size``), the largest frame of the ``-fstack-usage`` files and
+        the undefined symbols (``nm -u``); any warning fails (``BuildError``).
+    """
     return cross_compile_step(CStep.generated(src_dir, name), build_dir, target)
 
 
 def cross_compile_step(step: CStep, build_dir, target: str = "cortex-m4") -> SizeReport:
-    """:func:`cross_compile` for any C step (e.g. a hand-written one to compare with)."""
+    """:func:`cross_compile` for any C step (e.g. a hand-written one to compare with).
+
+    Parameters
+    ----------
+    step : CStep
+    build_dir : str or Path
+    target : str
+
+    Returns
+    -------
+    SizeReport
+    """
     if target not in TARGETS:
         raise ValueError(f"target {target!r}: must be one of {sorted(TARGETS)}")
     compiler = CompilerOptions(target_tool(target, "gcc"), TARGETS[target].flags)
@@ -94,14 +132,6 @@ def cross_compile_step(step: CStep, build_dir, target: str = "cortex-m4") -> Siz
     undefined = sorted(s for s in {line.split()[-1] for line in nm.splitlines() if line.strip().startswith("U ")}
                        if not s.startswith(step.prefix))          # defined in another of its objects
     return SizeReport(target, text, data, bss, stack, function, tuple(undefined))
-
-
-def step_timing(src_dir, name: str, build_dir, compiler: CompilerOptions | None = None,
-                steps: int = 200_000, n_exp: int = 36, repeats: int = 1) -> tuple[float, float]:
-    """:func:`harness_timings` of controller ``name`` generated into ``src_dir`` alone:
-    ``(step_ns, floor_ns)``."""
-    return harness_timings({name: CStep.generated(src_dir, name)}, build_dir, compiler, steps, n_exp,
-                           repeats)[name]
 
 
 def harness_timings(c_steps: dict[str, CStep], build_dir, compiler: CompilerOptions | None = None,
@@ -146,10 +176,21 @@ SizeRow = tuple[str, SizeReport, float | None]
 
 
 def format_size_table(rows: list[SizeRow], anchor: SizeRow | None = None) -> str:
-    """Markdown table: one row per ``(label, report, host ns/step or None)``. ``anchor``: the
-    hand-written step measured in the same run (same cross flags, same host harness and flags),
-    printed as the last row; the "/ hand-written" columns are each row's ratio to it, "-" without
-    one (the comparison does not apply) or without a host time."""
+    """The size table (Markdown).
+
+    Parameters
+    ----------
+    rows : list of (str, SizeReport, float or None)
+        One row per ``(label, report, host ns/step or None)``.
+    anchor : (str, SizeReport, float or None), optional
+        The hand-written step measured in the same run (same cross flags, same host harness and
+        flags), printed as the last row; the "/ hand-written" columns are each row's ratio to
+        it, "-" without one (the comparison does not apply) or without a host time.
+
+    Returns
+    -------
+    str
+    """
     lines = ["| variant | target | .text | .data | .bss | max stack frame | text / hand-written | "
              "ns/step (host) | ns / hand-written | library calls |", "|" + "---|" * 10]
     for label, rep, ns in rows + ([anchor] if anchor else []):
@@ -167,9 +208,18 @@ _EDGE = re.compile(r'edge: \{ sourcename: "([^"]+)" targetname: "([^"]+)"')
 
 @dataclass(frozen=True)
 class StackUse:
-    """Worst-case stack of ``step``: ``bytes`` along the deepest call ``chain`` (frames from
-    ``-fstack-usage``, graph from ``-fcallgraph-info``); ``external``: library callees, whose
-    stack is not counted."""
+    """Worst-case stack of ``step`` (frames from ``-fstack-usage``, graph from
+    ``-fcallgraph-info``).
+
+    Parameters
+    ----------
+    bytes : int
+        Stack along the deepest call chain, bytes.
+    chain : tuple of str
+        That chain, from ``step`` down.
+    external : tuple of str
+        Library callees, whose stack is not counted.
+    """
 
     bytes: int
     chain: tuple[str, ...]
@@ -181,10 +231,24 @@ class StackUse:
 
 
 def step_stack_use(src_dir, name: str, build_dir, compiler: CompilerOptions) -> StackUse:
-    """Compile controller ``name`` of ``src_dir`` with ``compiler`` (host or a target's, e.g.
-    ``TARGETS["cortex-m4"]``) into ``build_dir`` and return the worst-case stack of
-    ``nnbs_<name>_step`` (:class:`StackUse`). Raises ``ValueError`` on dynamic stack use or
-    recursion."""
+    """The worst-case stack of ``nnbs_<name>_step``.
+
+    Parameters
+    ----------
+    src_dir : str or Path
+        Folder of the controller's sources.
+    name : str
+        Controller name.
+    build_dir : str or Path
+        Folder of the objects and call graphs.
+    compiler : CompilerOptions
+        Host or a target's (e.g. ``TARGETS["cortex-m4"]``).
+
+    Returns
+    -------
+    StackUse
+        ``ValueError`` on dynamic stack use or recursion.
+    """
     src = Path(src_dir)
     frames: dict[str, int] = {}
     edges: dict[str, set[str]] = {}

@@ -48,9 +48,22 @@ class ChainCode:
 
 
 def chain_code(controller, Ts: float, name: str) -> list[ChainCode]:
-    """The C functions of controller ``name``, one per chain structure (``controller.chain_groups``
-    at sample time ``Ts``, s), each split at its weight update when every structure allows it,
-    else all whole (the wrapper then has one loop form)."""
+    """The C functions of a controller, one per chain structure.
+
+    Parameters
+    ----------
+    controller : nnbs.symbolic.Controller
+    Ts : float
+        Sample time, s.
+    name : str
+        Controller name.
+
+    Returns
+    -------
+    list of ChainCode
+        Of ``controller.chain_groups(Ts)``, each split at its weight update when every structure
+        allows it, else all whole (the wrapper then has one loop form).
+    """
     whole, split = [], []
     for g, group in enumerate(controller.chain_groups(Ts)):
         cname = f"nnbs_{name}_chain{g}"
@@ -66,7 +79,18 @@ def chain_code(controller, Ts: float, name: str) -> list[ChainCode]:
 
 
 def literal(value: float, real: str) -> str:
-    """A C floating literal of ``value`` that round-trips in ``real`` ("double" or "float")."""
+    """A C floating literal that round-trips.
+
+    Parameters
+    ----------
+    value : float
+    real : str
+        "double" or "float" (``f`` suffix, shortest float32 digits).
+
+    Returns
+    -------
+    str
+    """
     text = repr(float(value)) if real == "double" else format(float(np.float32(value)), ".9g")
     if not re.search(r"[.eE]", text):
         text += ".0"
@@ -162,15 +186,36 @@ def chain_fields(controller, chains: list[ChainCode], name: str, real: str, head
 
 
 def eval_fields(name: str) -> dict[str, str]:
-    """Template fields of the "mx"/"sx" formulations: one call of ``nnbs_<name>_eval``."""
+    """Template fields of the "mx"/"sx" formulations: one call of ``nnbs_<name>_eval``.
+
+    Parameters
+    ----------
+    name : str
+        Controller name.
+
+    Returns
+    -------
+    dict of str to str
+    """
     return {"tables": "", "locals": "",
             "compute": fill("step/eval_compute.c.in", {"name": name, "NAME": name.upper()}),
             **{f"sz_{k}": f"nnbs_{name}_eval_SZ_{k.upper()}" for k in ("arg", "res", "iw", "w")}}
 
 
 def initial_weight_fields(w0: np.ndarray, real: str) -> dict[str, str]:
-    """Template fields of the initial weights ``w0`` (nw,): the non-zero entries as index and
-    value tables (most weights start at zero: README, Deviations)."""
+    """Template fields of the initial weights: the non-zero entries as index and value tables
+    (most weights start at zero: README, Deviations).
+
+    Parameters
+    ----------
+    w0 : ndarray (nw,)
+    real : str
+        "double" or "float".
+
+    Returns
+    -------
+    dict of str to str
+    """
     at = np.flatnonzero(w0)
     rows = lambda items, fmt: ",\n".join("    " + ", ".join(fmt(v) for v in items[k:k + 6])  # noqa: E731
                                          for k in range(0, len(items), 6)) or "    0"

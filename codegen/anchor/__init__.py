@@ -18,6 +18,19 @@ ANCHOR = CStep((ANCHOR_DIR / "anchor_step.c",), ANCHOR_DIR, harness_defines("anc
 
 
 def anchor_applies(scenario: str, real: str) -> bool:
-    """True when the anchor computes the same step: scenario ``"paper"`` in ``real`` = "float"
-    (otherwise a generated/anchor ratio would compare unlike things)."""
+    """Whether the anchor computes the same step as a scenario's controller.
+
+    Parameters
+    ----------
+    scenario : str
+        Scenario (problem) name.
+    real : str
+        "double" or "float".
+
+    Returns
+    -------
+    bool
+        True for "paper" in float only (otherwise a generated/anchor ratio would compare unlike
+        things).
+    """
     return scenario == "paper" and real == "float"

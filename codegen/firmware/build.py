@@ -46,11 +46,28 @@ class LinkedSizes:
     by_origin: dict[str, tuple[int, int, int]]
 
     def total(self) -> tuple[int, int, int]:
-        """``(text, data, bss)`` bytes over every origin."""
+        """Bytes over every origin.
+
+        Returns
+        -------
+        (int, int, int)
+            ``(text, data, bss)``.
+        """
         return tuple(sum(v[k] for v in self.by_origin.values()) for k in range(3))
 
     def of(self, origin: str) -> tuple[int, int, int]:
-        """``(text, data, bss)`` bytes of one origin (zeros when absent)."""
+        """Bytes of one origin.
+
+        Parameters
+        ----------
+        origin : str
+            A key of ``by_origin``.
+
+        Returns
+        -------
+        (int, int, int)
+            ``(text, data, bss)``; zeros when absent.
+        """
         return self.by_origin.get(origin, (0, 0, 0))
 
 
@@ -77,9 +94,19 @@ class Firmware:
 
 
 def firmware_flags(opt: str = "Os") -> list[str]:
-    """Compiler flags of the firmware: the ``cortex-m4`` flags of :data:`nnbs.codegen.targets.TARGETS`
-    with ``-O<opt>`` (``opt`` "Os" or "O2") instead of ``-Os`` and without ``-fstack-usage``,
-    plus section flags."""
+    """Compiler flags of the firmware.
+
+    Parameters
+    ----------
+    opt : str
+        "Os" or "O2".
+
+    Returns
+    -------
+    list of str
+        The ``cortex-m4`` flags of :data:`nnbs.codegen.targets.TARGETS` with ``-O<opt>`` instead
+        of ``-Os`` and without ``-fstack-usage``, plus section flags.
+    """
     if opt not in ("Os", "O2"):
         raise ValueError(f"opt = {opt!r}: must be 'Os' or 'O2'")
     flags = [f for f in TARGETS[TARGET].flags if f not in ("-Os", "-fstack-usage")]
@@ -108,11 +135,25 @@ def _map_sizes(map_text: str, controller_objects: set[str]) -> LinkedSizes:
 
 
 def build_firmware(step: CStep, build_dir, opt: str = "Os", extra_defines: Sequence[str] = ()) -> Firmware:
-    """Compile ``step``'s sources (unchanged) and the firmware of this package with
-    :func:`firmware_flags`, the step's ``defines`` (the ``NNBS_*`` macros of ``main.c``) and
-    ``extra_defines`` (``-D...``), and link them for ``mps2-an386`` with ``--gc-sections`` into
-    ``build_dir/firmware.elf``; any warning fails (:class:`nnbs.codegen.native.BuildError`).
-    Returns the :class:`Firmware`."""
+    """Compile a step's sources (unchanged) and the firmware of this package with
+    :func:`firmware_flags`, and link them for ``mps2-an386`` with ``--gc-sections``; any warning
+    fails (:class:`nnbs.codegen.native.BuildError`).
+
+    Parameters
+    ----------
+    step : CStep
+        The controller step; its ``defines`` are the ``NNBS_*`` macros of ``main.c``.
+    build_dir : str or Path
+        Folder of the objects, ``firmware.elf`` and ``firmware.map``.
+    opt : str
+        "Os" or "O2".
+    extra_defines : sequence of str
+        More ``-D...`` flags.
+
+    Returns
+    -------
+    Firmware
+    """
     cc = target_tool(TARGET, "gcc")
     build_dir = Path(build_dir)
     includes = dict.fromkeys([Path(step.include), FIRMWARE_DIR])
@@ -137,15 +178,44 @@ def build_firmware(step: CStep, build_dir, opt: str = "Os", extra_defines: Seque
 
 def controller_firmware(src_dir, name: str, build_dir, opt: str = "Os",
                         test_defines: tuple[str, ...] = ()) -> Firmware:
-    """:func:`build_firmware` for controller ``name`` generated into ``src_dir``.
-    ``test_defines``: ``PIL_CORRUPT_WEIGHT=k``, ``PIL_FAULT_AT=n`` or ``PIL_HANG_AT=n`` (see
-    ``main.c``; tests)."""
+    """:func:`build_firmware` for a generated controller.
+
+    Parameters
+    ----------
+    src_dir : str or Path
+        Folder of its sources.
+    name : str
+        Controller name.
+    build_dir : str or Path
+    opt : str
+        "Os" or "O2".
+    test_defines : tuple of str
+        ``PIL_CORRUPT_WEIGHT=k``, ``PIL_FAULT_AT=n`` or ``PIL_HANG_AT=n`` (see ``main.c``; tests).
+
+    Returns
+    -------
+    Firmware
+    """
     return build_firmware(CStep.generated(src_dir, name), build_dir, opt, [f"-D{d}" for d in test_defines])
 
 
 def stub_firmware(build_dir, real: str, nx: int, nr: int, nu: int, opt: str = "Os") -> Firmware:
-    """The same firmware with the do-nothing controller of ``pil_stub.h`` (the size baseline) for
-    ``real`` ("float" or "double") and sizes ``nx``, ``nr``, ``nu``."""
+    """The same firmware with the do-nothing controller of ``pil_stub.h`` (the size baseline).
+
+    Parameters
+    ----------
+    build_dir : str or Path
+    real : str
+        "float" or "double".
+    nx, nr, nu : int
+        The controller's sizes.
+    opt : str
+        "Os" or "O2".
+
+    Returns
+    -------
+    Firmware
+    """
     stub = CStep((FIRMWARE_DIR / "pil_stub.c",), FIRMWARE_DIR,
                  harness_defines("pil_stub.h", "pil_stub", {"NX": nx, "NR": nr, "NU": nu, "NW": 1}),
                  "pil_stub_")
@@ -153,7 +223,18 @@ def stub_firmware(build_dir, real: str, nx: int, nr: int, nu: int, opt: str = "O
 
 
 def build_plugin(build_dir, compiler: CompilerOptions | None = None) -> Path:
-    """Compile ``insn_count.c`` into the QEMU plugin ``build_dir/libinsn_count.so`` with the host
-    ``compiler`` (default ``$NNBS_CC``, ``$NNBS_CFLAGS``) and ``-shared -fPIC``."""
+    """Compile the QEMU plugin ``insn_count.c`` for the host.
+
+    Parameters
+    ----------
+    build_dir : str or Path
+    compiler : CompilerOptions, optional
+        Default ``$NNBS_CC``, ``$NNBS_CFLAGS`` (``-shared -fPIC`` are added).
+
+    Returns
+    -------
+    Path
+        ``build_dir/libinsn_count.so``.
+    """
     return run_compiler(compiler or CompilerOptions(), ["-shared", "-fPIC", FIRMWARE_DIR / "insn_count.c"],
                         Path(build_dir) / "libinsn_count.so")

@@ -49,7 +49,13 @@ class PilTimeout(FirmwareError):
 
 
 def qemu_missing() -> str | None:
-    """Why a PIL run cannot start on this machine (a missing tool), or None."""
+    """Why a PIL run cannot start on this machine.
+
+    Returns
+    -------
+    str or None
+        The missing tool and the packages that provide it, or None.
+    """
     for tool in (QEMU, TARGETS[TARGET].cc):
         if shutil.which(tool) is None:
             return f"{tool} not found: install Debian packages qemu-system-arm {PACKAGES[TARGET]}"
@@ -58,7 +64,15 @@ def qemu_missing() -> str | None:
 
 @dataclass(frozen=True)
 class InstructionCounts:
-    """Guest instructions per step (from the plugin): ``n`` steps, ``mean``, ``min``, ``max``."""
+    """Guest instructions per step (from the plugin).
+
+    Parameters
+    ----------
+    n : int
+        Steps counted.
+    mean : float
+    min, max : int
+    """
 
     n: int
     mean: float
@@ -68,9 +82,19 @@ class InstructionCounts:
 
 @dataclass(frozen=True)
 class PilStats:
-    """End-of-run figures: ``steps`` served, ``stack_high_water`` (bytes of stack below main's
-    frame ever written, i.e. by ``step`` and what it calls), ``state_size`` (bytes of the
-    controller state), ``instructions`` (None when run without the plugin)."""
+    """End-of-run figures of a PIL run.
+
+    Parameters
+    ----------
+    steps : int
+        Steps served.
+    stack_high_water : int
+        Bytes of stack below main's frame ever written (by ``step`` and what it calls).
+    state_size : int
+        Bytes of the controller state.
+    instructions : InstructionCounts or None
+        None when run without the plugin.
+    """
 
     steps: int
     stack_high_water: int
@@ -80,13 +104,24 @@ class PilStats:
 
 @dataclass
 class PilSession:
-    """One firmware running in QEMU, serving steps. Use as a context manager; ``step(x, r) ->
-    (rc, u)``; ``finish()`` ends the run and returns :class:`PilStats`. ``timeout`` (s) bounds
-    every exchange, boot included; ``plugin``: the library of :func:`build_plugin` (count
-    instructions) or None; ``icount``: run QEMU with ``-icount shift=0`` so that the SysTick
-    counts of each step (``ticks``, one list entry per step) measure instructions independently of
-    the plugin (:data:`INSTRUCTIONS_PER_TICK`). ``work_dir`` holds the FIFOs, QEMU's log and the
-    plugin's output."""
+    """One firmware running in QEMU, serving steps. Use as a context manager; :meth:`step`
+    exchanges one sample, :meth:`finish` ends the run.
+
+    Parameters
+    ----------
+    firmware : Firmware
+        Of :mod:`nnbs.codegen.firmware.build`.
+    work_dir : Path
+        Holds the FIFOs, QEMU's log and the plugin's output.
+    plugin : Path, optional
+        The library of :func:`~nnbs.codegen.firmware.build.build_plugin` (count instructions).
+    timeout : float
+        Seconds allowed for every exchange, boot included.
+    icount : bool
+        Run QEMU with ``-icount shift=0`` so that the SysTick counts of each step (``ticks``,
+        one list entry per step) measure instructions independently of the plugin
+        (:data:`INSTRUCTIONS_PER_TICK`).
+    """
 
     firmware: Firmware
     work_dir: Path
@@ -140,8 +175,20 @@ class PilSession:
         self._seq = 0
 
     def step(self, x, r) -> tuple[int, np.ndarray]:
-        """Send ``x`` (nx,) and ``r`` (nr,), rounded to the firmware's real type; return its
-        ``(rc, u (nu,))``."""
+        """One exchange.
+
+        Parameters
+        ----------
+        x : array_like (nx,)
+        r : array_like (nr,)
+            Sent rounded to the firmware's real type.
+
+        Returns
+        -------
+        rc : int
+            The return code of ``step``.
+        u : ndarray (nu,)
+        """
         self._seq += 1
         os.write(self._to, self._req.pack(_CMD_STEP, self._seq, *np.asarray(x, dtype=float),
                                           *np.asarray(r, dtype=float)))
@@ -152,7 +199,12 @@ class PilSession:
         return rc, np.array(u)
 
     def finish(self) -> PilStats:
-        """Ask the firmware to scan its stack and exit; wait for QEMU; return the figures."""
+        """Ask the firmware to scan its stack and exit; wait for QEMU.
+
+        Returns
+        -------
+        PilStats
+        """
         os.write(self._to, self._req.pack(_CMD_DONE, 0, *([0.0] * (self.nx + self.nr))))
         magic, high_water, steps, _ = struct.unpack("<4I", self._read(16, "finish"))
         if magic != _MAGIC:
