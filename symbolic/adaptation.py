@@ -129,6 +129,11 @@ def factor_weight_update(fun: ca.Function) -> FactoredUpdate | None:
     performs CasADi's operations in CasADi's order: the same values (``x * 1 == x``; ``+`` and
     ``*`` commute exactly; ``w - (X + Y) == w + ((-X) - Y)`` exactly, up to the sign of a zero).
 
+    Parameters
+    ----------
+    fun : casadi.Function
+        SX, as :attr:`nnbs.symbolic.ChainGroup.function` (any name).
+
     Returns
     -------
     FactoredUpdate or None

@@ -102,12 +102,37 @@ class ChainController:
         return len(self.states)
 
     def input_dim(self, i: int) -> int:
-        """Dimension of the NN input of step ``i`` (0-based)."""
+        """Dimension of the NN input of a step.
+
+        Parameters
+        ----------
+        i : int
+            Step, 0-based.
+
+        Returns
+        -------
+        int
+        """
         return nn_input_dim(self.inputs, self.order, i, self.include_reference)
 
 
 def nn_input_dim(inputs: str, order: int, i: int, include_reference: bool) -> int:
-    """Dimension of the NN input ``X_i`` of 0-based step ``i`` of a chain of ``order``."""
+    """Dimension of the NN input ``X_i``.
+
+    Parameters
+    ----------
+    inputs : str
+        One of :data:`NN_INPUTS`.
+    order : int
+        The chain's order.
+    i : int
+        Step, 0-based.
+    include_reference : bool
+
+    Returns
+    -------
+    int
+    """
     return (order if inputs == "chain_states" else i + 1) + int(include_reference)
 
 
@@ -278,6 +303,11 @@ class Controller:
         """The chains grouped by structure, in order of first use, each with its step Function
         at sample time ``Ts`` (s): the pieces of :meth:`step_mx`, and what code generation loops
         over instead of a ``map`` (no copies of the mapped outputs).
+
+        Parameters
+        ----------
+        Ts : float
+            Sample time, s (> 0).
 
         Returns
         -------

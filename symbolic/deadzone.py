@@ -15,9 +15,16 @@ __all__ = ["DeadZone", "deadzone", "deadzone_decomposition"]
 
 @dataclass(frozen=True)
 class DeadZone:
-    """Dead-zone parameters: slopes ``s_r``, ``s_l`` (output per input unit) and breakpoints
-    ``h_r``, ``h_l`` (input units), all finite and > 0; each may instead be a runtime parameter
-    (a CasADi SX symbol of the plant's ``p``), checked when its value is given."""
+    """Dead-zone parameters, all finite and > 0; each may instead be a runtime parameter (a
+    CasADi SX symbol of the plant's ``p``), checked when its value is given.
+
+    Parameters
+    ----------
+    s_r, s_l : float or SX
+        Right and left slopes (output per input unit).
+    h_r, h_l : float or SX
+        Right and left breakpoints (input units).
+    """
 
     s_r: float | ca.SX
     s_l: float | ca.SX
@@ -43,8 +50,19 @@ class DeadZone:
 
 def deadzone(u, dz: DeadZone):
     """Dead-zone output ``Uz(u)``, eq. (1): ``s_r (u - h_r)`` above ``h_r``, ``0`` inside,
-    ``s_l (u + h_l)`` below ``-h_l``; ``+-inf`` map to ``+-inf`` and NaN to NaN. ``u`` is a CasADi
-    expression or number (any shape)."""
+    ``s_l (u + h_l)`` below ``-h_l``; ``+-inf`` map to ``+-inf`` and NaN to NaN.
+
+    Parameters
+    ----------
+    u : SX, DM or float
+        Command (input units), any shape.
+    dz : DeadZone
+
+    Returns
+    -------
+    SX or DM
+        ``Uz(u)``, the shape of ``u`` (output units).
+    """
     return ca.if_else(
         u >= dz.h_r,
         dz.s_r * (u - dz.h_r),
@@ -59,10 +77,19 @@ def _zero_or_nan(u, dz: DeadZone):
 
 
 def deadzone_decomposition(u, dz: DeadZone):
-    """Eq. (2): ``Uz(u) = s(u) u + d(u)``; returns ``(s, d)``.
+    """Eq. (2): ``Uz(u) = s(u) u + d(u)``.
 
-    ``s = s_r`` for ``u > 0`` else ``s_l``; ``d = -s h_r`` (u >= h_r), ``-s u`` (inside),
-    ``s h_l`` (u <= -h_l). At NaN both are NaN.
+    Parameters
+    ----------
+    u : SX, DM or float
+        Command (input units).
+    dz : DeadZone
+
+    Returns
+    -------
+    s, d : SX or DM
+        ``s = s_r`` for ``u > 0`` else ``s_l``; ``d = -s h_r`` (u >= h_r), ``-s u`` (inside),
+        ``s h_l`` (u <= -h_l). At NaN both are NaN.
     """
     s = ca.if_else(u > 0, dz.s_r, ca.if_else(u <= 0, dz.s_l, u))
     d = ca.if_else(u >= dz.h_r, -s * dz.h_r, ca.if_else(u <= -dz.h_l, s * dz.h_l, -s * u))

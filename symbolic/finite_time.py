@@ -18,8 +18,15 @@ __all__ = ["FiniteTime", "sig_power"]
 
 @dataclass(frozen=True)
 class FiniteTime:
-    """Finite-time option of one chain: exponent ``gamma`` (0 < gamma < 1, dimensionless) and
-    gains ``k`` (one per step, >= 0, in the units of ``K_i z_i`` per unit of ``|z_i|^gamma``)."""
+    """Finite-time option of one chain.
+
+    Parameters
+    ----------
+    gamma : float
+        Exponent, 0 < gamma < 1 (dimensionless).
+    k : tuple of float
+        Gains, one per step, >= 0 (in the units of ``K_i z_i`` per unit of ``|z_i|^gamma``).
+    """
 
     gamma: float
     k: tuple[float, ...]
@@ -38,5 +45,15 @@ class FiniteTime:
 def sig_power(z, gamma):
     """``sig(z)^gamma = sign(z) |z|^gamma`` (SX, or a number): ``pow`` of ``fabs(z)`` with a
     positive exponent, times ``sign(z)``, so it is exactly 0 at ``z = 0`` (no ``0^negative``,
-    no NaN) and odd in ``z``; C: ``casadi_sign(z) * pow(fabs(z), gamma)``."""
+    no NaN) and odd in ``z``; C: ``casadi_sign(z) * pow(fabs(z), gamma)``.
+
+    Parameters
+    ----------
+    z : SX or float
+    gamma : SX or float
+
+    Returns
+    -------
+    SX or float
+    """
     return ca.sign(z) * ca.power(ca.fabs(z), gamma)

@@ -74,8 +74,22 @@ class WeightLayout:
         self._names = {c.name: j for j, c in enumerate(chains)}
 
     def block(self, chain: int | str, step: int, kind: str) -> WeightBlock:
-        """The block of ``kind`` ("V" or "W") of 1-based ``step`` of ``chain`` (0-based index or
-        chain name)."""
+        """One block of the layout.
+
+        Parameters
+        ----------
+        chain : int or str
+            0-based index or chain name.
+        step : int
+            1-based.
+        kind : str
+            "V" or "W".
+
+        Returns
+        -------
+        WeightBlock
+            ``KeyError`` (naming the valid keys) when there is no such block.
+        """
         index = self._names.get(chain, chain) if isinstance(chain, str) else chain
         block = self._index.get((index, step, kind))
         if block is None:
@@ -84,16 +98,35 @@ class WeightLayout:
         return block
 
     def unpack(self, w) -> dict[tuple[int, int, str], np.ndarray]:
-        """Split a weight vector (nw,) into ``{(chain, step, kind): array}``."""
+        """Split a weight vector into its blocks.
+
+        Parameters
+        ----------
+        w : array_like (nw,)
+
+        Returns
+        -------
+        dict of (int, int, str) to ndarray
+            ``{(chain, step, kind): copy of the block}``.
+        """
         w = np.asarray(w, dtype=float).reshape(-1)
         if w.size != self.nw:
             raise ValueError(f"weight vector has {w.size} entries, layout needs {self.nw}")
         return {(b.chain, b.step, b.kind): w[b.slice].copy() for b in self.blocks}
 
     def pack(self, parts) -> np.ndarray:
-        """Assemble a weight vector (nw,) from ``{(chain, step, kind): values}`` (chain: 0-based
-        index or name; values: one number for the whole block or ``size`` numbers); missing
-        blocks are 0."""
+        """Assemble a weight vector from blocks; missing blocks are 0.
+
+        Parameters
+        ----------
+        parts : mapping
+            ``{(chain, step, kind): values}``; chain: 0-based index or name; values: one number
+            for the whole block or ``size`` numbers.
+
+        Returns
+        -------
+        ndarray (nw,)
+        """
         w = np.zeros(self.nw)
         for key, values in parts.items():
             block = self.block(*key)
@@ -105,5 +138,11 @@ class WeightLayout:
         return w
 
     def labels(self) -> list[str]:
-        """One label per weight, e.g. ``"z.2.W[9]"`` (chain name, step, kind, entry)."""
+        """One label per weight.
+
+        Returns
+        -------
+        list of str
+            E.g. ``"z.2.W[9]"`` (chain name, step, kind, entry), in layout order.
+        """
         return [f"{b.chain_name}.{b.step}.{b.kind}[{k}]" for b in self.blocks for k in range(b.size)]

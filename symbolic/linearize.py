@@ -51,8 +51,21 @@ FLOOR_NUDGE = 1e-7
 
 @dataclass(frozen=True)
 class OperatingPoint:
-    """Operating point: ``x`` (nx,), ``r`` (nr,), ``w`` (nw,) and the trim command ``u`` (nu,)
-    (actuator commands before the dead-zone, input units), at time ``t`` (s)."""
+    """Operating point of the loop.
+
+    Parameters
+    ----------
+    x : ndarray (nx,)
+        State.
+    r : ndarray (nr,)
+        References.
+    w : ndarray (nw,)
+        Weights.
+    u : ndarray (nu,)
+        Trim command (before the dead-zone, input units).
+    t : float
+        Time, s.
+    """
 
     x: np.ndarray
     r: np.ndarray
@@ -61,6 +74,16 @@ class OperatingPoint:
     t: float = 0.0
 
     def with_weights(self, w) -> "OperatingPoint":
+        """The same point with weights ``w`` (nw,).
+
+        Parameters
+        ----------
+        w : array_like (nw,)
+
+        Returns
+        -------
+        OperatingPoint
+        """
         return OperatingPoint(self.x, self.r, np.asarray(w, dtype=float).reshape(-1), self.u, self.t)
 
 
@@ -80,7 +103,19 @@ def trim_command(plant: StrictFeedbackPlant, x) -> np.ndarray:
     """Command ``u`` (nu,) holding the last equation of every chain at rest at ``x``, without
     disturbances: ``Uz_j = -f_{j,n}(x) / g_{j,n}(x)``, inverted through the dead-zone
     (``Uz / s_r + h_r`` if positive, ``Uz / s_l - h_l`` if negative, 0 if zero, i.e. in the band).
-    The other equations of the chains must already be at rest at ``x`` (true at hover)."""
+    The other equations of the chains must already be at rest at ``x`` (true at hover).
+
+    Parameters
+    ----------
+    plant : StrictFeedbackPlant
+        Without runtime parameters (bound).
+    x : array_like (nx,)
+
+    Returns
+    -------
+    ndarray (nu,)
+        Input units.
+    """
     x = np.asarray(x, dtype=float)
     _numeric(plant)
     fn = ca.Function("fg", [plant.x], [ca.vertcat(*[c.f[-1] for c in plant.chains]),
@@ -95,7 +130,22 @@ def trim_command(plant: StrictFeedbackPlant, x) -> np.ndarray:
 
 
 def deadzone_slopes(plant: StrictFeedbackPlant, u, deadzone: str = "mean") -> np.ndarray:
-    """Dead-zone slope per channel (nu,) at the command ``u`` (see the module docstring)."""
+    """Dead-zone slope per channel at a command (see the module docstring).
+
+    Parameters
+    ----------
+    plant : StrictFeedbackPlant
+        Without runtime parameters.
+    u : array_like (nu,)
+        Command, input units.
+    deadzone : str
+        One of :data:`DEADZONE_SLOPES`.
+
+    Returns
+    -------
+    ndarray (nu,)
+        Output per input unit.
+    """
     if deadzone not in DEADZONE_SLOPES:
         raise ValueError(f"deadzone = {deadzone!r}: must be one of {DEADZONE_SLOPES}")
     u = np.asarray(u, dtype=float).reshape(-1)
@@ -112,8 +162,22 @@ def deadzone_slopes(plant: StrictFeedbackPlant, u, deadzone: str = "mean") -> np
 def plant_jacobians(plant: StrictFeedbackPlant, point: OperatingPoint,
                     deadzone: str | None = "mean") -> tuple[np.ndarray, np.ndarray]:
     """``A = d xdot / dx`` (nx, nx) at ``(x, Uz(u))`` and ``B = d xdot / d uz * diag(slopes)``
-    (nx, nu), from ``dynamics_uz`` (eq. (1)) and :func:`deadzone_slopes` at the trim command;
-    ``deadzone=None`` gives ``B = d xdot / d uz`` (input after the dead-zone)."""
+    (nx, nu), from ``dynamics_uz`` (eq. (1)) and :func:`deadzone_slopes` at the trim command.
+
+    Parameters
+    ----------
+    plant : StrictFeedbackPlant
+        Without runtime parameters.
+    point : OperatingPoint
+    deadzone : str or None
+        One of :data:`DEADZONE_SLOPES`; None gives ``B = d xdot / d uz`` (input after the
+        dead-zone).
+
+    Returns
+    -------
+    A : ndarray (nx, nx)
+    B : ndarray (nx, nu)
+    """
     x, uz = plant.x, ca.SX.sym("uz", plant.nu)
     xdot = plant.dynamics_uz(x, uz, plant.t, _numeric(plant).p)
     jac = ca.Function("plant_jac", [x, uz, plant.t], [ca.jacobian(xdot, x), ca.jacobian(xdot, uz)])
@@ -145,8 +209,18 @@ def _symbols(controller: Controller):
 
 
 def floor_gaps(controller: Controller, point: OperatingPoint) -> np.ndarray:
-    """``W^T Theta - g_min`` per step (nsteps,) at ``point``: < 0 below the floor (floor active),
-    > 0 above it, ~0 at the kink."""
+    """``W^T Theta - g_min`` per step at ``point``: < 0 below the floor (floor active), > 0
+    above it, ~0 at the kink.
+
+    Parameters
+    ----------
+    controller : Controller
+    point : OperatingPoint
+
+    Returns
+    -------
+    ndarray (nsteps,)
+    """
     thetas = _bases_at(controller, point)
     return np.array([float(point.w[controller.layout.block(j, i + 1, "W").slice] @ th)
                      - controller.chains[j].g_min[i]
@@ -171,9 +245,22 @@ def controller_jacobians(controller: Controller, point: OperatingPoint,
     """One-sided Jacobians at ``point`` of ``u`` (17) and ``w_dot`` (22) with respect to ``x``,
     ``r``, ``w``: keys ``Kx`` (nu, nx), ``Kr`` (nu, nr), ``Kw`` (nu, nw), ``Wx`` (nw, nx),
     ``Wr`` (nw, nr), ``Ww`` (nw, nw); also ``u`` (nu,), ``w_dot`` (nw,) and ``G_hat`` (nsteps,),
-    ``floor_gap`` (nsteps,) (:func:`floor_gaps`) at the point. ``side``: see the module docstring.
-    Raises ``ValueError`` for a controller with the finite-time option (``sig(z)^gamma`` has an
-    infinite slope at ``z = 0``: there is no linearisation)."""
+    ``floor_gap`` (nsteps,) (:func:`floor_gaps`) at the point.
+
+    Parameters
+    ----------
+    controller : Controller
+    point : OperatingPoint
+    side : str
+        "floor" or "raw": the side of the G^ floor a tied step is taken on (see the module
+        docstring).
+
+    Returns
+    -------
+    dict of str to ndarray
+        Raises ``ValueError`` for a controller with the finite-time option (``sig(z)^gamma``
+        has an infinite slope at ``z = 0``: there is no linearisation).
+    """
     if any(c.finite_time is not None and any(c.finite_time.k) for c in controller.chains):
         raise ValueError("controller_jacobians: the finite-time term k sig(z)^gamma has an infinite "
                          "slope at z = 0, so the loop has no linearisation; analyse the design "

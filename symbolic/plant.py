@@ -17,10 +17,21 @@ __all__ = ["Chain", "StrictFeedbackPlant"]
 
 @dataclass(frozen=True, eq=False)
 class Chain:
-    """One chain: ``states`` (indices into x of ``x_{j,1}..x_{j,n}``); ``f``, ``g``: CasADi
-    expressions of the plant's ``x`` (one per equation); ``delta``: expressions of the plant's
-    ``t`` (one per equation, 0 for none); ``deadzone`` on the chain's input ``u_j``. Any of them
-    may use the plant's runtime parameters ``p`` (see :class:`StrictFeedbackPlant`)."""
+    """One chain of plant (1). Any expression may use the plant's runtime parameters ``p`` (see
+    :class:`StrictFeedbackPlant`).
+
+    Parameters
+    ----------
+    states : tuple of int
+        Indices into x of ``x_{j,1}..x_{j,n}``.
+    f, g : tuple
+        CasADi expressions (or numbers) of the plant's ``x``, one per equation.
+    delta : tuple
+        Disturbances: expressions of the plant's ``t``, one per equation (0 for none).
+    deadzone : DeadZone
+        On the chain's input ``u_j``.
+    name : str
+    """
 
     states: tuple[int, ...]
     f: tuple
@@ -37,17 +48,31 @@ class Chain:
 
     @property
     def order(self) -> int:
+        """Chain order ``n``."""
         return len(self.states)
 
 
 class StrictFeedbackPlant:
-    """Plant (1) over the symbols ``x`` (SX, nx), ``t`` (SX scalar) and the runtime parameters
-    ``p`` (SX column of named scalar symbols, e.g. ``ca.vertcat(ca.SX.sym("m"), ...)``; default
-    none) used in the chains' expressions and dead-zones. Every state belongs to exactly one chain.
+    """Plant (1). Every state belongs to exactly one chain.
 
-    Functions (``p``: the parameter values, ``np`` entries in the order of :attr:`parameter_names`):
-    ``dynamics(x, u, t, p) -> xdot`` (dead-zones applied to ``u``), ``dynamics_uz(x, uz, t, p) ->
-    xdot`` (``uz``: dead-zone outputs) and ``deadzones(u, p) -> uz``.
+    Parameters
+    ----------
+    x : SX (nx,)
+        The state symbols.
+    t : SX
+        The time symbol (s).
+    chains : sequence of Chain
+    p : SX, optional
+        The runtime parameters: a column of named scalar symbols (e.g.
+        ``ca.vertcat(ca.SX.sym("m"), ...)``) used in the chains' expressions and dead-zones;
+        default none.
+
+    Attributes
+    ----------
+    dynamics, dynamics_uz, deadzones : casadi.Function
+        ``dynamics(x, u, t, p) -> xdot`` (dead-zones applied to ``u``), ``dynamics_uz(x, uz, t,
+        p) -> xdot`` (``uz``: dead-zone outputs) and ``deadzones(u, p) -> uz``; ``p``: the
+        parameter values, ``np`` entries in the order of :attr:`parameter_names`.
     """
 
     def __init__(self, x: ca.SX, t: ca.SX, chains, p: ca.SX | None = None) -> None:
@@ -58,7 +83,8 @@ class StrictFeedbackPlant:
         self.nu = len(self.chains)
         if not all(self.p[k].is_symbolic() for k in range(self.p.numel())):
             raise ValueError("StrictFeedbackPlant.p: must be a column of scalar symbols (ca.SX.sym)")
-        names = self.parameter_names
+        # read once: each name is a CasADi call (a problem's parameter vector is read by name)
+        self._parameter_names = names = tuple(self.p[k].name() for k in range(self.p.numel()))
         if len(set(names)) != len(names):
             raise ValueError(f"StrictFeedbackPlant.p: parameter names {names} must be distinct")
         used = sorted(s for c in self.chains for s in c.states)
@@ -80,9 +106,19 @@ class StrictFeedbackPlant:
                                     ["x", "u", "t", "p"], ["xdot"])
 
     def bind(self, values) -> "StrictFeedbackPlant":
-        """The same plant with its parameters ``p`` replaced by the numbers ``values`` (np,):
-        every expression and dead-zone becomes numeric, for linearisation and analysis (its
-        Functions keep the ``p`` input, now empty)."""
+        """The same plant with its parameters replaced by numbers: every expression and
+        dead-zone becomes numeric, for linearisation and analysis (its Functions keep the ``p``
+        input, now empty).
+
+        Parameters
+        ----------
+        values : array_like (np,)
+            In the order of :attr:`parameter_names`.
+
+        Returns
+        -------
+        StrictFeedbackPlant
+        """
         values = np.asarray(values, dtype=float).reshape(-1)
         if values.size != self.np:
             raise ValueError(f"StrictFeedbackPlant.bind: {values.size} values for {self.np} parameters")
@@ -102,7 +138,7 @@ class StrictFeedbackPlant:
     @property
     def parameter_names(self) -> tuple[str, ...]:
         """Names of the runtime parameters ``p`` (the symbols' names), in order."""
-        return tuple(self.p[k].name() for k in range(self.p.numel()))
+        return self._parameter_names
 
     @property
     def np(self) -> int:

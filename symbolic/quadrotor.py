@@ -19,8 +19,24 @@ CHANNELS = ("z", "phi", "theta", "psi")
 
 @dataclass(frozen=True)
 class QuadrotorParameters:
-    """Physical parameters, SI units (defaults: README, Deviations, the Mokhtari/Benallegue table); each may
-    be a runtime parameter (a CasADi SX symbol)."""
+    """Physical parameters, SI units (defaults: README, Deviations, the Mokhtari/Benallegue
+    table); each may be a runtime parameter (a CasADi SX symbol).
+
+    Parameters
+    ----------
+    m : float
+        Mass, kg.
+    g : float
+        Gravity, m/s^2.
+    Ix, Iy, Iz : float
+        Inertias, kg m^2.
+    Jr : float
+        Rotor inertia, kg m^2.
+    Omega_r : float
+        Rotor speed residual, rad/s.
+    Kaz, Kax3, Kax5, Kax7 : float
+        Drag coefficients (altitude, roll, pitch, yaw).
+    """
 
     m: float = 0.486          # kg
     g: float = 9.81           # m/s^2
@@ -36,10 +52,21 @@ class QuadrotorParameters:
 
 
 def quadrotor_f_g(x, p: QuadrotorParameters) -> tuple[list, list]:
-    """``f_j``, ``g_j`` of the second equation of chain j, eqs. (31)-(34), for x (8,).
+    """``f_j``, ``g_j`` of the second equation of chain j, eqs. (31)-(34).
 
     README, Deviations: dissipative drag signs ``a2 = -Kax3/Ix`` (a5, a8 alike) and the
     rigid-body ``a9 = (Ix - Iy)/Iz``.
+
+    Parameters
+    ----------
+    x : SX (8,)
+        ``[z, z', phi, phi', theta, theta', psi, psi']``.
+    p : QuadrotorParameters
+
+    Returns
+    -------
+    f, g : list of SX
+        Four each (z, phi, theta, psi).
     """
     a1 = -p.Kaz / p.m
     a2, a3, a4 = -p.Kax3 / p.Ix, (p.Iy - p.Iz) / p.Ix, -p.Jr * p.Omega_r / p.Ix
@@ -60,6 +87,18 @@ def quadrotor_plant(p: QuadrotorParameters, deadzones, disturbances=None, parame
     ``deadzones``: four :class:`DeadZone`; ``disturbances``: ``None`` or a callable
     ``j, t -> expression`` giving ``delta_j(t)``; ``parameters``: the runtime parameter symbols
     (SX column) that ``p``, ``deadzones`` and ``disturbances`` use, if any.
+
+    Parameters
+    ----------
+    p : QuadrotorParameters
+    deadzones : sequence of DeadZone
+        Four.
+    disturbances : callable, optional
+    parameters : SX, optional
+
+    Returns
+    -------
+    StrictFeedbackPlant
     """
     x = ca.SX.sym("x", 8)
     t = ca.SX.sym("t")

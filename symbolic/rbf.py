@@ -16,8 +16,17 @@ __all__ = ["RBFBasis", "diagonal_centres", "grid_centres"]
 
 @dataclass(frozen=True, eq=False)
 class RBFBasis:
-    """Gaussian basis. ``centres``: (l, dim) array; ``widths``: (l,) array, all > 0;
-    ``bias``: append the constant basis. ``size = l + bias`` weights per estimate."""
+    """Gaussian basis; ``size = l + bias`` weights per estimate.
+
+    Parameters
+    ----------
+    centres : array_like (l, dim)
+        Node centres (units of the NN input).
+    widths : array_like (l,) or float
+        Widths ``b_k`` (> 0, units of the NN input).
+    bias : bool
+        Append the constant basis ``1``.
+    """
 
     centres: np.ndarray
     widths: np.ndarray
@@ -68,13 +77,38 @@ class RBFBasis:
 
 def diagonal_centres(nodes: int, low: float, high: float, dim: int) -> np.ndarray:
     """Centres on the diagonal: node k has every input equal to ``v_k``, with ``v`` = ``nodes``
-    evenly spaced values in ``[low, high]``. Returns (nodes, dim)."""
+    evenly spaced values in ``[low, high]``.
+
+    Parameters
+    ----------
+    nodes : int
+    low, high : float
+    dim : int
+        Input dimension.
+
+    Returns
+    -------
+    ndarray (nodes, dim)
+    """
     values = np.linspace(low, high, nodes)
     return np.repeat(values[:, None], dim, axis=1)
 
 
 def grid_centres(nodes: int, low: float, high: float, dim: int) -> np.ndarray:
     """Cartesian grid: ``nodes`` evenly spaced values in ``[low, high]`` on every axis.
-    Returns (nodes**dim, dim), the last axis varying fastest."""
+
+    Parameters
+    ----------
+    nodes : int
+        Values per axis.
+    low, high : float
+    dim : int
+        Input dimension.
+
+    Returns
+    -------
+    ndarray (nodes**dim, dim)
+        The last axis varying fastest.
+    """
     values = np.linspace(low, high, nodes)
     return np.array(list(itertools.product(values, repeat=dim)), dtype=float)

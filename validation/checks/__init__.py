@@ -1,2 +1,4 @@
 """Checks of the generated C controller: verify (C against CasADi against numpy), faults in the
 loop, soak, and processor in the loop (the firmware on an emulated Cortex-M4)."""
+
+__all__: list[str] = []
