@@ -73,7 +73,18 @@ def _batch_cause(one: dict, two: dict) -> str:
 
 
 def format_table(report: dict) -> str:
-    """The bench table of issue 5 as Markdown (sections 1-4, peak memory per row, goals)."""
+    """The bench table (sections 1-4, peak memory per row, goals).
+
+    Parameters
+    ----------
+    report : dict
+        Of :func:`nnbs.bench.runner.run_bench`.
+
+    Returns
+    -------
+    str
+        Markdown.
+    """
     rows, cfg = report["rows"], report["config"]
     out = [f"nnbs bench{' --quick' if cfg['quick'] else ''}: {report['machine']['cpu']}, "
            f"{report['machine']['cores']} cores, Python {report['machine']['python']}, CasADi {report['casadi']}",

@@ -292,8 +292,20 @@ ROWS: dict[str, Callable[[BenchConfig], dict]] = {
 
 
 def measure_row(name: str, cfg: BenchConfig) -> dict:
-    """Row ``name`` (a key of :data:`ROWS`) measured in this process, with ``peak_rss_mib``
-    (this process's peak resident set size, MiB); an error becomes ``{"missing": reason}``."""
+    """One row measured in this process.
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`ROWS`.
+    cfg : BenchConfig
+
+    Returns
+    -------
+    dict
+        The row's figures and ``peak_rss_mib`` (this process's peak resident set size, MiB); an
+        error becomes ``{"missing": reason}``.
+    """
     try:
         row = ROWS[name](cfg)
     except Exception as exc:  # a row that cannot run is reported, not fatal

@@ -27,8 +27,21 @@ ROW_COMMAND = (sys.executable, "-m", "nnbs.cli.bench")
 
 
 def run_row(name: str, cfg: BenchConfig, command: Sequence[str] = ROW_COMMAND) -> dict:
-    """Row ``name`` measured by ``command`` in a fresh process (its peak RSS is that process's);
-    a process that fails gives ``{"missing": its last line of stderr}``."""
+    """One row measured in a fresh process (its peak RSS is that process's).
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`nnbs.bench.rows.ROWS`.
+    cfg : BenchConfig
+    command : sequence of str
+        The row program (:data:`ROW_COMMAND`); the name and ``cfg`` as JSON are appended.
+
+    Returns
+    -------
+    dict
+        The row; a process that fails gives ``{"missing": its last line of stderr}``.
+    """
     cmd = [*command, name, json.dumps(asdict(cfg))]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode:
@@ -65,6 +78,7 @@ def run_bench(cfg: BenchConfig, rows: tuple[str, ...] = tuple(ROWS),
 
 
 def _machine() -> dict:
+    """CPU model, cores, Python, system and host compiler of this machine."""
     cpu = platform.processor() or platform.machine()
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():

@@ -55,9 +55,20 @@ KINDS = ("sensor_dropout", "stuck_actuator", "disturbance_step")
 
 @dataclass(frozen=True)
 class Fault:
-    """One fault: ``kind`` (one of :data:`KINDS`), on ``[start, start + duration)`` s;
-    ``channel``: index of the stuck command (stuck_actuator); ``factor``: disturbance gain
-    (disturbance_step)."""
+    """One fault, on ``[start, start + duration)`` s.
+
+    Parameters
+    ----------
+    name : str
+    kind : str
+        One of :data:`KINDS`.
+    start, duration : float
+        Seconds (> 0; ``duration`` inf: a step that never ends).
+    channel : int
+        Index of the stuck command (stuck_actuator).
+    factor : float
+        Disturbance gain (disturbance_step).
+    """
 
     name: str
     kind: str
@@ -83,17 +94,50 @@ class Fault:
         return self.end if math.isfinite(self.end) else self.start
 
     def active(self, t: float) -> bool:
+        """Whether the fault is on at time ``t``.
+
+        Parameters
+        ----------
+        t : float
+            Seconds.
+
+        Returns
+        -------
+        bool
+        """
         return self.start <= t < self.end
 
 
 def disturbance_parameters(problem: Problem) -> list[str]:
-    """The problem's parameters that scale its disturbances (named ``*.disturbance.*``)."""
+    """The problem's parameters that scale its disturbances.
+
+    Parameters
+    ----------
+    problem : Problem
+
+    Returns
+    -------
+    list of str
+        Names of the form ``*.disturbance.*``.
+    """
     return [n for n in problem.parameters if ".disturbance." in n]
 
 
 def paper_faults(problem: Problem, start: float = FAULT_TIME) -> tuple[Fault, ...]:
-    """The three standard faults: 50 ms of NaN samples, input 1 stuck for 0.5 s, the
-    disturbance doubled from ``start`` on (only when ``problem`` has disturbance parameters)."""
+    """The standard faults.
+
+    Parameters
+    ----------
+    problem : Problem
+    start : float
+        Onset of every fault, s.
+
+    Returns
+    -------
+    tuple of Fault
+        50 ms of NaN samples, input 1 stuck for 0.5 s, and the disturbance doubled from
+        ``start`` on (only when ``problem`` has disturbance parameters).
+    """
     faults = (Fault("sensor dropout (all states NaN, 50 ms)", "sensor_dropout", start, 0.05),
               Fault("stuck actuator (u1 frozen, 0.5 s)", "stuck_actuator", start, 0.5, channel=0))
     if disturbance_parameters(problem):
@@ -103,9 +147,24 @@ def paper_faults(problem: Problem, start: float = FAULT_TIME) -> tuple[Fault, ..
 
 @dataclass(eq=False)
 class FaultRun:
-    """One closed-loop run: ``t`` (K,) s, ``e`` (K, nr) tracking errors ``y - r``, ``u`` (K, nu)
-    commands the controller returned, ``u_applied`` (K, nu) what reached the plant, ``codes``
-    (K,) step return codes, ``w_norm`` (K,) ``||w||_2`` after each step; ``channel_names`` (nr,)."""
+    """One closed-loop run.
+
+    Parameters
+    ----------
+    fault : Fault or None
+        None: fault-free.
+    t : ndarray (K,)
+        Seconds.
+    e : ndarray (K, nr)
+        Tracking errors ``y - r``.
+    u, u_applied : ndarray (K, nu)
+        Commands the controller returned and what reached the plant.
+    codes : ndarray (K,)
+        Step return codes.
+    w_norm : ndarray (K,)
+        ``||w||_2`` after each step.
+    channel_names : tuple of str (nr,)
+    """
 
     fault: Fault | None
     t: np.ndarray
@@ -118,6 +177,7 @@ class FaultRun:
 
     @property
     def finite(self) -> bool:
+        """No non-finite error, applied command or weight norm."""
         return bool(np.all(np.isfinite(self.e)) and np.all(np.isfinite(self.u_applied))
                     and np.all(np.isfinite(self.w_norm)))
 
@@ -151,7 +211,19 @@ class _FaultHook(LoopHook):
 
 
 def run_fault(problem: Problem, compiled: CompiledController, fault: Fault | None = None) -> FaultRun:
-    """The closed loop of ``problem`` over ``[0, T]`` with ``compiled`` and ``fault`` (None: fault-free)."""
+    """The closed loop of a problem over ``[0, T]`` with the C controller and one fault.
+
+    Parameters
+    ----------
+    problem : Problem
+    compiled : CompiledController
+    fault : Fault, optional
+        None: fault-free.
+
+    Returns
+    -------
+    FaultRun
+    """
     run: CLoopRun = run_c_in_loop(problem, compiled, None if fault is None else _FaultHook(problem, fault))
     after = np.vstack([run.w[1:], run.w_final[None, :]])              # weights after each step
     return FaultRun(fault, run.t, run.error, run.u, run.u_applied, run.codes,
@@ -161,8 +233,25 @@ def run_fault(problem: Problem, compiled: CompiledController, fault: Fault | Non
 @dataclass(frozen=True)
 class FaultReport:
     """Assessment of one faulted run against the fault-free one (see the module docstring).
-    ``band``, ``peak``, ``recovery`` per channel: pre-fault band, max |e| from the onset on,
-    recovery time (s, None if not back by T). ``transient``: the fault ends before T."""
+
+    Parameters
+    ----------
+    name, window : str
+        The fault and its time window (text).
+    finite : bool
+        No non-finite value in the run.
+    rejected, rejected_expected : int
+        Samples the controller rejected, and how many the fault should make it reject.
+    max_w_norm, nominal_max_w_norm : float
+        ``max_t ||w||_2`` of this run and of the fault-free one.
+    band, peak : tuple of float (nr,)
+        Per channel: pre-fault error band and max |e| from the onset on (channel units).
+    recovery : tuple of (float or None) (nr,)
+        Recovery time per channel, s (None if not back by T).
+    channel_names : tuple of str (nr,)
+    transient : bool
+        The fault ends before T.
+    """
 
     name: str
     window: str
@@ -179,11 +268,13 @@ class FaultReport:
 
     @property
     def survived(self) -> bool:
+        """Finite, rejected only the expected samples, weights bounded by :data:`WEIGHT_GROWTH`."""
         return (self.finite and self.rejected == self.rejected_expected
                 and self.max_w_norm <= WEIGHT_GROWTH * self.nominal_max_w_norm)
 
     @property
     def recovered(self) -> bool:
+        """Every channel back within its band by T."""
         return all(r is not None for r in self.recovery)
 
     @property
@@ -199,7 +290,19 @@ class FaultReport:
 
 
 def assess(run: FaultRun, nominal: FaultRun) -> FaultReport:
-    """:class:`FaultReport` of ``run`` (with a fault) given the fault-free ``nominal`` run."""
+    """Assess a faulted run.
+
+    Parameters
+    ----------
+    run : FaultRun
+        With a fault.
+    nominal : FaultRun
+        The fault-free run.
+
+    Returns
+    -------
+    FaultReport
+    """
     f, t = run.fault, run.t
     pre, after, rec = (t >= BAND_START) & (t < f.start), t >= f.start, t >= f.recovery_from
     band = np.max(np.abs(run.e[pre]), axis=0)
@@ -216,7 +319,15 @@ def assess(run: FaultRun, nominal: FaultRun) -> FaultReport:
 
 @dataclass(eq=False)
 class FaultsResult:
-    """What :func:`check_faults` found: one :class:`FaultReport` per fault and the soak's result."""
+    """What :func:`check_faults` found.
+
+    Parameters
+    ----------
+    problem : Problem
+    reports : list of FaultReport
+        One per fault.
+    soak : SoakResult
+    """
 
     problem: Problem
     reports: list[FaultReport]
@@ -228,7 +339,13 @@ class FaultsResult:
         return all(r.ok for r in self.reports) and all(passed for _, _, passed in soak_checks(self.soak))
 
     def summary(self) -> str:
-        """The fault and soak tables (Markdown)."""
+        """The fault and soak tables.
+
+        Returns
+        -------
+        str
+            Markdown.
+        """
         problem, soak_result = self.problem, self.soak
         lines = [f"Faults: scenario {problem.name!r}, C controller (double) in the loop, {problem.T:g} s at "
                  f"{1 / problem.Ts / 1000:g} kHz; pre-fault band = max |e| over [{BAND_START:g}, onset) s; "
@@ -250,7 +367,13 @@ class FaultsResult:
         return "\n".join(lines)
 
     def to_dict(self) -> dict:
-        """JSON-ready: every fault per channel, the soak's windows and checks."""
+        """The result as data.
+
+        Returns
+        -------
+        dict
+            JSON-ready: every fault per channel, the soak's windows and checks.
+        """
         soak_result = self.soak
 
         def window(w) -> dict:
@@ -278,10 +401,25 @@ def _seconds(value: float | None) -> str:
 def check_faults(problem: Problem, work_dir, soak_seconds: float = 3600.0,
                  faults: tuple[Fault, ...] | None = None,
                  progress: Callable[[str], None] | None = None) -> FaultsResult:
-    """Generate and build the C controller of ``problem`` under ``work_dir``, run the fault-free
-    loop and every fault of ``faults`` (default :func:`paper_faults`), and the soak of
-    ``soak_seconds`` s. Returns a :class:`FaultsResult`; ``progress(text)`` is told
-    each phase."""
+    """Generate and build the C controller of a problem, run the fault-free loop, every fault
+    and the soak.
+
+    Parameters
+    ----------
+    problem : Problem
+    work_dir : str or Path
+        Sources and library of the C controller.
+    soak_seconds : float
+        Simulated duration of the soak, s.
+    faults : tuple of Fault, optional
+        Default :func:`paper_faults`.
+    progress : callable, optional
+        Told each phase (one line of text).
+
+    Returns
+    -------
+    FaultsResult
+    """
     say = progress or (lambda text: None)
     say("generating and compiling the C controller")
     compiled = compiled_controller(problem, work_dir, "double")

@@ -28,48 +28,146 @@ __all__ = ["LoopHook", "CLoopRun", "run_c_in_loop", "compiled_controller", "gene
 
 
 def variant_name(problem: Problem, real: str) -> str:
-    """C name of ``problem``'s controller: ``controller_name`` for double, ``+ "_f32"`` for float."""
+    """C name of a problem's controller.
+
+    Parameters
+    ----------
+    problem : Problem
+    real : str
+        "double" or "float".
+
+    Returns
+    -------
+    str
+        ``controller_name`` for double, ``controller_name + "_f32"`` for float.
+    """
     return problem.controller_name if real == "double" else f"{problem.controller_name}_f32"
 
 
 def generate_variant(problem: Problem, out_dir, real: str = "double",
                      formulation: str = "chains") -> list[Path]:
-    """Generate the C sources of ``problem``'s controller in precision ``real`` and CasADi
-    ``formulation`` (see :data:`nnbs.codegen.options.FORMULATIONS`) into ``out_dir``."""
+    """Generate the C sources of a problem's controller (:func:`nnbs.codegen.generate`).
+
+    Parameters
+    ----------
+    problem : Problem
+    out_dir : str or Path
+    real : str
+        "double" or "float".
+    formulation : str
+        One of :data:`nnbs.codegen.options.FORMULATIONS`.
+
+    Returns
+    -------
+    list of Path
+        The written files, sorted.
+    """
     return generate(problem.controller, problem.Ts, problem.w0, variant_name(problem, real), out_dir,
                     CodegenOptions(real=real, formulation=formulation))
 
 
 def compiled_controller(problem: Problem, work_dir, real: str = "double",
                         formulation: str = "chains") -> CompiledController:
-    """Generate, build and load ``problem``'s C controller in precision ``real`` under
-    ``work_dir/<name>/``."""
+    """Generate, build (skipped when unchanged) and load a problem's C controller.
+
+    Parameters
+    ----------
+    problem : Problem
+    work_dir : str or Path
+        Sources and library go to ``work_dir/<name>/`` (:func:`variant_name`).
+    real : str
+        "double" or "float".
+    formulation : str
+        One of :data:`nnbs.codegen.options.FORMULATIONS`.
+
+    Returns
+    -------
+    CompiledController
+    """
     return build_and_load(problem.controller, problem.Ts, problem.w0, variant_name(problem, real),
                           work_dir, CodegenOptions(real=real, formulation=formulation))
 
 
 class LoopHook:
-    """Per-sample changes to the loop (the default changes nothing). ``measure``: the state the
-    controller sees; ``apply``: the command that reaches the plant, given the command and the
-    one applied at the previous sample; ``parameters``: the plant's parameter values (np,) on
-    the step from ``t``, or None for the problem's own."""
+    """Per-sample changes to the loop; the default changes nothing (subclass and override)."""
 
     def measure(self, t: float, x: np.ndarray) -> np.ndarray:
+        """The state the controller sees.
+
+        Parameters
+        ----------
+        t : float
+            Sample time, s.
+        x : ndarray (nx,)
+            The plant's state.
+
+        Returns
+        -------
+        ndarray (nx,)
+        """
         return x
 
     def apply(self, t: float, u: np.ndarray, u_previous: np.ndarray) -> np.ndarray:
+        """The command that reaches the plant.
+
+        Parameters
+        ----------
+        t : float
+            Sample time, s.
+        u : ndarray (nu,)
+            The controller's command.
+        u_previous : ndarray (nu,)
+            The command applied at the previous sample (zeros at the first).
+
+        Returns
+        -------
+        ndarray (nu,)
+        """
         return u
 
     def parameters(self, t: float) -> np.ndarray | None:
+        """The plant's parameter values on the step from ``t``.
+
+        Parameters
+        ----------
+        t : float
+            Sample time, s.
+
+        Returns
+        -------
+        ndarray (np,) or None
+            None for the problem's own (return the same array object for the same values:
+            steppers are kept per value).
+        """
         return None
 
 
 @dataclass(eq=False)
 class CLoopRun:
-    """One run of :func:`run_c_in_loop` on the grid ``t`` (K,) s: states ``x`` (K, nx),
-    references ``r`` (K, nr), commands the controller returned ``u`` and those applied
-    ``u_applied`` (K, nu), step return codes ``codes`` (K,), weights ``w`` (K, nw) before each
-    step and ``w_final`` (nw,) after the last one."""
+    """One run of :func:`run_c_in_loop`.
+
+    Parameters
+    ----------
+    problem : Problem
+    real : str
+        The C controller's real type.
+    t : ndarray (K,)
+        Sample times, s.
+    x : ndarray (K, nx)
+        States.
+    r : ndarray (K, nr)
+        References.
+    u, u_applied : ndarray (K, nu)
+        Commands the controller returned and those applied.
+    codes : ndarray (K,)
+        Step return codes.
+    w : ndarray (K, nw)
+        Weights before each step.
+    w_final : ndarray (nw,)
+        Weights after the last step.
+    wall_time : float
+        Seconds the run took.
+    """
 
     problem: Problem
     real: str
@@ -89,9 +187,14 @@ class CLoopRun:
         return self.x[:, self.problem.plant.output_states] - self.r
 
     def result(self) -> SimulationResult:
-        """The run as a :class:`SimulationResult` (``u``: the commands; ``Uz``: the dead-zone of
-        the applied commands; ``z``, ``G_hat`` from the CasADi functions at the C controller's
-        weights), comparable with ``simulate_sampled``."""
+        """The run as a result comparable with ``simulate_sampled``.
+
+        Returns
+        -------
+        SimulationResult
+            ``u``: the commands; ``Uz``: the dead-zone of the applied commands; ``z``,
+            ``G_hat`` from the CasADi functions at the C controller's weights.
+        """
         p, K = self.problem, len(self.t)
         _, z, _, _, G_hat = p.controller.control.map(K)(self.x.T, self.r.T, self.w.T)
         Uz = np.array(p.plant.deadzones.map(K, [False, True], [False])(self.u_applied.T, p.p)).T

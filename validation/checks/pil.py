@@ -71,13 +71,28 @@ class _LockStep:
 
 @dataclass(frozen=True)
 class PilRow:
-    """One controller's PIL run. ``u_pil``/``u_host`` (N+1, nu) commands of the firmware and of
-    the host build; ``rc`` (N+1,) firmware return codes; ``stats``: end-of-run figures;
-    ``sizes``/``bare``: linked sizes of the firmware with the controller and of the same firmware
-    with the stub; ``rmse``: per-channel RMSE of the PIL loop; ``wall_time`` (s) of the loop's
-    exchanges (boot and build excluded);
-    ``systick_instructions``: mean SysTick count per step under ``-icount shift=0`` times the
-    instructions per tick (an independent count of the same window, a few instructions wider)."""
+    """One controller's PIL run.
+
+    Parameters
+    ----------
+    label, real : str
+        The controller and its real type.
+    u_pil, u_host : ndarray (N + 1, nu)
+        Commands of the firmware and of the host build.
+    rc : ndarray (N + 1,)
+        Firmware return codes.
+    stats : PilStats
+        End-of-run figures.
+    sizes, bare : LinkedSizes
+        Linked sizes of the firmware with the controller and of the same firmware with the stub.
+    rmse : dict of str to float
+        Per-channel RMSE of the PIL loop (channel units).
+    wall_time : float
+        Seconds of the loop's exchanges (boot and build excluded).
+    systick_instructions : float
+        Mean SysTick count per step under ``-icount shift=0`` times the instructions per tick
+        (an independent count of the same window, a few instructions wider).
+    """
 
     label: str
     real: str
@@ -92,12 +107,27 @@ class PilRow:
     systick_instructions: float
 
     def max_rel_du(self, channels: list[str]) -> dict[str, float]:
-        """``max_k |u_pil - u_host| / max_k |u_host|`` per channel."""
+        """``max_k |u_pil - u_host| / max_k |u_host|`` per channel.
+
+        Parameters
+        ----------
+        channels : list of str (nu,)
+
+        Returns
+        -------
+        dict of str to float
+        """
         peak = np.maximum(np.max(np.abs(self.u_host), axis=0), 1e-300)
         return {c: float(v) for c, v in zip(channels, np.max(np.abs(self.u_pil - self.u_host), axis=0) / peak)}
 
     def added(self) -> tuple[int, int, int]:
-        """``(.text, .data, .bss)`` bytes the controller adds to the firmware (libraries included)."""
+        """Bytes the controller adds to the firmware (libraries included).
+
+        Returns
+        -------
+        (int, int, int)
+            ``(.text, .data, .bss)``.
+        """
         return tuple(a - b for a, b in zip(self.sizes.total(), self.bare.total()))
 
     @property
@@ -106,7 +136,16 @@ class PilRow:
         return self.stats.state_size + self.stats.stack_high_water
 
     def to_dict(self, channels: list[str]) -> dict:
-        """The pil.json figures of this row."""
+        """The pil.json figures of this row.
+
+        Parameters
+        ----------
+        channels : list of str (nu,)
+
+        Returns
+        -------
+        dict
+        """
         ins = self.stats.instructions
         text, data, bss = self.added()
         return {
@@ -127,9 +166,22 @@ class PilRow:
 
 @dataclass(frozen=True)
 class PilResult:
-    """The PIL runs of one problem: ``rows[0]`` the generated controller, ``rows[1]`` the anchor
-    (float "paper" only); ``rmse_host`` per channel from ``simulate_sampled``; ``clock_mhz`` for
-    the time estimate; ``opt`` the optimisation flag of both firmwares."""
+    """The PIL runs of one problem.
+
+    Parameters
+    ----------
+    problem : Problem
+    real : str
+        The controller's real type.
+    opt : str
+        The optimisation flag of both firmwares.
+    clock_mhz : float
+        Core clock of the time estimate, MHz.
+    rows : tuple of PilRow
+        ``rows[0]`` the generated controller, ``rows[1]`` the anchor (float "paper" only).
+    rmse_host : dict of str to float
+        Per channel, from ``simulate_sampled``.
+    """
 
     problem: Problem
     real: str
@@ -140,10 +192,17 @@ class PilResult:
 
     @property
     def channels(self) -> list[str]:
+        """The problem's channel names."""
         return self.problem.channel_names
 
     def ratios(self) -> dict[str, float] | None:
-        """Generated / anchor: instructions per step (mean), linked .text, RAM; None without anchor."""
+        """Generated / anchor ratios.
+
+        Returns
+        -------
+        dict of str to float or None
+            Instructions per step (mean), linked .text, RAM; None without anchor.
+        """
         if len(self.rows) < 2:
             return None
         gen, anchor = self.rows
@@ -151,7 +210,13 @@ class PilResult:
                 "text": gen.added()[0] / anchor.added()[0], "ram": gen.ram / anchor.ram}
 
     def checks(self) -> list[tuple[str, str, bool]]:
-        """``(what, value, ok)`` for every bound: agreement, return codes, goals, wall time."""
+        """Every bound: agreement, return codes, goals, wall time.
+
+        Returns
+        -------
+        list of (str, str, bool)
+            ``(what, value, ok)``.
+        """
         gen = self.rows[0]
         worst = max(gen.max_rel_du(self.channels).values())
         out = [(f"max rel du <= {REL_DU_BOUND:g}", f"{worst:.2e}", worst <= REL_DU_BOUND),
@@ -166,13 +231,19 @@ class PilResult:
 
     @property
     def ok(self) -> bool:
+        """Every bound of :meth:`checks` holds."""
         return all(ok for _, _, ok in self.checks())
 
     def to_dict(self) -> dict:
         """pil.json: the generated controller's figures at the top level (``instructions_per_step``
         (mean, min, max), ``max_rel_du``, ``rc_nonzero``, ``stack_high_water_bytes``,
         ``text_bytes``, ``rmse``, ``rmse_host``, per channel where it applies), then the anchor's,
-        the ratios, the checks and the run settings."""
+        the ratios, the checks and the run settings.
+
+        Returns
+        -------
+        dict
+        """
         out = self.rows[0].to_dict(self.channels)
         out["rmse_host"] = self.rmse_host
         out["anchor"] = self.rows[1].to_dict(self.channels) if len(self.rows) > 1 else None
@@ -185,7 +256,13 @@ class PilResult:
         return out
 
     def summary(self) -> str:
-        """Markdown: one row per controller, the per-channel RMSE, the checks."""
+        """The PIL tables.
+
+        Returns
+        -------
+        str
+            Markdown: one row per controller, the per-channel RMSE, the checks.
+        """
         Ts_us = self.problem.Ts * 1e6
         lines = [f"PIL on qemu mps2-an386 (Cortex-M4F), {self.problem.name}, {self.real}, -{self.opt}, "
                  f"{self.problem.T:g} s ({self.rows[0].stats.steps} exchanges)", "",
@@ -236,11 +313,32 @@ def _loop(problem: Problem, firmware: Firmware, bare: Firmware, host, plugin: Pa
 def run_pil(problem: Problem, work_dir, real: str = "float", opt: str = "Os", T: float | None = None,
             clock_mhz: float = 168.0, anchor: bool | None = None, timeout: float = 10.0,
             test_defines: tuple[str, ...] = ()) -> PilResult:
-    """PIL runs of ``problem``'s controller (precision ``real``, firmware ``-O<opt>``) over
-    ``T`` s (default: the problem's horizon); sources, builds and QEMU logs go to ``work_dir``.
-    ``anchor``: also run the hand-written step (default: for scenario "paper" in float).
-    ``timeout`` (s) bounds every exchange. ``test_defines``: see
-    :func:`nnbs.codegen.firmware.controller_firmware`."""
+    """PIL runs of a problem's controller.
+
+    Parameters
+    ----------
+    problem : Problem
+    work_dir : str or Path
+        Sources, builds and QEMU logs.
+    real : str
+        "float" or "double".
+    opt : str
+        Firmware optimisation, "Os" or "O2".
+    T : float, optional
+        Simulated horizon, s (default: the problem's).
+    clock_mhz : float
+        Core clock of the time estimate, MHz.
+    anchor : bool, optional
+        Also run the hand-written step (default: for scenario "paper" in float).
+    timeout : float
+        Seconds allowed for every exchange.
+    test_defines : tuple of str
+        See :func:`nnbs.codegen.firmware.controller_firmware`.
+
+    Returns
+    -------
+    PilResult
+    """
     if T is not None:
         problem = replace(problem, T=float(T))
     if anchor is None:

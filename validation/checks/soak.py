@@ -83,9 +83,18 @@ class _Accumulator:
 
 @dataclass(frozen=True)
 class WindowStats:
-    """Statistics over ``[start, end)`` s: ``rmse`` (nr,) of ``y - r`` per channel (channel
-    units); ``g_mean``, ``g_std``, ``g_min``, ``g_max``, ``floor_fraction`` (nsteps,) of G^ per
-    step (chain-major: z step 1, z step 2, phi step 1, ...)."""
+    """Statistics over one window of a soak.
+
+    Parameters
+    ----------
+    start, end : float
+        The window ``[start, end)``, s.
+    rmse : ndarray (nr,)
+        RMSE of ``y - r`` per channel (channel units).
+    g_mean, g_std, g_min, g_max, floor_fraction : ndarray (nsteps,)
+        Of G^ per step (chain-major: z step 1, z step 2, phi step 1, ...); ``floor_fraction``:
+        share of samples on the floor ``g_min``.
+    """
 
     start: float
     end: float
@@ -99,10 +108,30 @@ class WindowStats:
 
 @dataclass(eq=False)
 class SoakResult:
-    """A soak of ``duration`` s: ``first``/``last`` window statistics, weight-norm trace
-    ``t_w`` (M,) s and ``w_norm`` (M,), ``channel_names`` (nr,), ``step_names`` (nsteps,)
-    ("z.1", ...), ``status`` "ok" or "diverged" (at ``status_time`` s),
-    ``segments`` run, ``samples`` simulated, ``wall_time`` s."""
+    """A soak.
+
+    Parameters
+    ----------
+    scenario : str
+        The problem's name.
+    duration, Ts : float
+        Simulated duration and sample time, s.
+    first, last : WindowStats
+        The first and last windows.
+    t_w, w_norm : ndarray (M,)
+        Weight-norm trace: snapshot times (s) and ``||w||_2``.
+    channel_names : tuple of str (nr,)
+    step_names : tuple of str (nsteps,)
+        "z.1", ...
+    status : str
+        "ok" or "diverged".
+    status_time : float, optional
+        When it diverged, s.
+    segments, samples : int
+        Segments run and samples simulated.
+    wall_time : float
+        Seconds.
+    """
 
     scenario: str
     duration: float
@@ -126,18 +155,35 @@ class SoakResult:
 
     @property
     def max_w_norm_time(self) -> float:
+        """When ``||w||_2`` peaked, s."""
         return float(self.t_w[int(np.argmax(np.nan_to_num(self.w_norm, nan=np.inf)))])
 
 
 def soak(problem: Problem, duration: float = 3600.0, window_start: float = 2.0,
          segment: float = SEGMENT, options: CompileOptions | None = None,
          progress: Callable[[str], None] | None = None) -> SoakResult:
-    """Run ``problem``'s sampled loop for ``duration`` s (segments of at most ``segment`` s;
-    ``duration`` and ``segment`` multiples of ``Ts``) and collect the statistics of the module
-    docstring. Stops early, with ``status = "diverged"``, at the first non-finite or
-    out-of-bound state. ``options``: how the fast path compiles (default
-    :class:`~nnbs.sim.fast.horizon.CompileOptions`); ``progress(text)`` is told the
-    simulated time after every segment."""
+    """Run a problem's sampled loop for a long time, in segments, and collect the statistics of
+    the module docstring. Stops early, with ``status = "diverged"``, at the first non-finite or
+    out-of-bound state.
+
+    Parameters
+    ----------
+    problem : Problem
+    duration : float
+        Simulated time, s (a multiple of ``Ts``).
+    window_start : float
+        Start of the first window, s.
+    segment : float
+        Longest segment, s (a multiple of ``Ts``).
+    options : CompileOptions, optional
+        How the fast path compiles.
+    progress : callable, optional
+        Told the simulated time after every segment.
+
+    Returns
+    -------
+    SoakResult
+    """
     say = progress or (lambda text: None)
     start_wall = time.perf_counter()
     Ts = problem.Ts
@@ -183,7 +229,17 @@ def soak(problem: Problem, duration: float = 3600.0, window_start: float = 2.0,
 
 
 def soak_checks(result: SoakResult) -> list[tuple[str, str, bool]]:
-    """``(check, value, passed)`` lines of the soak (see the module docstring)."""
+    """The pass/fail lines of a soak (see the module docstring).
+
+    Parameters
+    ----------
+    result : SoakResult
+
+    Returns
+    -------
+    list of (str, str, bool)
+        ``(check, value, passed)``.
+    """
     f, l = result.first, result.last
     win = f"[{f.start:g}, {f.end:g}) s vs [{l.start:g}, {l.end:g}) s"
     lines = [(f"{result.duration:g} s soak ({result.samples} samples, {result.segments} segments): status",

@@ -29,9 +29,20 @@ STATE_BOUND, REFERENCE_BOUND, WEIGHT_SPREAD = 2.0, 1.0, 0.5
 
 @dataclass(frozen=True)
 class Check:
-    """One line of the verify table: ``value`` passes when ``<= bound``, or when ``passed`` (a
-    check that is not a number); neither given: reported only. ``cause``: the likely cause of
-    a failure, where one is known."""
+    """One line of the verify table.
+
+    Parameters
+    ----------
+    name : str
+    value : float or str
+        Passes when ``<= bound``.
+    bound : float or str, optional
+        None (with ``passed`` None): reported only.
+    passed : bool, optional
+        The verdict of a check that is not a number.
+    cause : str
+        The likely cause of a failure, where one is known.
+    """
 
     name: str
     value: float | str
@@ -41,6 +52,7 @@ class Check:
 
     @property
     def ok(self) -> bool:
+        """The check passed (or is reported only)."""
         if self.passed is not None:
             return self.passed
         return self.bound is None or (isinstance(self.value, float) and self.value <= self.bound)
@@ -58,7 +70,21 @@ def _rel_peak(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def random_points(problem: Problem, n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``n`` random ``(x, r, w)`` rows over the operating region (see the module constants)."""
+    """Random points over the operating region (see the module constants).
+
+    Parameters
+    ----------
+    problem : Problem
+    n : int
+    seed : int
+
+    Returns
+    -------
+    X : ndarray (n, nx)
+    R : ndarray (n, nr)
+    W : ndarray (n, nw)
+        ``w0`` plus a spread.
+    """
     rng = np.random.default_rng(seed)
     ctrl = problem.controller
     return (rng.uniform(-STATE_BOUND, STATE_BOUND, (n, ctrl.nx)),
@@ -97,7 +123,18 @@ def _point_checks(problem: Problem, compiled: dict, n: int) -> list[Check]:
 
 
 def same_to_2_digits(a: float | None, b: float | None) -> bool:
-    """``a`` equals ``b`` to 2 significant digits (|a - b| <= half a unit of the 2nd digit of b)."""
+    """Whether two metrics agree to 2 significant digits.
+
+    Parameters
+    ----------
+    a, b : float or None
+        None: not measured (equal only to None).
+
+    Returns
+    -------
+    bool
+        ``|a - b| <=`` half a unit of the 2nd digit of ``b``.
+    """
     if a is None or b is None:
         return a is b
     return b == 0 and a == 0 or abs(a - b) <= 0.5 * 10 ** (math.floor(math.log10(abs(b))) - 1)
@@ -138,21 +175,36 @@ def _chatter_cause(problem: Problem) -> str:
 
 @dataclass(frozen=True)
 class VerifyResult:
-    """The checks of :func:`verify` for problem ``name``: ``ok`` when every one passes."""
+    """The checks of :func:`verify`; ``ok`` when every one passes.
+
+    Parameters
+    ----------
+    name : str
+        The problem's name.
+    checks : tuple of Check
+    """
 
     name: str
     checks: tuple[Check, ...]
 
     @property
     def ok(self) -> bool:
+        """Every check passed."""
         return all(c.ok for c in self.checks)
 
     @property
     def failed(self) -> list[Check]:
+        """The checks that failed."""
         return [c for c in self.checks if not c.ok]
 
     def table(self) -> str:
-        """The verify table (Markdown)."""
+        """The verify table.
+
+        Returns
+        -------
+        str
+            Markdown.
+        """
         lines = ["| check | value | bound | ok |", "|---|---|---|---|"]
         for chk in self.checks:
             value = chk.value if isinstance(chk.value, str) else f"{chk.value:.3g}"
@@ -161,7 +213,14 @@ class VerifyResult:
         return "\n".join(lines)
 
     def verdict(self) -> str:
-        """One line: every check passed, or each failing check with its value, bound and likely cause."""
+        """The verdict.
+
+        Returns
+        -------
+        str
+            One line: every check passed, or each failing check with its value, bound and likely
+            cause.
+        """
         if self.ok:
             return f"verify: all {len(self.checks)} checks passed"
         parts = []
@@ -172,17 +231,41 @@ class VerifyResult:
         return f"verify: {len(self.failed)} of {len(self.checks)} checks FAILED: " + "; ".join(parts)
 
     def summary(self) -> str:
-        """The table and the verdict line."""
+        """The table and the verdict line.
+
+        Returns
+        -------
+        str
+        """
         return self.table() + "\n" + self.verdict()
 
     def to_dict(self) -> dict:
-        """JSON-ready: the problem's name, ``ok`` and every check."""
+        """The result as data.
+
+        Returns
+        -------
+        dict
+            JSON-ready: the problem's name, ``ok`` and every check.
+        """
         return {"scenario": self.name, "ok": self.ok,
                 "checks": [{"name": c.name, "value": c.value, "bound": c.bound, "ok": c.ok,
                             "cause": c.cause} for c in self.checks]}
 
 
 def verify(problem: Problem, work_dir, points: int = 10_000) -> VerifyResult:
-    """All checks of the module docstring for ``problem``; sources and libraries go to ``work_dir``."""
+    """All checks of the module docstring.
+
+    Parameters
+    ----------
+    problem : Problem
+    work_dir : str or Path
+        Sources and libraries of the C controllers.
+    points : int
+        Random points of check (1).
+
+    Returns
+    -------
+    VerifyResult
+    """
     compiled = {real: compiled_controller(problem, work_dir, real) for real in ("double", "float")}
     return VerifyResult(problem.name, tuple(_point_checks(problem, compiled, points) + _loop_checks(problem, compiled)))

@@ -91,13 +91,32 @@ class CompileOptions:
 
 
 def driver_source() -> str:
-    """The C driver (:data:`DRIVER` filled for the sample function :data:`ENTRY`)."""
+    """The C driver.
+
+    Returns
+    -------
+    str
+        :data:`DRIVER` filled for the sample function :data:`ENTRY`.
+    """
     return fill(DRIVER, {"entry": ENTRY})
 
 
 def library_key(sample: ca.Function, features: ca.Function, options: CompileOptions) -> str:
-    """Hex SHA-256 of everything a compiled library depends on (see the module docstring):
-    ``sample`` and ``features`` of :func:`sample_parts`, the driver, the compiler and flags."""
+    """The cache key of a loop library (see the module docstring).
+
+    Parameters
+    ----------
+    sample, features : casadi.Function
+        Of :func:`sample_parts`.
+    options : CompileOptions
+        Its compiler and flags.
+
+    Returns
+    -------
+    str
+        Hex SHA-256 of the serialized Functions, the driver template, the cache format, the
+        CasADi version, the compiler and the flags.
+    """
     digest = hashlib.sha256()
     for part in (sample.serialize(), features.serialize(), DRIVER.read_text(), str(CACHE_FORMAT),
                  ca.__version__, options.compiler, *options.flags):
@@ -162,8 +181,15 @@ _LOCK = threading.Lock()
 
 def load_library(problem: Problem, options: CompileOptions,
                  loop: LoopModel) -> tuple[str, ca.Function, float, LoopLibrary]:
-    """The loop library of ``problem`` with ``loop``: from memory or disk, else generated and
+    """The loop library of a problem's structure: from memory or disk, else generated and
     compiled now (about 1-2 s with gcc -O2).
+
+    Parameters
+    ----------
+    problem : Problem
+    options : CompileOptions
+    loop : LoopModel
+        Sensor and actuator models compiled into the sample.
 
     Returns
     -------

@@ -64,11 +64,27 @@ CHUNK_BYTES = 16 << 20
 
 
 class CompiledHorizon:
-    """The compiled N-sample loop of one problem structure (see :func:`compile_horizon`).
+    """The compiled N-sample loop of one problem structure (made by :func:`compile_horizon`).
 
-    ``problem``: the problem it was built for (the default of :meth:`run`); ``key``: library key; ``compile_time``: seconds spent generating and
-    compiling in this process (0.0 when loaded from the cache); ``block_length``: samples per
-    weight snapshot."""
+    Parameters
+    ----------
+    problem : Problem
+        The problem it was built for (the default of :meth:`run`).
+    key : str
+        Library key (:func:`~nnbs.sim.fast.cache.library_key`).
+    library : LoopLibrary
+    compile_time : float
+        Seconds spent generating and compiling in this process (0.0 when loaded from a cache).
+    features : casadi.Function
+        The time features ``(t) -> e``.
+    loop : LoopModel, optional
+        Sensor and actuator models compiled into the loop.
+
+    Attributes
+    ----------
+    block_length : int
+        Samples per weight snapshot.
+    """
 
     def __init__(self, problem: Problem, key: str, library: LoopLibrary, compile_time: float,
                  features: ca.Function, loop: LoopModel | None = None) -> None:
@@ -141,7 +157,18 @@ class CompiledHorizon:
         return s0, P
 
     def initial_state(self, x0: np.ndarray, w0: np.ndarray) -> np.ndarray:
-        """The loop state ``s0`` (ns,) of ``x0`` (nx,) and ``w0`` (nw,)."""
+        """The loop state of an initial state and weights (with a measurement delay the
+        remembered states start at ``x0``).
+
+        Parameters
+        ----------
+        x0 : ndarray (nx,)
+        w0 : ndarray (nw,)
+
+        Returns
+        -------
+        ndarray (ns,)
+        """
         return np.concatenate([x0, w0] + [x0] * self.loop.delay_samples)
 
     def _check_noise(self, noise: np.ndarray | None, runs: int) -> np.ndarray | None:
@@ -216,11 +243,26 @@ class CompiledHorizon:
 
     def run(self, problem: Problem | None = None, k0: int = 0,
             noise: np.ndarray | None = None) -> SimulationResult:
-        """Simulate ``problem`` (default: :attr:`problem`; it must have this structure, e.g. from
-        :meth:`~nnbs.problem.Problem.with_parameters` or ``dataclasses.replace(problem, x0=..., w0=...)``) from sample
-        ``k0`` on: time grid ``t_k = (k0 + k) Ts``, ``k = 0..N`` (``x0``, ``w0`` are the state at
-        ``t_{k0}``; a run of N samples from ``k0`` continues one that ended there, bit for bit);
-        ``noise`` (N + 1, nx): the measurement noise of a noisy :attr:`loop`."""
+        """Simulate one problem of this structure.
+
+        Parameters
+        ----------
+        problem : Problem, optional
+            Default :attr:`problem`; it must have this structure, e.g. from
+            :meth:`~nnbs.problem.Problem.with_parameters` or ``dataclasses.replace(problem,
+            x0=..., w0=...)``.
+        k0 : int
+            First sample: the time grid is ``t_k = (k0 + k) Ts``, ``k = 0..N`` (``x0``, ``w0``
+            are the state at ``t_{k0}``; a run of N samples from ``k0`` continues one that ended
+            there, bit for bit).
+        noise : ndarray (N + 1, nx), optional
+            The measurement noise of a noisy :attr:`loop`.
+
+        Returns
+        -------
+        SimulationResult
+            As :func:`~nnbs.sim.sampled.simulate_sampled` gives (views of pooled buffers).
+        """
         k0 = int(k0)
         if k0 < 0:
             raise ValueError(f"k0 = {k0}: must be >= 0 (first sample index)")
@@ -229,12 +271,26 @@ class CompiledHorizon:
 
     def run_metrics(self, s0: np.ndarray, P: np.ndarray, noise: np.ndarray | None = None,
                     threads: int = 1, window_start: float = 2.0) -> np.ndarray:
-        """Metrics-only runs from the initial loop states ``s0`` (runs, ns) (see
-        :meth:`initial_state`) with parameters ``P`` (runs, np) and, for a noisy :attr:`loop`,
-        ``noise`` (runs, N + 1, nx): one C call on ``threads`` threads, no trajectory kept.
-        Returns (runs, nm) float64, columns :data:`METRIC_FIELDS`; they equal what
-        :meth:`~nnbs.sim.results.SimulationResult.metrics` gives for a full run (RMSE
-        and max |error| over ``t >= window_start`` s, peak |u|, G^-on-floor share)."""
+        """Metrics-only runs: one C call on ``threads`` threads, no trajectory kept.
+
+        Parameters
+        ----------
+        s0 : array_like (runs, ns)
+            Initial loop states (see :meth:`initial_state`).
+        P : array_like (runs, np)
+            Plant parameters.
+        noise : ndarray (runs, N + 1, nx), optional
+            For a noisy :attr:`loop`.
+        threads : int
+        window_start : float
+            Start of the RMSE and max-error window, s.
+
+        Returns
+        -------
+        ndarray (runs, nm)
+            Float64, columns :data:`METRIC_FIELDS`; they equal what
+            :meth:`~nnbs.sim.results.SimulationResult.metrics` gives for a full run.
+        """
         ref = self.problem
         s0, P = np.ascontiguousarray(s0, dtype=float), np.ascontiguousarray(P, dtype=float)
         if s0.ndim != 2 or s0.shape[1] != self._ns or P.shape != (len(s0), ref.plant.np):
@@ -250,10 +306,23 @@ class CompiledHorizon:
 
     def run_batch(self, problems: Sequence[Problem], threads: int = 1,
                   collect: Callable[[SimulationResult], Any] | None = None) -> list:
-        """Run every problem of ``problems`` (same structure) on ``threads`` threads; returns
-        ``collect(result)`` per problem in order (default: the results themselves). Runs go to C
-        in chunks of at most :data:`CHUNK_BYTES` of output; a reducing ``collect`` (e.g.
-        ``lambda r: r.metrics()``) keeps memory at one chunk of trajectories."""
+        """Run many problems of this structure. Runs go to C in chunks of at most
+        :data:`CHUNK_BYTES` of output; a reducing ``collect`` (e.g. ``lambda r: r.metrics()``)
+        keeps memory at one chunk of trajectories.
+
+        Parameters
+        ----------
+        problems : sequence of Problem
+        threads : int
+            C threads (>= 1).
+        collect : callable, optional
+            Applied to each :class:`~nnbs.sim.results.SimulationResult`.
+
+        Returns
+        -------
+        list
+            ``collect(result)`` per problem, in order (default: the results themselves).
+        """
         if threads < 1:
             raise ValueError(f"threads = {threads}: must be >= 1")
         collect = collect or (lambda result: result)
@@ -297,11 +366,22 @@ _LOCK = threading.Lock()
 
 def compile_horizon(problem: Problem, options: CompileOptions | None = None,
                     loop: LoopModel | None = None) -> CompiledHorizon:
-    """The compiled N-sample loop of ``problem``'s structure (its sample Function and ``N``): from
+    """The compiled N-sample loop of a problem's structure (its sample Function and ``N``): from
     the in-process cache, else the disk cache, else generated and compiled now. Any problem with
     the same plant, controller, references and ``Ts`` (e.g. other parameter values, ``x0``,
-    ``w0``) runs on it without recompiling. ``loop``: sensor and actuator models
-    (:class:`~nnbs.sim.loop.LoopModel`, default none)."""
+    ``w0``) runs on it without recompiling.
+
+    Parameters
+    ----------
+    problem : Problem
+    options : CompileOptions, optional
+    loop : LoopModel, optional
+        Sensor and actuator models (default none).
+
+    Returns
+    -------
+    CompiledHorizon
+    """
     options = options or CompileOptions()
     loop = loop or LoopModel()
     with _LOCK:
@@ -314,8 +394,18 @@ def compile_horizon(problem: Problem, options: CompileOptions | None = None,
 
 
 def simulate_fast(problem: Problem, options: CompileOptions | None = None) -> SimulationResult:
-    """:func:`~nnbs.sim.sampled.simulate_sampled` of ``problem`` through the compiled horizon
-    (compiled on first use; ``wall_time`` excludes compilation)."""
+    """:func:`~nnbs.sim.sampled.simulate_sampled` through the compiled horizon.
+
+    Parameters
+    ----------
+    problem : Problem
+    options : CompileOptions, optional
+
+    Returns
+    -------
+    SimulationResult
+        The same arrays, bit for bit; ``wall_time`` excludes the compilation on first use.
+    """
     return compile_horizon(problem, options).run(problem)
 
 
@@ -324,7 +414,21 @@ def simulate_batch(problems: Sequence[Problem], threads: int = 1,
                    options: CompileOptions | None = None) -> list:
     """Run many problems; those with the same structure (see :func:`compile_horizon`: e.g. one
     problem's :meth:`~nnbs.problem.Problem.with_parameters` copies) share one compiled
-    library and run on ``threads`` threads. Returns ``collect(result)`` per problem, in order."""
+    library and run on ``threads`` threads.
+
+    Parameters
+    ----------
+    problems : sequence of Problem
+    threads : int
+    collect : callable, optional
+        Applied to each result (see :meth:`CompiledHorizon.run_batch`).
+    options : CompileOptions, optional
+
+    Returns
+    -------
+    list
+        ``collect(result)`` per problem, in order.
+    """
     groups: dict[int, list[int]] = {}
     horizons: dict[int, CompiledHorizon] = {}
     for i, problem in enumerate(problems):

@@ -145,8 +145,19 @@ class BufferPool:
         self._lock = threading.Lock()
 
     def take(self, n: int) -> list[np.ndarray]:
-        """Buffers for ``n`` runs: a pooled set that no result refers to any more (checked now),
-        else fresh ones."""
+        """Buffers for a chunk of runs.
+
+        Parameters
+        ----------
+        n : int
+            Runs.
+
+        Returns
+        -------
+        list of ndarray
+            ``[s_blocks (>= n, N/d + 1, ns), y (>= n, N + 1, ny)]``: a pooled set that no
+            result refers to any more (checked now), else fresh ones.
+        """
         with self._lock:
             for k, buffers in enumerate(self._pool):
                 if len(buffers[0]) >= n and _unreferenced(buffers):
@@ -154,8 +165,14 @@ class BufferPool:
         return [np.empty((n, *shape)) for shape in self.shapes]
 
     def give(self, buffers: list[np.ndarray]) -> None:
-        """Offer ``buffers`` back (reused only once no result refers to them); the pool keeps the
-        last :data:`POOL_SIZE` sets."""
+        """Offer buffers back (reused only once no result refers to them); the pool keeps the
+        last :data:`POOL_SIZE` sets.
+
+        Parameters
+        ----------
+        buffers : list of ndarray
+            A set of :meth:`take`.
+        """
         with self._lock:
             self._pool.append(buffers)
             del self._pool[:-POOL_SIZE]

@@ -22,7 +22,16 @@ FAILURES = ("ok", "diverged", "non-finite")
 
 
 def metric_columns(problem: Problem) -> int:
-    """Number of metric columns per run of ``problem`` (the sizes of :data:`METRIC_FIELDS`)."""
+    """Number of metric columns per run (the sizes of :data:`METRIC_FIELDS`).
+
+    Parameters
+    ----------
+    problem : Problem
+
+    Returns
+    -------
+    int
+    """
     c = problem.controller
     sizes = {"1": 1, "nr": c.nr, "nu": c.nu, "nsteps": c.nsteps}
     return sum(sizes[k] for _, k in METRIC_FIELDS)
