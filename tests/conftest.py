@@ -27,19 +27,25 @@ def problem(scenario):
     return build_problem(scenario)
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def sources(problem, tmp_path_factory):
-    """{real: folder of freshly generated C sources of the "paper" controller}."""
+    """{real: folder of freshly generated C sources of the "paper" controller} (tests that
+    change sources copy them first)."""
     root = tmp_path_factory.mktemp("src")
     return {real: generate_variant(problem, root / real, real)[0].parent for real in ("double", "float")}
 
 
-@pytest.fixture(scope="module")
-def compiled(sources, tmp_path_factory):
-    """{real: the loaded C controller of :func:`sources`}."""
+@pytest.fixture(scope="session")
+def libraries(sources, tmp_path_factory):
+    """{real: the shared library built from :func:`sources`}, built once per session."""
     root = tmp_path_factory.mktemp("lib")
-    return {real: load(build(sources[real], C_NAMES[real], root / real), C_NAMES[real])
-            for real in ("double", "float")}
+    return {real: build(sources[real], C_NAMES[real], root / real) for real in ("double", "float")}
+
+
+@pytest.fixture(scope="module")
+def compiled(libraries):
+    """{real: a C controller loaded from :func:`libraries`}: its own instance (state) per module."""
+    return {real: load(lib, C_NAMES[real]) for real, lib in libraries.items()}
 
 
 @pytest.fixture()

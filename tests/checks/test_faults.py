@@ -8,30 +8,19 @@ import math
 import numpy as np
 import pytest
 
-from nnbs.codegen.binding import load
-from nnbs.codegen.build import build
 from nnbs.cli.main import build_parser
 from nnbs.checks.faults import FAULT_TIME, Fault, assess, paper_faults, run_fault
 from nnbs.checks.soak import soak
-from conftest import C_NAMES
-from nnbs.checks.loop import generate_variant
 
 #: Soak length in CI (the full hour is ``nnbs check-faults``).
 CI_SOAK_SECONDS = 120.0
 
 
 @pytest.fixture(scope="module")
-def compiled(problem, tmp_path_factory):
-    root = tmp_path_factory.mktemp("faults")
-    src = generate_variant(problem, root / "src")[0].parent
-    return load(build(src, C_NAMES["double"], root / "lib"), C_NAMES["double"])
-
-
-@pytest.fixture(scope="module")
 def runs(problem, compiled):
-    """{None: fault-free run, fault kind: faulted run}."""
-    out = {None: run_fault(problem, compiled)}
-    out.update({f.kind: run_fault(problem, compiled, f) for f in paper_faults(problem)})
+    """{None: fault-free run, fault kind: faulted run}, with the double C controller."""
+    out = {None: run_fault(problem, compiled["double"])}
+    out.update({f.kind: run_fault(problem, compiled["double"], f) for f in paper_faults(problem)})
     return out
 
 
