@@ -141,7 +141,11 @@ def run_compiler(compiler: CompilerOptions, args: Sequence[Any], output, *,
 
 def _run(command: list[str]) -> None:
     """The one place nnbs starts a C compiler."""
-    proc = subprocess.run(command, capture_output=True, text=True)
+    try:
+        proc = subprocess.run(command, capture_output=True, text=True)
+    except FileNotFoundError:
+        raise BuildError(command, f"{command[0]}: not found on PATH (CompilerOptions.cc; "
+                                  "$NNBS_CC for the host compiler)") from None
     if proc.returncode != 0 or proc.stderr.strip():
         raise BuildError(command, proc.stdout + proc.stderr)
 
