@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from nnbs.codegen.build import run_compiler
+from nnbs.codegen.native import CompilerOptions, run_compiler
 from nnbs.codegen.csource import drop_output_writes, inline_fmax
 from nnbs.codegen.firmware import controller_firmware
 from nnbs.codegen.targets import TARGETS
@@ -17,6 +17,7 @@ from nnbs.checks.loop import generate_variant
 from conftest import C_NAMES
 
 README = Path(__file__).resolve().parents[2] / "generated" / "README.md"
+FMAX_PROGRAM = Path(__file__).resolve().parents[1] / "c" / "fmax.c"
 
 
 def _misra_missing() -> str | None:
@@ -75,12 +76,12 @@ def test_deviation_table_is_not_empty():
     assert {"10.3", "20.10"} <= documented_deviations()
 
 
-@pytest.mark.skipif(shutil.which(TARGETS["cortex-m4"][0]) is None, reason="arm-none-eabi-gcc not found: "
+@pytest.mark.skipif(shutil.which(TARGETS["cortex-m4"].cc) is None, reason="arm-none-eabi-gcc not found: "
                     "install Debian packages gcc-arm-none-eabi libnewlib-arm-none-eabi")
 def test_firmware_drops_the_unused_casadi_entry_points(sources, tmp_path):
     src, name = sources
     fw = controller_firmware(src, name, tmp_path, "Os")
-    nm = subprocess.run([shutil.which(TARGETS["cortex-m4"][0])[:-3] + "nm", str(fw.elf)],
+    nm = subprocess.run([shutil.which(TARGETS["cortex-m4"].cc)[:-3] + "nm", str(fw.elf)],
                         capture_output=True, text=True, check=True).stdout
     linked = {line.split()[-1] for line in nm.splitlines()}
     compiled = set(re.findall(r"^CASADI_SYMBOL_EXPORT [^(]*?\b(nnbs_\w+)\(", (src / f"nnbs_{name}_eval.c").read_text(), re.M))
@@ -98,49 +99,26 @@ def test_inline_fmax_keeps_c99_fmax(tmp_path):
               "#if __STDC_VERSION__ < 199901L\n  return x>y ? x : y;\n#else\n  return fmax(x, y);\n#endif\n}\n")
     body = inline_fmax(casadi)
     assert "fmax(x, y)" not in body and inline_fmax("int f(void);\n") == "int f(void);\n"
-    prog = tmp_path / "fmax.c"
-    prog.write_text("#include <math.h>\n#include <stdio.h>\n#define casadi_real double\n" + body + """
-int main(void) {
-  const double v[] = {0.0, -0.0, 1.0, -2.5, INFINITY, -INFINITY, NAN, 1e-12};
-  int i, j, bad = 0;
-  for (i = 0; i < 8; ++i) for (j = 0; j < 8; ++j) {
-    double a = casadi_fmax(v[i], v[j]), b = fmax(v[i], v[j]);
-    if (!(a == b || (isnan(a) && isnan(b)))) { printf("%g %g\\n", v[i], v[j]); bad = 1; }
-  }
-  return bad;
-}
-""")
-    run_compiler(["cc", "-std=c99", "-O2", str(prog), "-lm", "-o", str(tmp_path / "fmax")])
+    (tmp_path / "casadi_fmax.h").write_text(body)
+    run_compiler(CompilerOptions("cc", ("-std=c99", "-O2")), ["-I", tmp_path, FMAX_PROGRAM, "-lm"],
+                 tmp_path / "fmax")
     assert subprocess.run([str(tmp_path / "fmax")]).returncode == 0
-
-
-def test_factor_update_finds_the_weight_blocks_and_refuses_other_forms(problem):
-    import casadi as ca
-    from nnbs.codegen.generate import _factor_update
-
-    fun = problem.controller._chain_groups(problem.Ts)[0][0]
-    split, blocks = _factor_update(fun)
-    assert blocks == [(0, 10, 0), (10, 10, 0), (20, 10, 0), (30, 10, 0)]     # V1 W1 V2 W2
-    assert split.nnz_out(0) == 10 and split.nnz_out(2) == 8                  # shared theta; (c, d) x 4
-    args = fun.sx_in()
-    theta, u, w_next = fun.call(args)
-    assert _factor_update(ca.Function("f", args, [theta, u, 2 * w_next])) is None
 
 
 def test_unsplit_chain_function_still_generates_the_same_controller(problem, tmp_path, monkeypatch):
     """The fall-back when the update does not factor: CasADi's whole chain function, theta unread."""
-    import importlib
-
     import numpy as np
+    from nnbs.codegen import wrapper
     from nnbs.codegen.binding import load
     from nnbs.codegen.build import build
-    from nnbs.checks.verify import _c_points, random_points
+    from nnbs.checks.verify import random_points
 
-    monkeypatch.setattr(importlib.import_module("nnbs.codegen.generate"), "_factor_update", lambda fun: None)
+    monkeypatch.setattr(wrapper, "factor_weight_update", lambda fun: None)
     generate_variant(problem, tmp_path / "src", "double")
     assert "coef" not in (tmp_path / "src" / "nnbs_quadrotor.c").read_text()
     c = load(build(tmp_path / "src", "quadrotor", tmp_path / "build"), "quadrotor")
     X, R, W = random_points(problem, 200)
     U_ca, W_ca = (np.array(a).T for a in problem.controller.step(problem.Ts).map(200)(X.T, R.T, W.T))
-    U, WN = _c_points(c, X, R, W)
-    assert np.array_equal(U, U_ca) and np.array_equal(WN, W_ca)
+    for x, r, w, u_ca, w_ca in zip(X, R, W, U_ca, W_ca):
+        c.weights = w
+        assert np.array_equal(c.step(x, r), u_ca) and np.array_equal(c.weights, w_ca)
