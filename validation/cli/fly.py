@@ -74,7 +74,7 @@ def run(args) -> int:
         scenario = hover_scenario(load_scenario_from(args))
     problem = load_checked(args, "sampled", scenario=scenario)
     say = progress(args)
-    from nnbs.codegen.build import BuildError
+    from nnbs.codegen.native import BuildError
     from nnbs.codegen.files import write_json_atomic
     from nnbs.codegen.firmware import FirmwareError, qemu_missing
     from nnbs.codegen.targets import ToolchainMissing
