@@ -22,7 +22,7 @@ from nnbs.codegen.pipeline import build_and_load
 
 from nnbs.problem import Problem
 from nnbs.sim.plant import PlantStepper
-from nnbs.sim.results import SimulationResult
+from nnbs.sim.results import SimulationResult, deadzone_outputs, references
 
 __all__ = ["LoopHook", "CLoopRun", "run_c_in_loop", "compiled_controller", "generate_variant", "variant_name"]
 
@@ -197,8 +197,8 @@ class CLoopRun:
         """
         p, K = self.problem, len(self.t)
         _, z, _, _, G_hat = p.controller.control.map(K)(self.x.T, self.r.T, self.w.T)
-        Uz = np.array(p.plant.deadzones.map(K, [False, True], [False])(self.u_applied.T, p.p)).T
-        result = SimulationResult(p, f"C {self.real}", self.t, self.x, self.r, self.u, Uz,
+        result = SimulationResult(p, f"C {self.real}", self.t, self.x, self.r, self.u,
+                                  deadzone_outputs(p, self.u_applied),
                                   np.array(z).T, np.array(G_hat).T, t_w=self.t, w=self.w, Ts=p.Ts)
         result.wall_time = self.wall_time
         return result
@@ -227,8 +227,7 @@ def run_c_in_loop(problem: Problem, compiled: CompiledController, hook: LoopHook
     N, Ts, nx, nu = problem.samples, problem.Ts, problem.plant.nx, problem.controller.nu
     nominal = problem.p                                   # (np,): once per run
     t = np.arange(N + 1) * Ts
-    # p is not mapped (reduce_in): one copy, not N + 1 (a scenario's 51 values x 20001 samples)
-    R = np.array(problem.reference.map(N + 1, [False, True], [False])(t[None, :], nominal)).T
+    R = references(problem, t, nominal)
     X, U, Ua = np.empty((N + 1, nx)), np.empty((N + 1, nu)), np.empty((N + 1, nu))
     W, codes = np.empty((N + 1, problem.controller.layout.nw)), np.empty(N + 1, dtype=int)
     steppers: dict[bytes, PlantStepper] = {}

@@ -8,8 +8,8 @@ import numpy as np
 
 from nnbs.problem import Problem
 
-__all__ = ["MAX_WEIGHT_RECORDS", "SimulationResult", "first_bad_sample", "first_failure", "mark_divergence", "references",
-           "output_layout", "output_rows", "split_outputs", "diagnostics"]
+__all__ = ["MAX_WEIGHT_RECORDS", "SimulationResult", "first_bad_sample", "first_failure", "mark_divergence",
+           "references", "deadzone_outputs", "output_layout", "output_rows", "split_outputs", "diagnostics"]
 
 #: Most weight snapshots kept per run (the full weight history of a 10 kHz run is ~250 MB).
 MAX_WEIGHT_RECORDS = 2000
@@ -80,10 +80,14 @@ def first_bad_sample(x: np.ndarray, bound: float) -> int | None:
     return int(np.argmax(bad)) if bad.any() else None
 
 
-def references(problem: Problem, t: np.ndarray) -> np.ndarray:
-    """The references ``r(t)`` (K, nr) at the times ``t`` (K,) s."""
+def references(problem: Problem, t: np.ndarray, p: np.ndarray | None = None) -> np.ndarray:
+    """The references ``r(t)`` (K, nr) at the times ``t`` (K,) s, with the parameter values
+    ``p`` (np,) (default ``problem.p``): one unmapped input of the map, not copied per sample (a
+    scenario's problem has dozens)."""
     K = len(t)
-    return np.array(problem.reference.map(K)(np.asarray(t)[None, :], problem.p)).T.reshape(K, -1)
+    p = problem.p if p is None else p
+    r = problem.reference.map(K, [False, True], [False])(np.asarray(t, dtype=float)[None, :], p)
+    return np.array(r).T.reshape(K, -1)
 
 
 def output_layout(problem: Problem) -> tuple[tuple[str, int], ...]:
@@ -108,14 +112,20 @@ def split_outputs(problem: Problem, y: np.ndarray) -> dict[str, np.ndarray]:
     return out
 
 
+def deadzone_outputs(problem: Problem, u: np.ndarray) -> np.ndarray:
+    """The dead-zone outputs ``Uz`` (K, nu) of the commands ``u`` (K, nu) (the parameter vector
+    one unmapped input, as in :func:`references`)."""
+    return np.array(problem.plant.deadzones.map(len(u), [False, True], [False])(u.T, problem.p)).T
+
+
 def diagnostics(problem: Problem, t: np.ndarray, x: np.ndarray, w: np.ndarray) -> dict:
     """``r, u, Uz, z, G_hat`` at the samples of ``t`` (K,), ``x`` (K, nx), ``w`` (K, nw)."""
     K = len(t)
     r = references(problem, t)
     u, z, _, _, G_hat = problem.controller.control.map(K)(x.T, r.T, w.T)
     u = np.array(u).T
-    Uz = np.array(problem.plant.deadzones.map(K)(u.T, problem.p)).T
-    return {"r": r, "u": u, "Uz": Uz, "z": np.array(z).T, "G_hat": np.array(G_hat).T}
+    return {"r": r, "u": u, "Uz": deadzone_outputs(problem, u), "z": np.array(z).T,
+            "G_hat": np.array(G_hat).T}
 
 
 #: The per-sample signals checked for non-finite values, with the words a message uses.
