@@ -9,6 +9,7 @@ from .finite_time import FiniteTime, sig_power
 from .layout import WeightBlock, WeightLayout
 from .linearize import (DEADZONE_SLOPES, OperatingPoint, controller_jacobians, deadzone_slopes,
                         floor_gaps, plant_jacobians, trim_command)
+from .periods import TimePeriod, common_period, time_period
 from .plant import Chain, StrictFeedbackPlant
 from .quadrotor import CHANNELS, QuadrotorParameters, quadrotor_f_g, quadrotor_plant
 from .rbf import RBFBasis, diagonal_centres, grid_centres
@@ -19,6 +20,7 @@ __all__ = [
     "DeadZone", "deadzone", "deadzone_decomposition", "FiniteTime", "sig_power",
     "DEADZONE_SLOPES", "OperatingPoint", "controller_jacobians", "deadzone_slopes", "floor_gaps",
     "plant_jacobians", "trim_command",
+    "TimePeriod", "common_period", "time_period",
     "Chain", "StrictFeedbackPlant",
     "CHANNELS", "QuadrotorParameters", "quadrotor_f_g", "quadrotor_plant",
     "RBFBasis", "diagonal_centres", "grid_centres",

@@ -9,11 +9,13 @@ import numpy as np
 import pytest
 
 from nnbs.cli.main import build_parser
-from nnbs.checks.faults import FAULT_TIME, Fault, assess, paper_faults, run_fault
+from nnbs.checks.faults import Fault, assess, paper_faults, run_fault
 from nnbs.checks.soak import soak
 
 #: Soak length in CI (the full hour is ``nnbs check-faults``).
 CI_SOAK_SECONDS = 120.0
+#: Onset of the standard faults in the 20 s "paper" loop (three quarters of the horizon).
+FAULT_TIME = 15.0
 
 
 @pytest.fixture(scope="module")
@@ -73,9 +75,10 @@ def test_fault_is_validated(problem):
 
 
 def test_soak_segments_chain_exactly(problem):
-    """Two 10 s segments give the same weights (bit for bit) as one 20 s segment."""
-    two, one = soak(problem, 20.0, segment=10.0), soak(problem, 20.0)
-    assert two.segments == 2 and one.segments == 1 and two.samples == one.samples == 20_000
+    """Two 14 s segments give the same weights (bit for bit) as one 28 s segment (the soak holds
+    two windows of one loop period, 4 pi s, after 2 s)."""
+    two, one = soak(problem, 28.0, segment=14.0), soak(problem, 28.0)
+    assert two.segments == 2 and one.segments == 1 and two.samples == one.samples == 28_000
     assert np.array_equal(two.t_w[::2], one.t_w) and np.array_equal(two.w_norm[::2], one.w_norm)
     for a, b in ((two.first, one.first), (two.last, one.last)):
         assert np.array_equal(a.g_min, b.g_min) and np.array_equal(a.g_max, b.g_max)
@@ -84,15 +87,16 @@ def test_soak_segments_chain_exactly(problem):
 
 def test_soak_equals_the_casadi_run(problem):
     """The soak (fast path from k0, segments of 2 s) gives the weight norms and window
-    statistics of one CasADi virtual-machine run of 6 s, bit for bit (snapshots: every sample
-    in the soak, every 3rd in the 6 s run)."""
+    statistics of one CasADi virtual-machine run of 28 s, bit for bit (the soak keeps a weight
+    snapshot a whole number of times as often as the 28 s run)."""
     from dataclasses import replace
     from nnbs.sim.sampled import simulate_sampled
-    ref = simulate_sampled(replace(problem, T=6.0))
-    result = soak(problem, 6.0, segment=2.0)
-    assert result.segments == 3 and result.samples == 6000 and result.status == "ok"
-    assert np.array_equal(result.t_w[::3], ref.t_w)
-    assert np.array_equal(result.w_norm[::3], np.linalg.norm(np.ascontiguousarray(ref.w.T), axis=0))
+    ref = simulate_sampled(replace(problem, T=28.0))
+    result = soak(problem, 28.0, segment=2.0)
+    assert result.segments == 14 and result.samples == 28_000 and result.status == "ok"
+    stride, rest = divmod(len(result.t_w) - 1, len(ref.t_w) - 1)
+    assert stride >= 1 and rest == 0 and np.array_equal(result.t_w[::stride], ref.t_w)
+    assert np.array_equal(result.w_norm[::stride], np.linalg.norm(np.ascontiguousarray(ref.w.T), axis=0))
     inside = (ref.t >= result.first.start) & (ref.t < result.first.end)
     np.testing.assert_array_equal(result.first.g_max, ref.G_hat[inside].max(axis=0))
     np.testing.assert_allclose(result.first.rmse, np.sqrt(np.mean(ref.error[inside] ** 2, axis=0)), rtol=1e-12)

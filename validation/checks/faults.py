@@ -15,10 +15,12 @@ C controller computing ``u``) with one fault injected through its hook:
 **Recovery.** The pre-fault error band of channel j is ``band_j = max |e_j|`` over
 ``[BAND_START, start)``; the recovery time is the time from the end of the fault (its onset for a
 step that never ends) until ``|e_j|`` is back within ``band_j`` and stays there until ``T``
-(0 if it never left; None if not back by ``T``). The faults start at :data:`FAULT_TIME` = 15 s:
-then the pre-fault window ``[2, 15)`` s covers one full period (4 pi s) of the references and
-disturbances of "paper", so the band is the periodic steady-state envelope (at 8 s the fault-free
-run itself leaves the ``[2, 8)`` s band later on).
+(0 if it never left; None if not back by ``T``). The faults start at
+:data:`~nnbs.checks.windows.FAULT_FRACTION` of the horizon (15 s of the 20 s "paper" loop: the
+pre-fault window ``[2, 15)`` s then covers one full period, 4 pi s, of its references and
+disturbances, so the band is the periodic steady-state envelope) or where the caller says; a
+horizon too short for a pre-fault window and a recovery is refused
+(:func:`nnbs.checks.windows.fault_onset`). The report gives the loop's period beside the window.
 
 **Survival.** No non-finite state, command or weight; ``max_t ||w||_2`` at most
 :data:`WEIGHT_GROWTH` x the fault-free run's; the controller rejects samples only during a
@@ -36,17 +38,16 @@ from nnbs.codegen.binding import CompiledController
 
 from nnbs.checks.loop import CLoopRun, LoopHook, compiled_controller, run_c_in_loop
 from nnbs.checks.soak import SoakResult, soak, soak_checks
+from nnbs.checks.windows import BAND_START, CheckError, fault_onset, soak_windows
 from nnbs.problem import Problem
 from nnbs.sim.metrics import settling_time
 
-__all__ = ["FAULT_TIME", "BAND_START", "WEIGHT_GROWTH", "KINDS", "Fault", "paper_faults",
+__all__ = ["SOAK_WINDOW_START", "WEIGHT_GROWTH", "KINDS", "Fault", "paper_faults",
            "disturbance_parameters", "FaultRun", "run_fault", "FaultReport", "assess", "check_faults",
            "FaultsResult"]
 
-#: Onset of every fault, s (see the module docstring).
-FAULT_TIME = 15.0
-#: Start of the pre-fault error band window, s (after the start-up transient).
-BAND_START = 2.0
+#: Start of the soak's first statistics window, s (after the start-up transient).
+SOAK_WINDOW_START = 2.0
 #: Largest allowed ratio of the faulted run's max weight norm to the fault-free run's.
 WEIGHT_GROWTH = 2.0
 #: Fault kinds.
@@ -123,14 +124,15 @@ def disturbance_parameters(problem: Problem) -> list[str]:
     return [n for n in problem.parameters if ".disturbance." in n]
 
 
-def paper_faults(problem: Problem, start: float = FAULT_TIME) -> tuple[Fault, ...]:
+def paper_faults(problem: Problem, start: float | None = None) -> tuple[Fault, ...]:
     """The standard faults.
 
     Parameters
     ----------
     problem : Problem
-    start : float
-        Onset of every fault, s.
+    start : float, optional
+        Onset of every fault, s (default :data:`~nnbs.checks.windows.FAULT_FRACTION` of the
+        horizon; :class:`~nnbs.checks.windows.CheckError` when the horizon has no room for it).
 
     Returns
     -------
@@ -138,6 +140,7 @@ def paper_faults(problem: Problem, start: float = FAULT_TIME) -> tuple[Fault, ..
         50 ms of NaN samples, input 1 stuck for 0.5 s, and the disturbance doubled from
         ``start`` on (only when ``problem`` has disturbance parameters).
     """
+    start = fault_onset(problem, (0.05, 0.5), start)
     faults = (Fault("sensor dropout (all states NaN, 50 ms)", "sensor_dropout", start, 0.05),
               Fault("stuck actuator (u1 frozen, 0.5 s)", "stuck_actuator", start, 0.5, channel=0))
     if disturbance_parameters(problem):
@@ -305,6 +308,9 @@ def assess(run: FaultRun, nominal: FaultRun) -> FaultReport:
     """
     f, t = run.fault, run.t
     pre, after, rec = (t >= BAND_START) & (t < f.start), t >= f.start, t >= f.recovery_from
+    if not (pre.any() and rec.any()):
+        raise CheckError(f"fault {f.name!r} at [{f.start:g}, {f.end:g}) s: needs samples before it "
+                         f"(after {BAND_START:g} s) and after it, before T = {t[-1]:g} s")
     band = np.max(np.abs(run.e[pre]), axis=0)
     peak = np.max(np.abs(run.e[after]), axis=0)
     recovery = tuple(None if (s := settling_time(t[rec], run.e[rec, j], band[j])) is None
@@ -327,11 +333,14 @@ class FaultsResult:
     reports : list of FaultReport
         One per fault.
     soak : SoakResult
+    faults : tuple of Fault
+        The faults of ``reports``, in order.
     """
 
     problem: Problem
     reports: list[FaultReport]
     soak: SoakResult
+    faults: tuple[Fault, ...]
 
     @property
     def ok(self) -> bool:
@@ -348,8 +357,8 @@ class FaultsResult:
         """
         problem, soak_result = self.problem, self.soak
         lines = [f"Faults: scenario {problem.name!r}, C controller (double) in the loop, {problem.T:g} s at "
-                 f"{1 / problem.Ts / 1000:g} kHz; pre-fault band = max |e| over [{BAND_START:g}, onset) s; "
-                 "recovery = time from the end of the fault (onset of a step) until |e| is back in the "
+                 f"{1 / problem.Ts / 1000:g} kHz; pre-fault band = max |e| over [{BAND_START:g}, onset) s "
+                 f"({_period_text(self.soak.windows.period)}); recovery = time from the end of the fault (onset of a step) until |e| is back in the "
                  "band for good.", "",
                  "| fault | window | finite | rejected samples | max ‖w‖₂ (fault-free) | "
                  "peak abs(e) / band (worst channel) | recovery (worst channel) | ok |",
@@ -379,7 +388,8 @@ class FaultsResult:
         def window(w) -> dict:
             return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in vars(w).items()}
         return {
-            "scenario": self.problem.name, "fault_time": FAULT_TIME, "band_start": BAND_START,
+            "scenario": self.problem.name, "fault_time": min((f.start for f in self.faults), default=None),
+            "band_start": BAND_START, "loop_period_s": _json_period(self.soak.windows.period),
             "faults": [{"name": r.name, "window": r.window, "finite": r.finite, "rejected": r.rejected,
                         "rejected_expected": r.rejected_expected, "max_w_norm": r.max_w_norm,
                         "nominal_max_w_norm": r.nominal_max_w_norm, "survived": r.survived, "ok": r.ok,
@@ -389,6 +399,7 @@ class FaultsResult:
                      "status": soak_result.status, "status_time": soak_result.status_time,
                      "max_w_norm": soak_result.max_w_norm, "max_w_norm_time": soak_result.max_w_norm_time,
                      "first": window(soak_result.first), "last": window(soak_result.last),
+                     "window_s": soak_result.windows.length, "window_periods": soak_result.windows.periods,
                      "steps": list(soak_result.step_names), "wall_time_s": soak_result.wall_time,
                      "checks": [{"check": n, "value": v, "ok": ok} for n, v, ok in soak_checks(soak_result)]},
         }
@@ -398,8 +409,18 @@ def _seconds(value: float | None) -> str:
     return "not within band by T" if value is None else f"{value:.3f} s"
 
 
+def _period_text(period: float) -> str:
+    return ("the loop is time-invariant" if period == 0 else "the loop has no period" if math.isinf(period)
+            else f"loop period {period:.4g} s")
+
+
+def _json_period(period: float) -> float | None:
+    """The period for JSON: None when aperiodic (JSON has no inf)."""
+    return float(period) if math.isfinite(period) else None
+
+
 def check_faults(problem: Problem, work_dir, soak_seconds: float = 3600.0,
-                 faults: tuple[Fault, ...] | None = None,
+                 faults: tuple[Fault, ...] | None = None, fault_at: float | None = None,
                  progress: Callable[[str], None] | None = None) -> FaultsResult:
     """Generate and build the C controller of a problem, run the fault-free loop, every fault
     and the soak.
@@ -412,23 +433,32 @@ def check_faults(problem: Problem, work_dir, soak_seconds: float = 3600.0,
     soak_seconds : float
         Simulated duration of the soak, s.
     faults : tuple of Fault, optional
-        Default :func:`paper_faults`.
+        Default :func:`paper_faults` at ``fault_at``.
+    fault_at : float, optional
+        Onset of the default faults, s (default: a share of the horizon, see
+        :func:`paper_faults`).
     progress : callable, optional
         Told each phase (one line of text).
 
     Returns
     -------
     FaultsResult
+        Before any work, :class:`~nnbs.checks.windows.CheckError` when the horizon or the soak
+        is too short for the faults' or the soak's windows.
     """
     say = progress or (lambda text: None)
+    soak_windows(problem, soak_seconds, SOAK_WINDOW_START)          # refuse a short soak up front
+    if faults is None:
+        faults = paper_faults(problem, fault_at)
+    for f in faults:
+        fault_onset(problem, (f.duration,), f.start)
     say("generating and compiling the C controller")
     compiled = compiled_controller(problem, work_dir, "double")
     say("fault-free run")
     nominal = run_fault(problem, compiled)
     reports = []
-    for f in faults or paper_faults(problem):
+    for f in faults:
         say(f"fault: {f.name}")
         reports.append(assess(run_fault(problem, compiled, f), nominal))
-    return FaultsResult(problem, reports, soak(problem, soak_seconds, progress=say))
-
-
+    return FaultsResult(problem, reports, soak(problem, soak_seconds, SOAK_WINDOW_START, progress=say),
+                        tuple(faults))

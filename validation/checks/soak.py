@@ -9,10 +9,13 @@ segments is the same recursion as one long run (bit for bit: tested). Only stati
 
 * the weight norm ``||w||_2`` at every weight snapshot (every ``block_length`` samples, 50 ms for
   100 s segments at 1 kHz) -> its maximum over time;
-* over a *first* window ``[window_start, window_start + L)`` and a *last* window ``[T - L, T)``
-  (``L = min(100 s, (T - window_start) / 2)``, so the windows never overlap): per channel the RMSE
-  of ``y - r``, and per step the mean, standard deviation, minimum and maximum of G^ and the
-  fraction of samples on the floor ``g_min``.
+* over a *first* window ``[window_start, window_start + L)`` and a *last* window ``[T - L, T)``:
+  per channel the RMSE of ``y - r``, and per step the mean, standard deviation, minimum and
+  maximum of G^ and the fraction of samples on the floor ``g_min``. ``L`` is a whole number of
+  the loop's periods (its references and disturbances repeat with it, so both windows see the
+  same cycle), at most 100 s where a period fits, and the windows never overlap
+  (:func:`nnbs.checks.windows.soak_windows`: a soak too short for one period per window is
+  refused).
 
 :func:`soak_checks` turns that into pass/fail lines: weights finite and bounded, last-window RMSE
 not above ``(1 + RMSE_TOLERANCE)`` x first-window RMSE per channel, and no G^ drift (mean G^ of
@@ -24,6 +27,7 @@ few seconds (the CasADi virtual machine took about 75 s).
 """
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field, replace
 from typing import Callable
@@ -31,15 +35,14 @@ from typing import Callable
 import numpy as np
 
 from nnbs.sim.fast.horizon import CompiledHorizon, CompileOptions, compile_horizon
+from nnbs.checks.windows import SoakWindows, soak_windows
 from nnbs.problem import Problem
 
-__all__ = ["SEGMENT", "WINDOW", "RMSE_TOLERANCE", "G_DRIFT_TOLERANCE", "FLOOR_DRIFT_TOLERANCE",
+__all__ = ["SEGMENT", "RMSE_TOLERANCE", "G_DRIFT_TOLERANCE", "FLOOR_DRIFT_TOLERANCE",
            "WEIGHT_NORM_BOUND", "WindowStats", "SoakResult", "soak", "soak_checks"]
 
 #: Longest segment, s (one horizon evaluation; ~30 MB of per-sample outputs at 1 kHz).
 SEGMENT = 100.0
-#: Longest comparison window, s.
-WINDOW = 100.0
 #: Allowed relative RMSE increase from the first to the last window, per channel.
 RMSE_TOLERANCE = 0.05
 #: Allowed relative change of the mean G^ of a step from the first to the last window.
@@ -118,6 +121,8 @@ class SoakResult:
         Simulated duration and sample time, s.
     first, last : WindowStats
         The first and last windows.
+    windows : SoakWindows
+        Where they are, and the loop's period.
     t_w, w_norm : ndarray (M,)
         Weight-norm trace: snapshot times (s) and ``||w||_2``.
     channel_names : tuple of str (nr,)
@@ -138,6 +143,7 @@ class SoakResult:
     Ts: float
     first: WindowStats
     last: WindowStats
+    windows: SoakWindows
     t_w: np.ndarray
     w_norm: np.ndarray
     channel_names: tuple[str, ...]
@@ -172,7 +178,8 @@ def soak(problem: Problem, duration: float = 3600.0, window_start: float = 2.0,
     duration : float
         Simulated time, s (a multiple of ``Ts``).
     window_start : float
-        Start of the first window, s.
+        Start of the first window, s (the soak must hold two windows of one loop period after
+        it, else :class:`nnbs.checks.windows.CheckError`).
     segment : float
         Longest segment, s (a multiple of ``Ts``).
     options : CompileOptions, optional
@@ -188,9 +195,7 @@ def soak(problem: Problem, duration: float = 3600.0, window_start: float = 2.0,
     start_wall = time.perf_counter()
     Ts = problem.Ts
     total, per_segment = int(round(duration / Ts)), int(round(min(segment, duration) / Ts))
-    window = min(WINDOW, (duration - window_start) / 2)
-    if window <= 0:
-        raise ValueError(f"soak: duration = {duration:g} s must exceed window_start = {window_start:g} s")
+    windows = soak_windows(problem, duration, window_start)
     horizons: dict[int, tuple[Problem, CompiledHorizon]] = {}
 
     def horizon(n: int) -> tuple[Problem, CompiledHorizon]:
@@ -201,8 +206,8 @@ def soak(problem: Problem, duration: float = 3600.0, window_start: float = 2.0,
 
     ctrl, nx = problem.controller, problem.plant.nx
     floors = np.array([g for chain in ctrl.chains for g in chain.g_min])
-    first = _Accumulator(window_start, window_start + window, ctrl.nr, ctrl.nsteps)
-    last = _Accumulator(duration - window, duration, ctrl.nr, ctrl.nsteps)
+    first = _Accumulator(window_start, window_start + windows.length, ctrl.nr, ctrl.nsteps)
+    last = _Accumulator(duration - windows.length, duration, ctrl.nr, ctrl.nsteps)
     state = np.concatenate([problem.x0, problem.w0])
     t_w, w_norm = [np.zeros(1)], [np.array([np.linalg.norm(problem.w0)])]
     samples, segments, status, status_time = 0, 0, "ok", None
@@ -223,7 +228,7 @@ def soak(problem: Problem, duration: float = 3600.0, window_start: float = 2.0,
             break
         state = np.concatenate([seg.x[-1], seg.w[-1]])     # the state at t_{samples}
     steps = tuple(f"{c.name}.{i + 1}" for c in ctrl.chains for i in range(c.order))
-    return SoakResult(problem.name, duration, Ts, first.stats(), last.stats(), np.concatenate(t_w),
+    return SoakResult(problem.name, duration, Ts, first.stats(), last.stats(), windows, np.concatenate(t_w),
                       np.concatenate(w_norm), tuple(problem.channel_names), steps, status,
                       status_time, segments, samples, time.perf_counter() - start_wall)
 
@@ -241,8 +246,11 @@ def soak_checks(result: SoakResult) -> list[tuple[str, str, bool]]:
         ``(check, value, passed)``.
     """
     f, l = result.first, result.last
-    win = f"[{f.start:g}, {f.end:g}) s vs [{l.start:g}, {l.end:g}) s"
-    lines = [(f"{result.duration:g} s soak ({result.samples} samples, {result.segments} segments): status",
+    win = f"[{f.start:.6g}, {f.end:.6g}) s vs [{l.start:.6g}, {l.end:.6g}) s"
+    n, period = result.windows.periods, result.windows.period
+    whole = (f"; windows of {n} loop period{'s' if n > 1 else ''} of {period:.4g} s" if n else
+             "; the loop has no period" if math.isinf(period) else "")
+    lines = [(f"{result.duration:g} s soak ({result.samples} samples, {result.segments} segments{whole}): status",
               result.status if result.status == "ok" else f"{result.status} at t = {result.status_time:.6g} s",
               result.status == "ok"),
              ("max ‖w‖₂ over time (at t)", f"{result.max_w_norm:.4g} (t = {result.max_w_norm_time:.6g} s)",
