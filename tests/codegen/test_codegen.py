@@ -20,7 +20,7 @@ from nnbs.codegen.anchor import ANCHOR, anchor_applies
 from nnbs.oracle.reference import ReferenceController, chains_from_scenario
 from conftest import C_NAMES
 from nnbs.checks.loop import generate_variant
-from nnbs.checks.verify import random_points
+from nnbs.checks.points import random_points
 from nnbs.codegen.binding import load
 
 REPO = Path(__file__).resolve().parents[2]

@@ -111,7 +111,7 @@ def test_unsplit_chain_function_still_generates_the_same_controller(problem, tmp
     from nnbs.codegen import wrapper
     from nnbs.codegen.binding import load
     from nnbs.codegen.build import build
-    from nnbs.checks.verify import random_points
+    from nnbs.checks.points import random_points
 
     monkeypatch.setattr(wrapper, "factor_weight_update", lambda fun: None)
     generate_variant(problem, tmp_path / "src", "double")

@@ -108,7 +108,8 @@ def test_check_faults_and_codegen(problem, tmp_path):
     p = replace(problem, T=6.0)
     faults = paper_faults(p, start=3.5)
     assert [f.kind for f in faults] == ["sensor_dropout", "stuck_actuator"]   # no disturbance parameters
-    result = check_faults(p, tmp_path / "faults", soak_seconds=6.0, faults=faults)
+    # the soak holds two windows of one period (4 pi s) of its reference after 2 s
+    result = check_faults(p, tmp_path / "faults", soak_seconds=28.0, faults=faults)
     assert [r.finite for r in result.reports] == [True, True] and result.soak.status == "ok"
     assert result.to_dict()["scenario"] == "third-order-py" and "| sensor dropout" in result.summary()
     paths = generate_variant(p, tmp_path / "c", "float")

@@ -1,14 +1,16 @@
 """The generated C controller of any :class:`~nnbs.problem.Problem` against the CasADi
 Function and the numpy reference, at random points and in the sampled-data closed loop.
 
-(1) random points over the operating region (states, references, weights): compiled C (double,
-float) vs ``Controller.step`` vs :class:`nnbs.oracle.reference.ReferenceController` (the
-numpy twin, given the controller's design numbers); (2) the closed loop with the compiled C
-controller in the loop (:func:`nnbs.checks.loop.run_c_in_loop`: the plant advanced by RK4
-exactly as :func:`nnbs.sim.sampled.simulate_sampled` does) vs the all-Python run; (3) the
-float build vs the double build along the loop. Relative errors at the points are normwise per point,
-``max_k ||a_k - b_k||_inf / ||b_k||_inf``; along the loop relative to the run's peak,
-``max |a - b| / max |b|``.
+(1) random points where the controller operates (:mod:`nnbs.checks.points`: the box of the
+closed-loop run's states, references and weights, widened, or a box the caller gives): compiled C
+(double, float) vs ``Controller.step`` vs :class:`nnbs.oracle.reference.ReferenceController` (the
+numpy twin, given the controller's design numbers), judged by ``|a - b|`` against the rounding
+bound of the step's operations in each one's precision (absolute and relative errors reported);
+(2) the closed loop with the compiled C controller in the loop
+(:func:`nnbs.checks.loop.run_c_in_loop`: the plant advanced by RK4 exactly as
+:func:`nnbs.sim.sampled.simulate_sampled` does) vs the all-Python run; (3) the float build vs the
+double build along the loop, relative to the run's peak, ``max |a - b| / max |b|``. A failing
+check names its likely cause where one is known.
 """
 from __future__ import annotations
 
@@ -17,14 +19,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from nnbs.checks.loop import compiled_controller, run_c_in_loop
+from nnbs.checks.points import FLOAT_MAX, OperatingBox, agreement, operating_box, step_bounds
 from nnbs.oracle.reference import ReferenceController
 from nnbs.problem import Problem
+from nnbs.sim.results import SimulationResult
 from nnbs.sim.sampled import simulate_sampled
 
-__all__ = ["Check", "VerifyResult", "random_points", "same_to_2_digits", "verify"]
+__all__ = ["LOOP_BOUND", "Check", "VerifyResult", "point_checks", "loop_checks", "same_to_2_digits", "verify"]
 
-#: Operating region of the random points: |x_i| <= 2, |r_j| <= 1, weights w0 +- 0.5.
-STATE_BOUND, REFERENCE_BOUND, WEIGHT_SPREAD = 2.0, 1.0, 0.5
+#: Bound on float against double along the closed loop, relative to the run's peak.
+LOOP_BOUND = 1e-3
 
 
 @dataclass(frozen=True)
@@ -58,68 +62,79 @@ class Check:
         return self.bound is None or (isinstance(self.value, float) and self.value <= self.bound)
 
 
-def _rel(a: np.ndarray, b: np.ndarray) -> float:
-    """``max_k ||a_k - b_k||_inf / ||b_k||_inf`` over the rows k."""
-    return float(np.max(np.max(np.abs(a - b), axis=1) / np.maximum(np.max(np.abs(b), axis=1), 1e-300)))
-
-
 def _rel_peak(a: np.ndarray, b: np.ndarray) -> float:
     """``max |a - b| / max |b|`` over a whole run (per sample relative errors blow up where a
     single-channel command crosses zero)."""
     return float(np.max(np.abs(a - b)) / max(float(np.max(np.abs(b))), 1e-300))
 
 
-def random_points(problem: Problem, n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Random points over the operating region (see the module constants).
+def _c_points(c, X, R, W) -> tuple[np.ndarray, np.ndarray]:
+    """u (n, nu) and new weights (n, nw) of the compiled controller ``c`` at the rows (NaN where
+    the step rejected its result: a non-finite value)."""
+    U, WN = np.empty((len(X), c.nu)), np.empty_like(W)
+    for k in range(len(X)):
+        c.weights = W[k]
+        code, U[k] = c.step_status(X[k], R[k])
+        WN[k] = c.weights
+        if code < 0:
+            U[k], WN[k] = np.nan, np.nan
+    return U, WN
+
+
+def point_checks(problem: Problem, compiled: dict, n: int, box: OperatingBox) -> list[Check]:
+    """Check (1) of the module docstring.
 
     Parameters
     ----------
     problem : Problem
+    compiled : dict
+        ``{"double": ..., "float": ...}``: the C controllers (anything with ``weights`` and
+        ``step_status``).
     n : int
-    seed : int
+        Random points.
+    box : OperatingBox
+        Where they are drawn.
 
     Returns
     -------
-    X : ndarray (n, nx)
-    R : ndarray (n, nr)
-    W : ndarray (n, nw)
-        ``w0`` plus a spread.
+    list of Check
     """
-    rng = np.random.default_rng(seed)
-    ctrl = problem.controller
-    return (rng.uniform(-STATE_BOUND, STATE_BOUND, (n, ctrl.nx)),
-            rng.uniform(-REFERENCE_BOUND, REFERENCE_BOUND, (n, ctrl.nr)),
-            problem.w0 + rng.uniform(-WEIGHT_SPREAD, WEIGHT_SPREAD, (n, ctrl.layout.nw)))
-
-
-def _c_points(c, X, R, W) -> tuple[np.ndarray, np.ndarray]:
-    """u (n, nu) and new weights (n, nw) of the compiled controller ``c`` at the rows."""
-    U, WN = np.empty((len(X), c.nu)), np.empty_like(W)
-    for k in range(len(X)):
-        c.weights = W[k]
-        U[k] = c.step(X[k], R[k])
-        WN[k] = c.weights
-    return U, WN
-
-
-def _point_checks(problem: Problem, compiled: dict, n: int) -> list[Check]:
-    X, R, W = random_points(problem, n)
+    X, R, W = box.sample(n)
     ctrl = problem.controller
     U_ca, W_ca = (np.array(a).T for a in ctrl.step(problem.Ts).map(n)(X.T, R.T, W.T))
     ref = ReferenceController(ctrl.chains, projection=ctrl.projection, coupling=ctrl.coupling)
     U_np, W_np = (np.array(a) for a in zip(*(ref.step(X[k], R[k], W[k], problem.Ts) for k in range(n))))
     U_c, W_c = _c_points(compiled["double"], X, R, W)
     U_f, W_f = _c_points(compiled["float"], X, R, W)
+    bounds = step_bounds(problem, X, R, W)
     checks = []
-    for label, (u_a, w_a), (u_b, w_b), bound in (
-            ("C double vs CasADi", (U_c, W_c), (U_ca, W_ca), 1e-12),
-            ("C double vs numpy", (U_c, W_c), (U_np, W_np), 1e-12),
-            ("CasADi vs numpy", (U_ca, W_ca), (U_np, W_np), 1e-12),
-            ("C float vs C double", (U_f, W_f), (U_c, W_c), 1e-3)):
+    for label, (u_a, w_a), (u_b, w_b), reals in (
+            ("C double vs CasADi", (U_c, W_c), (U_ca, W_ca), ("double", "double")),
+            ("C double vs numpy", (U_c, W_c), (U_np, W_np), ("double", "double")),
+            ("CasADi vs numpy", (U_ca, W_ca), (U_np, W_np), ("double", "double")),
+            ("C float vs C double", (U_f, W_f), (U_c, W_c), ("float", "double"))):
         for what, a, b in (("u", u_a, u_b), ("w_next", w_a, w_b)):
-            checks.append(Check(f"{n} points, {label}: max abs err {what}", float(np.max(np.abs(a - b)))))
-            checks.append(Check(f"{n} points, {label}: max rel err {what}", _rel(a, b), bound))
+            ag = agreement(a, b, bounds, what, reals)
+            judged = f"{n} points" + (f" ({ag.near_switch} within rounding of a switch not judged)"
+                                      if ag.near_switch else "")
+            cause = "" if ag.max_ratio <= 1 else _point_cause(ag, bounds, reals, U_c)
+            checks += [Check(f"{n} points, {label}: max abs err {what}", ag.max_abs),
+                       Check(f"{n} points, {label}: max rel err {what}", ag.max_rel),
+                       Check(f"{judged}, {label}: max err / rounding bound {what}", ag.max_ratio, 1.0,
+                             cause=cause)]
     return checks
+
+
+def _point_cause(ag, bounds, reals: tuple[str, str], U: np.ndarray) -> str:
+    """The likely cause of a failed agreement at its worst point."""
+    k = ag.worst
+    if "float" in reals and not bounds.peak[k] <= FLOAT_MAX:
+        return (f"float range: a value of the step reaches {bounds.peak[k]:.3g} > {FLOAT_MAX:.3g} at "
+                f"point {k}")
+    if not math.isfinite(ag.max_ratio):
+        return f"a non-finite result at point {k} (the C step rejects it; peak |value| {bounds.peak[k]:.3g})"
+    return (f"not rounding: |a - b| is {ag.max_ratio:.3g} times the rounding bound of the step's "
+            f"operations at point {k} (|u| = {np.max(np.abs(U[k])):.3g}): the implementations differ")
 
 
 def same_to_2_digits(a: float | None, b: float | None) -> bool:
@@ -140,17 +155,34 @@ def same_to_2_digits(a: float | None, b: float | None) -> bool:
     return b == 0 and a == 0 or abs(a - b) <= 0.5 * 10 ** (math.floor(math.log10(abs(b))) - 1)
 
 
-def _loop_checks(problem: Problem, compiled: dict) -> list[Check]:
-    py = simulate_sampled(problem)
+def loop_checks(problem: Problem, compiled: dict, py: SimulationResult | None = None) -> list[Check]:
+    """Checks (2) and (3) of the module docstring.
+
+    Parameters
+    ----------
+    problem : Problem
+    compiled : dict
+        ``{"double": ..., "float": ...}``: the C controllers.
+    py : SimulationResult, optional
+        ``simulate_sampled(problem)`` (run here when not given).
+
+    Returns
+    -------
+    list of Check
+    """
+    py = simulate_sampled(problem) if py is None else py
     runs = {real: run_c_in_loop(problem, compiled[real]).result() for real in ("double", "float")}
     c, f = runs["double"], runs["float"]
     T = f"{problem.T:g} s loop"
+    du, dx = _rel_peak(f.u, c.u), _rel_peak(f.x, c.x)
     cause = _chatter_cause(problem)
+    if max(du, dx) > LOOP_BOUND:
+        cause = "; ".join(filter(None, (_float_rounding_cause(problem, c), cause)))
     checks = [Check(f"{T}: C double in the loop, wall time (s)", f"{c.wall_time:.2f}"),
               Check(f"{T}, C double vs Python: max |du|", float(np.max(np.abs(c.u - py.u)))),
               Check(f"{T}, C double vs Python: max |dx|", float(np.max(np.abs(c.x - py.x))), 1e-9),
-              Check(f"{T}, C float vs C double: max |du| / peak |u|", _rel_peak(f.u, c.u), 1e-3, cause=cause),
-              Check(f"{T}, C float vs C double: max |dx| / peak |x|", _rel_peak(f.x, c.x), 1e-3, cause=cause)]
+              Check(f"{T}, C float vs C double: max |du| / peak |u|", du, LOOP_BOUND, cause=cause),
+              Check(f"{T}, C float vs C double: max |dx| / peak |x|", dx, LOOP_BOUND, cause=cause)]
     metrics = {name: r.metrics() for name, r in (("Python", py), ("C double", c), ("C float", f))}
     for ch in metrics["Python"]["channels"]:
         for key in ("rmse", "peak_u"):
@@ -160,6 +192,22 @@ def _loop_checks(problem: Problem, compiled: dict) -> list[Check]:
                                 "float = double to 2 digits",
                                 same_to_2_digits(values["C float"], values["C double"]), cause))
     return checks
+
+
+def _float_rounding_cause(problem: Problem, run: SimulationResult, samples: int = 2000) -> str:
+    """The float step's own rounding of ``u`` at the samples the double loop ``run`` visited, as
+    a share of its peak |u|, when it alone reaches the loop bound (values cancelling in a
+    high-gain cascade amplify the rounding of its inputs); "" otherwise."""
+    every = max(1, len(run.t) // samples)
+    k = np.arange(0, len(run.t), every)
+    w = run.w[np.minimum(np.searchsorted(run.t_w, run.t[k]), len(run.t_w) - 1)]
+    share = float(np.max(step_bounds(problem, run.x[k], run.r[k], w).bound("u", "float"))
+                  / max(float(np.max(np.abs(run.u))), 1e-300))
+    if share < 0.1 * LOOP_BOUND:
+        return ""
+    return (f"the float step's own rounding of u at the visited states reaches {share:.2g} of peak |u| "
+            "(terms cancelling in the cascade amplify the rounding of its inputs): use double, or "
+            "lower the gains")
 
 
 def _chatter_cause(problem: Problem) -> str:
@@ -182,10 +230,13 @@ class VerifyResult:
     name : str
         The problem's name.
     checks : tuple of Check
+    region : str
+        Where the random points were drawn.
     """
 
     name: str
     checks: tuple[Check, ...]
+    region: str = ""
 
     @property
     def ok(self) -> bool:
@@ -237,7 +288,7 @@ class VerifyResult:
         -------
         str
         """
-        return self.table() + "\n" + self.verdict()
+        return (f"random points: {self.region}\n\n" if self.region else "") + self.table() + "\n" + self.verdict()
 
     def to_dict(self) -> dict:
         """The result as data.
@@ -245,14 +296,14 @@ class VerifyResult:
         Returns
         -------
         dict
-            JSON-ready: the problem's name, ``ok`` and every check.
+            JSON-ready: the problem's name, ``ok``, the points' region and every check.
         """
-        return {"scenario": self.name, "ok": self.ok,
+        return {"scenario": self.name, "ok": self.ok, "region": self.region,
                 "checks": [{"name": c.name, "value": c.value, "bound": c.bound, "ok": c.ok,
                             "cause": c.cause} for c in self.checks]}
 
 
-def verify(problem: Problem, work_dir, points: int = 10_000) -> VerifyResult:
+def verify(problem: Problem, work_dir, points: int = 10_000, box: OperatingBox | None = None) -> VerifyResult:
     """All checks of the module docstring.
 
     Parameters
@@ -262,10 +313,16 @@ def verify(problem: Problem, work_dir, points: int = 10_000) -> VerifyResult:
         Sources and libraries of the C controllers.
     points : int
         Random points of check (1).
+    box : OperatingBox, optional
+        Where they are drawn (default: :func:`nnbs.checks.points.operating_box` of the
+        closed-loop run).
 
     Returns
     -------
     VerifyResult
     """
     compiled = {real: compiled_controller(problem, work_dir, real) for real in ("double", "float")}
-    return VerifyResult(problem.name, tuple(_point_checks(problem, compiled, points) + _loop_checks(problem, compiled)))
+    py = simulate_sampled(problem)
+    box = operating_box(py) if box is None else box
+    return VerifyResult(problem.name, tuple(point_checks(problem, compiled, points, box)
+                                            + loop_checks(problem, compiled, py)), box.source)
