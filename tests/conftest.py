@@ -1,6 +1,8 @@
-"""Shared fixtures: the "paper" scenario and problem, its generated and compiled C controller, and
-an ``os.replace`` that fails on cue. The test folders mirror the packages."""
+"""Shared fixtures: the "paper" scenario and problem, its generated and compiled C controller, a
+user's two-chain plugin plant (``tests/plants/two_chain.py``), and an ``os.replace`` that fails on
+cue. The test folders mirror the packages."""
 import os
+from pathlib import Path
 
 import pytest
 
@@ -13,6 +15,10 @@ from nnbs.scenarios.schema import load_scenario
 
 #: C names of the "paper" controller (the scenario names it "quadrotor"; float appends "_f32").
 C_NAMES = {"double": "quadrotor", "float": "quadrotor_f32"}
+#: The two-chain test plant (chains of order 3 and 2, T = 10 s, period 1.5 s): scenario and plugin.
+PLANTS = Path(__file__).resolve().parent / "plants"
+TWO_CHAIN_SCENARIO = PLANTS / "two_chain.toml"
+TWO_CHAIN_PLUGIN = PLANTS / "two_chain.py"
 
 
 @pytest.fixture(scope="session")
@@ -25,6 +31,13 @@ def scenario():
 def problem(scenario):
     """The "paper" problem (plant, controller, reference, initial weights)."""
     return build_problem(scenario)
+
+
+@pytest.fixture(scope="session")
+def two_chain():
+    """The two-chain problem of ``two_chain.toml``, its model from ``two_chain.py``."""
+    from nnbs.scenarios import load_plugin, load_problem
+    return load_problem(TWO_CHAIN_SCENARIO, load_plugin(TWO_CHAIN_PLUGIN))
 
 
 @pytest.fixture(scope="session")

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from nnbs.cli.main import build_parser
-from nnbs.checks.faults import Fault, assess, paper_faults, run_fault
+from nnbs.checks.fault_report import assess
+from nnbs.checks.faults import Fault, paper_faults, run_fault
 from nnbs.checks.soak import soak
 
 #: Soak length in CI (the full hour is ``nnbs check-faults``).

@@ -9,7 +9,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from nnbs.checks.faults import Fault, assess, check_faults, paper_faults, run_fault
+from nnbs.checks.fault_report import assess
+from nnbs.checks.faults import Fault, check_faults, paper_faults, run_fault
 from nnbs.checks.soak import soak, soak_checks
 from nnbs.checks.windows import CheckError, fault_onset, loop_period, soak_windows
 
