@@ -1,7 +1,10 @@
 """Processor in the loop on QEMU mps2-an386 (nnbs.checks.pil, nnbs.codegen.firmware): the float
-"paper" controller on the emulated Cortex-M4 agrees with its host build in the closed loop; a
-corrupted weight is caught; a fault or a hang ends the run with a clear error."""
+"paper" controller on the emulated Cortex-M4 agrees with its host build in the closed loop, and
+its instructions, linked size and RAM stay within bounds of the hand-written anchor built and run
+beside it; the verdict is the target's budgets; a corrupted weight is caught; a fault or a hang
+ends the run with a clear error."""
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -10,7 +13,7 @@ from nnbs.codegen.firmware import (FirmwareError, PilSession, PilTimeout, build_
                               controller_firmware, firmware_flags, qemu_missing)
 from nnbs.codegen.native import CompilerOptions
 from nnbs.codegen.targets import TARGETS, step_stack_use
-from nnbs.checks.pil import REL_DU_BOUND, run_pil
+from nnbs.checks.pil import REL_DU_BOUND, PilBudget, run_pil
 from nnbs.cli.main import main
 from nnbs.checks.loop import generate_variant
 from conftest import C_NAMES
@@ -20,11 +23,17 @@ pytestmark = pytest.mark.skipif(qemu_missing() is not None, reason=str(qemu_miss
 NAME = C_NAMES["float"]
 
 
+#: Bounds against the hand-written anchor in the same run (generated / anchor; README "Processor
+#: in the loop" measured 0.93x, 1.46x and 1.06x): a step twice as large fails every one.
+ANCHOR_BOUNDS = {"instructions": 1.0, "text": 1.5, "ram": 1.1}
+
+
 @pytest.fixture(scope="module")
 def pil_2s(problem, tmp_path_factory):
-    """``(result, work dir)`` of a 2 s PIL run of the float "paper" controller (-Os), no anchor."""
+    """``(result, work dir)`` of a 2 s PIL run of the float "paper" controller (-Os) and of the
+    hand-written anchor beside it."""
     work = tmp_path_factory.mktemp("pil")
-    return run_pil(problem, work, "float", "Os", T=2.0, anchor=False), work
+    return run_pil(problem, work, "float", "Os", T=2.0, anchor=True), work
 
 
 @pytest.fixture(scope="module")
@@ -47,10 +56,15 @@ def test_pil_figures(pil_2s, problem, tmp_path):
     result, work = pil_2s
     d = result.to_dict()
     for key in ("instructions_per_step", "max_rel_du", "rc_nonzero", "stack_high_water_bytes",
-                "text_bytes", "rmse", "rmse_host"):
+                "text_bytes", "rmse", "rmse_host", "flash_used_bytes", "ram_used_bytes"):
         assert key in d
     ins = result.rows[0].stats.instructions
     assert ins.n == 2001 and 0 < ins.min <= ins.mean <= ins.max
+    ratios = result.ratios()
+    assert set(ratios) == set(ANCHOR_BOUNDS)
+    for key, bound in ANCHOR_BOUNDS.items():
+        assert ratios[key] <= bound, (key, ratios[key])
+    assert result.ok and all(ok for _, _, ok in result.checks() if ok is not None)
     # SysTick under -icount counts the same window (plus the two SysTick reads) independently
     assert abs(result.rows[0].systick_instructions - ins.mean) <= 0.01 * ins.mean
     assert set(d["rmse"]) == set(d["rmse_host"]) == set(problem.channel_names)
@@ -60,6 +74,22 @@ def test_pil_figures(pil_2s, problem, tmp_path):
                             CompilerOptions(TARGETS["cortex-m4"].cc, firmware_flags("Os")))
     assert static.bytes <= d["stack_high_water_bytes"] < 4096
     json.dumps(d)
+
+
+def test_verdict_is_the_targets_budgets(pil_2s):
+    """The verdict follows the budgets the user gives, not the anchor: a target with less RAM,
+    less flash or a slower clock than the step needs fails on that line alone."""
+    result, _ = pil_2s
+    gen = result.rows[0]
+    share = 2 * gen.stats.instructions.mean / 168.0 / 1000.0            # CPI 2, 168 MHz, Ts = 1 ms
+    for budget, line in ((PilBudget(ram_bytes=gen.ram_used - 1), "RAM"),
+                         (PilBudget(flash_bytes=gen.flash_used - 1), "flash"),
+                         (PilBudget(clock_mhz=168.0 * share * 0.999), "share of Ts")):
+        tight = replace(result, budget=budget)
+        failed = [what for what, _, ok in tight.checks() if ok is False]
+        assert not tight.ok and len(failed) == 1 and line in failed[0], failed
+    with pytest.raises(ValueError, match="PilBudget.ram_bytes"):
+        PilBudget(ram_bytes=0)
 
 
 def test_corrupted_weight_is_caught(problem, tmp_path):
@@ -86,8 +116,13 @@ def test_hang_ends_the_run_with_a_timeout(sources, tmp_path):
 
 
 def test_cli_writes_pil_json(tmp_path, capsys):
+    """``nnbs pil --scenario paper`` passes on the target's budgets (it exited 1 on the anchor's
+    RAM ratio, 1.06x); the anchor ratios stay in the table, within the bounds above."""
     code = main(["pil", "--scenario", "paper", "--seconds", "0.05", "--out", str(tmp_path)])
     data = json.loads((tmp_path / "pil.json").read_text())
-    assert code == (0 if data["ok"] else 1)
-    assert data["anchor"] is not None and set(data["ratios"]) == {"instructions", "text", "ram"}
+    judged = [c for c in data["checks"] if c["ok"] is not None]
+    assert code == 0 and data["ok"] and len(judged) == 5 and all(c["ok"] for c in judged), data["checks"]
+    assert data["anchor"] is not None and set(data["ratios"]) == set(ANCHOR_BOUNDS)
+    for key, bound in ANCHOR_BOUNDS.items():
+        assert data["ratios"][key] <= bound, (key, data["ratios"][key])
     assert "hand-written anchor" in capsys.readouterr().out

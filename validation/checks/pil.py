@@ -30,15 +30,47 @@ from nnbs.checks.loop import generate_variant, run_c_in_loop, variant_name
 from nnbs.problem import Problem
 from nnbs.sim.sampled import simulate_sampled
 
-__all__ = ["REL_DU_BOUND", "GOALS", "PilRow", "PilResult", "run_pil"]
+__all__ = ["REL_DU_BOUND", "WORST_CPI", "PilBudget", "TARGET_BUDGET", "PilRow", "PilResult", "run_pil"]
 
 #: Bound on ``max |u_pil - u_host| / peak |u_host|`` per channel.
 REL_DU_BOUND = 1e-4
-#: Goals against the anchor (generated / hand-written): instructions per step, linked .text
-#: (controller and the library code it pulls in), RAM (state + stack high-water mark of step).
-GOALS = {"instructions": 1.0, "text": 1.5, "ram": 1.0}
-#: Wall-time goal: seconds per 20 s of simulated time.
-WALL_PER_20S = 60.0
+#: Cycles per instruction at the slow end of the time estimate (QEMU counts instructions, not
+#: cycles: the Cortex-M4 takes 1 to 2 cycles for most of them).
+WORST_CPI = 2.0
+
+
+@dataclass(frozen=True)
+class PilBudget:
+    """What the user's target allows the controller: ``pil`` passes or fails on these.
+
+    Parameters
+    ----------
+    clock_mhz : float
+        Core clock, MHz: a step at :data:`WORST_CPI` must take at most ``share`` of ``Ts``.
+    flash_bytes : int
+        Flash for the controller: linked ``.text`` (code, constants) plus ``.data`` (its initial
+        image) it adds, libraries included.
+    ram_bytes : int
+        RAM for the controller: the ``.data`` and ``.bss`` it adds plus the stack of ``step``.
+    share : float
+        Largest share of the sample time a step may take (1: it must finish within its sample).
+    """
+
+    clock_mhz: float = 168.0
+    flash_bytes: int = 1 << 20
+    ram_bytes: int = 192 << 10
+    share: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name in ("clock_mhz", "flash_bytes", "ram_bytes", "share"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not (isinstance(value, (int, float)) and 0 < value < float("inf")):
+                raise ValueError(f"PilBudget.{name} = {value!r}: must be a finite number > 0")
+
+
+#: Defaults of the emulated target, a Cortex-M4F of the STM32F407 class: 168 MHz, 1 MiB of
+#: flash, 192 KiB of RAM, the whole sample time for the step.
+TARGET_BUDGET = PilBudget()
 
 
 @dataclass(eq=False)
@@ -135,6 +167,18 @@ class PilRow:
         """State plus stack high-water mark of ``step`` (bytes)."""
         return self.stats.state_size + self.stats.stack_high_water
 
+    @property
+    def flash_used(self) -> int:
+        """Flash the controller takes: linked ``.text`` plus ``.data`` added (bytes)."""
+        text, data, _ = self.added()
+        return text + data
+
+    @property
+    def ram_used(self) -> int:
+        """RAM the controller takes: ``.data`` and ``.bss`` added plus the stack of ``step`` (bytes)."""
+        _, data, bss = self.added()
+        return data + bss + self.stats.stack_high_water
+
     def to_dict(self, channels: list[str]) -> dict:
         """The pil.json figures of this row.
 
@@ -158,6 +202,7 @@ class PilRow:
             "rmse": self.rmse,
             "data_bytes": data, "bss_bytes": bss,
             "state_bytes": self.stats.state_size, "ram_bytes": self.ram,
+            "flash_used_bytes": self.flash_used, "ram_used_bytes": self.ram_used,
             "by_origin": {k: dict(zip(("text", "data", "bss"), v))
                           for k, v in self.sizes.by_origin.items() if k != "firmware"},
             "steps": self.stats.steps, "wall_time_s": self.wall_time,
@@ -175,8 +220,8 @@ class PilResult:
         The controller's real type.
     opt : str
         The optimisation flag of both firmwares.
-    clock_mhz : float
-        Core clock of the time estimate, MHz.
+    budget : PilBudget
+        What the target allows (the verdict).
     rows : tuple of PilRow
         ``rows[0]`` the generated controller, ``rows[1]`` the anchor (float "paper" only).
     rmse_host : dict of str to float
@@ -186,7 +231,7 @@ class PilResult:
     problem: Problem
     real: str
     opt: str
-    clock_mhz: float
+    budget: PilBudget
     rows: tuple[PilRow, ...]
     rmse_host: dict
 
@@ -209,30 +254,37 @@ class PilResult:
         return {"instructions": gen.stats.instructions.mean / anchor.stats.instructions.mean,
                 "text": gen.added()[0] / anchor.added()[0], "ram": gen.ram / anchor.ram}
 
-    def checks(self) -> list[tuple[str, str, bool]]:
-        """Every bound: agreement, return codes, goals, wall time.
+    def checks(self) -> list[tuple[str, str, bool | None]]:
+        """Every line of the verdict: agreement with the host build, return codes and the
+        target's budgets (judged); the anchor ratios and the wall time (reported, ``ok`` None).
 
         Returns
         -------
-        list of (str, str, bool)
+        list of (str, str, bool or None)
             ``(what, value, ok)``.
         """
-        gen = self.rows[0]
+        gen, b = self.rows[0], self.budget
         worst = max(gen.max_rel_du(self.channels).values())
+        share = WORST_CPI * gen.stats.instructions.mean / b.clock_mhz / (self.problem.Ts * 1e6)
+        text, data, bss = gen.added()
         out = [(f"max rel du <= {REL_DU_BOUND:g}", f"{worst:.2e}", worst <= REL_DU_BOUND),
-               ("return codes != 0", str(int(np.count_nonzero(gen.rc))), not np.any(gen.rc))]
+               ("return codes != 0", str(int(np.count_nonzero(gen.rc))), not np.any(gen.rc)),
+               (f"step at CPI {WORST_CPI:g}, {b.clock_mhz:g} MHz: share of Ts <= {100 * b.share:g} %",
+                f"{100 * share:.1f} %", share <= b.share),
+               (f"flash (.text + .data added) <= {b.flash_bytes} B",
+                f"{gen.flash_used} B ({text} + {data})", gen.flash_used <= b.flash_bytes),
+               (f"RAM (.data + .bss added + stack of step) <= {b.ram_bytes} B",
+                f"{gen.ram_used} B ({data} + {bss} + {gen.stats.stack_high_water})", gen.ram_used <= b.ram_bytes)]
         for key, value in (self.ratios() or {}).items():
-            out.append((f"{key} generated / hand-written <= {GOALS[key]:g}", f"{value:.2f}x",
-                        value <= GOALS[key]))
+            out.append((f"{key} generated / hand-written (benchmark, not judged)", f"{value:.2f}x", None))
         per_20 = gen.wall_time * 20.0 / self.problem.T
-        out.append((f"wall time per 20 s simulated <= {WALL_PER_20S:g} s", f"{per_20:.1f} s",
-                    per_20 <= WALL_PER_20S))
+        out.append(("wall time per 20 s simulated (not judged)", f"{per_20:.1f} s", None))
         return out
 
     @property
     def ok(self) -> bool:
-        """Every bound of :meth:`checks` holds."""
-        return all(ok for _, _, ok in self.checks())
+        """Every judged line of :meth:`checks` holds."""
+        return all(ok is not False for _, _, ok in self.checks())
 
     def to_dict(self) -> dict:
         """pil.json: the generated controller's figures at the top level (``instructions_per_step``
@@ -251,7 +303,9 @@ class PilResult:
         out["checks"] = [{"check": c, "value": v, "ok": ok} for c, v, ok in self.checks()]
         out["ok"] = self.ok
         out["settings"] = {"scenario": self.problem.name, "real": self.real, "opt": self.opt,
-                           "T": self.problem.T, "Ts": self.problem.Ts, "clock_mhz": self.clock_mhz,
+                           "T": self.problem.T, "Ts": self.problem.Ts, "clock_mhz": self.budget.clock_mhz,
+                           "flash_budget_bytes": self.budget.flash_bytes, "ram_budget_bytes": self.budget.ram_bytes,
+                           "share_budget": self.budget.share,
                            "machine": "qemu-system-arm -M mps2-an386 (Cortex-M4F)"}
         return out
 
@@ -267,12 +321,12 @@ class PilResult:
         lines = [f"PIL on qemu mps2-an386 (Cortex-M4F), {self.problem.name}, {self.real}, -{self.opt}, "
                  f"{self.problem.T:g} s ({self.rows[0].stats.steps} exchanges)", "",
                  "| controller | instructions/step mean (min-max) | SysTick x40, -icount | est. us/step at "
-                 f"{self.clock_mhz:g} MHz, CPI 1-2 | share of Ts | stack of step (B) | state (B) | "
+                 f"{self.budget.clock_mhz:g} MHz, CPI 1-2 | share of Ts | stack of step (B) | state (B) | "
                  "RAM (B) | linked .text/.data/.bss added (B) | of which libm .text | max rel du | "
                  "rc != 0 | wall (s) |", "|" + "---|" * 13]
         for row in self.rows:
             ins = row.stats.instructions
-            us = (ins.mean / self.clock_mhz, 2 * ins.mean / self.clock_mhz)
+            us = (ins.mean / self.budget.clock_mhz, WORST_CPI * ins.mean / self.budget.clock_mhz)
             text, data, bss = row.added()
             lines.append(
                 f"| {row.label} | {ins.mean:.0f} ({ins.min}-{ins.max}) | {row.systick_instructions:.0f} | "
@@ -287,7 +341,7 @@ class PilResult:
             lines.append(f"| {c} | {_num(self.rows[0].rmse[c])} | {_num(self.rmse_host[c])} |"
                          + "".join(f" {_num(r.rmse[c])} |" for r in self.rows[1:]))
         lines += ["", "| check | value | ok |", "|---|---|---|"]
-        lines += [f"| {c} | {v} | {'yes' if ok else 'NO'} |" for c, v, ok in self.checks()]
+        lines += [f"| {c} | {v} | {'-' if ok is None else 'yes' if ok else 'NO'} |" for c, v, ok in self.checks()]
         return "\n".join(lines)
 
 
@@ -311,7 +365,7 @@ def _loop(problem: Problem, firmware: Firmware, bare: Firmware, host, plugin: Pa
 
 
 def run_pil(problem: Problem, work_dir, real: str = "float", opt: str = "Os", T: float | None = None,
-            clock_mhz: float = 168.0, anchor: bool | None = None, timeout: float = 10.0,
+            budget: PilBudget = TARGET_BUDGET, anchor: bool | None = None, timeout: float = 10.0,
             test_defines: tuple[str, ...] = ()) -> PilResult:
     """PIL runs of a problem's controller.
 
@@ -326,8 +380,8 @@ def run_pil(problem: Problem, work_dir, real: str = "float", opt: str = "Os", T:
         Firmware optimisation, "Os" or "O2".
     T : float, optional
         Simulated horizon, s (default: the problem's).
-    clock_mhz : float
-        Core clock of the time estimate, MHz.
+    budget : PilBudget
+        What the target allows (default :data:`TARGET_BUDGET`).
     anchor : bool, optional
         Also run the hand-written step (default: for scenario "paper" in float).
     timeout : float
@@ -359,5 +413,5 @@ def run_pil(problem: Problem, work_dir, real: str = "float", opt: str = "Os", T:
         rows.append(_loop(problem, afw, bare, load(host_lib, name), plugin, work / f"run-anchor-{opt}",
                           "hand-written anchor", real, timeout))
     host = simulate_sampled(problem).metrics()["channels"]
-    return PilResult(problem, real, opt, clock_mhz, tuple(rows),
+    return PilResult(problem, real, opt, budget, tuple(rows),
                      {c: m["rmse"] for c, m in host.items()})

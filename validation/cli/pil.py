@@ -20,7 +20,7 @@ def run(args) -> int:
     from nnbs.codegen.files import write_json_atomic
     from nnbs.codegen.firmware import FirmwareError, qemu_missing
     from nnbs.codegen.targets import ToolchainMissing
-    from nnbs.checks.pil import run_pil
+    from nnbs.checks.pil import PilBudget, run_pil
 
     missing = qemu_missing()
     if missing:
@@ -30,7 +30,7 @@ def run(args) -> int:
     with tempfile.TemporaryDirectory(prefix="nnbs-pil-") as tmp:
         try:
             result = run_pil(problem, args.work or tmp, args.real, args.opt, args.seconds,
-                             args.clock_mhz, timeout=args.timeout)
+                             PilBudget(clock_mhz=args.clock_mhz), timeout=args.timeout)
         except (FirmwareError, BuildError, ToolchainMissing) as exc:
             print(f"nnbs pil: {exc}", file=sys.stderr)
             return 2
