@@ -71,7 +71,11 @@ class ChainController:
         for fname, low, strict in (("K", 0.0, True), ("g_min", 0.0, False), ("beta", 0.0, False),
                                    ("xi", 0.0, False), ("eta", 0.0, False)):
             raw = getattr(self, fname)
-            values = (float(raw),) * n if isinstance(raw, numbers.Real) else tuple(float(v) for v in raw)
+            try:
+                values = (float(raw),) * n if isinstance(raw, numbers.Real) else tuple(float(v) for v in raw)
+            except (TypeError, ValueError):
+                raise ValueError(f"ChainController[{self.name}].{fname} = {raw!r}: must be a number or "
+                                 f"{n} numbers (one per step)") from None
             if len(values) != n:
                 raise ValueError(f"ChainController[{self.name}].{fname}: needs {n} values "
                                  f"(one per step), got {len(values)}")
@@ -85,6 +89,10 @@ class ChainController:
                            else tuple(self.basis))
         if len(self.basis) != n:
             raise ValueError(f"ChainController[{self.name}].basis: needs {n} bases, got {len(self.basis)}")
+        for i, basis in enumerate(self.basis):
+            if not isinstance(basis, RBFBasis):
+                raise ValueError(f"ChainController[{self.name}].basis[{i}]: must be an "
+                                 f"nnbs.symbolic.RBFBasis, got {type(basis).__name__}")
         if self.finite_time is not None and len(self.finite_time.k) != n:
             raise ValueError(f"ChainController[{self.name}].finite_time.k: needs {n} values "
                              f"(one per step), got {len(self.finite_time.k)}")
@@ -193,9 +201,13 @@ class Controller:
         self.nx = int(nx)
         self.projection = bool(projection)
         self.coupling = bool(coupling)
-        used = [s for c in self.chains for s in c.states]
         if not self.chains:
             raise ValueError("Controller.chains: needs at least one chain")
+        for j, chain in enumerate(self.chains):
+            if not isinstance(chain, ChainController):
+                raise ValueError(f"Controller.chains[{j}]: must be an nnbs.symbolic.ChainController, "
+                                 f"got {type(chain).__name__}")
+        used = [s for c in self.chains for s in c.states]
         if len(set(used)) != len(used) or min(used) < 0 or max(used) >= self.nx:
             raise ValueError(f"Controller.chains: state indices {used} must be distinct and in [0, {self.nx})")
         self.layout = WeightLayout(self.chains)

@@ -36,10 +36,11 @@ class DeadZone:
             value = getattr(self, field)
             if isinstance(value, ca.SX) and value.is_symbolic():
                 continue
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value)
+                                               and value > 0):
                 raise ValueError(
-                    f"DeadZone.{field} = {value!r}: must be a finite number > 0 "
-                    "(slopes and breakpoints are magnitudes, README, Deviations)"
+                    f"DeadZone.{field} = {value!r}: must be a finite number > 0 (slopes and breakpoints "
+                    "are magnitudes, README, Deviations) or one CasADi SX symbol of the plant's p"
                 )
 
     @property
