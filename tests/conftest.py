@@ -10,6 +10,9 @@ from nnbs.checks.loop import generate_variant
 from nnbs.scenarios.build import build_problem
 from nnbs.scenarios.schema import load_scenario
 
+#: NNBS_NO_SKIPS=1 (CI) turns every skip into a failure (tests/no_skips.py).
+pytest_plugins = ["no_skips"]
+
 
 #: C names of the "paper" controller (the scenario names it "quadrotor"; float appends "_f32").
 C_NAMES = {"double": "quadrotor", "float": "quadrotor_f32"}
@@ -64,3 +67,4 @@ def failing_replace(monkeypatch):
 
     yield fail_at
     monkeypatch.setattr(os, "replace", real_replace)
+
