@@ -26,6 +26,7 @@ def test_skips_fail_only_with_the_switch(tmp_path):
     on = _run(tmp_path, "1")
     summary = on.stdout.strip().splitlines()[-1]
     assert on.returncode == 1 and "1 failed, 1 passed, 1 error" in summary, on.stdout
-    assert on.stdout.count("skipped, but NNBS_NO_SKIPS=1") == 2
+    assert "test_marked - skipped, but NNBS_NO_SKIPS=1" in on.stdout
+    assert "test_skips_inside - skipped, but NNBS_NO_SKIPS=1" in on.stdout
     off = _run(tmp_path, None)
     assert off.returncode == 0 and "2 skipped" in off.stdout
