@@ -7,7 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from nnbs.scenarios.schema import read_toml
+from nnbs.scenarios.rules import read_toml
 
 ROOT = Path(__file__).resolve().parents[1]
 FOLDERS = {"validation": "nnbs", "symbolic": "nnbs.symbolic", "codegen": "nnbs.codegen"}

@@ -3,7 +3,7 @@
 generated C, benchmarks and the ``nnbs`` CLI.
 
 The names below are the public face, imported on first use (PEP 562), so that importing
-``validation`` (the CLI's ``--help``, the pure-data schema, the numpy oracle) loads no CasADi.
+``nnbs`` (the CLI's ``--help``, the pure-data schema, the numpy oracle) loads no CasADi.
 """
 from __future__ import annotations
 
@@ -12,12 +12,12 @@ from typing import Any
 
 #: Public name -> module that defines it.
 _EXPORTS = {
-    "Problem": "nnbs.problem", "ProblemError": "nnbs.problem",
+    "Problem": "nnbs.problem", "ProblemError": "nnbs.problem", "ScenarioOrigin": "nnbs.problem",
     "ContinuousOptions": "nnbs.options",
     "load_scenario": "nnbs.scenarios", "load_problem": "nnbs.scenarios",
     "ScenarioError": "nnbs.scenarios", "PlantModel": "nnbs.scenarios",
     "ParameterSpec": "nnbs.scenarios", "ChannelSpec": "nnbs.scenarios",
-    "load_plugin": "nnbs.scenarios",
+    "load_plugin": "nnbs.scenarios", "Scenario": "nnbs.scenarios", "scenario_of": "nnbs.scenarios.origin",
     "SimulationResult": "nnbs.sim", "simulate": "nnbs.sim",
     "simulate_sampled": "nnbs.sim", "simulate_continuous": "nnbs.sim",
     "simulate_fast": "nnbs.sim.fast", "simulate_batch": "nnbs.sim.fast",

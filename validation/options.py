@@ -13,9 +13,19 @@ METHODS = ("bdf", "adams")
 
 @dataclass(frozen=True)
 class ContinuousOptions:
-    """CVODES settings: ``method`` (one of :data:`METHODS`), relative and absolute tolerances,
-    ``max_steps`` per output interval (bounds the work of one interval), output grid spacing
-    ``output_dt`` (s)."""
+    """CVODES settings of the continuous-time run.
+
+    Parameters
+    ----------
+    method : str
+        One of :data:`METHODS`.
+    rtol, atol : float
+        Relative and absolute tolerances.
+    max_steps : int
+        Most integrator steps per output interval (bounds the work of one interval).
+    output_dt : float
+        Output grid spacing, s.
+    """
 
     method: str = "bdf"
     rtol: float = 1e-6

@@ -1,14 +1,16 @@
 """The closed-loop :class:`Problem`: the one input of every stage (simulation, fast path and
-batch, verify, faults, soak, analysis, baselines, code generation, bench).
+batch, verify, faults, soak, analysis, baselines, code generation, campaigns, the claims
+study, bench).
 
-A scenario file is one way to make a ``Problem`` (:func:`nnbs.scenarios.load_problem`);
-Python is another, with the same power: build the plant and controller from :mod:`symbolic`
-and give everything else or take the defaults.
+A scenario file is one way to make a ``Problem`` (:func:`nnbs.scenarios.load_problem`,
+:meth:`nnbs.scenarios.Scenario.problem`); such a problem remembers its scenario
+(:class:`ScenarioOrigin`). Python is another way, with the same power: build the plant and
+controller from :mod:`nnbs.symbolic` and give everything else or take the defaults.
 """
 from __future__ import annotations
 
+import json
 import math
-import re
 from dataclasses import dataclass, field, replace
 from typing import Any, Mapping
 
@@ -17,13 +19,11 @@ import numpy as np
 
 from nnbs.symbolic import Controller, StrictFeedbackPlant
 
-from nnbs.limits import integrator_work_problem, run_size_problem
+from nnbs.limits import run_limits_problem
+from nnbs.names import c_name, c_name_problem, name_problem
 from nnbs.options import ContinuousOptions
 
-__all__ = ["Problem", "ProblemError", "ContinuousOptions"]
-
-#: Problem names become file and folder names (and, with ``_`` for ``-``/``.``, C identifiers).
-NAME_PATTERN = r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}"
+__all__ = ["Problem", "ProblemError", "ScenarioOrigin", "ContinuousOptions"]
 
 
 class ProblemError(ValueError):
@@ -80,26 +80,100 @@ def _reference_function(reference: Any, plant: StrictFeedbackPlant, nr: int) -> 
     return ca.Function("reference", [t, p], [r], ["t", "p"], ["r"])
 
 
+@dataclass(frozen=True)
+class ScenarioOrigin:
+    """Where a :class:`Problem` made from a scenario came from: the validated scenario as plain
+    data and the plugin files of its plant model, so that another process (a Dask worker) can
+    rebuild the problem, a campaign can name the scenario's fields and their ranges, and the
+    claims study can derive variants (:func:`nnbs.scenarios.scenario_of` reads it back).
+
+    It describes the problem's structure (plant model, controller design); the runtime values
+    (``parameters``, ``x0``, ``w0``, ``T``, ``Ts``, ``divergence_bound``) are the problem's own,
+    so copies made by :meth:`Problem.with_parameters` or ``dataclasses.replace`` keep it. A copy
+    with another plant or controller must drop it (``origin=None``).
+
+    Parameters
+    ----------
+    scenario_json : str
+        The scenario (:meth:`nnbs.scenarios.Scenario.to_dict`) as canonical JSON text (immutable).
+    plugins : tuple of str
+        Absolute paths of the Python files of plant models it needs (none for built-in and
+        installed models).
+    """
+
+    scenario_json: str
+    plugins: tuple[str, ...] = ()
+
+    @classmethod
+    def of(cls, scenario: Mapping[str, Any], plugins: tuple[str, ...] = ()) -> ScenarioOrigin:
+        """The origin of a scenario given as plain data.
+
+        Parameters
+        ----------
+        scenario : mapping
+            The scenario in the TOML layout (:meth:`nnbs.scenarios.Scenario.to_dict`).
+        plugins : tuple of str
+            Plugin files of its plant model.
+
+        Returns
+        -------
+        ScenarioOrigin
+        """
+        return cls(json.dumps(scenario, sort_keys=True), tuple(plugins))
+
+    @property
+    def scenario(self) -> dict:
+        """The scenario as plain data (a fresh copy, the TOML layout)."""
+        return json.loads(self.scenario_json)
+
+
 @dataclass(frozen=True, eq=False)
 class Problem:
     """A closed-loop problem: the plant (1) with its dead-zones, the controller (11), (17), (22),
     the references and the horizon; everything but ``plant``, ``controller``, ``reference`` and
     ``T`` has a default. Checked when made (:class:`ProblemError` names the field).
 
-    ``reference``: see :func:`_reference_function` (stored as the Function ``(t, p) -> r``).
-    ``T``: horizon, s. ``Ts``: sample time of the sampled-data loop, s (default 1 ms).
-    ``parameters``: the value of every runtime parameter of the plant (names: the plant's
-    ``parameter_names``; they enter the simulations as inputs, so changing them never
-    recompiles). ``x0`` (nx,): initial state (default 0). ``w0``: initial weights: ``"floor"``
-    (default: every G^ starts on its floor, see :meth:`nnbs.symbolic.Controller.floor_weights`),
-    ``"zero"``, an array (nw,) or a mapping ``{(chain name or index, step, "V"|"W"): values}``
-    (missing blocks 0). ``divergence_bound``: any ``|x_i|`` above it ends a run as diverged.
-    ``continuous``: CVODES settings. ``output_units``/``input_units``: one label per chain.
-    ``controller_name``: prefix of the generated C files and symbols (default: from ``name``).
-    ``state_names``: one label per state (default: each chain's name with ``""``, ``"_dot"``,
-    ``"_ddot"``, ``"_d3"``, ... for its states). ``state_scale`` (nx,), ``input_scale`` (nu,):
-    typical excursions (state and input units) that weigh the LQR baseline of the analysis
-    (Bryson's rule); default: measured on the NN run itself.
+    Parameters
+    ----------
+    plant : nnbs.symbolic.StrictFeedbackPlant
+        The plant.
+    controller : nnbs.symbolic.Controller
+        Its controller (same ``nx``, ``nu``).
+    reference : casadi.Function, casadi.SX or numbers
+        ``r(t)`` (nr,): a Function ``t -> r`` or ``(t, p) -> r``, an SX expression of the
+        plant's ``t`` and ``p``, or numbers (constant); stored as the Function ``(t, p) -> r``.
+    T : float
+        Horizon, s.
+    Ts : float
+        Sample time of the sampled-data loop, s (default 1 ms).
+    name : str
+        Names files and folders (:data:`nnbs.names.NAME_RULE`).
+    parameters : mapping of str to float
+        The value of every runtime parameter of the plant (its ``parameter_names``); they enter
+        the simulations as inputs, so changing them never recompiles.
+    x0 : array_like
+        Initial state (nx,), default 0.
+    w0 : str, array_like or mapping
+        Initial weights: ``"floor"`` (default: every G^ starts on its floor, see
+        :meth:`nnbs.symbolic.Controller.floor_weights`), ``"zero"``, an array (nw,) or a mapping
+        ``{(chain name or index, step, "V"|"W"): values}`` (missing blocks 0).
+    divergence_bound : float
+        Any ``|x_i|`` above it ends a run as diverged.
+    continuous : ContinuousOptions
+        CVODES settings.
+    output_units, input_units : tuple of str
+        One label per chain.
+    controller_name : str, optional
+        Prefix of the generated C files and symbols (default: from ``name``,
+        :data:`nnbs.names.C_NAME_RULE`).
+    state_names : tuple of str, optional
+        One label per state (default: each chain's name with ``""``, ``"_dot"``, ``"_ddot"``,
+        ``"_d3"``, ... for its states).
+    state_scale, input_scale : array_like, optional
+        Typical excursions (nx,) and (nu,) (state and input units) that weigh the LQR baseline
+        of the analysis (Bryson's rule); default: measured on the NN run itself.
+    origin : ScenarioOrigin, optional
+        The scenario it was made from (None for a problem built in Python).
     """
 
     plant: StrictFeedbackPlant
@@ -119,6 +193,7 @@ class Problem:
     state_names: tuple[str, ...] | None = None
     state_scale: Any = None
     input_scale: Any = None
+    origin: ScenarioOrigin | None = None
 
     def __post_init__(self) -> None:
         set_ = lambda k, v: object.__setattr__(self, k, v)      # noqa: E731 (frozen dataclass)
@@ -130,23 +205,18 @@ class Problem:
         if c.nx != plant.nx or c.nu != plant.nu:
             raise _fail("controller", self.controller, f"is for nx = {c.nx}, nu = {c.nu}; the plant "
                         f"has nx = {plant.nx}, nu = {plant.nu}")
-        if not isinstance(self.name, str) or not re.fullmatch(NAME_PATTERN, self.name):
-            raise _fail("name", self.name, "must be 1-64 letters, digits, '_', '.', '-' (it names files)")
+        if name_problem(self.name):
+            raise _fail("name", self.name, name_problem(self.name))
+        if self.origin is not None and not isinstance(self.origin, ScenarioOrigin):
+            raise _fail("origin", self.origin, "must be an nnbs.problem.ScenarioOrigin or None")
         set_("T", _positive("T", self.T))
         set_("Ts", _positive("Ts", self.Ts))
         if self.Ts > self.T:
             raise _fail("Ts", self.Ts, f"must be <= T = {self.T:g} s")
-        rows = plant.nx + c.nr + 2 * c.nu + 2 * c.nsteps             # the stacked outputs per sample
-        too_large = run_size_problem(self.T, self.Ts, rows)
-        if too_large:
-            raise ProblemError(f"Problem.T = {self.T:g}, Problem.Ts = {self.Ts:g}: {too_large}; "
-                               "split a longer run into segments (see nnbs.checks.soak)")
         set_("divergence_bound", _positive("divergence_bound", self.divergence_bound))
         if not isinstance(self.continuous, ContinuousOptions):
             raise _fail("continuous", self.continuous, "must be an nnbs.options.ContinuousOptions")
-        work = integrator_work_problem(self.T, self.continuous.output_dt, self.continuous.max_steps)
-        if work:
-            raise _fail("continuous", self.continuous, work)
+        self._check_run_limits()
         set_("parameters", self._checked_parameters(self.parameters))
         set_("reference", _reference_function(self.reference, plant, c.nr))
         set_("x0", self._vector("x0", self.x0, plant.nx, "state"))
@@ -157,10 +227,9 @@ class Problem:
             if len(units) != c.nr or not all(isinstance(u, str) for u in units):
                 raise _fail(key, getattr(self, key), f"must be {c.nr} strings (one per chain)")
             set_(key, units)
-        cname = self.controller_name or re.sub(r"[^a-z0-9_]", "_", self.name.lower())
-        if not re.fullmatch(r"[a-z][a-z0-9_]{0,47}", cname):
-            raise _fail("controller_name", cname, "must be a lower-case C identifier of at most 48 "
-                        "characters starting with a letter (it prefixes every generated symbol)")
+        cname = self.controller_name or c_name(self.name)
+        if c_name_problem(cname):
+            raise _fail("controller_name", cname, c_name_problem(cname))
         set_("controller_name", cname)
         names = self.state_names
         if names is None:
@@ -181,6 +250,19 @@ class Problem:
         self._check_initial_floor()
 
     # -- checks ----------------------------------------------------------------------------
+    def _check_run_limits(self) -> None:
+        """Refuse a problem whose sampled or continuous run is above :mod:`nnbs.limits`."""
+        c = self.controller
+        broken = run_limits_problem(self.T, self.Ts, self.continuous, self.plant.nx, c.nr, c.nu,
+                                    c.nsteps, c.layout.nw)
+        if broken is None:
+            return
+        where, reason = broken
+        if where == "T":
+            raise ProblemError(f"Problem.T = {self.T:g}, Problem.Ts = {self.Ts:g}: {reason}; "
+                               "split a longer run into segments (see nnbs.checks.soak)")
+        raise _fail("continuous", self.continuous, reason)
+
     def _checked_parameters(self, values: Mapping[str, float]) -> dict[str, float]:
         names = self.plant.parameter_names
         if not isinstance(values, Mapping):
@@ -262,7 +344,17 @@ class Problem:
 
     def with_parameters(self, values: Mapping[str, float]) -> Problem:
         """A copy with some parameter values changed (same symbols: a compiled horizon of this
-        problem runs it without recompiling)."""
+        problem runs it without recompiling; the origin is kept, see :class:`ScenarioOrigin`).
+
+        Parameters
+        ----------
+        values : mapping of str to float
+            Parameter name -> value (names of :attr:`parameters`).
+
+        Returns
+        -------
+        Problem
+        """
         unknown = [n for n in values if n not in self.parameters]
         if unknown:
             raise _fail("parameters", dict(values), f"unknown {unknown}; the plant's parameters "

@@ -14,7 +14,8 @@ try:
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
-from nnbs.scenarios.schema import (ChannelConfig, NetworkConfig, Scenario, ScenarioError, Sinusoid, load_scenario, parse_scenario, scenario_names, scenario_path)
+from nnbs.scenarios import (ChannelConfig, NetworkConfig, Scenario, ScenarioError, Sinusoid, load_scenario,
+                            parse_scenario, scenario_names, scenario_path)
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -340,6 +341,13 @@ BAD = [
      ["network.nodes = 40", "1600 Gaussian nodes", "limit of 1000"]),
     ("long-name", setv("name", "q" * 300), ["name = 'qqq", "at most 64"]),
     ("huge-max-steps", setv("simulation.continuous.max_steps", 10**7), ["max_steps = 10000000", "<= 1e+06"]),
+    # the size of its runs (nnbs.limits.run_limits_problem), sampled and continuous
+    ("huge-T", setv("simulation.T", 1e9), ["simulation.T = 1e+09", "1e+12 samples per run", "limit of 10000000"]),
+    ("tiny-Ts", setv("simulation.Ts", 1e-300), ["simulation.T = 20", "T / Ts = 20 / 1e-300", "samples per run"]),
+    ("tiny-output-dt", setv("simulation.continuous.output_dt", 1e-9),
+     ["simulation.continuous.output_dt = 1e-09", "continuous run: T / output_dt", "limit of 10000000"]),
+    ("integrator-work", both(setv("simulation.T", 1000.0), setv("simulation.continuous.max_steps", 10**6)),
+     ["simulation.continuous.max_steps = 1000000", "1e+12 integrator steps per run", "limit of 1e+10"]),
 ]
 
 
@@ -353,6 +361,39 @@ def test_bad_config_rejected(mutate, expected):
     assert message.startswith("bad.toml: ")
     for part in expected:
         assert part in message, f"{part!r} not in {message!r}"
+
+
+def test_the_sample_limit_is_the_callers():
+    """``max_samples`` (the CLI's ``--max-samples``) reaches the validator, through copies too."""
+    d = paper_dict()
+    assert parse_scenario(d, max_samples=20_000).simulation.T == 20.0        # 20 000 samples
+    with pytest.raises(ScenarioError, match=r"simulation\.T = 20: T / Ts = 20 / 0\.001 = 20000 samples.*"
+                                            r"limit of 19999") as info:
+        parse_scenario(d, "x.toml", max_samples=19_999)
+    assert (info.value.field, info.value.rule.split(" = ")[0]) == ("simulation.T", "T / Ts")
+    with pytest.raises(ScenarioError, match="limit of 30000"):
+        load_scenario("paper").replace({"simulation.Ts": 5e-4}, max_samples=30_000)
+
+
+def test_the_validator_and_the_problem_refuse_the_same_runs():
+    """One count of the outputs (nnbs.limits.output_rows): the scenario's (pure data) and the
+    Problem's (from its controller) put the memory limit of a continuous run at the same
+    output_dt (about 7.6 us for "paper": 2.63 M samples of 204 numbers)."""
+    from dataclasses import replace
+    from nnbs.options import ContinuousOptions
+    from nnbs.problem import ProblemError
+    problem = load_scenario("paper").problem()
+    for output_dt, refused in ((7.5e-6, True), (7.7e-6, False)):
+        d = paper_dict()
+        d["simulation"]["continuous"]["output_dt"] = output_dt
+        if refused:
+            with pytest.raises(ScenarioError, match="output_dt.*GB, more than the limit"):
+                parse_scenario(d)
+            with pytest.raises(ProblemError, match="continuous.*GB, more than the limit"):
+                replace(problem, continuous=ContinuousOptions(output_dt=output_dt))
+        else:
+            parse_scenario(d)
+            replace(problem, continuous=ContinuousOptions(output_dt=output_dt))
 
 
 def test_enough_bad_configs():
@@ -417,6 +458,8 @@ def test_no_casadi_import():
     code = ("import sys, nnbs.scenarios.schema; "
             "bad = [m for m in sys.modules if m == 'casadi' or m.startswith(('nnbs.symbolic', 'casadi.'))]; "
             "others = [m for m in sys.modules if m.startswith('nnbs.') "
-            "and m not in ('nnbs.scenarios', 'nnbs.scenarios.schema', 'nnbs.scenarios.plants', 'nnbs.options', 'nnbs.limits')]; "
+            "and m not in ('nnbs.scenarios', 'nnbs.scenarios.schema', 'nnbs.scenarios.plants', "
+            "'nnbs.scenarios.rules', 'nnbs.scenarios.tables', 'nnbs.scenarios.parsers', 'nnbs.options', "
+            "'nnbs.limits', 'nnbs.names')]; "
             "assert not bad and not others, (bad, others)")
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)

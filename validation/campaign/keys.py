@@ -14,8 +14,10 @@ from typing import Any
 import numpy as np
 
 from nnbs.problem import Problem
+from nnbs.scenarios.parsers import DEADZONE_RULES, SINUSOID_RULES
 from nnbs.scenarios.plants import PlantModel
-from nnbs.scenarios.schema import _DEADZONE, _SINUSOID, Scenario, _Num
+from nnbs.scenarios.rules import Number
+from nnbs.scenarios.schema import Scenario
 
 from .spec import CampaignError, CampaignSpec
 
@@ -24,9 +26,23 @@ __all__ = ["Target", "resolve_keys", "scenario_fields"]
 
 @dataclass(frozen=True)
 class Target:
-    """Where a varied key goes: ``kind`` "parameter" (index into ``Problem.p``), "x0" (state
-    index) or "w0" (index into the weight vector); ``nominal`` value; allowed ``[low, high]``
-    (a strict bound is moved one ulp inside), the clip range of a normal draw."""
+    """Where a varied key goes.
+
+    Parameters
+    ----------
+    key : str
+        The dotted key.
+    kind : str
+        "parameter" (index into ``Problem.p``), "x0" (state index) or "w0" (index into the
+        weight vector).
+    index : int
+        See ``kind``.
+    nominal : float
+        The problem's value (the field's unit).
+    low, high : float
+        The field's allowed range (a strict bound moved one ulp inside): the clip range of a
+        normal draw.
+    """
 
     key: str
     kind: str
@@ -51,15 +67,26 @@ def _parameter_range(key: str, model: PlantModel | None) -> tuple[float, float]:
         spec = model.parameters[parts[1]]
         return _range(spec.low, spec.strict)
     if parts[0] == "channel" and len(parts) == 4:
-        table = {"deadzone": _DEADZONE, "disturbance": _SINUSOID, "reference": _SINUSOID}.get(parts[2], {})
+        table = {"deadzone": DEADZONE_RULES, "disturbance": SINUSOID_RULES,
+                 "reference": SINUSOID_RULES}.get(parts[2], {})
         rule = table.get(parts[3], (None,))[0]
-        if isinstance(rule, _Num):
+        if isinstance(rule, Number):
             return _range(rule.low, rule.strict)
     return -math.inf, math.inf
 
 
 def scenario_fields(scenario: Scenario) -> list[str]:
-    """Every numeric field of ``scenario`` as a dotted key (lists with ``[i]``, channels by name)."""
+    """Every numeric field of a scenario as a dotted key (lists with ``[i]``, channels by name).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario.
+
+    Returns
+    -------
+    list of str
+    """
     data = scenario.to_dict()
     data["channel"] = {c["name"]: {k: v for k, v in c.items() if k != "name"} for c in data["channel"]}
     out: list[str] = []
@@ -120,10 +147,27 @@ def _target(key: str, problem: Problem, scenario: Scenario | None, model: PlantM
 
 def resolve_keys(spec: CampaignSpec, problem: Problem, scenario: Scenario | None = None,
                  source: str = "<campaign>", model: PlantModel | None = None) -> list[Target]:
-    """The :class:`Target` of every varied key of ``spec`` on ``problem`` (``scenario``: its
-    validated scenario, for field names and allowed ranges; ``model``: its plant model, for the
-    ranges of the ``plant.*`` keys), checking each distribution against the field's allowed
-    range and the sensor and actuator sizes. Raises :class:`CampaignError`."""
+    """The :class:`Target` of every varied key of ``spec`` on ``problem``, each distribution
+    checked against the field's allowed range, and the sensor and actuator sizes.
+
+    Parameters
+    ----------
+    spec : CampaignSpec
+        The validated spec.
+    problem : Problem
+        The nominal problem.
+    scenario : Scenario, optional
+        Its scenario: field names, allowed ranges, the initial bias weights.
+    source : str
+        Names the spec in error messages.
+    model : PlantModel, optional
+        Its plant model: the ranges of the ``plant.*`` keys.
+
+    Returns
+    -------
+    list of Target
+        In the spec's key order. Raises :class:`CampaignError` naming the key.
+    """
     targets = []
     for key, dist in spec.vary:
         target = _target(key, problem, scenario, model, source, dist)

@@ -6,11 +6,11 @@ from __future__ import annotations
 
 import os
 import pathlib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Mapping
 
-from nnbs.scenarios.schema import (ScenarioError, _Invalid, _MISSING, _Num, _table, _Vec,
-                                         read_toml)
+from nnbs.scenarios.rules import MISSING, Invalid, Number, Vector, check_table, read_toml
+from nnbs.scenarios.schema import ScenarioError
 from nnbs.sim.loop import LoopModel
 
 __all__ = ["CampaignError", "Distribution", "CampaignSpec", "parse_campaign", "load_campaign",
@@ -30,22 +30,47 @@ class CampaignError(ScenarioError):
 
 @dataclass(frozen=True)
 class Distribution:
-    """``kind`` (one of :data:`DISTRIBUTIONS`) with its two numbers ``a``, ``b``."""
+    """How a varied key is drawn.
+
+    Parameters
+    ----------
+    kind : str
+        One of :data:`DISTRIBUTIONS`.
+    a, b : float
+        Its two numbers: ``[low, high]`` (scale: factors on the nominal value; uniform: values)
+        or ``[mean, std]`` (normal).
+    """
 
     kind: str
     a: float
     b: float
 
     def to_dict(self) -> dict:
+        """``{kind: [a, b]}``, the TOML layout."""
         return {self.kind: [self.a, self.b]}
 
 
 @dataclass(frozen=True)
 class CampaignSpec:
-    """A validated campaign: ``runs`` closed loops, run k drawing its values and its noise from
-    ``(seed, k)`` alone; ``vary``: ``((dotted key, Distribution), ...)`` in file order;
-    ``loop``: the sensor and actuator models of every run; ``window_start``: start of the
-    metrics window, s; ``chunk``: runs per task of an engine."""
+    """A validated campaign (:func:`parse_campaign`).
+
+    Parameters
+    ----------
+    runs : int
+        Closed loops; run k draws its values and its noise from ``(seed, k)`` alone.
+    seed : int
+        The key of every run's streams.
+    vary : tuple of (str, Distribution)
+        ``(dotted key, distribution)`` in file order.
+    loop : LoopModel
+        The sensor and actuator models of every run.
+    window_start : float
+        Start of the metrics window ``[window_start, T]``, s.
+    chunk : int
+        Runs per task of an engine.
+    source : str
+        Where the spec came from (a file's path), named in error messages.
+    """
 
     runs: int
     seed: int = 0
@@ -53,9 +78,11 @@ class CampaignSpec:
     loop: LoopModel = LoopModel()
     window_start: float = 2.0
     chunk: int = 250
+    source: str = field(default="<campaign>", compare=False)
 
     @property
     def keys(self) -> list[str]:
+        """The varied dotted keys, in file order."""
         return [k for k, _ in self.vary]
 
     def to_dict(self) -> dict:
@@ -71,18 +98,18 @@ class CampaignSpec:
         return out
 
 
-_PAIR = _Vec(_Num(), 2, "two numbers")
-_SENSOR = {"noise_std": (_Vec(_Num(0.0), note="one standard deviation per state, state units"), None),
-           "delay_samples": (_Num(0.0, integer=True, note="samples of measurement delay"), 0)}
-_ACTUATOR = {"saturation": (_Vec(_Num(0.0, strict=True), note="|u| limit per input, input units"), None)}
+_PAIR = Vector(Number(), 2, "two numbers")
+_SENSOR = {"noise_std": (Vector(Number(0.0), note="one standard deviation per state, state units"), None),
+           "delay_samples": (Number(0.0, integer=True, note="samples of measurement delay"), 0)}
+_ACTUATOR = {"saturation": (Vector(Number(0.0, strict=True), note="|u| limit per input, input units"), None)}
 _CAMPAIGN = {
-    "runs": (_Num(1.0, integer=True, note="number of closed loops"), _MISSING),
-    "seed": (_Num(0.0, integer=True, note="run k draws from (seed, k)"), 0),
-    "window_start": (_Num(0.0, note="start of the metrics window, s"), 2.0),
-    "chunk": (_Num(1.0, integer=True, note="runs per engine task"), 250),
+    "runs": (Number(1.0, integer=True, note="number of closed loops"), MISSING),
+    "seed": (Number(0.0, integer=True, note="run k draws from (seed, k)"), 0),
+    "window_start": (Number(0.0, note="start of the metrics window, s"), 2.0),
+    "chunk": (Number(1.0, integer=True, note="runs per engine task"), 250),
     "vary": (lambda v, path: v, {}),
-    "sensor": (lambda v, path: _table(v, path, _SENSOR), {"noise_std": None, "delay_samples": 0}),
-    "actuator": (lambda v, path: _table(v, path, _ACTUATOR), {"saturation": None}),
+    "sensor": (lambda v, path: check_table(v, path, _SENSOR), {"noise_std": None, "delay_samples": 0}),
+    "actuator": (lambda v, path: check_table(v, path, _ACTUATOR), {"saturation": None}),
 }
 for _check in ("vary", "sensor", "actuator"):
     _CAMPAIGN[_check][0].rule = "must be a table"        # type: ignore[attr-defined]
@@ -92,45 +119,74 @@ def _distribution(key: str, value: Any, path: str) -> Distribution:
     """One ``"key" = { kind = [a, b] }`` entry."""
     rule = "must be a table with exactly one of " + ", ".join(f"{k} = {v}" for k, v in DISTRIBUTIONS.items())
     if not isinstance(value, Mapping) or len(value) != 1:
-        raise _Invalid(path, value, rule)
+        raise Invalid(path, value, rule)
     (kind, pair), = value.items()
     if kind not in DISTRIBUTIONS:
-        raise _Invalid(f"{path}.{kind}", pair, f"unknown distribution; {rule}")
+        raise Invalid(f"{path}.{kind}", pair, f"unknown distribution; {rule}")
     a, b = _PAIR(pair, f"{path}.{kind}")
     if kind in ("scale", "uniform") and not a <= b:
-        raise _Invalid(f"{path}.{kind}", list(pair), "must be [low, high] with low <= high")
+        raise Invalid(f"{path}.{kind}", list(pair), "must be [low, high] with low <= high")
     if kind == "normal" and not b > 0:
-        raise _Invalid(f"{path}.{kind}", list(pair), "must be [mean, std] with std > 0")
+        raise Invalid(f"{path}.{kind}", list(pair), "must be [mean, std] with std > 0")
     return Distribution(kind, a, b)
 
 
 def parse_campaign(data: Any, source: str = "<dict>") -> CampaignSpec:
-    """Validate the ``[campaign]`` table ``data`` into a :class:`CampaignSpec` (the dotted keys
-    are checked against the problem by :func:`nnbs.campaign.keys.resolve_keys`). Raises
-    :class:`CampaignError`."""
+    """Validate a ``[campaign]`` table (the dotted keys are checked against the problem by
+    :func:`nnbs.campaign.keys.resolve_keys`).
+
+    Parameters
+    ----------
+    data : object
+        The table as read (or :meth:`CampaignSpec.to_dict`).
+    source : str
+        Names it in error messages (a file's path).
+
+    Returns
+    -------
+    CampaignSpec
+        Raises :class:`CampaignError` naming the field.
+    """
     try:
-        top = _table(data, "campaign", _CAMPAIGN)
+        top = check_table(data, "campaign", _CAMPAIGN)
         vary = top["vary"]
         if not isinstance(vary, Mapping):
-            raise _Invalid("campaign.vary", vary, 'must be a table of "dotted.key" = { distribution }')
+            raise Invalid("campaign.vary", vary, 'must be a table of "dotted.key" = { distribution }')
         pairs = tuple((key, _distribution(key, v, f'campaign.vary."{key}"')) for key, v in vary.items())
         sensor, actuator = top["sensor"], top["actuator"]
         loop = LoopModel(noise_std=sensor["noise_std"], delay_samples=sensor["delay_samples"],
                          saturation=actuator["saturation"])
-    except _Invalid as exc:
-        raise CampaignError(f"{source}: {exc}") from None
+    except Invalid as exc:
+        raise CampaignError(f"{source}: {exc}", exc.path, exc.rule) from None
     return CampaignSpec(runs=top["runs"], seed=top["seed"], vary=pairs, loop=loop,
-                        window_start=top["window_start"], chunk=top["chunk"])
+                        window_start=top["window_start"], chunk=top["chunk"], source=source)
 
 
 def campaign_names() -> list[str]:
-    """Names of the shipped campaign files (``validation/campaign/*.toml``)."""
+    """Names of the shipped campaign files (``validation/campaign/*.toml``).
+
+    Returns
+    -------
+    list of str
+        Sorted.
+    """
     return sorted(p.stem for p in pathlib.Path(__file__).parent.glob("*.toml"))
 
 
 def load_campaign(path: str | os.PathLike) -> CampaignSpec:
     """The ``[campaign]`` table of a TOML file (a campaign file or a scenario file holding one)
-    or of a shipped campaign by name (``"paper-robustness"``)."""
+    or of a shipped campaign by name.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A file, or a shipped name (``"paper-robustness"``, ``"paper-parameters"``).
+
+    Returns
+    -------
+    CampaignSpec
+        Its ``source`` is the file's path. Raises :class:`CampaignError`.
+    """
     if isinstance(path, str) and path in campaign_names():
         path = pathlib.Path(__file__).parent / f"{path}.toml"
     path = pathlib.Path(path)

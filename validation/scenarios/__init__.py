@@ -1,24 +1,53 @@
-"""Scenario files: the TOML schema and its rules (:mod:`.schema`, pure data, no CasADi), the plant
-models a scenario can name (:mod:`.plants`) and the builder of a scenario's
-:class:`~nnbs.problem.Problem` (:mod:`.build`); the shipped ``*.toml`` files live here."""
+"""Scenario files: the TOML schema (:mod:`.schema`: the :class:`Scenario`; :mod:`.tables` its
+tables, :mod:`.parsers` their checks, :mod:`.rules` the rule kit the campaign specs share; pure
+data, no CasADi), the plant models a scenario can name (:mod:`.plants`), the builder of a
+scenario's :class:`~nnbs.problem.Problem` (:mod:`.build`) and the way back from a problem to its
+scenario (:mod:`.origin`); the shipped ``*.toml`` files live here.
+
+A scenario becomes a Problem once, at the edge: :func:`load_problem` or
+``load_scenario(...).problem(plugins=...)``; every stage takes the Problem.
+"""
 from __future__ import annotations
 
 import os
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
-from .plants import ChannelSpec, ParameterSpec, PlantModel, PluginError, known_plants, load_plugin
-from .schema import ScenarioError, Scenario, load_scenario, parse_scenario, scenario_names, scenario_path
+from .plants import (ChannelSpec, ParameterSpec, PlantModel, PluginError, known_plants, load_plugin,
+                     plugin_models)
+from .schema import (ScenarioError, Scenario, load_scenario, parse_scenario, scenario_file, scenario_names,
+                     scenario_path)
+from .tables import (ChannelConfig, DeadZoneConfig, FiniteTimeConfig, NetworkConfig, PlantConfig,
+                     SimulationConfig, Sinusoid)
+
+if TYPE_CHECKING:
+    from nnbs.problem import Problem
 
 __all__ = ["ScenarioError", "Scenario", "load_scenario", "load_problem", "parse_scenario",
-           "scenario_names", "scenario_path", "PlantModel", "ParameterSpec", "ChannelSpec",
-           "PluginError", "known_plants", "load_plugin"]
+           "scenario_names", "scenario_path", "scenario_file", "PlantModel",
+           "ParameterSpec", "ChannelSpec", "PluginError", "known_plants", "load_plugin", "plugin_models",
+           "Sinusoid", "DeadZoneConfig", "PlantConfig", "NetworkConfig", "FiniteTimeConfig",
+           "ChannelConfig", "SimulationConfig"]
 
 
-def load_problem(name_or_path: str | os.PathLike | Scenario, plugins: Sequence[PlantModel] = ()):
-    """The :class:`~nnbs.problem.Problem` of a shipped scenario (``"paper"``), a ``.toml``
-    file or a validated :class:`Scenario`; ``plugins``: plant models besides the built-in and
-    installed ones (e.g. from :func:`load_plugin`)."""
-    from .build import build_problem
-    plants = known_plants(plugins)
-    scenario = name_or_path if isinstance(name_or_path, Scenario) else load_scenario(name_or_path, plants)
-    return build_problem(scenario, plants)
+def load_problem(name_or_path: str | os.PathLike | Scenario,
+                 plugins: Sequence[PlantModel | str | os.PathLike] = ()) -> Problem:
+    """The :class:`~nnbs.problem.Problem` of a shipped scenario, a scenario file or a
+    :class:`Scenario`.
+
+    Parameters
+    ----------
+    name_or_path : str, os.PathLike or Scenario
+        A shipped name (``"paper"``), a ``.toml`` file, or a validated scenario.
+    plugins : sequence of PlantModel or path
+        Plant models besides the built-in and installed ones, or Python files of them.
+
+    Returns
+    -------
+    Problem
+        With ``origin`` set (the scenario and its plant model's plugin file).
+    """
+    models = plugin_models(plugins)
+    scenario = name_or_path if isinstance(name_or_path, Scenario) else load_scenario(name_or_path,
+                                                                                      known_plants(models))
+    return scenario.problem(models)
+

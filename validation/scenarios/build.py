@@ -1,20 +1,22 @@
 """Build the :class:`~nnbs.problem.Problem` of a validated scenario: the plant its model
 builds, the controller per chain (11), (17), (22), references and initial weights; every number
-of :func:`scenario_parameters` becomes a runtime parameter of the problem."""
+of :func:`scenario_parameters` becomes a runtime parameter of the problem, and the problem's
+``origin`` remembers the scenario (:class:`~nnbs.problem.ScenarioOrigin`)."""
 from __future__ import annotations
 
-import re
 from typing import Mapping
 
 import casadi as ca
 import numpy as np
 
+from nnbs.names import c_name
+from nnbs.problem import Problem, ScenarioOrigin
 from nnbs.symbolic import (ChainController, Controller, DeadZone, FiniteTime, RBFBasis, diagonal_centres,
-                      grid_centres, nn_input_dim)
-from nnbs.problem import Problem
+                           grid_centres, nn_input_dim)
 
 from .plants import PlantModel, known_plants
-from .schema import NetworkConfig, Scenario, ScenarioError, Sinusoid
+from .schema import Scenario, ScenarioError
+from .tables import NetworkConfig, Sinusoid
 
 __all__ = ["SINUSOID_PARAMETERS", "DEADZONE_PARAMETERS", "build_problem", "initial_weights", "scenario_parameters", "sinusoid"]
 
@@ -25,18 +27,43 @@ SINUSOID_PARAMETERS = ("offset", "sin", "cos")
 DEADZONE_PARAMETERS = ("s_r", "s_l", "h_r", "h_l")
 
 
-def sinusoid(s: Sinusoid, t, coefficients=None):
-    """``offset + sin * sin(omega t) + cos * cos(omega t)`` as a CasADi expression of ``t``;
-    ``coefficients``: ``{"offset": ..., "sin": ..., "cos": ...}`` replacing the numbers of ``s``
-    (e.g. parameter symbols)."""
+def sinusoid(s: Sinusoid, t: ca.SX, coefficients: Mapping[str, ca.SX] | None = None) -> ca.SX:
+    """``offset + sin * sin(omega t) + cos * cos(omega t)`` as a CasADi expression of ``t`` (s).
+
+    Parameters
+    ----------
+    s : Sinusoid
+        The sinusoid (its ``omega``, rad/s, and, without ``coefficients``, its numbers).
+    t : casadi.SX
+        The time symbol.
+    coefficients : mapping, optional
+        ``{"offset": ..., "sin": ..., "cos": ...}`` replacing the numbers of ``s`` (e.g.
+        parameter symbols).
+
+    Returns
+    -------
+    casadi.SX
+        The expression.
+    """
     c = coefficients or {k: getattr(s, k) for k in SINUSOID_PARAMETERS}
     return c["offset"] + c["sin"] * ca.sin(s.omega * t) + c["cos"] * ca.cos(s.omega * t)
 
 
 def scenario_parameters(sc: Scenario) -> dict[str, float]:
-    """The runtime parameters of a scenario's problem, named by their dotted scenario keys
-    (``plant.m``, ``channel.z.deadzone.s_r``, ``channel.z.disturbance.sin``,
-    ``channel.z.reference.offset``, ...), with their values."""
+    """The runtime parameters of a scenario's problem with their values.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario.
+
+    Returns
+    -------
+    dict of str to float
+        Named by their dotted scenario keys (``plant.m``, ``channel.z.deadzone.s_r``,
+        ``channel.z.disturbance.sin``, ``channel.z.reference.offset``, ...), in the problem's
+        parameter order.
+    """
     values = {f"plant.{k}": float(v) for k, v in sc.plant.values.items()}
     for ch in sc.channels:
         values.update({f"channel.{ch.name}.deadzone.{k}": float(getattr(ch.deadzone, k))
@@ -59,9 +86,22 @@ def _basis(net: NetworkConfig, dim: int) -> RBFBasis:
 
 
 def build_problem(sc: Scenario, plants: Mapping[str, PlantModel] | None = None) -> Problem:
-    """The problem of a scenario: its model's plant (``plants``: the models it may name, default
-    :func:`~nnbs.scenarios.plants.known_plants`), the controller read as the README's deviations list says, with every
-    number of :func:`scenario_parameters` a runtime parameter."""
+    """The problem of a scenario (what :meth:`Scenario.problem` returns).
+
+    Parameters
+    ----------
+    sc : Scenario
+        The validated scenario.
+    plants : mapping of str to PlantModel, optional
+        The models it may name (default :func:`~nnbs.scenarios.plants.known_plants`).
+
+    Returns
+    -------
+    Problem
+        Its model's plant, the controller read as the README's deviations list says, every
+        number of :func:`scenario_parameters` a runtime parameter, and ``origin``: the scenario
+        as plain data and its model's plugin file.
+    """
     models = known_plants() if plants is None else plants
     if sc.plant.model not in models:
         raise ScenarioError(f"{sc.name}: plant.model = {sc.plant.model!r}: must name a known plant "
@@ -99,14 +139,28 @@ def build_problem(sc: Scenario, plants: Mapping[str, PlantModel] | None = None) 
         name=sc.name, plant=plant, controller=controller, reference=reference, parameters=values,
         x0=sc.simulation.x0, w0=initial_weights(sc, controller),
         Ts=sc.simulation.Ts, T=sc.simulation.T, divergence_bound=sc.simulation.divergence_bound,
-        continuous=sc.simulation.continuous, controller_name=re.sub(r"[^a-z0-9_]", "_", model.name.lower()),
+        continuous=sc.simulation.continuous, controller_name=c_name(model.name),
         output_units=tuple(c.output_unit for c in model.channels),
         input_units=tuple(c.input_unit for c in model.channels), state_names=model.state_names,
-        state_scale=model.state_scale, input_scale=model.input_scale)
+        state_scale=model.state_scale, input_scale=model.input_scale,
+        origin=ScenarioOrigin.of(sc.to_dict(), () if model.plugin_file is None else (model.plugin_file,)))
 
 
 def initial_weights(sc: Scenario, controller: Controller) -> np.ndarray:
-    """README, Deviations: all zero except the bias entries (``w0_bias`` of W, ``v0_bias`` of V per step)."""
+    """The initial weights of a scenario (README, Deviations).
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario.
+    controller : Controller
+        Its controller (the weight layout).
+
+    Returns
+    -------
+    numpy.ndarray
+        (nw,): all zero except the bias entries (``w0_bias`` of W, ``v0_bias`` of V per step).
+    """
     parts = {}
     if sc.network.bias:
         for j, ch in enumerate(sc.channels):

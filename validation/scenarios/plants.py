@@ -9,7 +9,8 @@ and disturbances. The quadrotor (31)-(34) is built in. Other models come from
   ``PlantModel``; a package registers its plants in its ``pyproject.toml``:
   ``[project.entry-points."nnbs.plants"] my_plant = "my_package.plants:MY_PLANT"``), or
 * a Python file the user names (``--plugin my_plants.py`` on the command line, ``plugins=`` in
-  :func:`nnbs.scenarios.load_problem`): every ``PlantModel`` at its top level.
+  :func:`nnbs.scenarios.load_problem`): every ``PlantModel`` at its top level, which remembers
+  the file (:attr:`PlantModel.plugin_file`) so that another process (a Dask worker) can import it.
 
 A scenario file alone never imports or runs code: it can only name a model that one of these
 made known, and an unknown name is an error that lists the known ones. Importing this module
@@ -21,12 +22,12 @@ import functools
 import importlib.util
 import os
 import pathlib
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from importlib.metadata import entry_points
 from typing import Any, Callable, Mapping, Sequence
 
 __all__ = ["ENTRY_POINT_GROUP", "ParameterSpec", "ChannelSpec", "PlantModel", "QUADROTOR",
-           "PluginError", "load_plugin", "installed_plants", "known_plants"]
+           "PluginError", "load_plugin", "plugin_models", "installed_plants", "known_plants"]
 
 #: Entry-point group through which installed packages register plant models.
 ENTRY_POINT_GROUP = "nnbs.plants"
@@ -38,9 +39,19 @@ class PluginError(ValueError):
 
 @dataclass(frozen=True)
 class ParameterSpec:
-    """One ``[plant]`` key: ``default`` (None: required), lower bound ``low`` (None: any finite
-    number; ``strict``: the bound itself is excluded), and a ``note`` (meaning and unit) that
-    error messages quote. Every key becomes a runtime parameter ``plant.<key>`` of the problem."""
+    """One ``[plant]`` key; every key becomes a runtime parameter ``plant.<key>`` of the problem.
+
+    Parameters
+    ----------
+    default : float or None
+        Its default (None: required).
+    low : float or None
+        Lower bound (None: any finite number).
+    strict : bool
+        The bound itself is excluded.
+    note : str
+        Meaning and unit, quoted by error messages.
+    """
 
     default: float | None = None
     low: float | None = None
@@ -50,8 +61,17 @@ class ParameterSpec:
 
 @dataclass(frozen=True)
 class ChannelSpec:
-    """One chain of the plant: ``name`` (the ``[[channel]]`` table that designs its controller),
-    ``order`` (number of states), units of its output and of its input."""
+    """One chain of the plant.
+
+    Parameters
+    ----------
+    name : str
+        The ``[[channel]]`` table that designs its controller.
+    order : int
+        Number of states.
+    output_unit, input_unit : str
+        Units of its output and of its input.
+    """
 
     name: str
     order: int
@@ -61,14 +81,32 @@ class ChannelSpec:
 
 @dataclass(frozen=True)
 class PlantModel:
-    """A plant a scenario can name. ``build(params, deadzones, disturbances, p)``: ``params`` maps
-    every key of :attr:`parameters` to its CasADi symbol, ``deadzones`` is one
-    :class:`nnbs.symbolic.DeadZone` per channel (its slopes and breakpoints symbols too),
-    ``disturbances(j, t)`` the disturbance expression of channel j at time ``t`` (to add to the
-    last equation of that chain), ``p`` the column of all the problem's parameter symbols, to
-    pass to :class:`nnbs.symbolic.StrictFeedbackPlant`. It must return a plant whose chains are
-    :attr:`channels`, in order. ``state_names``, ``state_scale``, ``input_scale``: see
-    :class:`~nnbs.problem.Problem` (defaults there)."""
+    """A plant a scenario can name.
+
+    Parameters
+    ----------
+    name : str
+        What ``[plant] model`` names.
+    parameters : mapping of str to ParameterSpec
+        The ``[plant]`` keys.
+    channels : tuple of ChannelSpec
+        The chains, in order.
+    build : callable
+        ``build(params, deadzones, disturbances, p)``: ``params`` maps every key of
+        ``parameters`` to its CasADi symbol, ``deadzones`` is one :class:`nnbs.symbolic.DeadZone`
+        per channel (its slopes and breakpoints symbols too), ``disturbances(j, t)`` the
+        disturbance expression of channel j at time ``t`` (to add to the last equation of that
+        chain), ``p`` the column of all the problem's parameter symbols, to pass to
+        :class:`nnbs.symbolic.StrictFeedbackPlant`. It returns a plant whose chains are
+        ``channels``, in order.
+    description : str
+        One line.
+    state_names, state_scale, input_scale : tuple, optional
+        See :class:`~nnbs.problem.Problem` (defaults there).
+    plugin_file : str or None
+        The Python file :func:`load_plugin` read the model from (None: built in, or installed,
+        which every process finds by name).
+    """
 
     name: str
     parameters: Mapping[str, ParameterSpec]
@@ -78,6 +116,7 @@ class PlantModel:
     state_names: tuple[str, ...] | None = None
     state_scale: tuple[float, ...] | None = None
     input_scale: tuple[float, ...] | None = None
+    plugin_file: str | None = None
 
     @property
     def nx(self) -> int:
@@ -113,8 +152,20 @@ QUADROTOR = PlantModel(
 
 
 def load_plugin(path: str | os.PathLike) -> list[PlantModel]:
-    """The plant models at the top level of the Python file ``path`` (it is imported, i.e. run)."""
-    path = pathlib.Path(path)
+    """The plant models at the top level of a Python file (it is imported, i.e. run), each with
+    :attr:`~PlantModel.plugin_file` set to the file's absolute path.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The Python file.
+
+    Returns
+    -------
+    list of PlantModel
+        Raises :class:`PluginError` for a missing file, a failing import or no model.
+    """
+    path = pathlib.Path(path).resolve()
     if not path.is_file():
         raise PluginError(f"--plugin {path}: no such file (a Python file defining PlantModel objects)")
     spec = importlib.util.spec_from_file_location(f"nnbs_plugin_{path.stem}", path)
@@ -123,15 +174,47 @@ def load_plugin(path: str | os.PathLike) -> list[PlantModel]:
         spec.loader.exec_module(module)
     except Exception as exc:                      # the user's code: report it, whatever it raised
         raise PluginError(f"--plugin {path}: importing it failed: {type(exc).__name__}: {exc}") from exc
-    models = [v for v in vars(module).values() if isinstance(v, PlantModel)]
+    models = [replace(v, plugin_file=str(path)) for v in vars(module).values() if isinstance(v, PlantModel)]
     if not models:
         raise PluginError(f"--plugin {path}: defines no PlantModel at its top level")
     return models
 
 
+@functools.lru_cache(maxsize=None)
+def _plugin_file_models(path: str) -> tuple[PlantModel, ...]:
+    """:func:`load_plugin` of ``path`` (absolute), imported once per process."""
+    return tuple(load_plugin(path))
+
+
+def plugin_models(plugins: Sequence[PlantModel | str | os.PathLike]) -> list[PlantModel]:
+    """The plant models of ``plugins``: models as given, and those of Python files (each file
+    imported once per process: a command may need them for several scenarios and problems).
+
+    Parameters
+    ----------
+    plugins : sequence of PlantModel or path
+        Models, or Python files defining them.
+
+    Returns
+    -------
+    list of PlantModel
+        In the order given.
+    """
+    out: list[PlantModel] = []
+    for p in plugins:
+        out += [p] if isinstance(p, PlantModel) else _plugin_file_models(str(pathlib.Path(p).resolve()))
+    return out
+
+
 @functools.lru_cache(maxsize=1)
 def installed_plants() -> tuple[PlantModel, ...]:
-    """The plant models registered by installed packages (entry-point group ``nnbs.plants``)."""
+    """The plant models registered by installed packages (entry-point group ``nnbs.plants``).
+
+    Returns
+    -------
+    tuple of PlantModel
+        Raises :class:`PluginError` for an entry point that is not a PlantModel.
+    """
     models = []
     for ep in entry_points(group=ENTRY_POINT_GROUP):
         model = ep.load()
@@ -143,7 +226,18 @@ def installed_plants() -> tuple[PlantModel, ...]:
 
 
 def known_plants(plugins: Sequence[PlantModel] = ()) -> dict[str, PlantModel]:
-    """Name -> model: the built-in quadrotor, the installed ones and ``plugins`` (later ones
-    override earlier ones of the same name)."""
+    """The plant models a scenario may name.
+
+    Parameters
+    ----------
+    plugins : sequence of PlantModel
+        Models besides the built-in and installed ones (later ones override earlier ones of the
+        same name).
+
+    Returns
+    -------
+    dict of str to PlantModel
+        Name -> model: the built-in quadrotor, the installed ones and ``plugins``.
+    """
     return {m.name: m for m in (QUADROTOR, *installed_plants(), *plugins)}
 

@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from nnbs import limits
 from nnbs.problem import Problem
 
 __all__ = ["MAX_WEIGHT_RECORDS", "SimulationResult", "first_bad_sample", "first_failure", "mark_divergence", "references",
@@ -87,16 +88,17 @@ def references(problem: Problem, t: np.ndarray) -> np.ndarray:
 
 
 def output_layout(problem: Problem) -> tuple[tuple[str, int], ...]:
-    """The stacked per-sample output rows ``[x; r; u; Uz; z; G_hat]`` as ``(name, size)`` pairs:
-    the one description shared by the CasADi horizon, the fast path and the result assembly."""
+    """The stacked per-sample output rows ``[x; r; u; Uz; z; G_hat]`` as ``(name, size)`` pairs
+    (:func:`nnbs.limits.output_layout`): shared by the CasADi horizon, the fast path and the
+    result assembly."""
     c = problem.controller
-    return (("x", problem.plant.nx), ("r", c.nr), ("u", c.nu), ("Uz", c.nu), ("z", c.nsteps),
-            ("G_hat", c.nsteps))
+    return limits.output_layout(problem.plant.nx, c.nr, c.nu, c.nsteps)
 
 
 def output_rows(problem: Problem) -> int:
-    """Number of stacked output rows (see :func:`output_layout`)."""
-    return sum(size for _, size in output_layout(problem))
+    """Number of stacked output rows (:func:`nnbs.limits.output_rows`)."""
+    c = problem.controller
+    return limits.output_rows(problem.plant.nx, c.nr, c.nu, c.nsteps)
 
 
 def split_outputs(problem: Problem, y: np.ndarray) -> dict[str, np.ndarray]:
