@@ -16,7 +16,7 @@ from nnbs.codegen.options import CodegenOptions
 from nnbs.codegen.targets import (TARGETS, SizeReport, ToolchainMissing, cross_compile, cross_compile_step,
                              format_size_table, harness_timings)
 from nnbs.bench.anchor import ANCHOR, anchor_applies
-from nnbs.oracle.reference import ReferenceController, chains_from_scenario
+from nnbs.oracle import quadrotor_loop
 from conftest import C_NAMES
 from nnbs.checks.loop import generate_variant
 from nnbs.checks.verify import random_points
@@ -26,17 +26,16 @@ REPO = Path(__file__).resolve().parents[2]
 REALS = ("double", "float")
 
 
-def _reference(scenario):
-    return ReferenceController(chains_from_scenario(scenario), projection=scenario.projection,
-                               coupling=scenario.coupling)
+def _reference(problem):
+    return quadrotor_loop(problem).controller()
 
 
 def _rel(a, b):
     return np.max(np.abs(np.asarray(a) - b)) / max(np.max(np.abs(b)), 1e-300)
 
 
-def test_double_c_equals_casadi_and_numpy(problem, scenario, compiled):
-    c, ref, step = compiled["double"], _reference(scenario), problem.controller.step(problem.Ts)
+def test_double_c_equals_casadi_and_numpy(problem, compiled):
+    c, ref, step = compiled["double"], _reference(problem), problem.controller.step(problem.Ts)
     X, R, W = random_points(problem, 300, seed=3)
     for x, r, w in zip(X, R, W):
         c.weights = w
@@ -76,10 +75,10 @@ def test_non_finite_rejected_weights_kept_last_u(compiled, real, bad):
 
 
 @pytest.mark.parametrize("real", REALS)
-def test_c_harness_golden_and_two_instances(problem, scenario, sources, tmp_path, real):
+def test_c_harness_golden_and_two_instances(problem, sources, tmp_path, real):
     """Golden arrays from the numpy reference; two instances in one program do not interfere."""
     X, R, W = random_points(problem, 20, seed=5)
-    ref = _reference(scenario)
+    ref = _reference(problem)
     U, WN = zip(*(ref.step(x, r, w, problem.Ts) for x, r, w in zip(X, R, W)))
     arrays = {"golden_x": X, "golden_r": R, "golden_w": W, "golden_u": np.array(U), "golden_w_next": np.array(WN)}
     text = [f"#define NNBS_GOLDEN {len(X)}", f"#define NNBS_TOL {1e-12 if real == 'double' else 1e-4}"]

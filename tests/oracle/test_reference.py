@@ -1,13 +1,19 @@
-"""Hand-computed checks of the numpy reference implementation (validation/oracle/reference.py)."""
+"""Hand-computed checks of the numpy reference implementation (validation/oracle/), its
+independence (no CasADi, no nnbs.symbolic) and the numbers it reads off a Problem."""
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
-from nnbs.oracle.reference import (RefBasis, RefChain, ReferenceController, chains_from_scenario, deadzone, deadzone_decomposition, _deadzone_scalar, initial_weights, quadrotor_f_g, quadrotor_rhs, rbf, simulate_sampled)
+from nnbs.oracle import (QuadrotorLoop, RefBasis, RefChain, RefChannel, ReferenceController,
+                         chains_from_design, deadzone, deadzone_decomposition, deadzone_scalar, initial_weights,
+                         quadrotor_f_g, quadrotor_loop, quadrotor_rhs, rbf, simulate_sampled)
+from nnbs.scenarios import Sinusoid
 
 # s_r = 2, s_l = 3, h_r = 0.5, h_l = 0.4
 DZ = (2.0, 3.0, 0.5, 0.4)
@@ -44,7 +50,7 @@ def test_deadzone_vectorised_and_decomposition_identity():
 ])
 def test_deadzone_non_finite(u, uz, s, d):
     np.testing.assert_array_equal([deadzone(u, *DZ), *deadzone_decomposition(u, *DZ)], [uz, s, d])
-    np.testing.assert_array_equal(_deadzone_scalar(u, *DZ), uz)
+    np.testing.assert_array_equal(deadzone_scalar(u, *DZ), uz)
 
 
 def test_deadzone_rejects_nonpositive():
@@ -157,42 +163,46 @@ def test_quadrotor_f_g_and_rhs():
                                    -p.Kax7 / p.Iz * 16 + 0.0])
     np.testing.assert_allclose(g, [1 / p.m, 1 / p.Ix, 1 / p.Iy, 1 / p.Iz])
     # hover: Uz1 = m g at rest, no disturbance -> zero derivative
-    zero = lambda t: 0.0  # noqa: E731
-    sc = SimpleNamespace(plant=p, channels=[SimpleNamespace(disturbance=zero)] * 4)
-    np.testing.assert_allclose(quadrotor_rhs(np.zeros(8), [p.m * p.g, 0, 0, 0], 0.0, sc),
+    loop = SimpleNamespace(plant=p, channels=[SimpleNamespace(disturbance=lambda t: 0.0)] * 4)
+    np.testing.assert_allclose(quadrotor_rhs(np.zeros(8), [p.m * p.g, 0, 0, 0], 0.0, loop),
                                np.zeros(8), atol=1e-12)
 
 
-def _scenario(T=0.2, bound=1e3):
-    sin = lambda a, om: (lambda t: a * math.sin(om * t))  # noqa: E731
+def _design(centres="diagonal", nodes=9):
+    """A scenario's design as plain data (the TOML layout): the network and four channels."""
     channels = []
-    for j, (s_r, s_l, g2) in enumerate(((1, 2, 0.5), (0.9, 0.5, 3), (1.1, 3, 4), (2.8, 2.8, 3))):
-        channels.append(SimpleNamespace(
-            name=str(j), reference=sin(0.1, 1.0), disturbance=sin(3.0, 2.0),
-            deadzone=(s_r, s_l, 0.001, 0.4), K=(10.0, 8.0), g_min=(0.1, g2), beta=(0.2, 0.2),
-            xi=(0.2, 0.2), eta=(0.01, 0.01), w0_bias=(0.1, g2),
-            v0_bias=(0.0, -g2 * 0.486 * 9.81 / s_r if j == 0 else 0.0)))
-    net = SimpleNamespace(centres="diagonal", nodes=9, range=(-2.0, 2.0), points=None, width=(2.0,),
-                          bias=True, inputs="chain_states", include_reference=False)
-    return SimpleNamespace(plant=_plant(), network=net, channels=channels, projection=True,
-                           coupling=False,
-                           simulation=SimpleNamespace(Ts=1e-3, T=T, x0=(0.0,) * 8,
-                                                      divergence_bound=bound))
+    for j, (s_r, g2) in enumerate(((1, 0.5), (0.9, 3), (1.1, 4), (2.8, 3))):
+        channels.append({"name": str(j), "K": [10.0, 8.0], "g_min": [0.1, g2], "beta": [0.2, 0.2],
+                         "xi": [0.2, 0.2], "eta": [0.01, 0.01], "w0_bias": [0.1, g2],
+                         "v0_bias": [0.0, -g2 * 0.486 * 9.81 / s_r if j == 0 else 0.0]})
+    net = {"centres": centres, "nodes": nodes, "range": [-2.0, 2.0], "width": [2.0], "bias": True,
+           "inputs": "chain_states"}
+    return {"network": net, "channel": channels}
 
 
-def test_scenario_chains_weights_and_short_simulation():
-    sc = _scenario()
-    chains = chains_from_scenario(sc)
+def _loop(T=0.2, bound=1e3):
+    design = _design()
+    sin = lambda a, om: Sinusoid(sin=a, omega=om)  # noqa: E731
+    channels = tuple(RefChannel(str(j), sin(0.1, 1.0), sin(3.0, 2.0), (s_r, s_l, 0.001, 0.4))
+                     for j, (s_r, s_l) in enumerate(((1, 2), (0.9, 0.5), (1.1, 3), (2.8, 2.8))))
+    return QuadrotorLoop(_plant(), channels, tuple(chains_from_design(design)), projection=True,
+                         coupling=False, x0=np.zeros(8), w0=initial_weights(design), Ts=1e-3, T=T,
+                         divergence_bound=bound)
+
+
+def test_design_chains_weights_and_short_simulation():
+    design = _design()
+    chains = chains_from_design(design)
     assert [c.states for c in chains] == [(0, 1), (2, 3), (4, 5), (6, 7)]
     np.testing.assert_allclose(chains[0].basis[0].centres[:, 0], np.linspace(-2, 2, 9))
     np.testing.assert_allclose(chains[0].basis[0].centres[:, 1], np.linspace(-2, 2, 9))
-    w = initial_weights(sc)
+    w = initial_weights(design)
     assert w.shape == (4 * 2 * 2 * 10,)
     # chain 0, step 2: V_2 at [20:30], W_2 at [30:40]; bias last
     assert w[29] == pytest.approx(-0.5 * 0.486 * 9.81)
     assert w[39] == 0.5 and w[19] == 0.1
     assert np.count_nonzero(w) == 9
-    out = simulate_sampled(sc)
+    out = simulate_sampled(_loop())
     assert out["diverged_at"] is None
     assert out["t"].shape == (201,) and out["x"].shape == (201, 8)
     assert out["u"].shape == (200, 4) and out["Uz"].shape == (200, 4)
@@ -200,16 +210,13 @@ def test_scenario_chains_weights_and_short_simulation():
 
 
 def test_grid_centres_order():
-    sc = _scenario()
-    sc.network.centres, sc.network.nodes = "grid", 3
-    c = chains_from_scenario(sc)[0].basis[0].centres
+    c = chains_from_design(_design(centres="grid", nodes=3))[0].basis[0].centres
     assert c.shape == (9, 2)
     np.testing.assert_allclose(c[:3], [[-2, -2], [-2, 0], [-2, 2]])
 
 
 def test_divergence_reported():
-    sc = _scenario(T=0.5, bound=1e-3)   # tiny bound: the altitude leaves it quickly
-    out = simulate_sampled(sc)
+    out = simulate_sampled(_loop(T=0.5, bound=1e-3))   # tiny bound: the altitude leaves it quickly
     assert out["diverged_at"] is not None
     n = out["x"].shape[0]
     assert out["t"].shape == (n,) and out["u"].shape == (n - 1, 4)
@@ -217,16 +224,42 @@ def test_divergence_reported():
     assert np.max(np.abs(out["x"][-1])) > 1e-3
 
 
-def test_paper_scenario_start_is_hover_feedforward():
-    scenario = pytest.importorskip("nnbs.scenarios.schema")
-    sc = scenario.load_scenario("paper")
-    chains = chains_from_scenario(sc)
-    ctrl = ReferenceController(chains, projection=sc.projection, coupling=sc.coupling)
-    w = initial_weights(sc)
-    assert ctrl.nw == w.shape[0] == 4 * 2 * 2 * 10
-    out = ctrl.control(np.zeros(8), np.zeros(4), w)
+def test_paper_start_is_hover_feedforward():
+    from nnbs.scenarios import load_problem
+    problem = load_problem("paper")
+    loop = quadrotor_loop(problem)
+    ctrl = loop.controller()
+    assert ctrl.nw == loop.w0.shape[0] == 4 * 2 * 2 * 10
+    out = ctrl.control(np.zeros(8), np.zeros(4), loop.w0)
     # G^(0) = g_min; at rest on the reference only V_2,bias of z acts: u1 = m g / s_r1
-    np.testing.assert_allclose(out["G_hat"], [g for ch in sc.channels for g in ch.g_min])
-    p = sc.plant
-    np.testing.assert_allclose(out["u"], [p.m * p.g / sc.channels[0].deadzone.s_r, 0, 0, 0],
-                               atol=1e-12)
+    np.testing.assert_allclose(out["G_hat"], [0.1, 0.5, 0.1, 3.0, 0.1, 4.0, 0.1, 3.0])
+    p = loop.plant
+    np.testing.assert_allclose(out["u"], [p.m * p.g / loop.channels[0].deadzone[0], 0, 0, 0], atol=1e-12)
+    assert (p.m, p.g, loop.channels[0].deadzone[0]) == (0.486, 9.81, 1.0)
+
+
+@pytest.mark.parametrize("name", ["paper", "paper-literal", "paper-finite-time"])
+def test_the_numbers_read_off_a_problem_are_its_own(name):
+    """The oracle's own initial weights of the scenario equal the problem's (built by
+    nnbs.scenarios.build), and the runtime values come from the problem, not its origin."""
+    from nnbs.scenarios import load_problem
+    problem = load_problem(name)
+    loop = quadrotor_loop(problem)
+    np.testing.assert_array_equal(initial_weights(problem.origin.scenario), problem.w0)
+    changed = quadrotor_loop(problem.with_parameters({"plant.m": 0.6, "channel.phi.deadzone.h_l": 0.3,
+                                                      "channel.z.reference.cos": -2.0}))
+    assert (changed.plant.m, changed.channels[1].deadzone[3]) == (0.6, 0.3)
+    assert changed.channels[0].reference(0.0) == -2.0 + loop.channels[0].reference.offset
+    assert changed.channels[0].reference.omega == loop.channels[0].reference.omega == 0.5
+    with pytest.raises(ValueError, match="no scenario origin"):
+        quadrotor_loop(__import__("dataclasses").replace(problem, origin=None))
+
+
+def test_the_oracle_imports_neither_casadi_nor_symbolic():
+    """In a fresh interpreter: importing the oracle and reading a scenario loads neither CasADi nor
+    any nnbs.symbolic module (nor the Problem, which builds with CasADi)."""
+    code = ("import sys, nnbs.oracle, nnbs.scenarios; nnbs.scenarios.load_scenario('paper'); "
+            "bad = [m for m in sys.modules if m == 'casadi' or m.startswith(('casadi.', 'nnbs.symbolic')) "
+            "or m in ('nnbs.problem', 'nnbs.scenarios.build')]; "
+            "assert 'nnbs.oracle.quadrotor' in sys.modules and not bad, bad")
+    subprocess.run([sys.executable, "-c", code], check=True)

@@ -8,7 +8,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from nnbs.oracle import reference
+from nnbs import oracle
 from nnbs.sim.fast import horizon as fastpath
 from nnbs.sim.fast.horizon import CompileOptions, compile_horizon, simulate_batch, simulate_fast
 from nnbs.scenarios.build import build_problem
@@ -51,7 +51,7 @@ def test_fast_path_equals_simulate_sampled_and_numpy_reference(options):
     sc = short()
     result = simulate_fast(build_problem(sc), options)
     assert_same(result, simulate_sampled(build_problem(sc)), tol=0)
-    ref = reference.simulate_sampled(sc)
+    ref = oracle.simulate_sampled(oracle.quadrotor_loop(build_problem(sc)))
     np.testing.assert_allclose(result.x, ref["x"], rtol=0, atol=1e-8)
     np.testing.assert_allclose(result.u[:-1], ref["u"], rtol=0, atol=1e-8)
     np.testing.assert_allclose(result.w[-1], ref["w"], rtol=0, atol=1e-8)

@@ -3,7 +3,7 @@ the paper's headline behaviour (README, Deviations)."""
 import numpy as np
 import pytest
 
-from nnbs.oracle import reference
+from nnbs import oracle
 from nnbs.scenarios.build import build_problem
 from nnbs.scenarios.schema import load_scenario
 from nnbs.sim.continuous import simulate_continuous
@@ -16,7 +16,7 @@ def paper_run():
 
 
 def test_sampled_paper_equals_numpy_reference(paper_run):
-    ref = reference.simulate_sampled(load_scenario("paper"))
+    ref = oracle.simulate_sampled(oracle.quadrotor_loop(build_problem(load_scenario("paper"))))
     assert ref["diverged_at"] is None and paper_run.status == "ok"
     assert paper_run.x.shape == ref["x"].shape == (20001, 8)
     assert np.max(np.abs(paper_run.x - ref["x"])) <= 1e-8

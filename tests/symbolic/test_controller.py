@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from nnbs.symbolic import ChainController, Controller, RBFBasis, diagonal_centres, grid_centres, nn_input_dim
-from nnbs.oracle.reference import ReferenceController
+from nnbs.oracle import ReferenceController
 
 POINTS = 1000
 TS = 1e-3

@@ -15,7 +15,7 @@ from nnbs.codegen.targets import ToolchainMissing, cross_compile
 from nnbs.symbolic import ChainController, Controller, FiniteTime, RBFBasis, diagonal_centres, sig_power
 from nnbs.checks.loop import generate_variant, variant_name
 from nnbs.checks.verify import verify
-from nnbs.oracle.reference import ReferenceController, chains_from_scenario
+from nnbs.oracle import ReferenceController, chains_from_design
 from nnbs.scenarios.build import build_problem
 from nnbs.scenarios.schema import ScenarioError, load_scenario, parse_scenario
 
@@ -148,7 +148,7 @@ def test_scenario_round_trip_and_default(ft_scenario):
     assert "finite_time" not in load_scenario("paper").to_dict()["channel"][0]
     assert parse_scenario(ft_scenario.to_dict()) == ft_scenario
     assert [(c.finite_time.gamma, c.finite_time.k) for c in ft_scenario.channels] == [(0.7, (1.0, 0.0))] * 4
-    chains = chains_from_scenario(ft_scenario)
+    chains = chains_from_design(ft_scenario.to_dict())
     assert chains[2].finite_time.gamma == 0.7
 
 
@@ -218,7 +218,7 @@ def test_no_linearisation_with_the_option(ft_problem):
 def test_fast_path_and_numpy_loop_with_the_option(ft_scenario, tmp_path):
     """The compiled fast path (which the claims study runs) equals the CasADi loop bit for bit
     with the option on, and the independent numpy loop to 1e-8, from a perturbed start."""
-    from nnbs.oracle import reference
+    from nnbs import oracle
     from nnbs.sim.fast.horizon import CompileOptions, simulate_fast
     from nnbs.sim.sampled import simulate_sampled
     data = ft_scenario.to_dict()
@@ -230,6 +230,6 @@ def test_fast_path_and_numpy_loop_with_the_option(ft_scenario, tmp_path):
     assert fast.status == vm.status == "ok"
     for name in ("x", "u", "z", "w"):
         np.testing.assert_array_equal(getattr(fast, name), getattr(vm, name), err_msg=name)
-    ref = reference.simulate_sampled(sc)
+    ref = oracle.simulate_sampled(oracle.quadrotor_loop(build_problem(sc)))
     np.testing.assert_allclose(fast.x, ref["x"], rtol=0, atol=1e-8)
     np.testing.assert_allclose(fast.w[-1], ref["w"], rtol=0, atol=1e-8)

@@ -57,13 +57,6 @@ FULL = BenchConfig(quick=False, loop_T=20.0, batch_T=20.0)
 # ------------------------------------------------------------------------------------------------
 # Rows (each runs in a child process; returns plain data)
 # ------------------------------------------------------------------------------------------------
-def _scenario(T: float | None = None):
-    """The "paper" scenario, with horizon ``T`` (s) if given."""
-    from nnbs.scenarios import load_scenario
-    sc = load_scenario(SCENARIO)
-    return sc if T is None else sc.replace({"simulation.T": T})
-
-
 def _problem(T: float | None = None):
     """The problem of the "paper" scenario, with horizon ``T`` (s) if given."""
     from dataclasses import replace
@@ -95,11 +88,11 @@ def _row_imports(cfg: BenchConfig) -> dict:
 
 
 def _row_step_numpy(cfg: BenchConfig) -> dict:
-    from nnbs.oracle.reference import (ReferenceController, chains_from_scenario, initial_weights, references)
-    sc = _scenario()
-    ctrl = ReferenceController(chains_from_scenario(sc), projection=sc.projection, coupling=sc.coupling)
-    x, r, w = [0.01] * 8, references(sc, 0.3), initial_weights(sc)
-    return {"us": 1e6 * _per_call(lambda: ctrl.step(x, r, w, sc.simulation.Ts), cfg.repeats)}
+    from nnbs.oracle import quadrotor_loop
+    loop = quadrotor_loop(_problem())
+    ctrl = loop.controller()
+    x, r, w = [0.01] * 8, loop.references(0.3), loop.w0
+    return {"us": 1e6 * _per_call(lambda: ctrl.step(x, r, w, loop.Ts), cfg.repeats)}
 
 
 def _row_step_casadi(cfg: BenchConfig) -> dict:
@@ -180,9 +173,9 @@ def _loop_row(T: float, run: Callable[[], object], repeats: int = 1) -> dict:
 
 
 def _row_loop_python(cfg: BenchConfig) -> dict:
-    from nnbs.oracle.reference import simulate_sampled
-    sc = _scenario(cfg.loop_T)
-    return _loop_row(cfg.loop_T, lambda: simulate_sampled(sc))
+    from nnbs.oracle import quadrotor_loop, simulate_sampled
+    loop = quadrotor_loop(_problem(cfg.loop_T))
+    return _loop_row(cfg.loop_T, lambda: simulate_sampled(loop))
 
 
 def _row_loop_iosys(cfg: BenchConfig) -> dict:

@@ -2,7 +2,7 @@
 Function and the numpy reference, at random points and in the sampled-data closed loop.
 
 (1) random points over the operating region (states, references, weights): compiled C (double,
-float) vs ``Controller.step`` vs :class:`nnbs.oracle.reference.ReferenceController` (the
+float) vs ``Controller.step`` vs :class:`nnbs.oracle.ReferenceController` (the
 numpy twin, given the controller's design numbers); (2) the closed loop with the compiled C
 controller in the loop (:func:`nnbs.checks.loop.run_c_in_loop`: the plant advanced by RK4
 exactly as :func:`nnbs.sim.sampled.simulate_sampled` does) vs the all-Python run; (3) the
@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from nnbs.checks.loop import compiled_controller, run_c_in_loop
-from nnbs.oracle.reference import ReferenceController
+from nnbs.oracle import ReferenceController
 from nnbs.problem import Problem
 from nnbs.sim.sampled import simulate_sampled
 

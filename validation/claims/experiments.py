@@ -155,7 +155,7 @@ def uub_claim(sc: Scenario, settings: ClaimsSettings) -> Claim:
     if result.status != "ok":
         return Claim("uub", _UUB_CLAIM, "Theorem 4, (23)-(30)", _UUB_EXPERIMENT, {"status": result.status},
                      f"run {result.status}", "does_not_hold", f"the run {result.status}")
-    bounds = [chain_bound(result, run, j) for j in range(len(run.channels))]
+    bounds = [chain_bound(result, j) for j in range(len(run.channels))]
     holds = {b.channel: b.holds for b in bounds}
     ratios = {b.channel: b.ratio for b in bounds}
     printed_ok = all(b.algebra.printed_holds for b in bounds)

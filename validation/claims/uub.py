@@ -15,7 +15,8 @@ For one chain of the quadrotor (steps i = 1, 2) with the simulated plant known:
 * from ``L' <= -psi1 L + psi2``: ``L(t) <= (L(0) - psi2/psi1) e^(-psi1 t) + psi2/psi1``, so
   ``|z(t)| <= sqrt(2 L_bound(t))``, ultimately ``sqrt(2 psi2/psi1)``.
 
-Only the numpy oracle's plant and dead-zone are used (no CasADi).
+Only the numpy oracle's plant and dead-zone are used (no CasADi), with the numbers it reads off
+the run's problem (:func:`nnbs.oracle.quadrotor_loop`).
 """
 from __future__ import annotations
 
@@ -23,19 +24,35 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from nnbs.oracle.reference import (ReferenceController, chains_from_scenario, deadzone_decomposition,
-                                        quadrotor_f_g)
+from nnbs.oracle import ReferenceController, deadzone_decomposition, quadrotor_f_g, quadrotor_loop
 
 __all__ = ["LyapunovAlgebra", "ChainBound", "lyapunov_algebra", "chain_bound"]
 
 
 @dataclass(frozen=True)
 class LyapunovAlgebra:
-    """(29)-(30) for given ``L0``, ``psi1`` (1/s), ``psi2`` (1/s): the solution of the comparison
-    equation ``L' = -psi1 L + psi2`` is bounded by ``sup_bound = max(L0, psi2/psi1)`` and tends
-    to ``psi2/psi1``; the printed bound is ``L0 - psi2/psi1``. ``printed_holds``: the printed
-    bound is above that solution at every time (false whenever ``psi2 > 0``, at ``t = 0``
-    already); ``printed_radius`` is ``sqrt(2 (L0 - psi2/psi1))`` of (30), None when negative."""
+    """(29)-(30) for given ``L0``, ``psi1``, ``psi2``: the solution of the comparison equation
+    ``L' = -psi1 L + psi2`` is bounded by ``max(L0, psi2/psi1)`` and tends to ``psi2/psi1``;
+    the paper prints the bound ``L0 - psi2/psi1``.
+
+    Parameters
+    ----------
+    L0 : float
+        ``L(0)``.
+    psi1, psi2 : float
+        The constants of (27)-(28), 1/s.
+    ultimate : float
+        ``psi2 / psi1``.
+    sup_bound : float
+        ``max(L0, psi2/psi1)``.
+    printed_bound : float
+        ``L0 - psi2/psi1``.
+    printed_holds : bool
+        The printed bound is above the solution at every time (false whenever ``psi2 > 0``,
+        at ``t = 0`` already).
+    printed_radius : float or None
+        ``sqrt(2 (L0 - psi2/psi1))`` of (30), None when negative.
+    """
 
     L0: float
     psi1: float
@@ -47,16 +64,42 @@ class LyapunovAlgebra:
     printed_radius: float | None
 
     def bound(self, t) -> np.ndarray:
-        """``(L0 - psi2/psi1) e^(-psi1 t) + psi2/psi1`` at the times ``t`` (s)."""
+        """``(L0 - psi2/psi1) e^(-psi1 t) + psi2/psi1``.
+
+        Parameters
+        ----------
+        t : array_like
+            Times, s.
+
+        Returns
+        -------
+        numpy.ndarray
+            The bound, same shape as ``t``.
+        """
         t = np.asarray(t, dtype=float)
         return (self.L0 - self.ultimate) * np.exp(-self.psi1 * t) + self.ultimate
 
     def to_dict(self) -> dict:
+        """The algebra as plain data."""
         return asdict(self)
 
 
 def lyapunov_algebra(L0: float, psi1: float, psi2: float) -> LyapunovAlgebra:
-    """The check of (29)-(30) described in :class:`LyapunovAlgebra` (``psi1 > 0``)."""
+    """The check of (29)-(30) described in :class:`LyapunovAlgebra`.
+
+    Parameters
+    ----------
+    L0 : float
+        ``L(0)``.
+    psi1 : float
+        1/s, > 0.
+    psi2 : float
+        1/s.
+
+    Returns
+    -------
+    LyapunovAlgebra
+    """
     if not psi1 > 0:
         raise ValueError(f"lyapunov_algebra: psi1 = {psi1}: must be > 0")
     ultimate = psi2 / psi1
@@ -68,12 +111,34 @@ def lyapunov_algebra(L0: float, psi1: float, psi2: float) -> LyapunovAlgebra:
 
 @dataclass(frozen=True)
 class ChainBound:
-    """Theorem 4 for one chain along one run (see the module docstring). ``measured``: max of
-    ``|(z_1, z_2)|`` over the second half of the run; ``bound_half``: the largest
-    ``sqrt(2 L_bound(t))`` over that window; ``ultimate_bound``: ``sqrt(2 psi2/psi1)``; ``holds``: measured <=
-    bound_half; ``ratio``: bound_half / measured; ``fit_residual``: RMS of ``mu_f`` per step
-    relative to the RMS of ``F`` (how well the basis can represent ``F`` on the visited set);
-    ``psi2_lstsq``: psi2 with plain least-squares ideal weights (for comparison)."""
+    """Theorem 4 for one chain along one run (see the module docstring).
+
+    Parameters
+    ----------
+    channel : str
+        The chain.
+    psi1, psi2 : float
+        (27)-(28), 1/s.
+    L0 : float
+        ``L(0)`` of (23).
+    measured : float
+        Max of ``|(z_1, z_2)|`` over the second half of the run (channel units).
+    bound_half : float
+        The largest ``sqrt(2 L_bound(t))`` over that window.
+    ultimate_bound : float
+        ``sqrt(2 psi2/psi1)``.
+    holds : bool
+        ``measured <= bound_half``.
+    ratio : float
+        ``bound_half / measured``.
+    fit_residual : tuple of float
+        RMS of ``mu_f`` per step relative to the RMS of ``F`` (how well the basis represents
+        ``F`` on the visited set).
+    psi2_lstsq : float
+        psi2 with plain least-squares ideal weights (for comparison), 1/s.
+    algebra : LyapunovAlgebra
+        (29)-(30) with these numbers.
+    """
 
     channel: str
     psi1: float
@@ -89,6 +154,7 @@ class ChainBound:
     algebra: LyapunovAlgebra
 
     def to_dict(self) -> dict:
+        """The bound as plain data."""
         return asdict(self)
 
 
@@ -133,18 +199,31 @@ def _basis_matrix(X: np.ndarray, basis) -> np.ndarray:
     return np.hstack([theta, np.ones((len(X), 1))]) if basis.bias else theta
 
 
-def chain_bound(result, scenario, j: int) -> ChainBound:
-    """Theorem 4 for chain ``j`` of a finished quadrotor run ``result`` of ``scenario`` (order 2,
-    NN input ``chain_states``)."""
-    ch, chain = scenario.channels[j], chains_from_scenario(scenario)[j]
-    if ch.order != 2 or chain.inputs != "chain_states":
+def chain_bound(result, j: int) -> ChainBound:
+    """Theorem 4 for one chain of a finished quadrotor run.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A finished run of a problem made from a scenario (order-2 chains, NN input
+        ``chain_states``); the plant and design numbers are read off its problem by the oracle.
+    j : int
+        The chain.
+
+    Returns
+    -------
+    ChainBound
+    """
+    loop = quadrotor_loop(result.problem)
+    ch, chain = loop.channels[j], loop.chains[j]
+    if len(chain.states) != 2 or chain.inputs != "chain_states":
         raise ValueError("chain_bound: needs an order-2 chain with inputs = 'chain_states'")
     t, x, u = result.t, result.x, result.u[:, j]
     x1, x2 = x[:, 2 * j], x[:, 2 * j + 1]
     z = result.z[:, 2 * j:2 * j + 2]
     r = result.r[:, j]
-    f, g = np.array([[v[j] for v in quadrotor_f_g(xk, scenario.plant)] for xk in x]).T
-    s, d = deadzone_decomposition(u, ch.deadzone.s_r, ch.deadzone.s_l, ch.deadzone.h_r, ch.deadzone.h_l)
+    f, g = np.array([[v[j] for v in quadrotor_f_g(xk, loop.plant)] for xk in x]).T
+    s, d = deadzone_decomposition(u, *ch.deadzone)
     alpha = x2 - z[:, 1]
     F = [-np.gradient(r, t), f + ch.disturbance(t) + g * d - np.gradient(alpha, t)]
     G = [np.ones_like(t), g * s]
@@ -153,23 +232,23 @@ def chain_bound(result, scenario, j: int) -> ChainBound:
     psi2, psi2_lstsq, residual, V_star, W_star = 0.0, 0.0, [], [], []
     for i in range(2):
         theta = _basis_matrix(X, chain.basis[i])
-        term, V, W, mu_f = _ideal_weights(theta, F[i], G[i], drive[i], ch.eta[i])
+        term, V, W, mu_f = _ideal_weights(theta, F[i], G[i], drive[i], chain.eta[i])
         psi2 += term
         lstsq = [np.linalg.lstsq(theta, y, rcond=None)[0] for y in (F[i], G[i])]
-        psi2_lstsq += _psi2_term(theta, F[i], G[i], drive[i], ch.eta[i], *lstsq)
+        psi2_lstsq += _psi2_term(theta, F[i], G[i], drive[i], chain.eta[i], *lstsq)
         residual.append(float(np.sqrt(np.mean(mu_f ** 2)) / max(np.sqrt(np.mean(F[i] ** 2)), 1e-300)))
         V_star.append(V)
         W_star.append(W)
-    psi1 = min(min(ch.K[i] - 0.5, ch.eta[i] * ch.beta[i], ch.eta[i] * ch.xi[i]) for i in range(2))
+    psi1 = min(min(chain.K[i] - 0.5, chain.eta[i] * chain.beta[i], chain.eta[i] * chain.xi[i]) for i in range(2))
     L0 = 0.5 * float(z[0] @ z[0])
-    offsets = ReferenceController(chains_from_scenario(scenario), projection=False, coupling=False).offsets[j]
-    w0 = result.problem.w0
+    offsets = ReferenceController(loop.chains, projection=False, coupling=False).offsets[j]
+    w0 = loop.w0
     for i, (v_at, w_at, size) in enumerate(offsets):                        # (23) at t = 0
         V_err, W_err = V_star[i] - w0[v_at:v_at + size], W_star[i] - w0[w_at:w_at + size]
-        if ch.xi[i] > 0:
-            L0 += 0.5 * float(V_err @ V_err) / ch.xi[i]
-        if ch.beta[i] > 0:
-            L0 += 0.5 * float(W_err @ W_err) / ch.beta[i]
+        if chain.xi[i] > 0:
+            L0 += 0.5 * float(V_err @ V_err) / chain.xi[i]
+        if chain.beta[i] > 0:
+            L0 += 0.5 * float(W_err @ W_err) / chain.beta[i]
     norm = np.linalg.norm(z, axis=1)
     half = t >= t[-1] / 2
     measured = float(np.max(norm[half]))
