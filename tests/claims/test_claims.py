@@ -112,13 +112,44 @@ def test_verdict_rules_on_constructed_figures():
     assert v.sample_rate_verdict({1e-3: "diverged"}, {1e-3: "ok"}, 1e-3)[0] == "does_not_hold"
 
 
-ABLATIONS = ("learning_off", "network_off", "learned_frozen", "g_min_x0.5", "g_min_x1", "g_min_x2",
-             "g_min_x4", "xi_0.2", "xi_2", "xi_20")
+def test_verdict_thresholds_at_their_edges():
+    """Each rule's threshold probed just at and just past its edge, with literal numbers: a
+    changed threshold (MAJORITY 0.75, LEARNING_GAIN 2, LEARNING_MIN_GAIN 1.1, the 10x loose
+    bound, DEADZONE_RMSE_FACTOR 3, NOMINAL_RANGE x0.5..x2, SHORT_FRACTION 0.25) fails here."""
+    ft, exp = "finite_time", "exponential"
+    assert v.finite_time_verdict([ft] * 3 + [exp], [ft])[0] == "holds"                     # 75 %
+    assert v.finite_time_verdict([ft] * 74 + [exp] * 26, [ft])[0] == "holds_with_caveat"    # 74 %
+    assert v.finite_time_verdict([exp] * 3 + [ft], [ft])[0] == "does_not_hold"
+    assert v.finite_time_verdict([exp] * 74 + [ft] * 26, [ft])[0] == "holds_with_caveat"
+    assert v.learning_verdict(2.0, 1.0, "xi_2")[0] == "holds"
+    assert v.learning_verdict(1.99, 1.0, "xi_2")[0] == "holds_with_caveat"
+    assert v.learning_verdict(1.0, 2.0, "xi_20")[0] == "holds_with_caveat"
+    assert v.learning_verdict(1.0, 1.99, "xi_20")[0] == "does_not_hold"
+    assert v.learning_verdict(1.1, 1.0, "xi_2")[0] == "holds_with_caveat"
+    assert v.learning_verdict(1.09, 1.0, "xi_2")[0] == "does_not_hold"
+    assert v.uub_verdict({"a": True}, {"a": 10.0}, True)[0] == "holds"
+    assert v.uub_verdict({"a": True}, {"a": 10.01}, True)[0] == "holds_with_caveat"
+    nominal = {"z": 1e-3, "phi": 2e-3}
+    assert not v.deadzone_failed("ok", {"z": 3e-3, "phi": 6e-3}, nominal)                  # 3x
+    assert v.deadzone_failed("ok", {"z": 3.01e-3, "phi": 2e-3}, nominal)                   # 3.01x
+    assert v.deadzone_failed("diverged", {"z": 1e-3, "phi": 2e-3}, nominal)
+    assert v.deadzone_failed("ok", {"z": None, "phi": 2e-3}, nominal)
+    assert v.deadzone_failed("ok", {"z": float("nan"), "phi": 2e-3}, nominal)
+    assert v.deadzone_verdict({"slope_x0.5": 0.5})[0] == "does_not_hold"
+    assert v.deadzone_verdict({"slope_x0.49": 0.49})[0] == "holds_with_caveat"
+    assert v.deadzone_verdict({"breakpoint_x2": 2.0})[0] == "does_not_hold"
+    assert v.deadzone_verdict({"breakpoint_x2.01": 2.01})[0] == "holds_with_caveat"
+    assert v.short_time_verdict({"a": 5.0}, {"a": 1.0}, 20.0, False)[0] == "holds"         # 25 % of 20 s
+    assert v.short_time_verdict({"a": 5.01}, {"a": 1.0}, 20.0, False)[0] == "holds_with_caveat"
+
+
+ABLATIONS = ("learning_off", "learned_frozen", "g_min_x0.5", "g_min_x1", "g_min_x2", "g_min_x4",
+             "xi_0.2", "xi_2", "xi_5", "xi_20")
 
 
 def test_claims_quick_cli(tmp_path, capsys):
-    """``nnbs claims --quick``: the six rows with allowed verdicts, the ablation records, the
-    report and its figures; the measured verdicts of the rows whose answer the study settles."""
+    """``nnbs claims --quick``: the six rows, the ablation records, the report and its figures;
+    the verdict of every row for "paper" pinned (README "What the paper's claims look like")."""
     assert main(["claims", "--quick", "--out", str(tmp_path)]) == 0
     data = json.loads((tmp_path / "claims.json").read_text())
     assert [c["id"] for c in data["claims"]] == list(CLAIM_IDS)
@@ -127,15 +158,20 @@ def test_claims_quick_cli(tmp_path, capsys):
         assert c["verdict"] in VERDICTS
         for name in c["plots"]:
             assert (tmp_path / name).stat().st_size > 0
+    assert set(data["ablations"]) == set(ABLATIONS)
     for name in ABLATIONS:
         row = data["ablations"][name]
         assert set(row) == {"rmse", "status", "T"} and set(row["rmse"]) == {"z", "phi", "theta", "psi"}
-    # network_off is learning_off for a scenario file (node weights start at zero)
-    assert data["ablations"]["network_off"]["rmse"] == data["ablations"]["learning_off"]["rmse"]
+    # each ablation is its own run: learning off differs from the paper's run and from frozen learnt weights
+    paper, off = data["tuned"]["paper"]["rmse"], data["ablations"]["learning_off"]["rmse"]
+    assert all(off[c] != paper[c] and off[c] != data["ablations"]["learned_frozen"]["rmse"][c] for c in paper)
     verdict = {c["id"]: c["verdict"] for c in data["claims"]}
-    assert verdict["finite_time"] == "does_not_hold"       # the paper's laws decay exponentially
-    assert verdict["sample_rate"] == "holds_with_caveat"   # the literal reading diverges at 1 kHz
-    assert verdict["uub"] == "holds_with_caveat"           # bound holds, (29) as printed does not
+    assert verdict == {"finite_time": "does_not_hold",          # the paper's laws decay exponentially
+                       "uub": "holds_with_caveat",              # bound holds, (29) as printed does not
+                       "learning": "holds_with_caveat",         # learning off / on < 2x; xi = 20 more
+                       "deadzone_knowledge": "holds_with_caveat",   # fails at breakpoint x10 only
+                       "short_time": "holds_with_caveat",       # the literal reading needs 10 kHz
+                       "sample_rate": "holds_with_caveat"}      # the literal reading diverges at 1 kHz
     uub = next(c for c in data["claims"] if c["id"] == "uub")["figures"]
     assert all(row["measured"] <= row["bound"] and row["psi1"] == pytest.approx(0.002) for row in uub.values())
     text = (tmp_path / "claims.md").read_text()
@@ -143,10 +179,10 @@ def test_claims_quick_cli(tmp_path, capsys):
     assert "| claim | where | experiment | measured | verdict |" in capsys.readouterr().out
 
 
-def test_failure_boundary_of_a_constructed_sweep():
-    from nnbs.claims.experiments import _failure_boundary
+def testfailure_boundary_of_a_constructed_sweep():
+    from nnbs.claims.experiments import failure_boundary
     sweep = {f"breakpoint_x{f:g}": {"factor": f} for f in (0.5, 2.0, 4.0, 10.0)}
     sweep.update({f"slope_x{f:g}": {"factor": f} for f in (0.1, 0.5, 2.0)})
     failures = {"breakpoint_x4": 4.0, "breakpoint_x10": 10.0, "slope_x0.1": 0.1}
-    assert _failure_boundary(sweep, failures) == {"breakpoint": (2.0, 4.0), "slope": (0.5, 0.1)}
-    assert _failure_boundary(sweep, {}) == {}
+    assert failure_boundary(sweep, failures) == {"breakpoint": (2.0, 4.0), "slope": (0.5, 0.1)}
+    assert failure_boundary(sweep, {}) == {}

@@ -10,7 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from nnbs.sim.figures import _save  # noqa: E402  (atomic PNG write)
+from nnbs.sim.figures import save_figure  # noqa: E402  (atomic PNG write)
 
 __all__ = ["plot_campaign", "MAP_BINS"]
 
@@ -50,7 +50,7 @@ def _histograms(result, path: Path) -> Path:
             ax.set_title(f"{over} runs above {top:.3g} {unit} not shown", fontsize=8)
         ax.set_xlabel(f"RMSE {c} ({unit})")
     axes[0][0].set_ylabel("runs")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def _against(result, i: int, path: Path) -> Path:
@@ -66,7 +66,7 @@ def _against(result, i: int, path: Path) -> Path:
             ax.set_yscale("log")
         else:
             ax.ticklabel_format(axis="y", style="sci", scilimits=(-2, 3))
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def _success_map(result, i: int, j: int, path: Path) -> Path:
@@ -89,13 +89,27 @@ def _success_map(result, i: int, j: int, path: Path) -> Path:
     ax.set_xlabel(result.keys[i])
     ax.set_ylabel(result.keys[j])
     ax.set_title(f"success / failure, {_title(result)}", fontsize=9)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_campaign(result, out_dir, prefix: str = "") -> list[Path]:
     """Write ``rmse_histograms.png``, ``rmse_vs_<key>.png`` per varied key and, with two or more
     keys, ``success_map.png`` over the two keys most correlated with divergence (without
-    failures: with the RMSE) to ``out_dir``."""
+    failures: with the RMSE).
+
+    Parameters
+    ----------
+    result : CampaignResult
+        The campaign.
+    out_dir : os.PathLike
+        The folder (created if needed).
+    prefix : str
+        Prepended to every file name.
+
+    Returns
+    -------
+    list of pathlib.Path
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = [_histograms(result, out / f"{prefix}rmse_histograms.png")]

@@ -33,10 +33,23 @@ MIN_LEVELS = 4
 
 @dataclass(frozen=True)
 class DecayFit:
-    """Result of :func:`fit_decay`: ``kind`` (one of :data:`DECAY_KINDS`), rate exponent ``p``
-    (``lambda ~ E^p``), ``gamma`` = ``1 + p`` (the finite-time exponent it implies), rate
-    ``rate`` (1/s) at the largest level used, the levels (error units) and their crossing times
-    (s) the fit used, and the span ``[low, high]`` of levels."""
+    """Result of :func:`fit_decay`.
+
+    Parameters
+    ----------
+    kind : str
+        One of :data:`DECAY_KINDS`.
+    p : float or None
+        Rate exponent (``lambda ~ E^p``).
+    gamma : float or None
+        ``1 + p``, the finite-time exponent it implies.
+    rate : float or None
+        Decay rate at the largest level used, 1/s.
+    levels : tuple of float
+        The levels the fit used (error units).
+    times : tuple of float
+        Their crossing times, s.
+    """
 
     kind: str
     p: float | None
@@ -52,16 +65,43 @@ class DecayFit:
         return np.sqrt(levels[:-1] * levels[1:]), np.log(levels[:-1] / levels[1:]) / np.diff(times)
 
     def to_dict(self) -> dict:
+        """The fit as plain data."""
         return asdict(self)
 
 
 def envelope(e: np.ndarray) -> np.ndarray:
-    """``E_k = max_{j >= k} |e_j|`` (the non-increasing upper envelope), same shape as ``e``."""
+    """The non-increasing upper envelope ``E_k = max_{j >= k} |e_j|``.
+
+    Parameters
+    ----------
+    e : numpy.ndarray
+        The error (K,).
+
+    Returns
+    -------
+    numpy.ndarray
+        (K,), error units.
+    """
     return np.maximum.accumulate(np.abs(np.asarray(e, dtype=float))[::-1])[::-1]
 
 
 def time_to_band(t: np.ndarray, e: np.ndarray, band: float) -> float | None:
-    """First time after which ``|e| <= band`` for good (s); None if never."""
+    """First time after which ``|e| <= band`` for good.
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        Times (K,), s.
+    e : numpy.ndarray
+        The error (K,).
+    band : float
+        The band, error units.
+
+    Returns
+    -------
+    float or None
+        The time, s; None if the error never stays inside.
+    """
     E = envelope(e)
     inside = np.flatnonzero(E <= band)
     return None if inside.size == 0 else float(t[inside[0]])
@@ -78,9 +118,26 @@ def _crossing(t: np.ndarray, E: np.ndarray, k: int, level: float) -> float:
 
 def fit_decay(t: np.ndarray, e: np.ndarray, floor: float = 0.0, *, ratio: float = 0.5,
               start_fraction: float = 0.9, floor_factor: float = 3.0) -> DecayFit:
-    """Classify the decay of the error ``e`` (K,) on the times ``t`` (K,) s (see the module
-    docstring). ``floor``: ultimate error level (same unit as ``e``; 0 for an exact decay);
-    levels are spaced by ``ratio`` (0 < ratio < 1)."""
+    """Classify the decay of an error (see the module docstring).
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        Times (K,), s.
+    e : numpy.ndarray
+        The error (K,).
+    floor : float
+        Ultimate error level (error units; 0 for an exact decay).
+    ratio : float
+        Spacing of the levels, 0 < ratio < 1.
+    start_fraction, floor_factor : float
+        The levels used lie between ``start_fraction * E_0`` and ``floor_factor * floor``.
+
+    Returns
+    -------
+    DecayFit
+        The kind, the rate exponent and the levels used.
+    """
     t = np.asarray(t, dtype=float)
     E = envelope(e)
     if E.size < 2 or not np.all(np.isfinite(E)):

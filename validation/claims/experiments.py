@@ -6,27 +6,40 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from nnbs.scenarios.build import build_problem
-from nnbs.scenarios.schema import Scenario
+from nnbs.problem import Problem
 from nnbs.sim.fast import compile_horizon
 
 from . import variants as V
 from .decay import fit_decay, time_to_band
 from .uub import chain_bound
-from .verdicts import (DEADZONE_RMSE_FACTOR, deadzone_verdict, finite_time_verdict, learning_verdict,
-                       sample_rate_verdict, short_time_verdict, uub_verdict)
+from .verdicts import (DEADZONE_RMSE_FACTOR, deadzone_failed, deadzone_verdict, finite_time_verdict,
+                       learning_verdict, sample_rate_verdict, short_time_verdict, uub_verdict)
 
 __all__ = ["ClaimsSettings", "QUICK", "FULL", "Claim", "finite_time_claim", "uub_claim", "learning_claim",
-           "deadzone_claim", "short_time_claim", "sample_rate_claim"]
+           "deadzone_claim", "failure_boundary", "short_time_claim", "sample_rate_claim"]
 
 
 @dataclass(frozen=True)
 class ClaimsSettings:
-    """Sizes of the study. ``horizon``: T (s) of the tracking runs (None: the scenario's own);
-    ``decay_offsets``: initial output errors of the decay runs (z in m; the angles get a third,
-    in rad), ``decay_T`` their horizon (s); ``slope_scales``/``breakpoint_scales``: dead-zone
-    factors; ``literal_Ts``/``paper_Ts``: sample times (s) of the sample-rate row and
-    ``rate_T`` its horizon (None: ``horizon``); ``threads`` of the batch runs."""
+    """Sizes of the study.
+
+    Parameters
+    ----------
+    horizon : float or None
+        T of the tracking runs, s (None: the problem's own).
+    decay_offsets : tuple of float
+        Initial output errors of the decay runs (z in m; the angles get a third, in rad).
+    decay_T : float
+        Their horizon, s.
+    slope_scales, breakpoint_scales : tuple of float
+        Dead-zone factors of the sweep.
+    literal_Ts, paper_Ts : tuple of float
+        Sample times of the sample-rate row, s.
+    rate_T : float or None
+        Its horizon, s (None: ``horizon``).
+    threads : int
+        C threads of the batch runs.
+    """
 
     horizon: float | None = None
     decay_offsets: tuple[float, ...] = (0.01, 0.03, 0.1, 0.3, 1.0)
@@ -48,9 +61,29 @@ QUICK = ClaimsSettings(horizon=6.0, decay_offsets=(0.1, 0.3, 1.0), decay_T=2.0, 
 
 @dataclass
 class Claim:
-    """One row of the report: ``id``, the ``claim`` in one line, ``where`` in the paper, the
-    ``experiment``, the measured ``figures`` (numbers, JSON-ready) and their one-line
-    ``measured`` text, the ``verdict`` and its ``reason``, ``plot``: data for the figure."""
+    """One row of the report.
+
+    Parameters
+    ----------
+    id : str
+        One of :data:`~nnbs.claims.CLAIM_IDS`.
+    claim : str
+        The claim in one line.
+    where : str
+        Where the paper makes it.
+    experiment : str
+        What is run.
+    figures : dict
+        The measured figures (numbers, JSON-ready).
+    measured : str
+        Their one-line text.
+    verdict : str
+        One of :data:`~nnbs.claims.VERDICTS`.
+    reason : str
+        Its one-line reason.
+    plot : dict
+        Data for the row's figure.
+    """
 
     id: str
     claim: str
@@ -63,16 +96,13 @@ class Claim:
     plot: dict = field(default_factory=dict, repr=False)
 
     def to_dict(self) -> dict:
+        """The row as plain data (the figure's data left out)."""
         return {k: getattr(self, k) for k in ("id", "claim", "where", "experiment", "figures",
                                               "measured", "verdict", "reason")}
 
 
-def _horizon(sc: Scenario, settings: ClaimsSettings) -> Scenario:
-    return sc if settings.horizon is None else V.with_horizon(sc, settings.horizon)
-
-
-def _channels(sc: Scenario) -> list[str]:
-    return [c.name for c in sc.channels]
+def _horizon(problem: Problem, settings: ClaimsSettings) -> Problem:
+    return problem if settings.horizon is None else V.with_horizon(problem, settings.horizon)
 
 
 def _ratio(a: float | None, b: float | None) -> float | None:
@@ -87,12 +117,12 @@ def _num(value: float | None, fmt: str) -> str:
 # ------------------------------------------------------------------------------------------------
 # 1. Finite time
 # ------------------------------------------------------------------------------------------------
-def _decay_runs(sc: Scenario, settings: ClaimsSettings) -> dict:
-    """Perturbed starts of ``sc`` regulating to hover: fits, times to band, envelopes."""
-    base = V.with_horizon(V.regulation(sc), settings.decay_T)
+def _decay_runs(problem: Problem, settings: ClaimsSettings) -> dict:
+    """Perturbed starts of ``problem`` regulating to hover: fits, times to band, envelopes."""
+    base = V.with_horizon(V.regulation(problem), settings.decay_T)
     offsets = [(e, e / 3, e / 3, e / 3) for e in settings.decay_offsets]
     results = V.run_metrics([V.perturbed_start(base, o) for o in offsets], settings.threads, keep=True)
-    names = _channels(sc)
+    names = problem.channel_names
     band = {n: 0.01 * min(o[j] for o in offsets) for j, n in enumerate(names)}
     fits, times, status = {n: [] for n in names}, {n: [] for n in names}, []
     curves = {}
@@ -110,9 +140,23 @@ def _decay_runs(sc: Scenario, settings: ClaimsSettings) -> dict:
             "curves": curves}
 
 
-def finite_time_claim(sc: Scenario, option: Scenario, settings: ClaimsSettings) -> Claim:
-    """Decay of the tracking error from perturbed starts, paper's laws against the option."""
-    runs = {"paper": _decay_runs(sc, settings), "option": _decay_runs(option, settings)}
+def finite_time_claim(problem: Problem, option: Problem, settings: ClaimsSettings) -> Claim:
+    """Decay of the tracking error from perturbed starts, the paper's laws against the option.
+
+    Parameters
+    ----------
+    problem : Problem
+        The design under test (a quadrotor problem made from a scenario).
+    option : Problem
+        The finite-time design.
+    settings : ClaimsSettings
+        The sizes of the study.
+    Returns
+    -------
+    Claim
+        The row: measured figures, verdict and the data of its figure.
+    """
+    runs = {"paper": _decay_runs(problem, settings), "option": _decay_runs(option, settings)}
     kinds = {k: [f.kind for fits in r["fits"].values() for f in fits] for k, r in runs.items()}
     verdict, reason = finite_time_verdict(kinds["paper"], kinds["option"])
     figures = {}
@@ -136,26 +180,38 @@ def finite_time_claim(sc: Scenario, option: Scenario, settings: ClaimsSettings) 
         "title, abstract, Lemma 1, Section V",
         f"regulation to hover without disturbance from output errors {list(settings.decay_offsets)} "
         f"(angles /3); decay law of the error envelope (rate exponent p of ln|e| against t) and time to "
-        f"a band, for '{sc.name}' and for '{option.name}' (the finite-time option)",
-        figures, measured, verdict, reason, plot={"runs": runs, "names": (sc.name, option.name)})
+        f"a band, for '{problem.name}' and for '{option.name}' (the finite-time option)",
+        figures, measured, verdict, reason, plot={"runs": runs, "names": (problem.name, option.name)})
 
 
-def _gamma(sc: Scenario) -> str:
-    gammas = sorted({c.finite_time.gamma for c in sc.channels if c.finite_time is not None})
+def _gamma(problem: Problem) -> str:
+    gammas = sorted({c.finite_time.gamma for c in problem.controller.chains if c.finite_time is not None})
     return "/".join(f"{g:g}" for g in gammas) or "-"
 
 
 # ------------------------------------------------------------------------------------------------
 # 2. Theorem 4 (UUB)
 # ------------------------------------------------------------------------------------------------
-def uub_claim(sc: Scenario, settings: ClaimsSettings) -> Claim:
-    """The bound of (27)-(30) along one run against the measured ultimate error."""
-    run = _horizon(sc, settings)
+def uub_claim(problem: Problem, settings: ClaimsSettings) -> Claim:
+    """The bound of (27)-(30) along one run against the measured ultimate error.
+
+    Parameters
+    ----------
+    problem : Problem
+        The design under test.
+    settings : ClaimsSettings
+        The sizes of the study.
+    Returns
+    -------
+    Claim
+        The row: measured figures, verdict and the data of its figure.
+    """
+    run = _horizon(problem, settings)
     result = V.run_metrics([run], settings.threads, keep=True)[0]
     if result.status != "ok":
         return Claim("uub", _UUB_CLAIM, "Theorem 4, (23)-(30)", _UUB_EXPERIMENT, {"status": result.status},
                      f"run {result.status}", "does_not_hold", f"the run {result.status}")
-    bounds = [chain_bound(result, j) for j in range(len(run.channels))]
+    bounds = [chain_bound(result, j) for j in range(len(run.channel_names))]
     holds = {b.channel: b.holds for b in bounds}
     ratios = {b.channel: b.ratio for b in bounds}
     printed_ok = all(b.algebra.printed_holds for b in bounds)
@@ -166,7 +222,7 @@ def uub_claim(sc: Scenario, settings: ClaimsSettings) -> Claim:
                            "printed_bound": b.algebra.printed_bound, "printed_radius": b.algebra.printed_radius}
                for b in bounds}
     psi1 = min(b.psi1 for b in bounds)
-    measured = (f"psi1 = {psi1:.3g} 1/s (time constant {1 / psi1:.3g} s vs T = {run.simulation.T:g} s); "
+    measured = (f"psi1 = {psi1:.3g} 1/s (time constant {1 / psi1:.3g} s vs T = {run.T:g} s); "
                 "bound / measured |z| over [T/2, T]: "
                 + ", ".join(f"{b.channel} {b.ratio:.3g}x" for b in bounds)
                 + f"; printed (29) L(0) - psi2/psi1 < L(0) in every channel: {not printed_ok}")
@@ -183,20 +239,31 @@ _UUB_EXPERIMENT = ("one run with the plant known: F_i, G_i of (15), ideal weight
 # ------------------------------------------------------------------------------------------------
 # 3. What the network learns (ablations)
 # ------------------------------------------------------------------------------------------------
-#: Ablation name -> how to derive it from the scenario.
+#: Ablation name -> how to derive it from the problem.
 ABLATIONS = {
     "learning_off": V.learning_off,
-    "network_off": V.network_off,
-    **{f"g_min_x{f:g}": (lambda f: lambda sc: V.scale_floors(sc, f, f"g_min_x{f:g}"))(f) for f in (0.5, 1, 2, 4)},
-    **{f"xi_{x:g}": (lambda x: lambda sc: V.set_rates(sc, f"xi_{x:g}", xi=x))(x) for x in (0.2, 2, 5, 20)},
+    **{f"g_min_x{f:g}": (lambda f: lambda p: V.scale_floors(p, f, f"g_min_x{f:g}"))(f) for f in (0.5, 1, 2, 4)},
+    **{f"xi_{x:g}": (lambda x: lambda p: V.set_rates(p, f"xi_{x:g}", xi=x))(x) for x in (0.2, 2, 5, 20)},
 }
 
 
-def learning_claim(sc: Scenario, settings: ClaimsSettings) -> tuple[Claim, dict]:
-    """The ablations on the same start; returns the claim and the ``ablations`` mapping."""
-    base = _horizon(sc, settings)
-    scenarios = [base] + [make(base) for make in ABLATIONS.values()]
-    results = V.run_metrics(scenarios, settings.threads, keep=True)
+def learning_claim(problem: Problem, settings: ClaimsSettings) -> tuple[Claim, dict]:
+    """The ablations on the same start.
+
+    Parameters
+    ----------
+    problem : Problem
+        The design under test.
+    settings : ClaimsSettings
+        The sizes of the study.
+
+    Returns
+    -------
+    (Claim, dict)
+        The row and the ``ablations`` mapping (name -> :func:`~nnbs.claims.variants.rmse_row`).
+    """
+    base = _horizon(problem, settings)
+    results = V.run_metrics([base] + [make(base) for make in ABLATIONS.values()], settings.threads, keep=True)
     paper = results[0]
     ablations = {name: V.rmse_row(r.metrics()) for name, r in zip(ABLATIONS, results[1:])}
     ablations["learned_frozen"] = _learned_frozen(base, paper, settings)
@@ -222,15 +289,16 @@ def learning_claim(sc: Scenario, settings: ClaimsSettings) -> tuple[Claim, dict]
                 + ", ".join(f"{c} {_num(None if f[-1] is None else 100 * f[-1], '.0f')} %" for c, f in floor.items()))
     claim = Claim("learning", "one RBFNN per step learns the unknown dynamics, the disturbance and "
                   "the derivative of the virtual control", "Remark 1, contribution 1",
-                  "ablations on the same runs: learning off (beta = xi = 0), network off (floors and "
-                  "feed-forward only), learnt weights frozen, g_min x0.5..x4, xi = 0.2, 2, 5, 20; RMSE per channel",
+                  "ablations on the same runs: learning off (beta = xi = 0: the floors and the "
+                  "feed-forward of w0 only), learnt weights frozen, g_min x0.5..x4, xi = 0.2, 2, 5, 20; "
+                  "RMSE per channel",
                   figures, measured, verdict, reason, plot={"ablations": ablations, "paper": ref})
     return claim, ablations
 
 
-def _learned_frozen(base: Scenario, paper, settings: ClaimsSettings) -> dict:
+def _learned_frozen(base: Problem, paper, settings: ClaimsSettings) -> dict:
     """The weights learnt by the end of the ``paper`` run, frozen (learning off), from the same start."""
-    problem = build_problem(V.learning_off(base))
+    problem = V.learning_off(base)
     frozen = replace(problem, w0=np.asarray(paper.w[-1], dtype=float))
     return V.rmse_row(compile_horizon(problem).run(frozen).metrics())
 
@@ -238,9 +306,22 @@ def _learned_frozen(base: Scenario, paper, settings: ClaimsSettings) -> dict:
 # ------------------------------------------------------------------------------------------------
 # 4. No prior dead-zone knowledge
 # ------------------------------------------------------------------------------------------------
-def deadzone_claim(sc: Scenario, settings: ClaimsSettings) -> tuple[Claim, dict]:
-    """Dead-zone slopes and breakpoints scaled, the controller untouched."""
-    base = _horizon(sc, settings)
+def deadzone_claim(problem: Problem, settings: ClaimsSettings) -> tuple[Claim, dict]:
+    """Dead-zone slopes and breakpoints scaled, the controller untouched.
+
+    Parameters
+    ----------
+    problem : Problem
+        The design under test.
+    settings : ClaimsSettings
+        The sizes of the study.
+
+    Returns
+    -------
+    (Claim, dict)
+        The row and the sweep (name -> record with its ``factor``).
+    """
+    base = _horizon(problem, settings)
     specs = [(f"slope_x{f:g}", f, dict(slope=f)) for f in settings.slope_scales]
     specs += [(f"breakpoint_x{f:g}", f, dict(breakpoint=f)) for f in settings.breakpoint_scales]
     runs = V.run_metrics([base] + [V.scale_deadzones(base, n, **kw) for n, _, kw in specs], settings.threads)
@@ -253,12 +334,10 @@ def deadzone_claim(sc: Scenario, settings: ClaimsSettings) -> tuple[Claim, dict]
     for (name, factor, _), m in zip(specs, runs[1:]):
         row = V.rmse_row(m)
         sweep[name] = {**row, "factor": factor}
-        bad = row["status"] != "ok" or not V.finite(row["rmse"].values()) or any(
-            row["rmse"][c] > DEADZONE_RMSE_FACTOR * nominal[c] for c in nominal)
-        if bad:
+        if deadzone_failed(row["status"], row["rmse"], nominal):
             failures[name] = factor
     verdict, reason = deadzone_verdict(failures)
-    boundary = _failure_boundary(sweep, failures)
+    boundary = failure_boundary(sweep, failures)
     worst = {n: max(r["rmse"][c] / nominal[c] for c in nominal) for n, r in sweep.items()
              if r["status"] == "ok" and V.finite(r["rmse"].values())}
     measured = ("worst-channel RMSE / nominal: " + ", ".join(
@@ -277,9 +356,22 @@ _DZ_EXPERIMENT = ("dead-zone slopes s_r, s_l and breakpoints h_r, h_l of every c
                   "controller (including the feed-forward in w0, which uses s_r1) untouched; RMSE per channel")
 
 
-def _failure_boundary(sweep: dict, failures: dict) -> dict[str, tuple[float, float]]:
-    """Per kind ("slope", "breakpoint"): ``(last factor that tracks, first that fails)`` on the
-    side of the nominal 1 where failures start (the larger side if both fail)."""
+def failure_boundary(sweep: dict, failures: dict) -> dict[str, tuple[float, float]]:
+    """Per kind ("slope", "breakpoint"): the factors between which failures start, on the
+    side of the nominal 1 where they do (the larger side if both fail).
+
+    Parameters
+    ----------
+    sweep : dict
+        Variant name (``slope_x<f>``, ``breakpoint_x<f>``) -> record with its ``factor``.
+    failures : dict
+        Failed variant name -> factor.
+
+    Returns
+    -------
+    dict of str to (float, float)
+        ``(last factor that tracks, first that fails)`` per kind with failures.
+    """
     out = {}
     for kind in ("slope", "breakpoint"):
         factors = sorted({1.0} | {r["factor"] for n, r in sweep.items() if n.startswith(kind)})
@@ -295,41 +387,69 @@ def _failure_boundary(sweep: dict, failures: dict) -> dict[str, tuple[float, flo
 # ------------------------------------------------------------------------------------------------
 # 5. "In a short time" and 6. sample rate
 # ------------------------------------------------------------------------------------------------
-def short_time_claim(sc: Scenario, literal: Scenario, settings: ClaimsSettings) -> Claim:
-    """2 % settling times of "paper" and of the literal reading at its own and at 10x its rate."""
-    runs = [_horizon(sc, settings), _horizon(literal, settings),
-            V.with_horizon(literal, _horizon(literal, settings).simulation.T, literal.simulation.Ts / 10)]
+def short_time_claim(problem: Problem, literal: Problem, settings: ClaimsSettings) -> Claim:
+    """2 % settling times of the design and of the literal reading at its own and at 10x its rate.
+
+    Parameters
+    ----------
+    problem : Problem
+        The design under test.
+    literal : Problem
+        The literal reading.
+    settings : ClaimsSettings
+        The sizes of the study.
+    Returns
+    -------
+    Claim
+        The row: measured figures, verdict and the data of its figure.
+    """
+    runs = [_horizon(problem, settings), _horizon(literal, settings),
+            V.with_horizon(literal, _horizon(literal, settings).T, literal.Ts / 10)]
     metrics = V.run_metrics(runs, settings.threads)
     settle = [{c: m["channels"][c]["settling_time"] for c in m["channels"]} for m in metrics]
     needs_fast = metrics[1]["status"] != "ok" and metrics[2]["status"] == "ok"
-    verdict, reason = short_time_verdict(settle[0], settle[2], sc.simulation.T, needs_fast, sc.name)
+    verdict, reason = short_time_verdict(settle[0], settle[2], problem.T, needs_fast, problem.name)
     fmt = lambda s: ", ".join(f"{c} {'-' if v is None else f'{v:.3g}'}" for c, v in s.items())
-    rate = 1 / literal.simulation.Ts
-    measured = (f"2 % settling (s): '{sc.name}' {fmt(settle[0])}; '{literal.name}' at {rate:g} Hz "
+    rate = 1 / literal.Ts
+    measured = (f"2 % settling (s): '{problem.name}' {fmt(settle[0])}; '{literal.name}' at {rate:g} Hz "
                 f"{metrics[1]['status']}, at {10 * rate:g} Hz {fmt(settle[2])}")
     figures = {"paper": settle[0], "literal": {"status": metrics[1]["status"]},
-               "literal_fast": settle[2], "literal_fast_Ts": runs[2].simulation.Ts}
+               "literal_fast": settle[2], "literal_fast_Ts": runs[2].Ts}
     return Claim("short_time", "the output follows the reference in a short time despite the dead-zone "
                  "and the disturbance", "abstract, Section IV",
-                 f"settling time into the 2 % band of max |r| per channel over a {runs[0].simulation.T:g} s run",
+                 f"settling time into the 2 % band of max |r| per channel over a {runs[0].T:g} s run",
                  figures, measured, verdict, reason)
 
 
-def sample_rate_claim(sc: Scenario, literal: Scenario, settings: ClaimsSettings) -> Claim:
-    """Run status of the literal reading and of "paper" against the sample rate."""
-    T = settings.rate_T or _horizon(sc, settings).simulation.T
+def sample_rate_claim(problem: Problem, literal: Problem, settings: ClaimsSettings) -> Claim:
+    """Run status of the literal reading and of the design against the sample rate.
+
+    Parameters
+    ----------
+    problem : Problem
+        The design under test.
+    literal : Problem
+        The literal reading.
+    settings : ClaimsSettings
+        The sizes of the study.
+    Returns
+    -------
+    Claim
+        The row: measured figures, verdict and the data of its figure.
+    """
+    T = settings.rate_T or _horizon(problem, settings).T
     runs = [V.with_horizon(literal, T, Ts) for Ts in settings.literal_Ts]
-    runs += [V.with_horizon(sc, T, Ts) for Ts in settings.paper_Ts]
+    runs += [V.with_horizon(problem, T, Ts) for Ts in settings.paper_Ts]
     metrics = V.run_metrics(runs, settings.threads)
     n = len(settings.literal_Ts)
     status = lambda m: m["status"] if m["status"] == "ok" else f"{m['status']} at {m['status_time']:.3g} s"
     literal_status = {Ts: m["status"] for Ts, m in zip(settings.literal_Ts, metrics[:n])}
     paper_status = {Ts: m["status"] for Ts, m in zip(settings.paper_Ts, metrics[n:])}
-    verdict, reason = sample_rate_verdict(literal_status, paper_status, literal.simulation.Ts, sc.name)
+    verdict, reason = sample_rate_verdict(literal_status, paper_status, literal.Ts, problem.name)
     rows = {"literal": {f"{1 / Ts:.5g} Hz": status(m) for Ts, m in zip(settings.literal_Ts, metrics[:n])},
             "paper": {f"{1 / Ts:.5g} Hz": status(m) for Ts, m in zip(settings.paper_Ts, metrics[n:])}}
     measured = "; ".join(f"'{name}': " + ", ".join(f"{k} {v}" for k, v in rows[key].items())
-                         for key, name in (("literal", literal.name), ("paper", sc.name)))
+                         for key, name in (("literal", literal.name), ("paper", problem.name)))
     return Claim("sample_rate", "the controller has a low computational cost and is easy to implement "
                  "in practice", "contribution 1, Section V",
                  f"sampled-data runs of {T:g} s at several sample rates (1 kHz is the scenarios' rate)",

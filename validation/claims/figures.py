@@ -9,7 +9,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from nnbs.sim.figures import _save  # noqa: E402  (tight layout, atomic write)
+from nnbs.sim.figures import save_figure  # noqa: E402  (tight layout, atomic write)
 
 from .verdicts import DEADZONE_RMSE_FACTOR  # noqa: E402
 
@@ -20,7 +20,20 @@ def plot_decay(plot: dict, path: Path) -> Path:
     """The decay test, paper's laws (solid) against the finite-time option (dashed): error
     envelopes (log) against t and the local decay rate against the error level (log-log: flat
     = exponential, slope gamma - 1 = finite time), both from the largest start; and the time to
-    the band against the initial error."""
+    the band against the initial error.
+
+    Parameters
+    ----------
+    plot : dict
+        The claim's plot data (:attr:`~nnbs.claims.experiments.Claim.plot`).
+    path : pathlib.Path
+        The PNG file.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
     runs, names = plot["runs"], plot["names"]
     channels = list(runs["paper"]["fits"])
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
@@ -50,11 +63,24 @@ def plot_decay(plot: dict, path: Path) -> Path:
     for ax in axes:
         ax.grid(True, which="both", alpha=0.3)
     axes[1].legend(fontsize=7, ncol=2)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_ablations(plot: dict, path: Path) -> Path:
-    """RMSE per channel of every ablation, relative to the scenario's own (log scale)."""
+    """RMSE per channel of every ablation, relative to the scenario's own (log scale).
+
+    Parameters
+    ----------
+    plot : dict
+        The claim's plot data (:attr:`~nnbs.claims.experiments.Claim.plot`).
+    path : pathlib.Path
+        The PNG file.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
     ablations, ref = plot["ablations"], plot["paper"]
     names = list(ablations)
     channels = list(ref)
@@ -69,11 +95,24 @@ def plot_ablations(plot: dict, path: Path) -> Path:
     ax.set(ylabel="RMSE / RMSE of the scenario", title="ablations (missing bar: run failed)")
     ax.grid(True, axis="y", which="both", alpha=0.3)
     ax.legend(fontsize=8)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_deadzone(plot: dict, path: Path) -> Path:
-    """Worst-channel RMSE / nominal against the dead-zone scale factor (slopes and breakpoints)."""
+    """Worst-channel RMSE / nominal against the dead-zone scale factor (slopes and breakpoints).
+
+    Parameters
+    ----------
+    plot : dict
+        The claim's plot data (:attr:`~nnbs.claims.experiments.Claim.plot`).
+    path : pathlib.Path
+        The PNG file.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
     sweep, nominal = plot["sweep"], plot["nominal"]
     fig, ax = plt.subplots(figsize=(6, 4))
     for kind, marker in (("slope", "o"), ("breakpoint", "s")):
@@ -91,11 +130,24 @@ def plot_deadzone(plot: dict, path: Path) -> Path:
            title="dead-zone sweep, controller untouched (red dotted: diverged)")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_uub(plot: dict, path: Path) -> Path:
-    """Theorem 4's bound against the measured error, per channel (log scale)."""
+    """Theorem 4's bound against the measured error, per channel (log scale).
+
+    Parameters
+    ----------
+    plot : dict
+        The claim's plot data (:attr:`~nnbs.claims.experiments.Claim.plot`).
+    path : pathlib.Path
+        The PNG file.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
     bounds = plot["bounds"]
     fig, ax = plt.subplots(figsize=(6, 4))
     x = np.arange(len(bounds))
@@ -106,4 +158,4 @@ def plot_uub(plot: dict, path: Path) -> Path:
     ax.set(title="Theorem 4: bound against measurement")
     ax.grid(True, axis="y", which="both", alpha=0.3)
     ax.legend(fontsize=8)
-    return _save(fig, path)
+    return save_figure(fig, path)

@@ -21,10 +21,27 @@ FIGURES = {
 
 @dataclass
 class ClaimsResult:
-    """``claims``: one :class:`~nnbs.claims.experiments.Claim` per row; ``ablations``:
-    name -> ``{rmse: {channel: value}, status, T}``; ``deadzone``: the dead-zone sweep (same
-    records plus ``factor``); ``tuned``: RMSE of the scenario and of the tuned one
-    (``{scenario name: record}``); ``settings``: the sizes used; ``wall_time`` (s)."""
+    """The result of the claims study.
+
+    Parameters
+    ----------
+    scenario : str
+        The problem's name.
+    claims : list of Claim
+        One :class:`~nnbs.claims.experiments.Claim` per row, in :data:`~nnbs.claims.CLAIM_IDS` order.
+    ablations : dict
+        Name -> ``{rmse: {channel: value}, status, T}``.
+    deadzone : dict
+        The dead-zone sweep (the same records plus ``factor``).
+    tuned : dict
+        The RMSE of the problem and of the tuned one (``{name: record}``).
+    settings : dict
+        The sizes used (:class:`~nnbs.claims.experiments.ClaimsSettings`).
+    wall_time : float
+        s.
+    figure_files : list of str
+        Filled by :meth:`plot`.
+    """
 
     scenario: str
     claims: list[Claim]
@@ -63,7 +80,18 @@ class ClaimsResult:
         return "\n".join(lines)
 
     def plot(self, out_dir) -> list[Path]:
-        """Write the figures of :data:`FIGURES` (PNG) to ``out_dir``; returns their paths."""
+        """Write the figures of :data:`FIGURES` (PNG).
+
+        Parameters
+        ----------
+        out_dir : os.PathLike
+            The folder (created if needed).
+
+        Returns
+        -------
+        list of pathlib.Path
+            The files written.
+        """
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         by_id = {c.id: c for c in self.claims}

@@ -1,11 +1,13 @@
-"""Run every experiment of the claims study on one scenario (see :func:`run_claims`)."""
+"""Run every experiment of the claims study on one Problem (see :func:`run_claims`)."""
 from __future__ import annotations
 
 import time
 from dataclasses import asdict
 from typing import Callable
 
-from nnbs.scenarios.schema import Scenario, load_scenario
+from nnbs.problem import Problem
+from nnbs.scenarios import load_problem
+from nnbs.scenarios.origin import scenario_of
 
 from . import variants as V
 from .experiments import (FULL, ClaimsSettings, deadzone_claim, finite_time_claim, learning_claim,
@@ -18,38 +20,57 @@ __all__ = ["CLAIM_IDS", "run_claims"]
 CLAIM_IDS = ("finite_time", "uub", "learning", "deadzone_knowledge", "short_time", "sample_rate")
 
 
-def run_claims(scenario: Scenario, settings: ClaimsSettings = FULL, *, option: Scenario | None = None,
-               literal: Scenario | None = None, tuned: Scenario | None = None,
+def run_claims(problem: Problem, settings: ClaimsSettings = FULL, *, option: Problem | None = None,
+               literal: Problem | None = None, tuned: Problem | None = None,
                progress: Callable[[str], None] = lambda text: None) -> ClaimsResult:
-    """Every row of the study for ``scenario`` (a quadrotor scenario: the Theorem 4 row uses the
-    quadrotor's f and g of the numpy oracle). ``option``: the finite-time design compared in the
-    decay row (default: the shipped "paper-finite-time"); ``literal``: the literal reading
-    (default "paper-literal"); ``tuned``: the scenario reported beside ``scenario`` (default
-    "tuned"); ``progress(text)`` is called before each row."""
-    if scenario.plant.model != "quadrotor":
+    """Every row of the study for one quadrotor problem.
+
+    Parameters
+    ----------
+    problem : Problem
+        A quadrotor problem made from a scenario (the variants are edits of its scenario; the
+        Theorem 4 row uses the quadrotor's f and g of the numpy oracle).
+    settings : ClaimsSettings
+        The sizes (:data:`FULL` or :data:`~nnbs.claims.experiments.QUICK`).
+    option : Problem, optional
+        The finite-time design compared in the decay row (default: "paper-finite-time").
+    literal : Problem, optional
+        The literal reading (default "paper-literal").
+    tuned : Problem, optional
+        The problem reported beside ``problem`` (default "tuned").
+    progress : callable
+        ``progress(text)`` is called before each row.
+
+    Returns
+    -------
+    ClaimsResult
+        The rows, the ablations, the dead-zone sweep and the tuned comparison.
+    """
+    model = scenario_of(problem, "the claims study").plant.model
+    if model != "quadrotor":
         raise ValueError(f"run_claims: the study is written for the quadrotor of the paper (plant.model = "
-                         f"'quadrotor'), scenario {scenario.name!r} has plant.model = {scenario.plant.model!r}")
+                         f"'quadrotor'), problem {problem.name!r} has plant.model = {model!r}")
     start = time.perf_counter()
-    option = option or load_scenario("paper-finite-time")
-    literal = literal or load_scenario("paper-literal")
-    tuned = tuned or load_scenario("tuned")
+    option = option or load_problem("paper-finite-time")
+    literal = literal or load_problem("paper-literal")
+    tuned = tuned or load_problem("tuned")
     progress("finite time")
-    claims = [finite_time_claim(scenario, option, settings)]
+    claims = [finite_time_claim(problem, option, settings)]
     progress("Theorem 4 (UUB)")
-    claims.append(uub_claim(scenario, settings))
+    claims.append(uub_claim(problem, settings))
     progress("ablations")
-    learning, ablations = learning_claim(scenario, settings)
+    learning, ablations = learning_claim(problem, settings)
     claims.append(learning)
     progress("dead-zone sweep")
-    deadzone, sweep = deadzone_claim(scenario, settings)
+    deadzone, sweep = deadzone_claim(problem, settings)
     claims.append(deadzone)
     progress("settling times")
-    claims.append(short_time_claim(scenario, literal, settings))
+    claims.append(short_time_claim(problem, literal, settings))
     progress("sample rates")
-    claims.append(sample_rate_claim(scenario, literal, settings))
-    horizon = (lambda sc: sc) if settings.horizon is None else (lambda sc: V.with_horizon(sc, settings.horizon))
-    rows = V.run_metrics([horizon(scenario), horizon(tuned)], settings.threads)
-    compared = {sc.name: V.rmse_row(m) for sc, m in zip((scenario, tuned), rows)}
+    claims.append(sample_rate_claim(problem, literal, settings))
+    horizon = (lambda p: p) if settings.horizon is None else (lambda p: V.with_horizon(p, settings.horizon))
+    rows = V.run_metrics([horizon(problem), horizon(tuned)], settings.threads)
+    compared = {p.name: V.rmse_row(m) for p, m in zip((problem, tuned), rows)}
     assert tuple(c.id for c in claims) == CLAIM_IDS
-    return ClaimsResult(scenario.name, claims, ablations, sweep, compared, asdict(settings),
+    return ClaimsResult(problem.name, claims, ablations, sweep, compared, asdict(settings),
                         time.perf_counter() - start)

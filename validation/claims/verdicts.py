@@ -5,12 +5,13 @@ module constants so that the report can state them.
 """
 from __future__ import annotations
 
+import math
 from collections import Counter
 from typing import Mapping, Sequence
 
 __all__ = ["VERDICTS", "MAJORITY", "LEARNING_GAIN", "LEARNING_MIN_GAIN", "DEADZONE_RMSE_FACTOR",
            "NOMINAL_RANGE", "SHORT_FRACTION", "finite_time_verdict", "uub_verdict", "learning_verdict",
-           "deadzone_verdict", "short_time_verdict", "sample_rate_verdict"]
+           "deadzone_failed", "deadzone_verdict", "short_time_verdict", "sample_rate_verdict"]
 
 VERDICTS = ("holds", "holds_with_caveat", "does_not_hold")
 #: Share of decay fits that must agree for a kind to count as the measured one.
@@ -33,8 +34,20 @@ def _share(kinds: Sequence[str], kind: str) -> float:
 
 
 def finite_time_verdict(paper_kinds: Sequence[str], option_kinds: Sequence[str]) -> tuple[str, str]:
-    """Finite-time convergence: ``paper_kinds`` are the decay kinds (:mod:`nnbs.claims.decay`)
-    measured for the paper's laws, ``option_kinds`` those of the finite-time option."""
+    """Finite-time convergence, by majority (:data:`MAJORITY`) of the decay fits.
+
+    Parameters
+    ----------
+    paper_kinds : sequence of str
+        The decay kinds (:data:`nnbs.claims.decay.DECAY_KINDS`) measured for the paper's laws.
+    option_kinds : sequence of str
+        Those of the finite-time option.
+
+    Returns
+    -------
+    (str, str)
+        ``(verdict, reason)``: one of :data:`VERDICTS` and the one-line reason.
+    """
     if all(k == "undetermined" for k in paper_kinds):
         return "does_not_hold", "no decay could be measured (the runs failed or were too short)"
     ft, exp = _share(paper_kinds, "finite_time"), _share(paper_kinds, "exponential")
@@ -50,8 +63,23 @@ def finite_time_verdict(paper_kinds: Sequence[str], option_kinds: Sequence[str])
 
 
 def uub_verdict(holds: Mapping[str, bool], ratios: Mapping[str, float], printed_ok: bool) -> tuple[str, str]:
-    """Theorem 4: ``holds`` per channel (measured ultimate error within the bound of (28)),
-    ``ratios`` bound / measured, ``printed_ok``: the algebra of (29)-(30) as printed is right."""
+    """Theorem 4: holds when the bound holds in every channel; with a caveat when it is loose
+    (more than 10x the measured error) or the printed algebra of (29)-(30) is wrong.
+
+    Parameters
+    ----------
+    holds : mapping of str to bool
+        Per channel: the measured ultimate error is within the bound of (28).
+    ratios : mapping of str to float
+        Per channel: bound / measured.
+    printed_ok : bool
+        The algebra of (29)-(30) as printed is right.
+
+    Returns
+    -------
+    (str, str)
+        ``(verdict, reason)``: one of :data:`VERDICTS` and the one-line reason.
+    """
     failed = [c for c, ok in holds.items() if not ok]
     if failed:
         return "does_not_hold", f"the measured error exceeds the bound in {', '.join(failed)}"
@@ -63,8 +91,23 @@ def uub_verdict(holds: Mapping[str, bool], ratios: Mapping[str, float], printed_
 
 
 def learning_verdict(gain_paper: float, gain_best: float, best: str) -> tuple[str, str]:
-    """What the network learns: ``gain_paper`` = worst-channel RMSE(learning off) / RMSE(paper),
-    ``gain_best`` the same for the best adaptation-rate variant ``best``."""
+    """What the network learns: holds at :data:`LEARNING_GAIN`, with a caveat when the best
+    rate variant reaches it or the paper's rates reach :data:`LEARNING_MIN_GAIN`.
+
+    Parameters
+    ----------
+    gain_paper : float
+        Worst-channel RMSE(learning off) / RMSE(paper).
+    gain_best : float
+        The same for the best adaptation-rate variant.
+    best : str
+        That variant's name.
+
+    Returns
+    -------
+    (str, str)
+        ``(verdict, reason)``: one of :data:`VERDICTS` and the one-line reason.
+    """
     text = (f"learning off / on RMSE {gain_paper:.2f}x at the paper's rates (worst channel), "
             f"{gain_best:.2f}x with {best}")
     if gain_paper >= LEARNING_GAIN:
@@ -74,9 +117,44 @@ def learning_verdict(gain_paper: float, gain_best: float, best: str) -> tuple[st
     return "does_not_hold", text
 
 
+def deadzone_failed(status: str, rmse: Mapping[str, float | None], nominal: Mapping[str, float]) -> bool:
+    """Whether a dead-zone variant fails: it did not finish, an RMSE is missing or not
+    finite, or a channel's RMSE exceeds :data:`DEADZONE_RMSE_FACTOR` times the nominal one.
+
+    Parameters
+    ----------
+    status : str
+        The run's status ("ok", "diverged", ...).
+    rmse : mapping of str to float or None
+        Per channel, channel units.
+    nominal : mapping of str to float
+        The nominal run's RMSE per channel.
+
+    Returns
+    -------
+    bool
+        True when the variant failed.
+    """
+    if status != "ok" or any(v is None or not math.isfinite(v) for v in rmse.values()):
+        return True
+    return any(rmse[c] > DEADZONE_RMSE_FACTOR * nominal[c] for c in nominal)
+
+
 def deadzone_verdict(failures: Mapping[str, float]) -> tuple[str, str]:
-    """No prior dead-zone knowledge: ``failures`` maps each failed variant's name to its scale
-    factor (slope or breakpoint); an empty mapping means every variant tracked."""
+    """No prior dead-zone knowledge: holds when every variant tracks; does not hold when a
+    variant inside :data:`NOMINAL_RANGE` fails.
+
+    Parameters
+    ----------
+    failures : mapping of str to float
+        Each failed variant's name -> its scale factor (slope or breakpoint); empty when every
+        variant tracked.
+
+    Returns
+    -------
+    (str, str)
+        ``(verdict, reason)``: one of :data:`VERDICTS` and the one-line reason.
+    """
     if not failures:
         return "holds", "every dead-zone variant tracks"
     near = {n: f for n, f in failures.items() if NOMINAL_RANGE[0] <= f <= NOMINAL_RANGE[1]}
@@ -88,8 +166,26 @@ def deadzone_verdict(failures: Mapping[str, float]) -> tuple[str, str]:
 
 def short_time_verdict(paper: Mapping[str, float | None], literal: Mapping[str, float | None],
                        horizon: float, literal_needs_fast_sampling: bool, name: str = "paper") -> tuple[str, str]:
-    """"In a short time": 2 % settling times (s, None = not settled) per channel of the design
-    ``name`` and of the literal reading at the rate it needs, against ``SHORT_FRACTION * horizon``."""
+    """"In a short time": settled (2 % band) within :data:`SHORT_FRACTION` of the horizon.
+
+    Parameters
+    ----------
+    paper : mapping of str to float or None
+        2 % settling time per channel of the design ``name``, s (None: not settled).
+    literal : mapping of str to float or None
+        The same for the literal reading at the rate it needs.
+    horizon : float
+        The runs' horizon, s.
+    literal_needs_fast_sampling : bool
+        The literal reading diverges at its own rate.
+    name : str
+        The design's name, for the reason.
+
+    Returns
+    -------
+    (str, str)
+        ``(verdict, reason)``: one of :data:`VERDICTS` and the one-line reason.
+    """
     limit = SHORT_FRACTION * horizon
     slow = [c for c, v in paper.items() if v is None or v > limit]
     worst = max((v for v in paper.values() if v is not None), default=float("nan"))
@@ -106,8 +202,24 @@ def short_time_verdict(paper: Mapping[str, float | None], literal: Mapping[str, 
 
 def sample_rate_verdict(literal_status: Mapping[float, str], paper_status: Mapping[float, str],
                         nominal_Ts: float, name: str = "paper") -> tuple[str, str]:
-    """Implementability: run status by sample time (s) of the literal reading and of the design
-    ``name``."""
+    """Implementability: holds when the literal reading tracks at the scenarios' rate.
+
+    Parameters
+    ----------
+    literal_status : mapping of float to str
+        Run status by sample time (s) of the literal reading.
+    paper_status : mapping of float to str
+        The same for the design ``name``.
+    nominal_Ts : float
+        The scenarios' sample time, s.
+    name : str
+        The design's name, for the reason.
+
+    Returns
+    -------
+    (str, str)
+        ``(verdict, reason)``: one of :data:`VERDICTS` and the one-line reason.
+    """
     ok = sorted(Ts for Ts, s in literal_status.items() if s == "ok")
     if not ok:
         return "does_not_hold", "the literal reading diverges at every tested rate"

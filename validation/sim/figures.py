@@ -2,6 +2,7 @@
 Fig. 4 control inputs, plus the G^ estimates against their floors and the weight norms."""
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import matplotlib
@@ -11,7 +12,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter  # noqa: E402
 
-__all__ = ["plot_result"]
+from nnbs.codegen.files import write_bytes_atomic  # noqa: E402
+
+__all__ = ["save_figure", "plot_result"]
 
 _GREEK = {"phi": r"\phi", "theta": r"\theta", "psi": r"\psi"}
 
@@ -59,12 +62,26 @@ def _log_axis(ax, values: np.ndarray) -> None:
         ax.set_ylim(lo / 1.15, hi * 1.15)
 
 
-def _save(fig, path: Path) -> Path:
-    tmp = path.with_name(path.name + ".tmp.png")
-    fig.savefig(tmp, dpi=110, bbox_inches="tight")
+def save_figure(fig, path: Path) -> Path:
+    """Write ``fig`` to ``path`` as a PNG (110 dpi, tight bounding box), atomically
+    (:func:`nnbs.codegen.files.write_bytes_atomic`), and close it.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+    path : pathlib.Path
+        The file (its folder is created if needed).
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=110, bbox_inches="tight")
     plt.close(fig)
-    tmp.replace(path)
-    return path
+    return write_bytes_atomic(path, buffer.getvalue())
 
 
 def plot_result(result, out_dir, prefix: str = "") -> list[Path]:
@@ -81,14 +98,14 @@ def plot_result(result, out_dir, prefix: str = "") -> list[Path]:
         ax.plot(t, result.r[:, j], "--", label=f"${_tex(names[j])}_d$")
         ax.set_ylabel(f"${_tex(names[j])}$ ({units[j]})")
         _legend(ax)
-    paths.append(_save(fig, out / f"{prefix}fig2_outputs.png"))
+    paths.append(save_figure(fig, out / f"{prefix}fig2_outputs.png"))
 
     fig, axes = _grid(result, "Fig. 3, tracking errors")
     for j, ax in enumerate(axes):
         ax.plot(t, result.error[:, j])
         ax.set_ylabel(f"$e_{{{_tex(names[j])}}}$ ({units[j]})")
         ax.axhline(0, color="k", lw=0.5)
-    paths.append(_save(fig, out / f"{prefix}fig3_errors.png"))
+    paths.append(save_figure(fig, out / f"{prefix}fig3_errors.png"))
 
     fig, axes = _grid(result, "Fig. 4, control inputs")
     for j, ax in enumerate(axes):
@@ -96,7 +113,7 @@ def plot_result(result, out_dir, prefix: str = "") -> list[Path]:
         ax.plot(t, result.Uz[:, j], alpha=0.7, label="$U_z(u)$ (after dead-zone)")
         ax.set_ylabel(f"$u_{j + 1}$ ({in_units[j]})")
         _legend(ax)
-    paths.append(_save(fig, out / f"{prefix}fig4_inputs.png"))
+    paths.append(save_figure(fig, out / f"{prefix}fig4_inputs.png"))
 
     fig, axes = _grid(result, r"$\hat G$ estimates and floors $g_{min}$")
     step = 0
@@ -109,7 +126,7 @@ def plot_result(result, out_dir, prefix: str = "") -> list[Path]:
         step += chain.order
         ax.set_ylabel(f"{names[j]}: $\\hat G$ (-)")
         _legend(ax)
-    paths.append(_save(fig, out / f"{prefix}g_hat.png"))
+    paths.append(save_figure(fig, out / f"{prefix}g_hat.png"))
 
     fig, axes = _grid(result, "weight norms")
     for j, ax in enumerate(axes):
@@ -118,5 +135,5 @@ def plot_result(result, out_dir, prefix: str = "") -> list[Path]:
                     label=f"$\\|\\hat {b.kind}_{b.step}\\|$")
         ax.set_ylabel(f"{names[j]}: norm (-)")
         _legend(ax)
-    paths.append(_save(fig, out / f"{prefix}weights.png"))
+    paths.append(save_figure(fig, out / f"{prefix}weights.png"))
     return paths
