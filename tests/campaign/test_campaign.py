@@ -1,6 +1,7 @@
-"""Robustness campaigns: spec checks, metrics-only runs against full runs, reproducibility over
-threads and engines (local, embedded LocalCluster, a real scheduler with two worker processes,
-one of them killed mid-campaign), replay of one run, resume."""
+"""Robustness campaigns on a Problem: spec checks before any work, metrics-only runs against full
+runs, reproducibility over threads and engines (local, embedded LocalCluster, a real scheduler
+with two worker processes, one of them killed while it runs a chunk), replay of one run, resume,
+and what Dask workers rebuild from a problem's scenario."""
 import csv
 import io
 import os
@@ -14,14 +15,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from nnbs.campaign import CampaignError, parse_campaign, replay_run, run_campaign
+from nnbs.campaign import Checkpoint, CampaignError, parse_campaign, replay_run, run_campaign
 from nnbs.campaign.engines import LocalEngine
+from nnbs.campaign.job import prepared
 from nnbs.campaign.run import campaign_job
 from nnbs.cli.campaign import write_outputs
 from nnbs.cli.main import main
-from nnbs.scenarios import load_scenario
-from nnbs.scenarios.build import build_problem
-from nnbs.scenarios.schema import scenario_path
+from nnbs.problem import ProblemError
+from nnbs.scenarios import load_problem, load_scenario, scenario_path
 from nnbs.sim import simulate_sampled
 from nnbs.sim.fast.horizon import FAILURES, compile_horizon
 from nnbs.sim.loop import LoopModel, noise_table
@@ -52,12 +53,12 @@ def _toml(spec: dict) -> str:
 
 @pytest.fixture(scope="module")
 def short(tmp_path_factory):
-    """A 2.5 s copy of "paper" as a file, its campaign file and its Scenario."""
+    """A 2.5 s copy of "paper" as a file, its campaign file and its Problem."""
     folder = tmp_path_factory.mktemp("campaign")
     text = scenario_path("paper").read_text().replace("T = 20.0", f"T = {T_SHORT}", 1)
     (folder / "short.toml").write_text(text)
     (folder / "campaign.toml").write_text(_toml(SPEC))
-    return folder / "short.toml", folder / "campaign.toml", load_scenario(folder / "short.toml")
+    return folder / "short.toml", folder / "campaign.toml", load_problem(folder / "short.toml")
 
 
 def _csv(result) -> str:
@@ -107,14 +108,38 @@ BAD_SPECS = [
 ]
 
 
+@pytest.fixture()
+def work(monkeypatch):
+    """Counts the work a campaign starts: loops prepared (compiled or loaded) and chunks run."""
+    import nnbs.campaign.engines as engines
+    import nnbs.campaign.job as job
+    counts = {"loops": 0, "chunks": 0}
+    compile_horizon_, run_chunk_ = job.compile_horizon, engines.run_chunk
+
+    def counted_compile(*args, **kwargs):
+        counts["loops"] += 1
+        return compile_horizon_(*args, **kwargs)
+
+    def counted_chunk(*args, **kwargs):
+        counts["chunks"] += 1
+        return run_chunk_(*args, **kwargs)
+    monkeypatch.setattr(job, "compile_horizon", counted_compile)
+    monkeypatch.setattr(engines, "run_chunk", counted_chunk)
+    return counts
+
+
 @pytest.mark.parametrize("spec, message", BAD_SPECS, ids=[m for _, m in BAD_SPECS])
-def test_bad_specs_are_rejected_before_any_run_naming_the_field(short, spec, message):
-    from nnbs.sim.fast import horizon
-    before = horizon.COMPILE_COUNT[0]
+def test_bad_specs_are_rejected_before_any_run_naming_the_field(short, spec, message, work):
     with pytest.raises(CampaignError) as info:
-        campaign_job(short[2], spec)
+        run_campaign(short[2], spec)
     assert message in str(info.value), str(info.value)
-    assert horizon.COMPILE_COUNT[0] == before
+    assert work == {"loops": 0, "chunks": 0}           # no loop prepared, no run started
+
+
+def test_the_work_counter_sees_a_good_spec_prepare_and_run(short, work):
+    """The control of the test above: the same counters see a valid campaign's loop and chunks."""
+    run_campaign(short[2], {"runs": 3, "chunk": 2})
+    assert work == {"loops": 1, "chunks": 2}
 
 
 def test_a_bad_campaign_file_exits_2_with_the_source_and_field(short, tmp_path, capsys):
@@ -161,8 +186,9 @@ def test_unreadable_and_malformed_campaign_files_name_the_file(tmp_path):
 def test_a_scenario_file_may_hold_its_campaign(short, tmp_path):
     path = tmp_path / "with.toml"
     path.write_text(short[0].read_text() + "\n" + _toml({**SPEC, "runs": 4}))
-    assert campaign_job(path).spec == parse_campaign({**SPEC, "runs": 4}).to_dict()
-    result = run_campaign(path)
+    problem = load_problem(path)
+    assert campaign_job(problem, path).spec == parse_campaign({**SPEC, "runs": 4}).to_dict()
+    result = run_campaign(problem, path)
     assert result.runs == 4 and result.keys == list(SPEC["vary"])
 
 
@@ -171,7 +197,7 @@ def test_a_scenario_file_may_hold_its_campaign(short, tmp_path):
                                                          saturation=[9.0, 0.5, 0.5, 0.5]),
                                   LoopModel(delay_samples=30)], ids=["nominal", "noise-delay-saturation", "diverging"])
 def test_metrics_only_runs_equal_the_metrics_of_full_runs(short, loop):
-    problem = build_problem(short[2])
+    problem = short[2]
     horizon = compile_horizon(problem, loop=loop)
     problems = [problem, problem.with_parameters({"plant.m": 0.55, "channel.z.deadzone.s_r": 0.6})]
     noise = np.stack([noise_table(loop, problem.samples, 3, k) for k in range(2)]) if loop.noisy else None
@@ -192,14 +218,14 @@ def test_metrics_only_runs_equal_the_metrics_of_full_runs(short, loop):
 
 
 def test_the_nominal_loop_model_changes_nothing(short):
-    problem = build_problem(short[2])
+    problem = short[2]
     assert compile_horizon(problem, loop=LoopModel()) is compile_horizon(problem)
     assert compile_horizon(problem, loop=LoopModel(delay_samples=1)).key != compile_horizon(problem).key
 
 
 def test_delay_makes_the_controller_see_the_past_state(short):
     """One sample of delay: the controller's first two commands both come from x0."""
-    problem = replace(build_problem(short[2]), x0=[0.3] + [0.0] * 7)
+    problem = replace(short[2], x0=[0.3] + [0.0] * 7)
     delayed = compile_horizon(problem, loop=LoopModel(delay_samples=1)).run(problem)
     plain = compile_horizon(problem).run(problem)
     assert np.array_equal(delayed.u[0], plain.u[0]) and np.array_equal(delayed.x[1], plain.x[1])
@@ -219,15 +245,24 @@ def test_noise_depends_on_seed_and_run_only():
 def test_one_or_two_threads_and_chunking_give_the_same_runs(short, local):
     one = run_campaign(short[2], {**SPEC, "chunk": 7}, threads=1)
     assert _csv(one) == _csv(local)
-    assert local.runs == 24 and list(np.unique(local.values[:, 0] > 0)) == [True]
+    assert local.runs == 24
+
+
+def test_the_varied_values_reach_the_loop(local):
+    """Behaviour, not bookkeeping: the altitude error falls with the steeper z dead-zone slope
+    (the loop gain of the z channel), as in README "Robustness" (-0.90 over 10 000 runs), and
+    every run's error differs from the others'."""
+    z = local.channels.index("z")
+    assert local.sensitivity()["channel.z.deadzone.s_r"]["z"] < -0.5
+    assert len(set(local.metrics[local.ok][:, 2 + z])) == int(local.ok.sum()) > 10
 
 
 def test_a_varied_mass_equals_a_plain_simulation_with_that_mass(short):
     spec = {"runs": 3, "seed": 2, "vary": {"plant.m": {"scale": [0.8, 1.2]}}}
     result = run_campaign(short[2], spec)
     for k in range(3):
-        scenario = short[2].replace({"plant.m": float(result.values[k, 0])})
-        metrics = simulate_sampled(build_problem(scenario)).metrics()
+        scenario = load_scenario(short[0]).replace({"plant.m": float(result.values[k, 0])})
+        metrics = simulate_sampled(scenario.problem()).metrics()
         row = dict(zip(result.header(), list(result.rows())[k]))
         for name, c in metrics["channels"].items():
             assert float(row[f"rmse.{name}"]) == c["rmse"] and float(row[f"peak_u.{name}"]) == c["peak_u"]
@@ -246,7 +281,7 @@ def test_replay_of_run_k_reproduces_its_row_exactly(short, local, tmp_path):
         for key in ("rmse", "max_error", "peak_u"):
             assert float(row[f"{key}.{name}"]) == c[key]
     assert (out / "paper-campaign-run13" / "fig2_outputs.png").stat().st_size > 10_000
-    problem, _ = replay_run(short[0], short[1], 13)
+    problem, _ = replay_run(short[2], short[1], 13)
     assert problem.parameters["plant.m"] == float(row["plant.m"])
     assert problem.x0[0] == float(row["simulation.x0[0]"])
 
@@ -268,10 +303,10 @@ class _Interrupt(LocalEngine):
 
 def test_an_interrupted_campaign_leaves_no_output_and_resumes(short, local, tmp_path):
     with pytest.raises(KeyboardInterrupt):
-        run_campaign(short[2], SPEC, engine=_Interrupt(2), checkpoint=tmp_path)
-    assert not (tmp_path / "runs.csv").exists()
+        run_campaign(short[2], SPEC, engine=_Interrupt(2), checkpoint=Checkpoint(tmp_path))
+    assert not (tmp_path / "runs.csv").exists() and len(list(tmp_path.glob(".partial-*/chunk-*.npz"))) == 2
     rest = _Interrupt(99)
-    result = run_campaign(short[2], SPEC, engine=rest, checkpoint=tmp_path, resume=True)
+    result = run_campaign(short[2], SPEC, engine=rest, checkpoint=Checkpoint(tmp_path, resume=True))
     assert len(rest.ran) == 4 and rest.ran[0] == (8, 12)          # 6 chunks of 4, 2 done before
     assert _csv(result) == _csv(local)
     write_outputs(result, tmp_path, figures=False)
@@ -300,9 +335,24 @@ def test_cli_outputs_and_figures(short, local, tmp_path, capsys):
 
 
 # -- Dask --------------------------------------------------------------------------------------
-def test_embedded_local_cluster_gives_the_same_runs(short, local):
-    result = run_campaign(short[2], SPEC, engine="dask", workers=2)
-    assert _csv(result) == _csv(local)
+def test_embedded_local_cluster_gives_the_same_runs(short):
+    """The workers rebuild the problem from its scenario with the runtime values it was given
+    after it was made (here a heavier yaw inertia and a start off hover)."""
+    changed = replace(short[2].with_parameters({"plant.Iz": 9e-3}), x0=[0.02] + [0.0] * 7)
+    result = run_campaign(changed, SPEC, engine="dask", workers=2)
+    assert _csv(result) == _csv(run_campaign(changed, SPEC, threads=2))
+    assert _csv(result) != _csv(run_campaign(short[2], SPEC, threads=2))
+
+
+def test_a_python_problem_runs_locally_only_and_a_changed_structure_is_caught(short):
+    python = replace(short[2], origin=None)
+    with pytest.raises(ProblemError, match="built in Python.*local engine only"):
+        run_campaign(python, {"runs": 2}, engine="dask", workers=1)
+    assert run_campaign(python, {"runs": 2}).runs == 2
+    job = campaign_job(short[2], {"runs": 2})
+    rebuilt = replace(job, key="0" * 64, problem=None)       # as a worker gets it, naming another loop
+    with pytest.raises(RuntimeError, match="rebuilt from its scenario compiles to loop"):
+        prepared(rebuilt)
 
 
 def _free_port() -> int:
@@ -354,17 +404,37 @@ def test_a_real_scheduler_and_two_workers_give_the_same_runs_csv(short, local, c
     assert (out / "runs.csv").read_text() == _csv(local)
 
 
+def _in_flight(client, address: str, timeout: float = 30.0) -> list:
+    """The campaign tasks the scheduler has on the worker at ``address``, waiting until it has one."""
+    import time
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        tasks = [k for k in client.processing().get(address, ()) if "nnbs-campaign" in str(k)]
+        if tasks:
+            return tasks
+        time.sleep(0.01)
+    return []
+
+
 def test_killing_a_worker_mid_campaign_still_gives_the_complete_identical_result(short, cluster):
+    """The worker is killed while it holds a chunk (asserted at the kill): Dask reruns that chunk
+    on the other worker and the result is complete and identical."""
+    from distributed import Client, default_client
     spec = {**SPEC, "runs": 60, "chunk": 2}
     reference = run_campaign(short[2], spec, threads=2)
+    victim = cluster[1][0]
+    with Client(cluster[0], timeout="30s") as client:
+        address = next(a for a, pid in client.run(os.getpid).items() if pid == victim.pid)
     killed = []
 
     def progress(done, total, seconds):
         if not killed and done >= 4:
-            os.kill(cluster[1][0].pid, signal.SIGKILL)
-            killed.append(done)
+            held = _in_flight(default_client(), address)      # the campaign's own client
+            os.kill(victim.pid, signal.SIGKILL)
+            killed.append((done, held))
 
     result = run_campaign(short[2], spec, engine="dask", scheduler=cluster[0], progress=progress)
-    assert killed and killed[0] < 60 and cluster[1][0].wait(10) == -signal.SIGKILL
+    assert killed and killed[0][0] < 60 and victim.wait(10) == -signal.SIGKILL
+    assert killed[0][1], "the victim held no campaign task when it was killed"
     assert cluster[1][1].poll() is None                # the other worker finished the campaign
     assert _csv(result) == _csv(reference)

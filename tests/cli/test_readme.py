@@ -1,5 +1,6 @@
 """The README's commands and its Python example stay true."""
 import re
+import subprocess
 from pathlib import Path
 
 import pytest
@@ -12,11 +13,15 @@ def _blocks(lang: str) -> list[str]:
 
 
 def test_readme_starts_with_the_two_commands():
+    """The install-and-demo command, then the test command, which CI runs verbatim: .ci/run
+    extracts the README's second bash block (its awk line, run here on the README)."""
     bash = _blocks("bash")
     assert bash[0].strip().endswith("pip install -e . && nnbs demo")
-    assert bash[1].strip().endswith('pip install -e ".[test]" && python -m pytest -q')
+    assert bash[1].strip().endswith('pip install -e ".[test]" && python -m pytest -q -n auto')
     ci = (README.parent / ".ci" / "run").read_text()
-    assert bash[1].strip() in ci
+    awk = re.search(r"awk '([^']*)' README\.md", ci).group(1)
+    extracted = subprocess.run(["awk", awk, str(README)], capture_output=True, text=True, check=True).stdout
+    assert extracted.strip() == bash[1].strip()
 
 
 def test_own_plant_example_runs_and_tracks(tmp_path, monkeypatch):

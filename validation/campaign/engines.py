@@ -8,7 +8,9 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from .job import CampaignJob, run_chunk
+from nnbs.problem import ProblemError
+
+from .job import LOCAL_ONLY, CampaignJob, run_chunk
 
 __all__ = ["Engine", "LocalEngine", "DaskEngine", "make_engine"]
 
@@ -16,19 +18,40 @@ Done = Callable[[int, np.ndarray, np.ndarray], None]
 
 
 class Engine:
-    """Runs chunks ``(start, stop)`` of a :class:`~nnbs.campaign.job.CampaignJob`."""
+    """Runs chunks ``(start, stop)`` of a :class:`~nnbs.campaign.job.CampaignJob`; subclasses
+    implement :meth:`run`.
+    """
 
     name = "engine"
 
     def run(self, job: CampaignJob, chunks: Sequence[tuple[int, int]], done: Done) -> None:
+        """Run ``chunks`` of ``job``, calling ``done(start, values, metrics)`` once per chunk, in
+        any order.
+
+        Parameters
+        ----------
+        job : CampaignJob
+            The campaign.
+        chunks : sequence of (int, int)
+            ``(first run, last run + 1)``.
+        done : callable
+            ``done(start, values (n, keys), metrics (n, nm))``.
+        """
         raise NotImplementedError
 
     def describe(self) -> str:
+        """One line naming the engine (``local (2 threads)``)."""
         return self.name
 
 
 class LocalEngine(Engine):
-    """Chunks one after another in this process, each on ``threads`` C threads."""
+    """Chunks one after another in this process, each on ``threads`` C threads.
+
+    Parameters
+    ----------
+    threads : int
+        C threads, >= 1.
+    """
 
     name = "local"
 
@@ -38,18 +61,28 @@ class LocalEngine(Engine):
         self.threads = int(threads)
 
     def run(self, job: CampaignJob, chunks: Sequence[tuple[int, int]], done: Done) -> None:
+        """See :meth:`Engine.run`."""
         for start, stop in chunks:
             done(*run_chunk(job, start, stop, self.threads))
 
     def describe(self) -> str:
+        """See :meth:`Engine.describe`."""
         return f"local ({self.threads} thread{'s' * (self.threads > 1)})"
 
 
 class DaskEngine(Engine):
-    """Chunks as Dask tasks: on an existing cluster (``scheduler`` = ``"tcp://HOST:PORT"``) or
-    on an embedded ``LocalCluster`` of ``workers`` single-threaded worker processes. Each
-    worker process builds the problem from the job's scenario data and compiles the loop once
-    (cached in the process, and on disk where workers share a cache folder)."""
+    """Chunks as Dask tasks on an existing cluster or an embedded ``LocalCluster``. Each
+    worker process rebuilds the problem from the job's scenario data and compiles the loop once
+    (cached in the process, and on disk where workers share a cache folder); a problem built in
+    Python has no scenario and is refused.
+
+    Parameters
+    ----------
+    workers : int, optional
+        Single-threaded worker processes of the embedded LocalCluster (default 2).
+    scheduler : str, optional
+        The address of an existing cluster's scheduler, ``"tcp://HOST:PORT"``.
+    """
 
     name = "dask"
 
@@ -68,8 +101,11 @@ class DaskEngine(Engine):
         return Client(cluster), cluster
 
     def run(self, job: CampaignJob, chunks: Sequence[tuple[int, int]], done: Done) -> None:
+        """See :meth:`Engine.run`."""
         from distributed import as_completed
 
+        if job.scenario is None:
+            raise ProblemError(LOCAL_ONLY)
         client, cluster = self._client()
         try:
             tag = job.ident[:12]
@@ -84,12 +120,27 @@ class DaskEngine(Engine):
                 cluster.close()
 
     def describe(self) -> str:
+        """See :meth:`Engine.describe`."""
         return f"dask ({self.scheduler})" if self.scheduler else f"dask (LocalCluster, {self.workers or 2} workers)"
 
 
 def make_engine(engine: str | Engine = "local", threads: int = 1, workers: int | None = None,
                 scheduler: str | None = None) -> Engine:
-    """An engine by name: "local" (``threads``), "dask" (``workers`` or ``scheduler``)."""
+    """An engine by name.
+
+    Parameters
+    ----------
+    engine : str or Engine
+        "local" or "dask" (an Engine is returned as given).
+    threads : int
+        C threads of "local".
+    workers, scheduler
+        See :class:`DaskEngine`.
+
+    Returns
+    -------
+    Engine
+    """
     if isinstance(engine, Engine):
         return engine
     if engine == "local":

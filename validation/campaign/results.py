@@ -23,10 +23,37 @@ def _num(v: float) -> float | None:
 
 @dataclass(eq=False)
 class CampaignResult:
-    """``keys`` (varied dotted keys), ``values`` (runs, keys) the values used; ``metrics``
-    (runs, nm) in the columns of :data:`nnbs.sim.fast.horizon.METRIC_FIELDS`;
-    ``channels``/``units``/``input_units`` per chain; ``t`` the sample times (s) of a run
-    (``diverged_at`` is a sample index into it); ``wall_time`` s; ``engine`` description."""
+    """The result of a campaign: one row per run.
+
+    Parameters
+    ----------
+    scenario : str
+        The problem's name.
+    seed : int
+        The campaign's seed.
+    keys : list of str
+        The varied dotted keys.
+    values : numpy.ndarray
+        (runs, keys): the values used, the fields' units.
+    metrics : numpy.ndarray
+        (runs, nm): the columns of :data:`nnbs.sim.fast.horizon.METRIC_FIELDS`.
+    channels : list of str
+        Per chain.
+    steps : list of str
+        ``<chain>.<step>`` per controller step.
+    units, input_units : tuple of str
+        Per chain.
+    Ts, T : float
+        Sample time and horizon of every run, s (``diverged_at`` is a sample index).
+    window : (float, float)
+        The metrics window, s.
+    wall_time : float
+        s.
+    engine : str
+        The engine's description.
+    spec : dict
+        The spec as plain data.
+    """
 
     scenario: str
     seed: int
@@ -68,7 +95,18 @@ class CampaignResult:
         return [FAILURES[int(c)] for c in self._column("failure")]
 
     def rmse(self, channel: str) -> np.ndarray:
-        """RMSE over the window per run (NaN for diverged runs), channel unit."""
+        """RMSE over the window per run (NaN for runs that did not finish).
+
+        Parameters
+        ----------
+        channel : str
+            One of :attr:`channels`.
+
+        Returns
+        -------
+        numpy.ndarray
+            (runs,), the channel's unit.
+        """
         return self._column("rmse", self.channels.index(channel))
 
     def diverged_at(self) -> list[float | None]:
@@ -122,8 +160,18 @@ class CampaignResult:
         return out
 
     def worst(self, n: int = WORST) -> list[int]:
-        """Run indices of the ``n`` worst runs: diverged ones first (earliest first), then by
-        the largest RMSE relative to that channel's median."""
+        """Run indices of the worst runs: failed ones first (earliest first), then by the largest
+        RMSE relative to that channel's median.
+
+        Parameters
+        ----------
+        n : int
+            How many.
+
+        Returns
+        -------
+        list of int
+        """
         ok = self.ok
         score = np.zeros(self.runs)
         for c in self.channels:
@@ -171,6 +219,18 @@ class CampaignResult:
                 "rows": [list(r) for r in self.rows()]}
 
     def plot(self, out_dir, prefix: str = "") -> list:
-        """Write the campaign figures (PNG) to ``out_dir``; returns their paths."""
+        """Write the campaign figures (PNG, :func:`~nnbs.campaign.figures.plot_campaign`).
+
+        Parameters
+        ----------
+        out_dir : os.PathLike
+            The folder.
+        prefix : str
+            Prepended to every file name.
+
+        Returns
+        -------
+        list of pathlib.Path
+        """
         from .figures import plot_campaign
         return plot_campaign(self, out_dir, prefix)

@@ -24,8 +24,23 @@ def _generator(seed: int, run: int) -> np.random.Generator:
 
 
 def draw_values(spec: CampaignSpec, targets: Sequence[Target], runs: Sequence[int]) -> np.ndarray:
-    """The value of every varied key in each of ``runs``: (len(runs), len(targets)), in the
-    fields' units; one uniform or normal draw per key, in the spec's key order."""
+    """The value of every varied key in each run: one uniform or normal draw per key, in the
+    spec's key order, from run k's own stream (seed, k).
+
+    Parameters
+    ----------
+    spec : CampaignSpec
+        The spec.
+    targets : sequence of Target
+        Its keys on the problem (:func:`~nnbs.campaign.keys.resolve_keys`).
+    runs : sequence of int
+        Run indices.
+
+    Returns
+    -------
+    numpy.ndarray
+        (len(runs), len(targets)), in the fields' units.
+    """
     out = np.empty((len(runs), len(targets)))
     for row, k in enumerate(runs):
         rng = _generator(spec.seed, k)
@@ -41,8 +56,22 @@ def draw_values(spec: CampaignSpec, targets: Sequence[Target], runs: Sequence[in
 
 
 def run_problem(problem: Problem, targets: Sequence[Target], values: Sequence[float]) -> Problem:
-    """``problem`` with the values of one run (parameters by ``with_parameters``, no recompile;
-    ``x0``/``w0`` by ``dataclasses.replace``)."""
+    """``problem`` with the values of one run (parameters by ``with_parameters``, no
+    recompile; ``x0``/``w0`` by ``dataclasses.replace``).
+
+    Parameters
+    ----------
+    problem : Problem
+        The nominal problem.
+    targets : sequence of Target
+        The varied keys.
+    values : sequence of float
+        One run's values (a row of :func:`draw_values`).
+
+    Returns
+    -------
+    Problem
+    """
     params = {t.key: float(v) for t, v in zip(targets, values) if t.kind == "parameter"}
     x0, w0 = np.array(problem.x0), np.array(problem.w0)
     for t, v in zip(targets, values):
@@ -57,8 +86,17 @@ def run_problem(problem: Problem, targets: Sequence[Target], values: Sequence[fl
 
 
 class LoopInputs:
-    """The compiled loop's inputs for a chunk of runs: ``s0`` (n, ns), ``P`` (n, np),
-    ``noise`` (n, N + 1, nx) or None."""
+    """The compiled loop's inputs for a chunk of runs.
+
+    Parameters
+    ----------
+    s0 : numpy.ndarray
+        Initial loop states (n, ns).
+    P : numpy.ndarray
+        Parameter vectors (n, np).
+    noise : numpy.ndarray or None
+        Measurement noise tables (n, N + 1, nx), state units.
+    """
 
     def __init__(self, s0: np.ndarray, P: np.ndarray, noise: np.ndarray | None) -> None:
         self.s0, self.P, self.noise = s0, P, noise
@@ -66,8 +104,28 @@ class LoopInputs:
 
 def loop_inputs(problem: Problem, spec: CampaignSpec, targets: Sequence[Target], runs: Sequence[int],
                 values: np.ndarray, initial_state) -> LoopInputs:
-    """Arrays for ``runs`` with their drawn ``values`` (see :func:`draw_values`) without making
-    a Problem per run; ``initial_state(x0, w0) -> s0`` of the compiled horizon."""
+    """The loop inputs of a chunk of runs with their drawn values, without making a Problem
+    per run.
+
+    Parameters
+    ----------
+    problem : Problem
+        The nominal problem.
+    spec : CampaignSpec
+        The spec (its sensor model and seed).
+    targets : sequence of Target
+        The varied keys.
+    runs : sequence of int
+        Run indices (n,).
+    values : numpy.ndarray
+        Their values (n, keys), see :func:`draw_values`.
+    initial_state : callable
+        ``initial_state(x0, w0) -> s0`` of the compiled horizon.
+
+    Returns
+    -------
+    LoopInputs
+    """
     n = len(runs)
     P = np.tile(problem.p, (n, 1))
     X0 = np.tile(problem.x0, (n, 1))

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from .common import (add_command, add_max_samples_argument, add_out_argument, add_scenario_argument,
-                     check_out_dir, load_checked, progress)
+                     check_out_dir, load_problem_from, progress)
 
 __all__ = ["add_parser", "run"]
 
@@ -28,7 +28,7 @@ def run(args: argparse.Namespace) -> int:
 
     from nnbs.analysis.report import analyze
 
-    problem = load_checked(args, "sampled")
+    problem = load_problem_from(args)
     result = analyze(problem, deadzone=args.deadzone, simulate=not args.no_simulate,
                      progress=progress(args))
     folder = out / f"{result.problem.name}-analysis"

@@ -1,5 +1,6 @@
-"""``nnbs campaign``: a robustness campaign on a scenario; runs.csv, summary.json, summary.md and
-figures into a folder (all written atomically; ``--resume`` continues an interrupted one)."""
+"""``nnbs campaign``: a robustness campaign on a scenario's problem; runs.csv, summary.json,
+summary.md and figures into a folder (all written atomically; ``--resume`` continues an
+interrupted one); ``--bench`` prints the engines' throughput (:mod:`nnbs.campaign.throughput`)."""
 from __future__ import annotations
 
 import argparse
@@ -11,7 +12,7 @@ import time
 from pathlib import Path
 
 from .common import (UsageError, add_command, add_out_argument, add_scenario_argument, check_out_dir,
-                     number)
+                     load_scenario_from, number, plant_models)
 
 __all__ = ["add_parser", "run", "format_summary", "write_outputs", "Progress"]
 
@@ -92,41 +93,24 @@ def write_outputs(result, out: Path, figures: bool = True) -> list[Path]:
     return paths
 
 
-def _bench(args, scenario, spec) -> int:
-    """Runs/s of the local pool, Dask with 1 and with ``--workers`` workers, measured in one go
-    (with this process's CPU seconds for the local row and the load average around each row:
-    on a shared machine other work takes cores from the campaign)."""
-    import os
-
+def _bench(args, problem, spec) -> int:
+    """``--bench``: :func:`nnbs.campaign.measure_throughput`, each row printed as it is measured;
+    writes ``bench.json``."""
     from nnbs.codegen.files import write_json_atomic
-    from nnbs.campaign import run_campaign
+    from nnbs.campaign import measure_throughput
 
-    rows = []
-    for label, kw in (("local", {"engine": "local", "threads": args.threads}),
-                      ("dask x1", {"engine": "dask", "workers": 1}),
-                      (f"dask x{args.workers}", {"engine": "dask", "workers": args.workers})):
-        load, cpu = os.getloadavg()[0], time.process_time()
-        result = run_campaign(scenario, spec, plugins=args.plugin, **kw)
-        row = {"engine": label, "runs": result.runs, "seconds": result.wall_time,
-               "runs_per_second": result.runs / result.wall_time, "load_before": load,
-               "load_after": os.getloadavg()[0]}
-        if label == "local":
-            row["cpu_seconds"] = time.process_time() - cpu
-        rows.append(row)
-        print(f"{label:>8}: {result.runs} runs in {result.wall_time:.1f} s = {row['runs_per_second']:.0f} "
-              f"runs/s" + (f", {row['cpu_seconds']:.1f} CPU s" if "cpu_seconds" in row else "")
-              + f" (load average {load:.1f} -> {row['load_after']:.1f})", flush=True)
-    local, one, many = (r["runs_per_second"] for r in rows)
-    ratios = {"dask_speedup": many / one, "dask_overhead_vs_local": 1 - many / local}
-    print(f"Dask x{args.workers} / Dask x1 = {ratios['dask_speedup']:.2f}; Dask x{args.workers} "
-          f"overhead against local ({args.threads} threads) = {100 * ratios['dask_overhead_vs_local']:+.1f} %")
-    write_json_atomic(Path(args.out) / "bench.json", {"rows": rows, **ratios})
+    result = measure_throughput(problem, spec, args.threads, args.workers,
+                                progress=lambda row: print(row.line(), flush=True))
+    print(result.summary().splitlines()[-1])
+    write_json_atomic(Path(args.out) / "bench.json", result.to_dict())
     return 0
 
 
 def run(args: argparse.Namespace) -> int:
-    from nnbs.campaign import run_campaign
-    from nnbs.campaign.run import Checkpoint, campaign_job
+    from dataclasses import replace
+
+    from nnbs.campaign import Checkpoint, campaign_spec, run_campaign
+    from nnbs.scenarios import scenario_file
 
     if args.dask and args.scheduler:
         raise UsageError("--dask starts a local cluster and --scheduler uses an existing one: give one of them")
@@ -134,19 +118,19 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--scheduler {args.scheduler}: must be a Dask scheduler address such as "
                          "tcp://HOST:8786")
     out = check_out_dir(args.out)
-    spec = args.campaign
-    job = campaign_job(args.scenario, spec, args.plugin)   # every check before any run (exits 2)
+    scenario = load_scenario_from(args)
+    spec = campaign_spec(args.campaign or scenario_file(args.scenario))  # default: the scenario file's table
+    problem = scenario.problem(plant_models(args))
     if args.runs is not None:
-        spec = {**job.spec, "runs": args.runs}
-        job = campaign_job(args.scenario, spec, args.plugin)
+        spec = replace(spec, runs=args.runs)                             # --runs is range-checked
     if args.bench:
-        return _bench(args, args.scenario, spec)
+        return _bench(args, problem, spec)
     engine = "dask" if (args.dask or args.scheduler) else "local"
-    result = run_campaign(args.scenario, spec, engine=engine, threads=args.threads, workers=args.workers,
-                          scheduler=args.scheduler, progress=Progress(args.quiet), checkpoint=out,
-                          resume=args.resume, plugins=args.plugin)
+    checkpoint = Checkpoint(out, resume=args.resume)
+    result = run_campaign(problem, spec, engine=engine, threads=args.threads, workers=args.workers,
+                          scheduler=args.scheduler, progress=Progress(args.quiet), checkpoint=checkpoint)
     write_outputs(result, out, figures=not args.no_figures)
-    Checkpoint(out, job).clear()
+    checkpoint.clear()
     print(format_summary(result.summary()))
     print(f"wrote {out}")
     return 0

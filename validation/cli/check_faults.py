@@ -8,7 +8,7 @@ import tempfile
 from nnbs.limits import MAX_SOAK_SECONDS
 
 from .common import (add_command, add_max_samples_argument, add_out_argument, add_scenario_argument,
-                     check_out_dir, load_checked, number, progress)
+                     check_out_dir, load_problem_from, number, progress)
 
 __all__ = ["SOAK_WINDOW_START", "add_parser", "run"]
 
@@ -24,7 +24,7 @@ def run(args: argparse.Namespace) -> int:
     from nnbs.codegen.files import write_files_atomic
     from nnbs.checks.faults import check_faults
 
-    problem = load_checked(args, "sampled")
+    problem = load_problem_from(args)
     say = progress(args)
     with tempfile.TemporaryDirectory(prefix="nnbs-faults-") as tmp:
         result = check_faults(problem, tmp, args.soak_seconds, progress=say)

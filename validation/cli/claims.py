@@ -5,7 +5,7 @@ from __future__ import annotations
 import time
 
 from .common import (UsageError, add_command, add_out_argument, add_scenario_argument, check_out_dir,
-                     load_problem_from, load_scenario_from, progress)
+                     load_scenario_from, plant_models, progress)
 
 __all__ = ["add_parser", "run", "format_report"]
 
@@ -58,7 +58,7 @@ def run(args) -> int:
     from nnbs.claims import FULL, QUICK, run_claims
 
     say = progress(args)
-    result = run_claims(load_problem_from(args, scenario), QUICK if args.quick else FULL,
+    result = run_claims(scenario.problem(plant_models(args)), QUICK if args.quick else FULL,
                         progress=lambda text: say(f"{text} ({time.perf_counter() - start:.0f} s)"))
     result.plot(out)
     write_json_atomic(out / "claims.json", result.to_dict())

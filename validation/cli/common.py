@@ -1,9 +1,9 @@
-"""Arguments, checks and messages shared by the ``nnbs`` commands, and loading the problem they
-name, checked against the run-size limits (no CasADi imported until a command runs)."""
+"""Arguments and messages shared by the ``nnbs`` commands, and the edge where a command turns the
+scenario it names into a Problem (the scenario validator does every check; no CasADi imported
+until a command runs)."""
 from __future__ import annotations
 
 import argparse
-import functools
 import math
 import os
 import sys
@@ -11,12 +11,11 @@ import tempfile
 from pathlib import Path
 from typing import Callable
 
-from nnbs.limits import MAX_SAMPLES, run_size_problem
+from nnbs.limits import MAX_SAMPLES
 
 __all__ = ["SCENARIO_HELP", "UsageError", "Parser", "number", "add_command", "add_scenario_argument",
-           "add_out_argument", "add_max_samples_argument", "check_out_dir", "check_run_size",
-           "progress", "plant_models", "load_scenario_from", "load_problem_from", "load_checked",
-           "output_rows"]
+           "add_out_argument", "add_max_samples_argument", "check_out_dir", "progress", "plant_models",
+           "load_scenario_from", "load_problem_from"]
 
 SCENARIO_HELP = "paper | paper-literal | FILE.toml"
 
@@ -49,7 +48,22 @@ class Parser(argparse.ArgumentParser):
 def number(low: float | None = None, high: float | None = None, *, integer: bool = False,
            strict: bool = True) -> Callable[[str], float | int]:
     """An argparse ``type=``: a finite number (or integer) in ``(low, high]`` (``[low, high]``
-    with ``strict=False``); the error names the range."""
+    with ``strict=False``); the error names the range.
+
+    Parameters
+    ----------
+    low, high : float, optional
+        The bounds (None: none).
+    integer : bool
+        An integer is required.
+    strict : bool
+        ``low`` itself is excluded.
+
+    Returns
+    -------
+    callable
+        ``convert(text) -> number``, raising ``argparse.ArgumentTypeError``.
+    """
     kind = "an integer" if integer else "a finite number"
     parts = [] if low is None else [f"{'>' if strict else '>='} {low:g}"]
     parts += [] if high is None else [f"<= {high:g}"]
@@ -69,12 +83,32 @@ def number(low: float | None = None, high: float | None = None, *, integer: bool
 
 
 def add_command(subparsers, name: str, sentence: str) -> argparse.ArgumentParser:
-    """A sub-command whose one-line help and whose description are the same plain sentence."""
+    """A sub-command whose one-line help and whose description are the same plain sentence.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The ``nnbs`` sub-commands.
+    name : str
+        The command.
+    sentence : str
+        What it does (lower case, no full stop).
+
+    Returns
+    -------
+    argparse.ArgumentParser
+    """
     return subparsers.add_parser(name, help=sentence, description=sentence[0].upper() + sentence[1:] + ".")
 
 
 def add_scenario_argument(parser: argparse.ArgumentParser) -> None:
-    """``--scenario S`` (default: paper) and ``--plugin FILE.py`` (repeatable)."""
+    """Add ``--scenario S`` (default: paper) and ``--plugin FILE.py`` (repeatable).
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The command's parser.
+    """
     parser.add_argument("--scenario", default="paper", help=SCENARIO_HELP)
     parser.add_argument("--plugin", action="append", default=[], metavar="FILE.py",
                         help="a Python file whose PlantModel objects a scenario's [plant] model "
@@ -82,7 +116,17 @@ def add_scenario_argument(parser: argparse.ArgumentParser) -> None:
 
 
 def add_out_argument(parser: argparse.ArgumentParser, default: str | None = "out", what: str = "output folder") -> None:
-    """``--out DIR``; ``default=None`` makes it required."""
+    """Add ``--out DIR``.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The command's parser.
+    default : str or None
+        Its default (None: required).
+    what : str
+        Its help.
+    """
     if default is None:
         parser.add_argument("--out", required=True, help=what)
     else:
@@ -90,15 +134,34 @@ def add_out_argument(parser: argparse.ArgumentParser, default: str | None = "out
 
 
 def add_max_samples_argument(parser: argparse.ArgumentParser) -> None:
-    """``--max-samples N``: the bound on the samples of one run (see :mod:`nnbs.limits`)."""
+    """Add ``--max-samples N``: the bound on the samples of one run, which the scenario
+    validator applies (see :mod:`nnbs.limits`).
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The command's parser.
+    """
     parser.add_argument("--max-samples", type=number(1, integer=True, strict=False), default=MAX_SAMPLES,
                         help="refuse a run of more samples than this (T / Ts; its outputs take "
                              "about 1.2 kB per sample in memory)")
 
 
 def check_out_dir(path: str | os.PathLike, flag: str = "--out") -> Path:
-    """``path`` as a folder that exists or can be created, and is writable; raises
-    :class:`UsageError` naming ``flag`` otherwise. Nothing is created."""
+    """An output folder that exists or can be created, and is writable; nothing is created.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The folder.
+    flag : str
+        The flag that named it, for the message.
+
+    Returns
+    -------
+    pathlib.Path
+        Raises :class:`UsageError` naming ``flag``.
+    """
     out = Path(path)
     if out.exists() and not out.is_dir():
         raise UsageError(f"{flag} {path}: is a file, not a folder (give a folder to write into)")
@@ -117,87 +180,83 @@ def check_out_dir(path: str | os.PathLike, flag: str = "--out") -> Path:
     return out
 
 
-def check_run_size(T: float, dt: float, rows: int, max_samples: int, what: str) -> None:
-    """Raise :class:`UsageError` naming ``what`` (the flag or field that set ``dt`` or ``T``) when a
-    run over ``T`` s on a ``dt`` s grid is above the limits (see :mod:`nnbs.limits`)."""
-    problem = run_size_problem(T, dt, rows, max_samples)
-    if problem is not None:
-        raise UsageError(f"{what}: {problem}; raise the sample time or shorten the horizon")
-
-
 def progress(args: argparse.Namespace) -> Callable[[str], None]:
-    """``say(text)``: one line ``nnbs <command>: text`` on stderr, nothing with ``--quiet``."""
+    """The progress printer of a command.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    callable
+        ``say(text)``: one line ``nnbs <command>: text`` on stderr, nothing with ``--quiet``.
+    """
     def say(text: str) -> None:
         if not getattr(args, "quiet", False):
             print(f"nnbs {args.command}: {text}", file=sys.stderr, flush=True)
     return say
 
 
-@functools.lru_cache(maxsize=None)
-def _plugin_models(paths: tuple[str, ...]) -> tuple:
-    """The plant models of the ``--plugin`` files ``paths``, each file imported once per process
-    (a command needs the models for the scenario, a derived scenario and the problem)."""
-    from nnbs.scenarios import load_plugin
-    return tuple(m for path in paths for m in load_plugin(path))
+def plant_models(args: argparse.Namespace) -> list:
+    """The plant models of the ``--plugin`` files (each file imported once per process).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    list of PlantModel
+    """
+    from nnbs.scenarios import plugin_models
+    return plugin_models(getattr(args, "plugin", []))
 
 
-def plant_models(args: argparse.Namespace) -> dict:
-    """Name -> plant model: the built-in and installed ones and those of ``--plugin`` files."""
-    from nnbs.scenarios import known_plants
-    return known_plants(_plugin_models(tuple(map(str, getattr(args, "plugin", [])))))
+def load_scenario_from(args: argparse.Namespace, name: str | None = None, ts: float | None = None):
+    """The scenario a command names, checked by the scenario validator (the one place the
+    checks live).
 
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line. ``--scenario`` (unless ``name``), ``--plugin``, ``--max-samples``.
+    name : str, optional
+        A scenario name or file instead of ``--scenario``.
+    ts : float, optional
+        The ``--ts`` flag: the scenario's sample time instead of its own; the validator's
+        message about it is turned into one naming the flag.
 
-def load_scenario_from(args: argparse.Namespace):
-    """The scenario ``--scenario`` names (its model may come from ``--plugin``)."""
-    from nnbs.scenarios import load_scenario
-    return load_scenario(args.scenario, plant_models(args))
+    Returns
+    -------
+    Scenario
+        Raises :class:`~nnbs.scenarios.ScenarioError` or :class:`UsageError`.
+    """
+    from nnbs.scenarios import ScenarioError, known_plants, load_scenario
 
-
-def load_problem_from(args: argparse.Namespace, scenario=None):
-    """The problem of ``scenario`` (default: the one ``--scenario`` names)."""
-    from nnbs.scenarios.build import build_problem
-    plants = plant_models(args)
-    return build_problem(scenario or load_scenario_from(args), plants)
-
-
-def output_rows(scenario, mode: str) -> int:
-    """Numbers stored per output sample of a run of ``scenario`` in ``mode``: the stacked rows
-    ``[x; r; u; Uz; z; G_hat]``, plus the states and weights of a continuous run."""
-    steps = sum(c.order for c in scenario.channels)
-    nu = len(scenario.channels)
-    rows = steps + 3 * nu + 2 * steps            # every state belongs to one chain step
-    if mode == "continuous":
-        net = scenario.network
-        nw = sum(2 * (net.centre_count(d) + int(net.bias)) for c in scenario.channels
-                 for d in net.input_dims(c.order))
-        rows += steps + nw
-    return rows
-
-
-def load_checked(args: argparse.Namespace, mode: str, ts: float | None = None, scenario=None):
-    """The problem of ``scenario`` (default: the one ``--scenario`` names) with sample time ``ts``
-    (the ``--ts`` flag) if given, refused with a message naming the flag or field, before any
-    work, when its run is above the limits of :mod:`nnbs.limits`."""
-    from nnbs.limits import integrator_work_problem
-    from nnbs.scenarios import ScenarioError
-
-    scenario = scenario or load_scenario_from(args)
-    sim = scenario.simulation
+    plants = known_plants(plant_models(args))
     max_samples = getattr(args, "max_samples", MAX_SAMPLES)
-    if ts is not None:
-        if not ts < sim.T:
-            raise UsageError(f"--ts {ts:g}: must be < the horizon T = {sim.T:g} s of scenario {scenario.name}")
-        check_run_size(sim.T, ts, output_rows(scenario, "sampled"), max_samples, f"--ts {ts:g}")
-        try:
-            scenario = scenario.replace({"simulation.Ts": ts}, plant_models(args))
-        except ScenarioError as exc:
-            raise UsageError(f"--ts {ts:g}: {exc}") from None
-    what = f"scenario {scenario.name}: simulation.T = {sim.T:g}"
-    dt = sim.continuous.output_dt if mode == "continuous" else scenario.simulation.Ts
-    check_run_size(sim.T, dt, output_rows(scenario, mode), max_samples, what)
-    if mode == "continuous":
-        work = integrator_work_problem(sim.T, sim.continuous.output_dt, sim.continuous.max_steps)
-        if work:
-            raise UsageError(f"scenario {scenario.name}: simulation.continuous.max_steps = "
-                             f"{sim.continuous.max_steps}: {work}")
-    return load_problem_from(args, scenario)
+    scenario = load_scenario(name or args.scenario, plants, max_samples=max_samples)
+    if ts is None:
+        return scenario
+    try:
+        return scenario.replace({"simulation.Ts": ts}, plants, max_samples=max_samples)
+    except ScenarioError as exc:
+        raise UsageError(f"--ts {ts:g}: {exc.rule or exc} (scenario {scenario.name})") from None
+
+
+def load_problem_from(args: argparse.Namespace, name: str | None = None, ts: float | None = None):
+    """The Problem of :func:`load_scenario_from`: the one place a command makes its Problem.
+
+    Parameters
+    ----------
+    args, name, ts
+        As :func:`load_scenario_from`.
+
+    Returns
+    -------
+    Problem
+    """
+    return load_scenario_from(args, name, ts).problem(plant_models(args))

@@ -5,7 +5,8 @@ import argparse
 import json
 from pathlib import Path
 
-from .common import add_command, add_max_samples_argument, add_out_argument, check_out_dir, load_checked, progress
+from .common import (add_command, add_max_samples_argument, add_out_argument, check_out_dir, load_problem_from,
+                     progress)
 from .simulate import run_and_save
 
 __all__ = ["DEMO_RUNS", "add_parser", "run"]
@@ -55,8 +56,7 @@ def run(args: argparse.Namespace) -> int:
 
     out = check_out_dir(args.out)
     say = progress(args)
-    from nnbs.scenarios import load_scenario
-    problems = [load_checked(args, mode, ts, load_scenario(name)) for name, mode, ts in DEMO_RUNS]
+    problems = [load_problem_from(args, name, ts) for name, mode, ts in DEMO_RUNS]
     all_metrics = []
     for (name, mode, ts), problem in zip(DEMO_RUNS, problems):
         print(f"running {name} {mode}" + (f" at Ts = {ts:g} s" if ts else ""), flush=True)

@@ -7,7 +7,7 @@ import sys
 import tempfile
 
 from .common import (add_command, add_max_samples_argument, add_out_argument, add_scenario_argument,
-                     check_out_dir, load_checked, number)
+                     check_out_dir, load_problem_from, number)
 
 __all__ = ["add_parser", "run"]
 
@@ -26,7 +26,7 @@ def run(args) -> int:
     if missing:
         print(f"nnbs pil: {missing}", file=sys.stderr)
         return 2
-    problem = load_checked(args, "sampled")
+    problem = load_problem_from(args)
     with tempfile.TemporaryDirectory(prefix="nnbs-pil-") as tmp:
         try:
             result = run_pil(problem, args.work or tmp, args.real, args.opt, args.seconds,

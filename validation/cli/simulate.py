@@ -6,7 +6,7 @@ import io
 from pathlib import Path
 
 from .common import (UsageError, add_command, add_max_samples_argument, add_out_argument,
-                     add_scenario_argument, check_out_dir, load_checked, number, progress)
+                     add_scenario_argument, check_out_dir, load_problem_from, number, progress)
 
 __all__ = ["MODES", "add_parser", "run", "run_and_save", "save_run"]
 
@@ -50,7 +50,7 @@ def run(args: argparse.Namespace) -> int:
     out = check_out_dir(args.out)
     if args.campaign is not None or args.run is not None:
         return _replay(args, out)
-    problem = load_checked(args, args.mode, args.ts)
+    problem = load_problem_from(args, ts=args.ts)
     progress(args)(f"simulating {problem.name} ({args.mode}, T = {problem.T:g} s)")
     _, metrics, run_dir = run_and_save(problem, args.mode, out)
     print(format_table([metrics]))
@@ -62,6 +62,7 @@ def _replay(args: argparse.Namespace, out: Path) -> int:
     """``--run K`` of a campaign (``--campaign FILE`` or the scenario's own table) alone, with
     full trajectories and figures; its metrics equal the campaign's runs.csv row K."""
     from nnbs.campaign import replay_run
+    from nnbs.scenarios import scenario_file
     from nnbs.sim.metrics import format_table
 
     if args.run is None:
@@ -70,7 +71,8 @@ def _replay(args: argparse.Namespace, out: Path) -> int:
         raise UsageError("--run: a campaign run is replayed sampled, at the scenario's Ts "
                          "(leave out --ts and --mode)")
     progress(args)(f"replaying run {args.run} of the campaign")
-    problem, result = replay_run(args.scenario, args.campaign, args.run, args.plugin)
+    spec = args.campaign or scenario_file(args.scenario)         # default: the scenario file's own table
+    problem, result = replay_run(load_problem_from(args), spec, args.run)
     _, metrics, run_dir = save_run(result, out / f"{problem.name}-campaign-run{args.run}")
     print(format_table([metrics]))
     print(f"wrote {run_dir}")

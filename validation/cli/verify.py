@@ -8,7 +8,7 @@ import tempfile
 from nnbs.limits import MAX_VERIFY_POINTS
 
 from .common import (add_command, add_max_samples_argument, add_scenario_argument, check_out_dir,
-                     load_checked, number)
+                     load_problem_from, number)
 
 __all__ = ["add_parser", "run"]
 
@@ -16,7 +16,7 @@ __all__ = ["add_parser", "run"]
 def run(args: argparse.Namespace) -> int:
     if args.work is not None:
         check_out_dir(args.work, "--work")
-    problem = load_checked(args, "sampled")
+    problem = load_problem_from(args)
     from nnbs.checks.verify import verify
 
     with tempfile.TemporaryDirectory(prefix="nnbs-verify-") as tmp:
