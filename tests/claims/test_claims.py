@@ -180,7 +180,7 @@ def test_claims_quick_cli(tmp_path, capsys):
 
 
 def testfailure_boundary_of_a_constructed_sweep():
-    from nnbs.claims.experiments import failure_boundary
+    from nnbs.claims.tracking import failure_boundary
     sweep = {f"breakpoint_x{f:g}": {"factor": f} for f in (0.5, 2.0, 4.0, 10.0)}
     sweep.update({f"slope_x{f:g}": {"factor": f} for f in (0.1, 0.5, 2.0)})
     failures = {"breakpoint_x4": 4.0, "breakpoint_x10": 10.0, "slope_x0.1": 0.1}

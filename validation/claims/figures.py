@@ -25,7 +25,7 @@ def plot_decay(plot: dict, path: Path) -> Path:
     Parameters
     ----------
     plot : dict
-        The claim's plot data (:attr:`~nnbs.claims.experiments.Claim.plot`).
+        The claim's plot data (:attr:`~nnbs.claims.settings.Claim.plot`).
     path : pathlib.Path
         The PNG file.
 
@@ -72,7 +72,7 @@ def plot_ablations(plot: dict, path: Path) -> Path:
     Parameters
     ----------
     plot : dict
-        The claim's plot data (:attr:`~nnbs.claims.experiments.Claim.plot`).
+        The claim's plot data (:attr:`~nnbs.claims.settings.Claim.plot`).
     path : pathlib.Path
         The PNG file.
 
@@ -104,7 +104,7 @@ def plot_deadzone(plot: dict, path: Path) -> Path:
     Parameters
     ----------
     plot : dict
-        The claim's plot data (:attr:`~nnbs.claims.experiments.Claim.plot`).
+        The claim's plot data (:attr:`~nnbs.claims.settings.Claim.plot`).
     path : pathlib.Path
         The PNG file.
 
@@ -139,7 +139,7 @@ def plot_uub(plot: dict, path: Path) -> Path:
     Parameters
     ----------
     plot : dict
-        The claim's plot data (:attr:`~nnbs.claims.experiments.Claim.plot`).
+        The claim's plot data (:attr:`~nnbs.claims.settings.Claim.plot`).
     path : pathlib.Path
         The PNG file.
 

@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from . import figures
-from .experiments import Claim
+from .settings import Claim
 
 __all__ = ["ClaimsResult", "FIGURES"]
 
@@ -28,7 +28,7 @@ class ClaimsResult:
     scenario : str
         The problem's name.
     claims : list of Claim
-        One :class:`~nnbs.claims.experiments.Claim` per row, in :data:`~nnbs.claims.CLAIM_IDS` order.
+        One :class:`~nnbs.claims.settings.Claim` per row, in :data:`~nnbs.claims.CLAIM_IDS` order.
     ablations : dict
         Name -> ``{rmse: {channel: value}, status, T}``.
     deadzone : dict
@@ -36,7 +36,7 @@ class ClaimsResult:
     tuned : dict
         The RMSE of the problem and of the tuned one (``{name: record}``).
     settings : dict
-        The sizes used (:class:`~nnbs.claims.experiments.ClaimsSettings`).
+        The sizes used (:class:`~nnbs.claims.settings.ClaimsSettings`).
     wall_time : float
         s.
     figure_files : list of str

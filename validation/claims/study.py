@@ -10,8 +10,9 @@ from nnbs.scenarios import load_problem
 from nnbs.scenarios.origin import scenario_of
 
 from . import variants as V
-from .experiments import (FULL, ClaimsSettings, deadzone_claim, finite_time_claim, learning_claim,
-                          sample_rate_claim, short_time_claim, uub_claim)
+from .experiments import finite_time_claim, learning_claim, uub_claim
+from .settings import FULL, ClaimsSettings, tracking_run
+from .tracking import deadzone_claim, sample_rate_claim, short_time_claim
 from .result import ClaimsResult
 
 __all__ = ["CLAIM_IDS", "run_claims"]
@@ -31,7 +32,7 @@ def run_claims(problem: Problem, settings: ClaimsSettings = FULL, *, option: Pro
         A quadrotor problem made from a scenario (the variants are edits of its scenario; the
         Theorem 4 row uses the quadrotor's f and g of the numpy oracle).
     settings : ClaimsSettings
-        The sizes (:data:`FULL` or :data:`~nnbs.claims.experiments.QUICK`).
+        The sizes (:data:`FULL` or :data:`~nnbs.claims.settings.QUICK`).
     option : Problem, optional
         The finite-time design compared in the decay row (default: "paper-finite-time").
     literal : Problem, optional
@@ -68,8 +69,7 @@ def run_claims(problem: Problem, settings: ClaimsSettings = FULL, *, option: Pro
     claims.append(short_time_claim(problem, literal, settings))
     progress("sample rates")
     claims.append(sample_rate_claim(problem, literal, settings))
-    horizon = (lambda p: p) if settings.horizon is None else (lambda p: V.with_horizon(p, settings.horizon))
-    rows = V.run_metrics([horizon(problem), horizon(tuned)], settings.threads)
+    rows = V.run_metrics([tracking_run(problem, settings), tracking_run(tuned, settings)], settings.threads)
     compared = {p.name: V.rmse_row(m) for p, m in zip((problem, tuned), rows)}
     assert tuple(c.id for c in claims) == CLAIM_IDS
     return ClaimsResult(problem.name, claims, ablations, sweep, compared, asdict(settings),
