@@ -3,7 +3,7 @@ Function and the numpy reference, at random points and in the sampled-data close
 
 (1) random points where the controller operates (:mod:`nnbs.checks.points`: the box of the
 closed-loop run's states, references and weights, widened, or a box the caller gives): compiled C
-(double, float) vs ``Controller.step`` vs :class:`nnbs.oracle.reference.ReferenceController` (the
+(double, float) vs ``Controller.step`` vs :class:`nnbs.oracle.ReferenceController` (the
 numpy twin, given the controller's design numbers), judged by ``|a - b|`` against the rounding
 bound of the step's operations in each one's precision (absolute and relative errors reported);
 (2) the closed loop with the compiled C controller in the loop
@@ -20,7 +20,7 @@ import numpy as np
 
 from nnbs.checks.loop import compiled_controller, run_c_in_loop
 from nnbs.checks.points import FLOAT_MAX, OperatingBox, agreement, operating_box, step_bounds
-from nnbs.oracle.reference import ReferenceController
+from nnbs.oracle import ReferenceController
 from nnbs.problem import Problem
 from nnbs.sim.results import SimulationResult
 from nnbs.sim.sampled import simulate_sampled
