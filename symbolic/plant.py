@@ -94,12 +94,12 @@ def _has_nonfinite_constant(expr: ca.SX) -> bool:
 def _symbol_column(value, label: str, scalar: bool = False) -> ca.SX:
     """``value`` as a column of distinct SX symbols (``ca.SX.sym``), or a one-line error."""
     if not isinstance(value, ca.SX):
-        kind = "MX symbols (use ca.SX.sym)" if isinstance(value, ca.MX) else type(value).__name__
-        raise ValueError(f"{label}: must be CasADi SX symbols (ca.SX.sym), got {kind}")
+        kind = "MX symbols" if isinstance(value, ca.MX) else type(value).__name__
+        raise ValueError(f"{label}: must be a column of scalar CasADi SX symbols (ca.SX.sym), got {kind}")
     column = ca.vec(value)
     names = [column[k] for k in range(column.numel())]
     if not all(e.is_symbolic() for e in names):
-        raise ValueError(f"{label}: must be CasADi SX symbols (ca.SX.sym), not expressions: {value}")
+        raise ValueError(f"{label}: must be a column of scalar symbols (ca.SX.sym), not expressions: {value}")
     if len({e.element_hash() for e in names}) != len(names):
         raise ValueError(f"{label}: the symbols must be distinct, got {value}")
     if scalar and column.numel() != 1:

@@ -289,8 +289,11 @@ class Problem:
             arr = np.array(value, dtype=float).reshape(-1)
         except (TypeError, ValueError):
             raise _fail(name, value, f"must be {n} numbers ({what})") from None
-        if arr.size != n or not np.all(np.isfinite(arr)):
+        if arr.size != n:
             raise _fail(name, value, f"must be {n} finite numbers ({what}), got {arr.size}")
+        if not np.all(np.isfinite(arr)):
+            bad = int(np.argmax(~np.isfinite(arr)))
+            raise _fail(name, value, f"must be {n} finite numbers ({what}); entry {bad} is {arr[bad]}")
         arr.setflags(write=False)
         return arr
 
@@ -311,9 +314,19 @@ class Problem:
         return self._vector("w0", w, layout.nw, "weights")
 
     def _check_initial_floor(self) -> None:
-        """(11) and (17) divide by G^ = max(W^T Theta, g_min): it must be > 0 at the start."""
+        """(11) and (17) divide by G^ = max(W^T Theta, g_min): it must be > 0 at the start; the
+        plant's terms and the references must be finite there (a NaN from the user's expressions
+        would otherwise surface only as a run that fails at its first sample)."""
+        bad = self.plant.nonfinite_terms(self.x0, 0.0, self.p)
+        if bad:
+            raise ProblemError(f"Problem.plant: {', '.join(bad)} {'is' if len(bad) == 1 else 'are'} NaN or "
+                               "infinite at the start (x = x0, t = 0, the problem's parameters): check the "
+                               "expression (casadi functions, not math ones; no division by a state that "
+                               "starts at 0)")
         r0 = self.reference(0.0, self.p)
         G = np.array(self.controller.control(self.x0, r0, self.w0)[4]).reshape(-1)
+        if not np.all(np.isfinite(r0)):
+            raise ProblemError(f"Problem.reference: r(0) = {np.array(r0).ravel().tolist()} is not finite")
         steps = [(ch.name, i + 1) for ch in self.controller.chains for i in range(ch.order)]
         for (chain, step), g in zip(steps, G):
             if not g > 0:

@@ -25,10 +25,10 @@ def test_a_valid_plant_is_accepted():
 
 
 @pytest.mark.parametrize("make, words", [
-    (lambda x, t: StrictFeedbackPlant(ca.MX.sym("x", 2), t, []), "StrictFeedbackPlant.x: must be CasADi SX symbols (ca.SX.sym), got MX"),
-    (lambda x, t: StrictFeedbackPlant(x, ca.MX.sym("t"), []), "StrictFeedbackPlant.t: must be CasADi SX symbols"),
-    (lambda x, t: StrictFeedbackPlant(x, t, [_chain(x)], p=ca.MX.sym("k")), "StrictFeedbackPlant.p: must be CasADi SX symbols"),
-    (lambda x, t: StrictFeedbackPlant(x, t, [_chain(x)], p=2 * ca.SX.sym("k")), "StrictFeedbackPlant.p: must be CasADi SX symbols (ca.SX.sym), not expressions"),
+    (lambda x, t: StrictFeedbackPlant(ca.MX.sym("x", 2), t, []), "StrictFeedbackPlant.x: must be a column of scalar CasADi SX symbols (ca.SX.sym), got MX"),
+    (lambda x, t: StrictFeedbackPlant(x, ca.MX.sym("t"), []), "StrictFeedbackPlant.t: must be a column of scalar CasADi SX symbols"),
+    (lambda x, t: StrictFeedbackPlant(x, t, [_chain(x)], p=ca.MX.sym("k")), "StrictFeedbackPlant.p: must be a column of scalar CasADi SX symbols"),
+    (lambda x, t: StrictFeedbackPlant(x, t, [_chain(x)], p=2 * ca.SX.sym("k")), "StrictFeedbackPlant.p: must be a column of scalar symbols (ca.SX.sym), not expressions"),
     (lambda x, t: StrictFeedbackPlant(x, ca.SX.sym("t", 2), [_chain(x)]), "StrictFeedbackPlant.t: must be one scalar symbol"),
     (lambda x, t: StrictFeedbackPlant(x, t, ["y"]), "StrictFeedbackPlant.chains[0]: must be an nnbs.symbolic.Chain"),
     (lambda x, t: _chain(x, g=(1, ca.MX.sym("k"))), "Chain[y].g of step 2: must be a number or a scalar CasADi SX expression, got an MX expression"),

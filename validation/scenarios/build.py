@@ -4,6 +4,7 @@ of :func:`scenario_parameters` becomes a runtime parameter of the problem, and t
 ``origin`` remembers the scenario (:class:`~nnbs.problem.ScenarioOrigin`)."""
 from __future__ import annotations
 
+import traceback
 from typing import Mapping
 
 import casadi as ca
@@ -11,10 +12,10 @@ import numpy as np
 
 from nnbs.names import c_name
 from nnbs.problem import Problem, ScenarioOrigin
-from nnbs.symbolic import (ChainController, Controller, DeadZone, FiniteTime, RBFBasis, diagonal_centres,
-                           grid_centres, nn_input_dim)
+from nnbs.symbolic import (ChainController, Controller, DeadZone, FiniteTime, RBFBasis, StrictFeedbackPlant,
+                           diagonal_centres, grid_centres, nn_input_dim)
 
-from .plants import PlantModel, known_plants
+from .plants import QUADROTOR, PlantModel, PluginError, known_plants
 from .schema import Scenario, ScenarioError
 from .tables import NetworkConfig, Sinusoid
 
@@ -115,14 +116,10 @@ def build_problem(sc: Scenario, plants: Mapping[str, PlantModel] | None = None) 
     def coefficients(ch, table: str) -> dict:
         return {k: sym[f"channel.{ch.name}.{table}.{k}"] for k in SINUSOID_PARAMETERS}
 
-    plant = model.build({k: sym[f"plant.{k}"] for k in sc.plant.values}, deadzones,
+    plant = _user_plant(model, {k: sym[f"plant.{k}"] for k in sc.plant.values}, deadzones,
                         lambda j, t: sinusoid(sc.channels[j].disturbance, t,
                                               coefficients(sc.channels[j], "disturbance")),
                         ca.vertcat(*sym.values()))
-    if [(c.name, c.order) for c in plant.chains] != [(c.name, c.order) for c in model.channels]:
-        raise ValueError(f"plant model {model.name!r}: build() returned chains "
-                         f"{[(c.name, c.order) for c in plant.chains]}, it declares "
-                         f"{[(c.name, c.order) for c in model.channels]}")
     chains = []
     for j, ch in enumerate(sc.channels):
         dims = [nn_input_dim(sc.network.inputs, ch.order, i, sc.network.include_reference)
@@ -144,6 +141,37 @@ def build_problem(sc: Scenario, plants: Mapping[str, PlantModel] | None = None) 
         input_units=tuple(c.input_unit for c in model.channels), state_names=model.state_names,
         state_scale=model.state_scale, input_scale=model.input_scale,
         origin=ScenarioOrigin.of(sc.to_dict(), () if model.plugin_file is None else (model.plugin_file,)))
+
+
+def _user_plant(model: PlantModel, params: dict, deadzones: list, disturbances, p) -> StrictFeedbackPlant:
+    """``model.build(...)``, with what goes wrong in a user's model (a plugin file or an installed
+    package) as a :class:`PluginError`: one line naming the file and line, the function and the
+    problem (the traceback stays attached for ``--traceback``)."""
+    function = f"{getattr(model.build, '__name__', 'build')}()"
+    if model is QUADROTOR:
+        plant = model.build(params, deadzones, disturbances, p)
+    else:
+        where = model.plugin_file or f"plant model {model.name!r} (installed)"
+        try:
+            plant = model.build(params, deadzones, disturbances, p)
+        except Exception as exc:                  # the user's code: whatever it raised
+            frames = [f for f in traceback.extract_tb(exc.__traceback__) if f.filename == model.plugin_file]
+            at = f"{where}:{frames[-1].lineno}" if frames else where
+            if isinstance(exc, KeyError) and exc.args and exc.args[0] not in params:
+                problem = (f"reads params[{exc.args[0]!r}], not a [plant] key of model {model.name!r} "
+                           f"(declared: {', '.join(params) or 'none'}; add it to PlantModel.parameters)")
+            else:
+                problem = f"raised {type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
+            raise PluginError(f"{at}: {function} of plant model {model.name!r} {problem}") from exc
+        if not isinstance(plant, StrictFeedbackPlant):
+            raise PluginError(f"{where}: {function} of plant model {model.name!r} returned "
+                              f"{type(plant).__name__}, not an nnbs.symbolic.StrictFeedbackPlant")
+    got = [(c.name, c.order) for c in plant.chains]
+    declared = [(c.name, c.order) for c in model.channels]
+    if got != declared:
+        raise PluginError(f"{model.plugin_file or model.name}: {function} of plant model {model.name!r} "
+                          f"returned chains (name, order) {got}, the model declares {declared}")
+    return plant
 
 
 def initial_weights(sc: Scenario, controller: Controller) -> np.ndarray:

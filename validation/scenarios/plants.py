@@ -168,6 +168,9 @@ def load_plugin(path: str | os.PathLike) -> list[PlantModel]:
     path = pathlib.Path(path).resolve()
     if not path.is_file():
         raise PluginError(f"--plugin {path}: no such file (a Python file defining PlantModel objects)")
+    if path.suffix != ".py":
+        raise PluginError(f"--plugin {path}: must be a Python file (.py) defining PlantModel objects"
+                          + ("; a scenario file goes to --scenario" if path.suffix == ".toml" else ""))
     spec = importlib.util.spec_from_file_location(f"nnbs_plugin_{path.stem}", path)
     module = importlib.util.module_from_spec(spec)
     try:
@@ -231,13 +234,28 @@ def known_plants(plugins: Sequence[PlantModel] = ()) -> dict[str, PlantModel]:
     Parameters
     ----------
     plugins : sequence of PlantModel
-        Models besides the built-in and installed ones (later ones override earlier ones of the
-        same name).
+        Models besides the built-in and installed ones.
 
     Returns
     -------
     dict of str to PlantModel
-        Name -> model: the built-in quadrotor, the installed ones and ``plugins``.
+        Name -> model: the built-in quadrotor, the installed ones and ``plugins``;
+        :class:`PluginError` when two of them share a name (a plugin cannot replace the built-in
+        quadrotor).
     """
-    return {m.name: m for m in (QUADROTOR, *installed_plants(), *plugins)}
+    models: dict[str, PlantModel] = {}
+    for m in (QUADROTOR, *installed_plants(), *plugins):
+        seen = models.get(m.name)
+        if seen is not None and seen is not m and not (m.plugin_file and seen.plugin_file == m.plugin_file):
+            raise PluginError(f"{_source(m)}: defines plant model {m.name!r}, a name already given by "
+                              f"{_source(seen)}: choose another name")
+        models[m.name] = m
+    return models
+
+
+def _source(model: PlantModel) -> str:
+    """Where a model comes from, for messages."""
+    if model is QUADROTOR:
+        return "the built-in model"
+    return f"--plugin {model.plugin_file}" if model.plugin_file else f"the installed plant model {model.name!r}"
 
