@@ -12,7 +12,8 @@ from typing import Any
 
 __all__ = ["MAX_SAMPLES", "MAX_OUTPUT_BYTES", "OUTPUT_COPIES", "MAX_NODES", "MAX_INPUT_DIM",
            "MAX_STEPS_PER_OUTPUT", "MAX_INTEGRATOR_STEPS", "MAX_SOAK_SECONDS", "MAX_VERIFY_POINTS",
-           "output_layout", "output_rows", "output_bytes", "run_size_problem",
+           "MAX_CAMPAIGN_RUNS", "output_layout", "output_rows", "output_bytes", "run_size_problem",
+           "campaign_size_problem",
            "integrator_work_problem", "run_limits_problem", "format_bytes"]
 
 #: Default bound on the samples of one run (``T / Ts`` sampled, ``T / output_dt`` continuous):
@@ -36,6 +37,9 @@ MAX_INTEGRATOR_STEPS = 10_000_000_000
 MAX_SOAK_SECONDS = 1e6
 #: Most random points of ``nnbs verify``.
 MAX_VERIFY_POINTS = 10_000_000
+#: Most runs of one campaign: it keeps one row of results per run as a run keeps one row of
+#: outputs per sample, so the same bound as a run's samples (:data:`MAX_SAMPLES`).
+MAX_CAMPAIGN_RUNS = MAX_SAMPLES
 
 
 def output_layout(nx: int, nr: int, nu: int, nsteps: int) -> tuple[tuple[str, int], ...]:
@@ -146,6 +150,30 @@ def run_size_problem(T: float, dt: float, rows: int, max_samples: int = MAX_SAMP
     if size > MAX_OUTPUT_BYTES:
         return (f"{_count(samples)} samples of {rows} outputs take about {format_bytes(size)}, more "
                 f"than the limit of {format_bytes(MAX_OUTPUT_BYTES)}")
+    return None
+
+
+def campaign_size_problem(runs: int, columns: int) -> str | None:
+    """Why a campaign of ``runs`` runs keeping ``columns`` numbers per run (its varied values and
+    metrics) is too large, or None: against :data:`MAX_CAMPAIGN_RUNS` and its results against
+    :data:`MAX_OUTPUT_BYTES`, as a run's samples are.
+
+    Parameters
+    ----------
+    runs : int
+    columns : int
+
+    Returns
+    -------
+    str or None
+        The reason, or None.
+    """
+    if runs > MAX_CAMPAIGN_RUNS:
+        return f"{_count(runs)} runs, more than the limit of {MAX_CAMPAIGN_RUNS} per campaign"
+    size = output_bytes(runs, columns)
+    if size > MAX_OUTPUT_BYTES:
+        return (f"{_count(runs)} runs of {columns} results take about {format_bytes(size)}, more than "
+                f"the limit of {format_bytes(MAX_OUTPUT_BYTES)}")
     return None
 
 

@@ -323,10 +323,10 @@ class Problem:
                                "infinite at the start (x = x0, t = 0, the problem's parameters): check the "
                                "expression (casadi functions, not math ones; no division by a state that "
                                "starts at 0)")
-        r0 = self.reference(0.0, self.p)
-        G = np.array(self.controller.control(self.x0, r0, self.w0)[4]).reshape(-1)
+        r0 = np.array(self.reference(0.0, self.p), dtype=float).reshape(-1)
         if not np.all(np.isfinite(r0)):
-            raise ProblemError(f"Problem.reference: r(0) = {np.array(r0).ravel().tolist()} is not finite")
+            raise ProblemError(f"Problem.reference: r(0) = {r0.tolist()} is not finite")
+        G = np.array(self.controller.control(self.x0, r0, self.w0)[4]).reshape(-1)
         steps = [(ch.name, i + 1) for ch in self.controller.chains for i in range(ch.order)]
         for (chain, step), g in zip(steps, G):
             if not g > 0:

@@ -4,7 +4,9 @@ Dask cluster at a scheduler address). An engine calls ``done(start, values, metr
 chunk, in any order; a chunk lost with its worker is rerun by Dask elsewhere."""
 from __future__ import annotations
 
+import socket
 from typing import Callable, Sequence
+from urllib.parse import urlsplit
 
 import numpy as np
 
@@ -12,9 +14,30 @@ from nnbs.problem import ProblemError
 
 from .job import LOCAL_ONLY, CampaignJob, run_chunk
 
-__all__ = ["Engine", "LocalEngine", "DaskEngine", "make_engine"]
+__all__ = ["CONNECT_TIMEOUT", "EngineError", "Engine", "LocalEngine", "DaskEngine", "make_engine"]
 
 Done = Callable[[int, np.ndarray, np.ndarray], None]
+#: Seconds allowed to reach a scheduler.
+CONNECT_TIMEOUT = 5.0
+
+
+class EngineError(ValueError):
+    """An engine that cannot start (a scheduler nobody answers at): one line naming the address."""
+
+
+def _check_reachable(address: str, timeout: float = CONNECT_TIMEOUT) -> None:
+    """Refuse a ``tcp://HOST:PORT`` scheduler that accepts no connection within ``timeout`` s
+    (a closed port fails at once instead of after Dask's retries)."""
+    parts = urlsplit(address)
+    if parts.scheme != "tcp" or parts.hostname is None or parts.port is None:
+        return
+    try:
+        with socket.create_connection((parts.hostname, parts.port), timeout=timeout):
+            pass
+    except OSError as exc:
+        reason = f"no answer within {timeout:g} s" if isinstance(exc, socket.timeout) else exc.strerror or str(exc)
+        raise EngineError(f"--scheduler {address}: no Dask scheduler answers there ({reason}); start one "
+                          "with 'dask scheduler' or check the address") from None
 
 
 class Engine:
@@ -81,7 +104,8 @@ class DaskEngine(Engine):
     workers : int, optional
         Single-threaded worker processes of the embedded LocalCluster (default 2).
     scheduler : str, optional
-        The address of an existing cluster's scheduler, ``"tcp://HOST:PORT"``.
+        The address of an existing cluster's scheduler, ``"tcp://HOST:PORT"``: a TCP address that
+        accepts no connection within :data:`CONNECT_TIMEOUT` is refused here (:class:`EngineError`).
     """
 
     name = "dask"
@@ -90,12 +114,17 @@ class DaskEngine(Engine):
         if workers is not None and int(workers) < 1:
             raise ValueError(f"workers = {workers}: must be >= 1")
         self.workers, self.scheduler = workers, scheduler
+        if scheduler:
+            _check_reachable(scheduler)
 
     def _client(self):
         from distributed import Client, LocalCluster
 
         if self.scheduler:
-            return Client(self.scheduler, timeout="20s"), None
+            try:
+                return Client(self.scheduler, timeout=f"{CONNECT_TIMEOUT:g}s"), None
+            except OSError as exc:
+                raise EngineError(f"--scheduler {self.scheduler}: {exc}") from None
         cluster = LocalCluster(n_workers=self.workers or 2, threads_per_worker=1, processes=True,
                                dashboard_address=None, silence_logs=40)
         return Client(cluster), cluster

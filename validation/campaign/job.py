@@ -15,15 +15,17 @@ from typing import Any
 
 import numpy as np
 
+from nnbs.limits import campaign_size_problem
 from nnbs.problem import Problem
 from nnbs.scenarios import PlantModel, Scenario, known_plants, parse_scenario, plugin_models
 from nnbs.scenarios.build import build_problem
 from nnbs.scenarios.origin import origin_plants, scenario_of
 from nnbs.sim.fast.horizon import compile_horizon
+from nnbs.sim.fast.metrics import metric_columns
 
 from .keys import Target, resolve_keys
 from .sampling import draw_values, loop_inputs
-from .spec import CampaignSpec, parse_campaign
+from .spec import CampaignError, CampaignSpec, parse_campaign
 
 __all__ = ["CampaignJob", "LOCAL_ONLY", "Prepared", "prepare", "prepared", "run_chunk", "NOISY_BATCH"]
 
@@ -105,6 +107,9 @@ class Prepared:
                  model: PlantModel | None) -> None:
         self.problem, self.spec, self.scenario = problem, spec, scenario
         self.targets: list[Target] = resolve_keys(spec, problem, scenario, spec.source, model)
+        too_large = campaign_size_problem(spec.runs, len(self.targets) + metric_columns(problem))
+        if too_large:
+            raise CampaignError(f"{spec.source}: campaign.runs = {spec.runs}: {too_large}", "campaign.runs", too_large)
         self.horizon = compile_horizon(problem, loop=spec.loop)
 
 

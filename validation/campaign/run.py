@@ -94,9 +94,9 @@ def run_campaign(problem: Problem, spec: CampaignSpec | dict | str | os.PathLike
         Run k's values and metrics depend on ``(seed, k)`` alone: any engine gives the same result.
     """
     start_time = time.perf_counter()
+    runner = make_engine(engine, threads, workers, scheduler)          # an unreachable scheduler fails first
     job = campaign_job(problem, spec)
     p = prepared(job)
-    runner = make_engine(engine, threads, workers, scheduler)
     runs, chunk = p.spec.runs, p.spec.chunk
     chunks = [(a, min(a + chunk, runs)) for a in range(0, runs, chunk)]
     finished = checkpoint.open(job.ident) if checkpoint is not None else {}

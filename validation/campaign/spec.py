@@ -9,6 +9,7 @@ import pathlib
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
+from nnbs.limits import MAX_CAMPAIGN_RUNS
 from nnbs.scenarios.rules import MISSING, Invalid, Number, Vector, check_table, read_toml
 from nnbs.scenarios.schema import ScenarioError
 from nnbs.sim.loop import LoopModel
@@ -103,7 +104,7 @@ _SENSOR = {"noise_std": (Vector(Number(0.0), note="one standard deviation per st
            "delay_samples": (Number(0.0, integer=True, note="samples of measurement delay"), 0)}
 _ACTUATOR = {"saturation": (Vector(Number(0.0, strict=True), note="|u| limit per input, input units"), None)}
 _CAMPAIGN = {
-    "runs": (Number(1.0, integer=True, note="number of closed loops"), MISSING),
+    "runs": (Number(1.0, integer=True, high=MAX_CAMPAIGN_RUNS, note="number of closed loops"), MISSING),
     "seed": (Number(0.0, integer=True, note="run k draws from (seed, k)"), 0),
     "window_start": (Number(0.0, note="start of the metrics window, s"), 2.0),
     "chunk": (Number(1.0, integer=True, note="runs per engine task"), 250),

@@ -11,6 +11,8 @@ import sys
 import time
 from pathlib import Path
 
+from nnbs.limits import MAX_CAMPAIGN_RUNS
+
 from .common import (UsageError, add_command, add_out_argument, add_scenario_argument, check_out_dir,
                      load_scenario_from, number, plant_models)
 
@@ -144,7 +146,7 @@ def add_parser(subparsers) -> None:
                    help="paper-robustness, paper-parameters or a FILE.toml with a [campaign] table "
                         "(default: the scenario file's own)")
     add_out_argument(p, default=None, what="output folder (runs.csv, summary.json, summary.md, figures)")
-    p.add_argument("--runs", type=number(1, integer=True, strict=False), default=None,
+    p.add_argument("--runs", type=number(1, MAX_CAMPAIGN_RUNS, integer=True, strict=False), default=None,
                    help="number of runs instead of the spec's")
     p.add_argument("--threads", type=number(1, 64, integer=True, strict=False), default=2,
                    help="C threads of the local engine")

@@ -67,9 +67,11 @@ def _install_signal_handlers(received: list[int]) -> dict:
 
 
 def _user_errors() -> tuple[type[BaseException], ...]:
+    from nnbs.campaign.engines import EngineError
+    from nnbs.checks.windows import CheckError
     from nnbs.problem import ProblemError
     from nnbs.scenarios import PluginError, ScenarioError
-    return (UsageError, ScenarioError, PluginError, ProblemError)
+    return (UsageError, ScenarioError, PluginError, ProblemError, CheckError, EngineError)
 
 
 def main(argv: list[str] | None = None) -> int:
