@@ -39,6 +39,11 @@ _EXITS = {10: "could not open the semihosting FIFOs", 11: "protocol error",
           105: "UsageFault", 106: "unexpected exception"}
 
 
+def _stage(what: str) -> str:
+    """What the emulator had to do before the reply ``what``, for a timeout's message."""
+    return {"boot": "boot (up to a second)", "finish": "finish"}.get(what, "answer a step")
+
+
 class FirmwareError(RuntimeError):
     """The firmware faulted, exited, broke the protocol or QEMU failed; the message says which
     and ends with QEMU's output."""
@@ -245,7 +250,8 @@ class PilSession:
         while len(data) < n:
             left = deadline - time.monotonic()
             if left <= 0:
-                self._fail(f"no reply within {self.timeout:g} s at {what} (firmware hung?)", PilTimeout)
+                self._fail(f"no reply within {self.timeout:g} s at {what}: the firmware hung, or the "
+                           f"timeout (--timeout) is too short for the emulator to {_stage(what)}", PilTimeout)
             ready, _, _ = select.select([self._from], [], [], min(left, 0.05))
             if ready:
                 data += os.read(self._from, n - len(data))

@@ -45,3 +45,36 @@ def test_a_closed_scheduler_port_is_refused_at_once(capsys, tmp_path):
     assert code == 2 and err[-1].startswith("nnbs campaign: error: --scheduler") and "internal error" not in err[-1]
     assert not (tmp_path / "c" / "runs.csv").exists()
 
+
+
+def test_messages_of_a_bad_vary_entry(problem):
+    """A strict range reads '> 0' (it read '[4.94066e-324, inf]'); an unknown distribution names
+    itself and lists the others once each."""
+    from nnbs.campaign.keys import resolve_keys
+    spec = parse_campaign({"runs": 10, "vary": {"plant.m": {"uniform": [-1.0, 1.2]}}})
+    from nnbs.scenarios.origin import origin_plants, scenario_of
+    scenario = scenario_of(problem, "a test")
+    model = origin_plants(problem.origin)[scenario.plant.model]
+    with pytest.raises(CampaignError) as caught:
+        resolve_keys(spec, problem, scenario, "spec.toml", model)
+    assert "must lie in the field's allowed range (> 0) (nominal 0.486)" in str(caught.value)
+    assert "e-324" not in str(caught.value)
+    with pytest.raises(CampaignError) as caught:
+        parse_campaign({"runs": 10, "vary": {"plant.m": {"unifrom": [0.8, 1.2]}}}, "spec.toml")
+    assert str(caught.value) == (
+        """spec.toml: campaign.vary."plant.m".unifrom = [0.8, 1.2]: unknown distribution 'unifrom'; must be a """
+        "table with exactly one of: scale = [low, high] (a uniform factor on the nominal value); uniform = "
+        "[low, high] (a uniform value); normal = [mean, std] (a Gaussian value, clipped to the field's allowed range)")
+
+
+def test_resume_with_nothing_to_resume_says_so(problem, tmp_path):
+    from dataclasses import replace
+    from nnbs.campaign import Checkpoint, run_campaign
+    told = []
+    (tmp_path / ".partial-0123456789abcdef").mkdir()                  # another spec's leftovers
+    result = run_campaign(replace(problem, T=0.3), {"runs": 4, "window_start": 0.1,
+                                                    "vary": {"plant.m": {"scale": [0.9, 1.1]}}},
+                          checkpoint=Checkpoint(tmp_path, resume=True, notify=told.append))
+    assert len(result.summary()["worst"]) <= 4 and len(told) == 1
+    assert told[0].startswith(f"--resume: nothing of this campaign to resume in {tmp_path} "
+                              "(.partial-0123456789abcdef belong to other campaign specs): starting afresh")

@@ -115,6 +115,15 @@ def test_hang_ends_the_run_with_a_timeout(sources, tmp_path):
                 session.step(np.zeros(8), np.zeros(4))
 
 
+def test_a_timeout_too_short_to_boot_says_so(sources, tmp_path):
+    """--timeout 0.001 said "firmware hung?"; the message names the timeout as the likely cause."""
+    fw = controller_firmware(sources, NAME, tmp_path / "fw", "Os")
+    with pytest.raises(PilTimeout, match=r"no reply within 0.001 s at boot: the firmware hung, or the timeout "
+                                         r"\(--timeout\) is too short for the emulator to boot"):
+        with PilSession(fw, tmp_path / "run", None, timeout=0.001):
+            pass
+
+
 def test_cli_writes_pil_json(tmp_path, capsys):
     """``nnbs pil --scenario paper`` passes on the target's budgets (it exited 1 on the anchor's
     RAM ratio, 1.06x); the anchor ratios stay in the table, within the bounds above."""

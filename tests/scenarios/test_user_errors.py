@@ -95,3 +95,11 @@ def test_a_symbol_missing_from_p_is_named():
     chain = Chain((0, 1), (0, 0), (1, ca.SX.sym("k") * (2 + ca.cos(x[0]))), (0, 0), DeadZone(1, 1, 0.1, 0.1), "y")
     with pytest.raises(ValueError, match=r"Chain\[y\].g of step 2 uses k, not among the plant's x, t or p"):
         StrictFeedbackPlant(x, t, [chain])
+
+
+def test_a_key_given_twice_is_named(tmp_path):
+    from nnbs.scenarios import ScenarioError, load_scenario
+    path = tmp_path / "twice.toml"
+    path.write_text(SCENARIO.read_text().replace("a = 1.0\n", "a = 1.0\n  a = 2.0\n", 1))
+    with pytest.raises(ScenarioError, match=r"TOML syntax error: key a is given twice \(at line \d+, column \d+\)"):
+        load_scenario(path, {})

@@ -8,6 +8,7 @@ models: :mod:`nnbs.analysis.linear`."""
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -125,13 +126,16 @@ class Analysis:
     def headline(self) -> str:
         """One line for ``nnbs demo``: stable or not, max Ts, smallest sampled margins."""
         d = self.data
-        gms = [m["gm"] for m in d["margins_sampled"] if m["gm"] is not None]
-        pms = [m["pm"] for m in d["margins_sampled"] if m["pm"] is not None]
+        gm = min((m for m in d["margins_sampled"] if m["gm"] is not None), key=lambda m: m["gm"], default=None)
+        pm = min((m for m in d["margins_sampled"] if m["pm"] is not None), key=lambda m: m["pm"], default=None)
+        gm_text = "none" if gm is None else (f"{gm['gm']:.4g} (gain factor, {20 * math.log10(gm['gm']):.3g} dB, "
+                                            f"loop broken at {gm['name']})")
+        pm_text = "none" if pm is None else f"{pm['pm']:.4g} deg (at {pm['name']})"
         return (f"analysis {d['scenario']}: linearised loop {d['closed_loop']['w0']['verdict']}, max stable Ts "
                 f"{_fmt(d['sampled']['max_stable_Ts'])} s; at its Ts = {d['Ts']:g} s "
                 f"{'stable' if d['sampled']['radius_at_Ts'] < 1 else 'UNSTABLE'} (spectral radius "
-                f"{d['sampled']['radius_at_Ts']:.3g}), min GM {_fmt(min(gms, default=None))}, "
-                f"min PM {_fmt(min(pms, default=None))} deg; " + self._worst_gain())
+                f"{d['sampled']['radius_at_Ts']:.3g}); sampled margins: min GM {gm_text}, min PM {pm_text}; "
+                + self._worst_gain())
 
     def _worst_gain(self) -> str:
         worst = max(self.gains, key=lambda g: g.ratio, default=None)

@@ -6,6 +6,7 @@ import io
 import os
 import shutil
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
@@ -26,10 +27,15 @@ class Checkpoint:
     resume : bool
         Reuse the chunks a previous, interrupted run of the same campaign left there; otherwise
         start afresh (they are removed).
+    notify : callable, optional
+        Told, in one line, when ``resume`` finds nothing of this campaign to resume (it then
+        starts afresh).
     """
 
-    def __init__(self, folder: os.PathLike, resume: bool = False) -> None:
+    def __init__(self, folder: os.PathLike, resume: bool = False,
+                 notify: Callable[[str], None] | None = None) -> None:
         self.folder, self.resume = Path(folder), bool(resume)
+        self.notify = notify
         self.path: Path | None = None
 
     def open(self, ident: str) -> dict[int, tuple[np.ndarray, np.ndarray]]:
@@ -54,6 +60,11 @@ class Checkpoint:
         for f in sorted(self.path.glob("chunk-*.npz")) if self.path.is_dir() else []:
             with np.load(f) as data:
                 out[int(data["start"])] = (data["values"], data["metrics"])
+        if not out and self.notify is not None:
+            others = sorted(p.name for p in self.folder.glob(".partial-*") if p != self.path)
+            self.notify(f"--resume: nothing of this campaign to resume in {self.folder}"
+                        + (f" ({', '.join(others)} belong to other campaign specs)" if others else "")
+                        + ": starting afresh")
         return out
 
     def save(self, start: int, values: np.ndarray, metrics: np.ndarray) -> None:

@@ -42,6 +42,8 @@ class Target:
     low, high : float
         The field's allowed range (a strict bound moved one ulp inside): the clip range of a
         normal draw.
+    allowed : str
+        That range as a rule (``> 0``).
     """
 
     key: str
@@ -50,16 +52,20 @@ class Target:
     nominal: float
     low: float = -math.inf
     high: float = math.inf
+    allowed: str = "any number"
 
 
-def _range(low: float | None, strict: bool) -> tuple[float, float]:
-    """``[low, high]`` of a lower bound (None: none; ``strict``: the bound excluded)."""
+def _range(low: float | None, strict: bool) -> tuple[float, float, str]:
+    """``(low, high, rule)`` of a lower bound (None: none; ``strict``: the bound excluded, the
+    range starting one ulp above it); ``rule`` as a message states it (``> 0``)."""
     if low is None:
-        return -math.inf, math.inf
-    return (float(np.nextafter(low, math.inf)) if strict else float(low)), math.inf
+        return -math.inf, math.inf, "any number"
+    if strict:
+        return float(np.nextafter(low, math.inf)), math.inf, f"> {low:g}"
+    return float(low), math.inf, f">= {low:g}"
 
 
-def _parameter_range(key: str, model: PlantModel | None) -> tuple[float, float]:
+def _parameter_range(key: str, model: PlantModel | None) -> tuple[float, float, str]:
     """The allowed range of a scenario runtime parameter ``key``: a ``plant.*`` key's from the
     plant model, a dead-zone's or a sinusoid's from the scenario schema."""
     parts = key.split(".")
@@ -72,7 +78,7 @@ def _parameter_range(key: str, model: PlantModel | None) -> tuple[float, float]:
         rule = table.get(parts[3], (None,))[0]
         if isinstance(rule, Number):
             return _range(rule.low, rule.strict)
-    return -math.inf, math.inf
+    return _range(None, False)
 
 
 def scenario_fields(scenario: Scenario) -> list[str]:
@@ -115,8 +121,8 @@ def _target(key: str, problem: Problem, scenario: Scenario | None, model: PlantM
             source: str, dist) -> Target:
     names = list(problem.parameters)
     if key in problem.parameters:
-        low, high = _parameter_range(key, model) if scenario is not None else (-math.inf, math.inf)
-        return Target(key, "parameter", names.index(key), problem.parameters[key], low, high)
+        low, high, allowed = _parameter_range(key, model) if scenario is not None else _range(None, False)
+        return Target(key, "parameter", names.index(key), problem.parameters[key], low, high, allowed)
     m = re.fullmatch(r"(?:simulation\.)?x0\[(\d+)\]", key)
     if m and (scenario is not None) == key.startswith("simulation."):
         i = int(m.group(1))
@@ -177,7 +183,7 @@ def resolve_keys(spec: CampaignSpec, problem: Problem, scenario: Scenario | None
             what = {"scale": "the scaled nominal values", "uniform": "the range",
                     "normal": "the mean"}[dist.kind]
             raise _fail(source, key, dist.to_dict(), f"{what} {list(ends) if dist.kind != 'normal' else ends[0]} "
-                        f"must lie in the field's allowed range [{target.low:g}, {target.high:g}] "
+                        f"must lie in the field's allowed range ({target.allowed}) "
                         f"(nominal {target.nominal:g})")
         targets.append(target)
     for name, value, n in (("sensor.noise_std", spec.loop.noise_std, problem.plant.nx),

@@ -19,9 +19,9 @@ __all__ = ["CampaignError", "Distribution", "CampaignSpec", "parse_campaign", "l
 
 #: Distributions of a varied key: a uniform factor on the nominal value, a uniform value, a
 #: normal value (clipped to the field's allowed range).
-DISTRIBUTIONS = {"scale": "[low, high] factor on the nominal value, uniform",
-                 "uniform": "[low, high] value, uniform",
-                 "normal": "[mean, std] value, Gaussian, clipped to the field's allowed range"}
+DISTRIBUTIONS = {"scale": "[low, high] (a uniform factor on the nominal value)",
+                 "uniform": "[low, high] (a uniform value)",
+                 "normal": "[mean, std] (a Gaussian value, clipped to the field's allowed range)"}
 
 
 class CampaignError(ScenarioError):
@@ -118,12 +118,12 @@ for _check in ("vary", "sensor", "actuator"):
 
 def _distribution(key: str, value: Any, path: str) -> Distribution:
     """One ``"key" = { kind = [a, b] }`` entry."""
-    rule = "must be a table with exactly one of " + ", ".join(f"{k} = {v}" for k, v in DISTRIBUTIONS.items())
+    rule = "must be a table with exactly one of: " + "; ".join(f"{k} = {v}" for k, v in DISTRIBUTIONS.items())
     if not isinstance(value, Mapping) or len(value) != 1:
         raise Invalid(path, value, rule)
     (kind, pair), = value.items()
     if kind not in DISTRIBUTIONS:
-        raise Invalid(f"{path}.{kind}", pair, f"unknown distribution; {rule}")
+        raise Invalid(f"{path}.{kind}", pair, f"unknown distribution {kind!r}; {rule}")
     a, b = _PAIR(pair, f"{path}.{kind}")
     if kind in ("scale", "uniform") and not a <= b:
         raise Invalid(f"{path}.{kind}", list(pair), "must be [low, high] with low <= high")

@@ -128,7 +128,8 @@ def run(args: argparse.Namespace) -> int:
     if args.bench:
         return _bench(args, problem, spec)
     engine = "dask" if (args.dask or args.scheduler) else "local"
-    checkpoint = Checkpoint(out, resume=args.resume)
+    checkpoint = Checkpoint(out, resume=args.resume,
+                            notify=lambda text: print(f"nnbs campaign: {text}", file=sys.stderr, flush=True))
     result = run_campaign(problem, spec, engine=engine, threads=args.threads, workers=args.workers,
                           scheduler=args.scheduler, progress=Progress(args.quiet), checkpoint=checkpoint)
     write_outputs(result, out, figures=not args.no_figures)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 import numbers
 import os
+import pathlib
 import re
 from dataclasses import dataclass
 from typing import Any, Callable, Mapping
@@ -325,4 +326,17 @@ def read_toml(path: str | os.PathLike, what: str = "TOML", error: type[Exception
     except OSError as exc:
         raise error(f"{path}: cannot read {what} file: {exc.strerror or exc}") from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise error(f"{path}: TOML syntax error: {exc}") from None
+        raise error(f"{path}: TOML syntax error: {_with_key(path, str(exc))}") from None
+
+
+def _with_key(path: str | os.PathLike, message: str) -> str:
+    """tomllib's message, naming the key of a value given twice (tomllib gives only the line)."""
+    found = re.fullmatch(r"Cannot overwrite a value \(at line (\d+), column \d+\)", message)
+    if found is None:
+        return message
+    try:
+        line = pathlib.Path(path).read_text(encoding="utf-8").splitlines()[int(found.group(1)) - 1]
+    except (OSError, IndexError, UnicodeDecodeError):
+        return message
+    key = line.split("=", 1)[0].strip()
+    return f"key {key} is given twice ({message[len('Cannot overwrite a value '):].strip('()')})" if key else message
