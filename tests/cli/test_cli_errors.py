@@ -4,9 +4,11 @@ CasADi."""
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
-import time
+import tempfile
+from pathlib import Path
 
 import pytest
 
@@ -35,6 +37,15 @@ def files(tmp_path):
                     .replace("max_steps = 2000", "max_steps = 1000000", 1))
     return {"FILE": str(plain), "HUGE": str(huge), "WORK": str(work), "MISSING": str(tmp_path / "missing.toml"),
             "UNDER_FILE": str(plain / "sub"), "OUT": str(tmp_path / "out")}
+
+
+def _count_problems(monkeypatch) -> list:
+    """A list that gets an entry for every ``Problem`` made from now on (every run starts by
+    making one: the event that marks work begun)."""
+    from nnbs.problem import Problem
+    made, real = [], Problem.__post_init__
+    monkeypatch.setattr(Problem, "__post_init__", lambda self: made.append(self.name) or real(self))
+    return made
 
 
 #: (argv, parts the one line must contain). FILE, HUGE, ... are replaced by the fixture's paths.
@@ -93,9 +104,8 @@ BAD = [
 def test_bad_invocation_is_one_line_naming_the_flag(argv, parts, files, capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     argv = [files.get(a, a) for a in argv]
-    start = time.perf_counter()
+    built = _count_problems(monkeypatch)
     code, err = _run(argv, capsys)
-    elapsed = time.perf_counter() - start
     lines = err.strip().splitlines()
     assert code == 2, err
     assert len(lines) == 1 and "Traceback" not in err, err
@@ -103,7 +113,7 @@ def test_bad_invocation_is_one_line_naming_the_flag(argv, parts, files, capsys, 
     for part in parts:
         assert part in lines[0], f"{part!r} not in {lines[0]!r}"
     assert not (tmp_path / "out").exists()      # refused before any work: nothing written
-    assert elapsed < 2.0                       # "refused at once" (the run would take hours)
+    assert built == []                         # ... and no problem made, so no run started
 
 
 def test_enough_bad_invocations():
@@ -142,16 +152,38 @@ def test_every_command_describes_itself_in_one_sentence():
         assert "``" not in parser.description and "SPEC" not in parser.description, name
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
-def test_read_only_out_is_refused_before_any_run(tmp_path, capsys):
-    locked = tmp_path / "locked"
-    locked.mkdir()
-    locked.chmod(0o555)
+@pytest.mark.parametrize("where", ["read-only folder", "below a regular file"])
+def test_unwritable_out_is_refused_before_any_run(where, tmp_path, capsys):
+    """Root writes into read-only folders, so that case runs as the unprivileged user 65534
+    (``setpriv``) when the tests run as root; a folder below a regular file no one can create."""
+    if where == "below a regular file":
+        blocker = tmp_path / "a-file"
+        blocker.write_text("x")
+        code, err = _run(["simulate", "--out", str(blocker / "out")], capsys)
+        assert code == 2 and len(err.strip().splitlines()) == 1, err
+        assert err.startswith(f"nnbs simulate: error: --out {blocker / 'out'}: {blocker} is a file"), err
+        return
+    folder = Path(tempfile.mkdtemp(prefix="nnbs-read-only-", dir="/tmp"))   # reachable by user 65534
     try:
-        code, err = _run(["simulate", "--out", str(locked / "out")], capsys)
+        folder.chmod(0o755)
+        locked = folder / "locked"
+        locked.mkdir()
+        locked.chmod(0o555)
+        command = [sys.executable, "-m", "nnbs.cli", "simulate", "--out", str(locked / "out")]
+        if os.geteuid() == 0:
+            setpriv = shutil.which("setpriv")
+            if setpriv is None:
+                pytest.skip("running as root without setpriv (util-linux) to drop privileges")
+            command = [setpriv, "--reuid=65534", "--regid=65534", "--clear-groups", *command]
+        env = {k: v for k, v in os.environ.items() if k != "NNBS_TRACEBACK"}
+        proc = subprocess.run(command, cwd=folder, capture_output=True, text=True, timeout=120,
+                              env={**env, "HOME": str(folder), "MPLCONFIGDIR": str(folder)})
+        lines = proc.stderr.strip().splitlines()
+        assert proc.returncode == 2 and len(lines) == 1, proc.stderr
+        assert lines[0].startswith(f"nnbs simulate: error: --out {locked / 'out'}: cannot write in {locked}"), lines
+        assert not (locked / "out").exists()
     finally:
-        locked.chmod(0o755)
-    assert code == 2 and "--out" in err and "cannot write" in err and len(err.strip().splitlines()) == 1
+        shutil.rmtree(folder, ignore_errors=True)
 
 
 def test_cli_constants_match_the_library():
