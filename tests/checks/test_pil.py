@@ -135,3 +135,12 @@ def test_cli_writes_pil_json(tmp_path, capsys):
     for key, bound in ANCHOR_BOUNDS.items():
         assert data["ratios"][key] <= bound, (key, data["ratios"][key])
     assert "hand-written anchor" in capsys.readouterr().out
+
+
+def test_cli_budget_flags_decide_the_verdict(tmp_path, capsys):
+    """``--ram-budget`` below what the step needs: exit 1 on the RAM line alone."""
+    code = main(["pil", "--scenario", "paper", "--seconds", "0.02", "--ram-budget", "1000", "--out", str(tmp_path)])
+    data = json.loads((tmp_path / "pil.json").read_text())
+    failed = [c["check"] for c in data["checks"] if c["ok"] is False]
+    assert code == 1 and len(failed) == 1 and failed[0].startswith("RAM (.data + .bss added + stack of step) <= 1000 B")
+    assert data["settings"]["ram_budget_bytes"] == 1000 and "a check failed" in capsys.readouterr().out

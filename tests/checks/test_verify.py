@@ -140,3 +140,25 @@ def test_operating_box_widens_what_the_loop_visited(problem):
     np.testing.assert_allclose(box.w[0], run.w.min(axis=0) - WEIGHT_SPREAD)
     X, R, W = box.sample(500, seed=1)
     assert np.all((X >= box.x[0]) & (X <= box.x[1])) and np.all((W >= box.w[0]) & (W <= box.w[1]))
+
+
+def test_a_verify_table_gives_the_box(tmp_path, capsys):
+    """``[verify]`` in the scenario file: the states' and references' ranges as given, checked
+    with the scenario's error style."""
+    from conftest import TWO_CHAIN_PLUGIN, TWO_CHAIN_SCENARIO
+    text = TWO_CHAIN_SCENARIO.read_text() + (
+        "\n[verify]\nstates = [[0.0, 0.4], [-1.0, 1.0], [-4.0, 4.0], [-0.7, 0.1], [-1.5, 1.5]]\n"
+        "references = [[0.0, 0.4], [-0.6, 0.0]]\n")
+    scenario = tmp_path / "boxed.toml"
+    scenario.write_text(text)
+    args = _parser().parse_args(["verify", "--scenario", str(scenario), "--plugin", str(TWO_CHAIN_PLUGIN),
+                                 "--points", "300", "--work", str(tmp_path / "w")])
+    assert args.func(args) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("random points: states and references as given, the run's weights +-0.5")
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text.replace("[-0.7, 0.1]", "[0.1, -0.7]"))
+    from nnbs.cli.main import main
+    code = main(["verify", "--scenario", str(bad), "--plugin", str(TWO_CHAIN_PLUGIN), "--points", "10"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and err == f"nnbs verify: error: {bad}: verify.states[3] = [0.1, -0.7]: must be [low, high] with low < high"

@@ -94,3 +94,27 @@ def test_fault_onset_checks_any_fault(two_chain):
     with pytest.raises(CheckError):
         fault_onset(two_chain, (0.2,), 9.9)
     assert np.isfinite(fault_onset(two_chain, ()))
+
+
+def test_check_faults_command_on_the_two_chain_plant(tmp_path, capsys):
+    """``nnbs check-faults --scenario two_chain.toml --plugin two_chain.py --soak-seconds 5``
+    passes (it crashed in the faults' assessment and failed the soak by construction)."""
+    from conftest import TWO_CHAIN_PLUGIN, TWO_CHAIN_SCENARIO
+    from nnbs.cli.main import main
+    import json
+    code = main(["check-faults", "--scenario", str(TWO_CHAIN_SCENARIO), "--plugin", str(TWO_CHAIN_PLUGIN),
+                 "--soak-seconds", "5", "--out", str(tmp_path)])
+    out = capsys.readouterr().out
+    assert code == 0, out
+    data = json.loads((tmp_path / "check-faults-two-chain.json").read_text())
+    assert data["fault_time"] == 7.5 and data["soak"]["window_periods"] == 1 and data["soak"]["samples"] == 5000
+    code = main(["check-faults", "--scenario", str(TWO_CHAIN_SCENARIO), "--plugin", str(TWO_CHAIN_PLUGIN),
+                 "--soak-seconds", "4", "--fault-at", "9.8", "--out", str(tmp_path / "no")])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and err.startswith("nnbs check-faults: error: soak: 4 s is too short for two windows "
+                                        "of one loop period (1.5 s") and "\n" not in err, err
+    code = main(["check-faults", "--scenario", str(TWO_CHAIN_SCENARIO), "--plugin", str(TWO_CHAIN_PLUGIN),
+                 "--soak-seconds", "5", "--fault-at", "9.8", "--out", str(tmp_path / "no")])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "--fault-at) 9.8 s plus the longest fault (0.5 s) reaches T = 10 s" in err, err
+    assert not (tmp_path / "no").exists()

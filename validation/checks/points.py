@@ -23,10 +23,12 @@ import numpy as np
 
 from nnbs.symbolic.rounding import DOUBLE, FLOAT, rounding_bound
 from nnbs.problem import Problem
+from nnbs.scenarios import ScenarioError
+from nnbs.scenarios.rules import ANY_NUMBER, NON_NEGATIVE, Invalid, Vector, check_table
 from nnbs.sim.results import SimulationResult
 
 __all__ = ["STATE_MARGIN", "WEIGHT_SPREAD", "FLOAT_MAX", "PRECISIONS", "OperatingBox", "operating_box",
-           "random_points", "StepBounds", "step_bounds", "Agreement", "agreement"]
+           "verify_table", "random_points", "StepBounds", "step_bounds", "Agreement", "agreement"]
 
 #: Widening of the visited range of each state and reference, as a share of its span (or of
 #: its largest magnitude when it never moved) on each side.
@@ -86,9 +88,9 @@ def _widen(values: np.ndarray, share: float | None, spread: float = 0.0) -> np.n
     return np.vstack([low - pad, high + pad])
 
 
-def operating_box(run: SimulationResult, margin: float = STATE_MARGIN,
-                  weight_spread: float = WEIGHT_SPREAD) -> OperatingBox:
-    """The box of what a closed-loop run visited, widened.
+def operating_box(run: SimulationResult, margin: float = STATE_MARGIN, weight_spread: float = WEIGHT_SPREAD,
+                  states: np.ndarray | None = None, references: np.ndarray | None = None) -> OperatingBox:
+    """The box of what a closed-loop run visited, widened, or the ranges the user gives.
 
     Parameters
     ----------
@@ -98,14 +100,67 @@ def operating_box(run: SimulationResult, margin: float = STATE_MARGIN,
         Widening of states and references, share of the span on each side.
     weight_spread : float
         Widening of the weights on each side (weight units).
+    states, references : ndarray (2, nx), (2, nr), optional
+        Rows ``low``, ``high``: these ranges instead of the run's.
 
     Returns
     -------
     OperatingBox
     """
-    return OperatingBox(_widen(run.x, margin), _widen(run.r, margin), _widen(run.w, None, weight_spread),
-                        f"the states and references the {run.problem.T:g} s closed loop visited "
-                        f"(+-{margin:g} of each range), its weights +-{weight_spread:g}")
+    visited = f"the {run.problem.T:g} s closed loop visited (+-{margin:g} of each range)"
+    given = [name for name, v in (("states", states), ("references", references)) if v is not None]
+    source = (f"{' and '.join(given)} as given, " if given else "") + \
+        (f"the {' and '.join(n for n in ('states', 'references') if n not in given)} {visited}, "
+         if len(given) < 2 else "") + f"the run's weights +-{weight_spread:g}"
+    return OperatingBox(_widen(run.x, margin) if states is None else np.asarray(states, dtype=float),
+                        _widen(run.r, margin) if references is None else np.asarray(references, dtype=float),
+                        _widen(run.w, None, weight_spread), source)
+
+
+def verify_table(table, problem: Problem, source: str) -> dict:
+    """The ``[verify]`` table of a scenario file as keyword arguments of :func:`operating_box`::
+
+        [verify]
+        states = [[low, high], ...]       # one range per state (state units)
+        references = [[low, high], ...]   # one per chain
+        margin = 0.25                     # widening of the visited ranges not given
+        weight_spread = 0.5               # around the visited weights
+
+    Parameters
+    ----------
+    table : mapping
+        The table as read.
+    problem : Problem
+        Its problem (the numbers of states and chains).
+    source : str
+        The file, for messages.
+
+    Returns
+    -------
+    dict
+        ``margin``, ``weight_spread``, ``states``, ``references`` (None where not given);
+        :class:`~nnbs.scenarios.ScenarioError` naming the field.
+    """
+    def ranges(n: int, what: str):
+        pair = Vector(ANY_NUMBER, 2, "[low, high] with low < high")
+
+        def rule(v, path):
+            if not isinstance(v, (list, tuple)) or len(v) != n:
+                raise Invalid(path, v, f"must be {n} ranges [low, high], one per {what}")
+            out = [pair(x, f"{path}[{k}]") for k, x in enumerate(v)]
+            for k, (lo, hi) in enumerate(out):
+                if not lo < hi:
+                    raise Invalid(f"{path}[{k}]", list(v[k]), "must be [low, high] with low < high")
+            return np.array(out).T
+        return rule
+
+    spec = {"states": (ranges(problem.plant.nx, "state"), None),
+            "references": (ranges(problem.controller.nr, "chain"), None),
+            "margin": (NON_NEGATIVE, STATE_MARGIN), "weight_spread": (NON_NEGATIVE, WEIGHT_SPREAD)}
+    try:
+        return check_table(table, "verify", spec)
+    except Invalid as exc:
+        raise ScenarioError(f"{source}: {exc}", exc.path, exc.rule) from None
 
 
 def random_points(problem: Problem, n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -303,7 +303,7 @@ class VerifyResult:
                             "cause": c.cause} for c in self.checks]}
 
 
-def verify(problem: Problem, work_dir, points: int = 10_000, box: OperatingBox | None = None) -> VerifyResult:
+def verify(problem: Problem, work_dir, points: int = 10_000, box: dict | None = None) -> VerifyResult:
     """All checks of the module docstring.
 
     Parameters
@@ -313,9 +313,10 @@ def verify(problem: Problem, work_dir, points: int = 10_000, box: OperatingBox |
         Sources and libraries of the C controllers.
     points : int
         Random points of check (1).
-    box : OperatingBox, optional
-        Where they are drawn (default: :func:`nnbs.checks.points.operating_box` of the
-        closed-loop run).
+    box : dict, optional
+        Keyword arguments of :func:`nnbs.checks.points.operating_box` (given ranges, margin,
+        weight spread; e.g. from :func:`~nnbs.checks.points.verify_table`); default: the box of
+        the closed-loop run, widened.
 
     Returns
     -------
@@ -323,6 +324,6 @@ def verify(problem: Problem, work_dir, points: int = 10_000, box: OperatingBox |
     """
     compiled = {real: compiled_controller(problem, work_dir, real) for real in ("double", "float")}
     py = simulate_sampled(problem)
-    box = operating_box(py) if box is None else box
-    return VerifyResult(problem.name, tuple(point_checks(problem, compiled, points, box)
-                                            + loop_checks(problem, compiled, py)), box.source)
+    region = operating_box(py, **(box or {}))
+    return VerifyResult(problem.name, tuple(point_checks(problem, compiled, points, region)
+                                            + loop_checks(problem, compiled, py)), region.source)

@@ -27,7 +27,7 @@ def run(args: argparse.Namespace) -> int:
     problem = load_problem_from(args)
     say = progress(args)
     with tempfile.TemporaryDirectory(prefix="nnbs-faults-") as tmp:
-        result = check_faults(problem, tmp, args.soak_seconds, progress=say)
+        result = check_faults(problem, tmp, args.soak_seconds, fault_at=args.fault_at, progress=say)
     text = result.summary()
     print(text)
     stem = f"check-faults-{problem.name}"
@@ -46,6 +46,11 @@ def add_parser(subparsers) -> None:
     add_scenario_argument(p)
     add_out_argument(p, "out", "folder of check-faults-<scenario>.md/.json")
     p.add_argument("--soak-seconds", type=number(SOAK_WINDOW_START, MAX_SOAK_SECONDS), default=3600.0,
-                   help="simulated seconds of the soak, more than its first statistics window starts (3600 s is 3.6 M samples at 1 kHz)")
+                   help="simulated seconds of the soak (3600 s is 3.6 M samples at 1 kHz); it must hold "
+                        "two windows of one period of the references and disturbances after "
+                        f"{SOAK_WINDOW_START:g} s")
+    p.add_argument("--fault-at", type=number(0.0), default=None,
+                   help="onset of the faults, s (default: three quarters of the horizon); after the "
+                        "2 s start-up transient, with the faults ending before T")
     add_max_samples_argument(p)
     p.set_defaults(func=run)

@@ -1,6 +1,7 @@
 """``nnbs pil``: the processor-in-the-loop run of :mod:`nnbs.checks.pil` from the command
-line (README "Processor in the loop"): prints the table, writes ``pil.json``, exits 1 when a
-bound fails and 2 when the run cannot start or the firmware fails."""
+line (README "Processor in the loop"): prints the table, writes ``pil.json``, exits 1 when the
+controller does not agree with its host build or exceeds the target's budgets (clock, flash,
+RAM) and 2 when the run cannot start or the firmware fails."""
 from __future__ import annotations
 
 import sys
@@ -20,7 +21,7 @@ def run(args) -> int:
     from nnbs.codegen.files import write_json_atomic
     from nnbs.codegen.firmware import FirmwareError, qemu_missing
     from nnbs.codegen.targets import ToolchainMissing
-    from nnbs.checks.pil import PilBudget, run_pil
+    from nnbs.checks.pil import TARGET_BUDGET, PilBudget, run_pil
 
     missing = qemu_missing()
     if missing:
@@ -29,8 +30,11 @@ def run(args) -> int:
     problem = load_problem_from(args)
     with tempfile.TemporaryDirectory(prefix="nnbs-pil-") as tmp:
         try:
-            result = run_pil(problem, args.work or tmp, args.real, args.opt, args.seconds,
-                             PilBudget(clock_mhz=args.clock_mhz), timeout=args.timeout)
+            budget = PilBudget(clock_mhz=args.clock_mhz,
+                               flash_bytes=args.flash_budget or TARGET_BUDGET.flash_bytes,
+                               ram_bytes=args.ram_budget or TARGET_BUDGET.ram_bytes)
+            result = run_pil(problem, args.work or tmp, args.real, args.opt, args.seconds, budget,
+                             timeout=args.timeout)
         except (FirmwareError, BuildError, ToolchainMissing) as exc:
             print(f"nnbs pil: {exc}", file=sys.stderr)
             return 2
@@ -38,7 +42,7 @@ def run(args) -> int:
     path = write_json_atomic(out / "pil.json", result.to_dict())
     print(f"wrote {path}")
     if not result.ok:
-        print("nnbs pil: a bound failed")
+        print("nnbs pil: a check failed (agreement or the target's budgets)")
     return 0 if result.ok else 1
 
 
@@ -50,7 +54,13 @@ def add_parser(subparsers) -> None:
     p.add_argument("--opt", choices=("Os", "O2"), default="Os", help="firmware optimisation")
     p.add_argument("--seconds", type=number(0.0), default=None, help="simulated horizon, s (default: the scenario's)")
     p.add_argument("--clock-mhz", type=number(0.0, 10_000.0), default=168.0,
-                   help="core clock for the time-per-step estimate, MHz")
+                   help="the target's core clock, MHz: a step at CPI 2 must fit in the sample time")
+    p.add_argument("--flash-budget", type=number(0, 1 << 32, integer=True), default=None,
+                   help="flash the controller may take (.text + .data it adds), bytes (default: the "
+                        "target's, 1 MiB)")
+    p.add_argument("--ram-budget", type=number(0, 1 << 32, integer=True), default=None,
+                   help="RAM the controller may take (.data + .bss it adds + stack of step), bytes "
+                        "(default: the target's, 192 KiB)")
     add_out_argument(p, "out", "folder of pil.json")
     p.add_argument("--work", default=None, help="keep sources, firmware and QEMU logs here (default: temporary)")
     p.add_argument("--timeout", type=number(0.0, 3600.0), default=10.0, help="seconds allowed per exchange")

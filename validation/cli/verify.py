@@ -17,10 +17,16 @@ def run(args: argparse.Namespace) -> int:
     if args.work is not None:
         check_out_dir(args.work, "--work")
     problem = load_problem_from(args)
+    from nnbs.checks.points import verify_table
     from nnbs.checks.verify import verify
+    from nnbs.scenarios import scenario_file
+    from nnbs.scenarios.rules import read_toml
 
+    path = scenario_file(args.scenario)
+    table = read_toml(path, "scenario").get("verify")
+    box = None if table is None else verify_table(table, problem, str(path))
     with tempfile.TemporaryDirectory(prefix="nnbs-verify-") as tmp:
-        result = verify(problem, args.work or tmp, args.points)
+        result = verify(problem, args.work or tmp, args.points, box)
     print(result.summary())
     return 0 if result.ok else 1
 

@@ -76,6 +76,8 @@ _TOP: Spec = {
     "channel": (Raw("one [[channel]] table per chain of the plant"), MISSING),
     # a robustness campaign on this scenario: checked by nnbs.campaign (README "Robustness")
     "campaign": (Raw("the [campaign] table"), None),
+    # where nnbs verify draws its random points: checked by nnbs.checks.points.verify_table
+    "verify": (Raw("the [verify] table"), None),
 }
 
 
