@@ -10,7 +10,7 @@ import sys
 import tempfile
 
 from .common import (UsageError, add_command, add_out_argument, add_scenario_argument, check_out_dir,
-                     load_checked, number, progress)
+                     load_scenario_from, number, plant_models, progress)
 
 __all__ = ["add_parser", "run"]
 
@@ -67,12 +67,11 @@ def run(args) -> int:
     if missing:
         print(f"nnbs fly: {missing}", file=sys.stderr)
         return 2
-    scenario = None
+    scenario = load_scenario_from(args)
     if args.hover:
         from nnbs.flight.run import hover_scenario
-        from .common import load_scenario_from
-        scenario = hover_scenario(load_scenario_from(args))
-    problem = load_checked(args, "sampled", scenario=scenario)
+        scenario = hover_scenario(scenario)
+    problem = scenario.problem(plant_models(args))
     say = progress(args)
     from nnbs.codegen.native import BuildError
     from nnbs.codegen.files import write_json_atomic
