@@ -20,6 +20,7 @@ from nnbs.analysis.linear import LinearModel, zoh
 from nnbs.problem import Problem
 from nnbs.sim.results import first_bad_sample
 from nnbs.sim.plant import plant_step_function
+from nnbs.tables import cell, markdown_table
 
 __all__ = ["StateFeedback", "design_lqr", "design_pole_placement", "Trial", "simulate_state_feedback",
            "trial_from_result", "format_comparison"]
@@ -27,7 +28,17 @@ __all__ = ["StateFeedback", "design_lqr", "design_pole_placement", "Trial", "sim
 
 @dataclass(frozen=True, eq=False)
 class StateFeedback:
-    """``u = u_trim + K (x_ref(r) - x)``: ``K`` (nu, nx), ``u_trim`` (nu,), ``name``."""
+    """The law ``u = u_trim + K (x_ref(r) - x)``.
+
+    Parameters
+    ----------
+    name : str
+        "LQR", "PD" or "pole placement".
+    K : numpy.ndarray
+        (nu, nx) gain, input units per state unit.
+    u_trim : numpy.ndarray
+        (nu,) trim command, input units.
+    """
 
     name: str
     K: np.ndarray
@@ -36,9 +47,26 @@ class StateFeedback:
 
 def design_lqr(plant: LinearModel, u_trim, state_scale, input_scale, Ts: float | None = None) -> StateFeedback:
     """LQR on the linearised plant with Bryson weights ``Q = diag(1 / state_scale^2)``,
-    ``R = diag(1 / input_scale^2)`` (state and input units): ``control.lqr`` (``Ts=None``) or
-    ``control.dlqr`` on the ZOH plant at ``Ts`` (s), which is what the sampled loop runs (a
-    continuous design with fast velocity gains can be unstable once sampled)."""
+    ``R = diag(1 / input_scale^2)``: ``control.lqr`` or ``control.dlqr`` on the ZOH plant, which
+    is what the sampled loop runs (a continuous design with fast velocity gains can be unstable
+    once sampled).
+
+    Parameters
+    ----------
+    plant : LinearModel
+        The linearised plant (:func:`~nnbs.analysis.linear.linearize_plant`).
+    u_trim : array_like
+        (nu,) trim command, input units.
+    state_scale, input_scale : array_like
+        (nx,) and (nu,) Bryson scales, state and input units.
+    Ts : float, optional
+        Sample time, s (None: the continuous design).
+
+    Returns
+    -------
+    StateFeedback
+        Named "LQR".
+    """
     Q = np.diag(1.0 / np.asarray(state_scale, dtype=float) ** 2)
     R = np.diag(1.0 / np.asarray(input_scale, dtype=float) ** 2)
     if Ts is None:
@@ -49,10 +77,27 @@ def design_lqr(plant: LinearModel, u_trim, state_scale, input_scale, Ts: float |
 
 
 def design_pole_placement(plant: LinearModel, chains, u_trim, poles) -> StateFeedback:
-    """State feedback per chain placing the linearised chain's poles at ``poles[j]`` (one per
-    state of chain j, 1/s; Ackermann's formula on the chain's own block, input j). ``chains``:
-    the state indices of each chain. Named "PD" when every chain has order 2 (it is then a PD
-    law on the output and its rate)."""
+    """State feedback per chain placing the linearised chain's poles (Ackermann's formula on the
+    chain's own block, input j).
+
+    Parameters
+    ----------
+    plant : LinearModel
+        The linearised plant.
+    chains : sequence of sequence of int
+        The state indices of each chain.
+    u_trim : array_like
+        (nu,) trim command, input units.
+    poles : sequence of array_like
+        Per chain, one pole per state, 1/s.
+
+    Returns
+    -------
+    StateFeedback
+        Named "PD" when every chain has order 2 (it is then a PD law on the output and its
+        rate), else "pole placement"; ``ValueError`` when a chain is not controllable from its
+        input.
+    """
     K = np.zeros(plant.B.shape[::-1])
     for j, states in enumerate(chains):
         idx = list(states)
@@ -67,8 +112,21 @@ def design_pole_placement(plant: LinearModel, chains, u_trim, poles) -> StateFee
 
 @dataclass(frozen=True, eq=False)
 class Trial:
-    """One closed-loop run: ``t`` (K,) s, ``error`` (K, nr) ``y - r``, ``u`` (K, nu) commands,
-    ``status`` ("ok" or "diverged")."""
+    """One closed-loop run of a baseline (or the NN run seen the same way).
+
+    Parameters
+    ----------
+    name : str
+        The controller.
+    t : numpy.ndarray
+        (K,) times, s.
+    error : numpy.ndarray
+        (K, nr) ``y - r``, output units.
+    u : numpy.ndarray
+        (K, nu) commands, input units.
+    status : str
+        "ok" or "diverged".
+    """
 
     name: str
     t: np.ndarray
@@ -77,10 +135,25 @@ class Trial:
     status: str
 
     def metrics(self, channels, window_start: float = 2.0, Ts: float | None = None) -> dict:
-        """``{"status", "channels": {name: {...}}}``; per channel ``rmse``, ``max_error`` on
-        ``[window_start, T]`` (None unless the run finished), ``peak_u`` and control energy
-        ``energy`` = integral of ``u^2 dt`` over the run (input unit^2 s; rectangle rule on the
-        held samples, ``Ts`` the sample time; up to the divergence for a diverged run)."""
+        """The run's figures per channel.
+
+        Parameters
+        ----------
+        channels : sequence of str
+            The channel names, in order.
+        window_start : float
+            Start of the error window ``[window_start, T]``, s.
+        Ts : float, optional
+            Sample time, s (default: the mean step of ``t``).
+
+        Returns
+        -------
+        dict
+            ``{"status", "channels": {name: {...}}}``; per channel ``rmse``, ``max_error`` on the
+            window (None unless the run finished), ``peak_u`` and control energy ``energy`` =
+            integral of ``u^2 dt`` over the run (input unit^2 s; rectangle rule on the held
+            samples; up to the divergence for a diverged run).
+        """
         dt = Ts if Ts is not None else float(np.diff(self.t).mean())
         w = self.t >= window_start
         ok = self.status == "ok"
@@ -92,8 +165,21 @@ class Trial:
 
 
 def simulate_state_feedback(problem: Problem, law: StateFeedback) -> Trial:
-    """The sampled-data loop of README, Deviations with ``law`` in place of the NN controller: ``u_k`` from
-    ``x(t_k)``, ``r(t_k)``, held; dead-zone; one RK4 plant step per sample (one ``mapaccum``)."""
+    """The sampled-data loop of README, Deviations with a state-feedback law in place of the NN
+    controller: ``u_k`` from ``x(t_k)``, ``r(t_k)``, held; dead-zone; one RK4 plant step per
+    sample (one ``mapaccum``).
+
+    Parameters
+    ----------
+    problem : Problem
+        Plant, references, horizon and sample time.
+    law : StateFeedback
+
+    Returns
+    -------
+    Trial
+        Up to the divergence, if any.
+    """
     plant = problem.plant
     x, t = ca.SX.sym("x", plant.nx), ca.SX.sym("t")
     r = problem.reference(t, problem.p)
@@ -116,19 +202,38 @@ def simulate_state_feedback(problem: Problem, law: StateFeedback) -> Trial:
 
 
 def trial_from_result(result) -> Trial:
-    """A :class:`Trial` view of a :class:`~nnbs.sim.results.SimulationResult` (the NN run)."""
+    """The NN run seen as a baseline run.
+
+    Parameters
+    ----------
+    result : SimulationResult
+
+    Returns
+    -------
+    Trial
+        Named "NN".
+    """
     return Trial("NN", result.t, result.error, result.u, "ok" if result.status == "ok" else result.status)
 
 
 def format_comparison(rows: dict, units, input_units) -> str:
-    """Markdown table: ``rows`` ``{controller: Trial.metrics(...)}``."""
-    lines = ["| controller | status | channel | RMSE [2,T] | max abs err [2,T] | peak abs u | energy int u^2 dt |",
-             "|---|---|---|---|---|---|---|"]
+    """The baseline table, one row per controller and channel.
 
-    def num(v):
-        return "-" if v is None else f"{v:.3g}"
-    for name, metrics in rows.items():
-        for j, (ch, m) in enumerate(metrics["channels"].items()):
-            lines.append(f"| {name} | {metrics['status']} | {ch} | {num(m['rmse'])} {units[j]} | {num(m['max_error'])} {units[j]} | "
-                         f"{num(m['peak_u'])} {input_units[j]} | {num(m['energy'])} {input_units[j]}^2 s |")
-    return "\n".join(lines)
+    Parameters
+    ----------
+    rows : dict
+        ``{controller: Trial.metrics(...)}``.
+    units, input_units : sequence of str
+        Per channel: output and input units.
+
+    Returns
+    -------
+    str
+        Markdown.
+    """
+    header = ("controller", "status", "channel", "RMSE [2,T]", "max abs err [2,T]", "peak abs u", "energy int u^2 dt")
+    return markdown_table(header, [(name, metrics["status"], ch, f"{cell(m['rmse'])} {units[j]}",
+                                    f"{cell(m['max_error'])} {units[j]}", f"{cell(m['peak_u'])} {input_units[j]}",
+                                    f"{cell(m['energy'])} {input_units[j]}^2 s")
+                                   for name, metrics in rows.items()
+                                   for j, (ch, m) in enumerate(metrics["channels"].items())])

@@ -2,6 +2,8 @@
 performance goals, from the result of :func:`nnbs.bench.runner.run_bench`."""
 from __future__ import annotations
 
+from nnbs.tables import padded_table as _table
+
 __all__ = ["format_table"]
 
 
@@ -15,13 +17,6 @@ def _row(rows: dict, name: str) -> dict:
 
 def _missing(row: dict) -> str | None:
     return f"not measured: {row['missing']}" if "missing" in row else None
-
-
-def _table(header: tuple[str, ...], lines: list[tuple]) -> list[str]:
-    cells = [header] + [tuple(str(c) for c in line) for line in lines]
-    widths = [max(len(c[i]) for c in cells) for i in range(len(header))]
-    fmt = lambda c: "| " + " | ".join(v.ljust(w) for v, w in zip(c, widths)) + " |"
-    return [fmt(header), "|" + "|".join("-" * (w + 2) for w in widths) + "|"] + [fmt(c) for c in cells[1:]]
 
 
 def _goals(rows: dict) -> list[tuple[str, bool | None, str]]:

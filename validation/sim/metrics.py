@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from nnbs.tables import MISSING, cell, markdown_table
+
 __all__ = ["SETTLING_BAND", "compute_metrics", "format_table", "settling_time"]
 
 #: Settling band: ``|e| <= SETTLING_BAND * max_t |r_j(t)|`` (2 %).
@@ -10,7 +12,22 @@ SETTLING_BAND = 0.02
 
 
 def settling_time(t: np.ndarray, e: np.ndarray, band: float) -> float | None:
-    """First time after which ``|e|`` stays within ``band``; None if it never settles."""
+    """The settling time of an error signal.
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        (K,) times, s.
+    e : numpy.ndarray
+        (K,) the error.
+    band : float
+        The band, in the error's unit.
+
+    Returns
+    -------
+    float or None
+        First time (s) after which ``|e|`` stays within ``band``; None if it never settles.
+    """
     outside = np.flatnonzero(np.abs(e) > band)
     if outside.size == 0:
         return float(t[0])
@@ -26,11 +43,24 @@ def _peak(u: np.ndarray) -> float | None:
 
 
 def compute_metrics(result, window_start: float = 2.0) -> dict:
-    """Metrics of ``result``: run ``status`` and, per channel, ``rmse`` and ``max_error`` of
-    ``y - r`` over ``t in [window_start, T]`` (channel unit), ``peak_u`` (max |u|, input unit),
-    ``settling_time`` (s, 2 % band of max |r|; None if not settled) and ``floor_fraction`` per
-    step (fraction of samples with G^ on its floor g_min). Error figures are None for a run
-    that did not finish (diverged or stalled)."""
+    """The metrics of a run.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run.
+    window_start : float
+        Start of the error window ``[window_start, T]``, s.
+
+    Returns
+    -------
+    dict
+        JSON-ready: scenario, mode, Ts, window, status (with its time and message), wall time
+        and, per channel, ``rmse`` and ``max_error`` of ``y - r`` over the window (channel
+        unit), ``peak_u`` (max |u|, input unit), ``settling_time`` (s, 2 % band of max |r|;
+        None if not settled) and ``floor_fraction`` per step (share of samples with G^ on its
+        floor g_min). Error figures are None for a run that did not finish (diverged or stalled).
+    """
     problem = result.problem
     finished = result.status == "ok"
     window = result.t >= window_start
@@ -74,21 +104,27 @@ def _run_label(m: dict) -> str:
     return f"{m['scenario']} {m['mode']} ({rate})" if m["Ts"] else f"{m['scenario']} continuous"
 
 
-def _num(value, fmt: str = ".2e") -> str:
-    return "-" if value is None else format(value, fmt)
-
-
 def format_table(metrics: list[dict]) -> str:
-    """A plain-text table, one row per run and channel (Markdown-compatible)."""
-    header = ("| run | status | channel | RMSE [2,T] | max abs err [2,T] | peak abs u | "
-              "settling 2 % (s) | G^ on floor (step 1/2...) | wall (s) |")
-    lines = [header, "|" + "---|" * 9]
+    """The runs' table, one row per run and channel (``nnbs simulate`` and ``nnbs demo``).
+
+    Parameters
+    ----------
+    metrics : list of dict
+        :func:`compute_metrics` of each run.
+
+    Returns
+    -------
+    str
+        Markdown.
+    """
+    header = ("run", "status", "channel", "RMSE [2,T]", "max abs err [2,T]", "peak abs u",
+              "settling 2 % (s)", "G^ on floor (step 1/2...)", "wall (s)")
+    rows = []
     for m in metrics:
         status = m["status"] if m["status"] == "ok" else f"{m['status']} at t={m['status_time']:.4g} s"
         for name, c in m["channels"].items():
-            floor = "/".join("-" if f is None else f"{100 * f:.0f}%" for f in c["floor_fraction"])
-            lines.append(
-                f"| {_run_label(m)} | {status} | {name} | {_num(c['rmse'])} {c['unit']} | "
-                f"{_num(c['max_error'])} {c['unit']} | {_num(c['peak_u'], '.3g')} {c['input_unit']} | "
-                f"{_num(c['settling_time'], '.3g')} | {floor} | {m['wall_time']:.1f} |")
-    return "\n".join(lines)
+            floor = "/".join(MISSING if f is None else f"{100 * f:.0f}%" for f in c["floor_fraction"])
+            rows.append((_run_label(m), status, name, f"{cell(c['rmse'], '.2e')} {c['unit']}",
+                         f"{cell(c['max_error'], '.2e')} {c['unit']}", f"{cell(c['peak_u'])} {c['input_unit']}",
+                         cell(c["settling_time"]), floor, f"{m['wall_time']:.1f}"))
+    return markdown_table(header, rows)
