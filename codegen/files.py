@@ -12,7 +12,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator, Mapping
 
-__all__ = ["write_bytes_atomic", "write_text_atomic", "write_json_atomic", "write_files_atomic",
+__all__ = ["write_bytes_atomic", "write_text_atomic", "json_bytes", "write_json_atomic", "write_files_atomic",
            "staged_folder"]
 
 
@@ -122,6 +122,22 @@ def write_text_atomic(path, text: str) -> Path:
     return write_bytes_atomic(path, text.encode("utf-8"))
 
 
+def json_bytes(obj) -> bytes:
+    """``obj`` as the JSON file :func:`write_json_atomic` writes (indented by 2, a newline at the
+    end), for a set of files written by :func:`write_files_atomic`.
+
+    Parameters
+    ----------
+    obj : JSON-serialisable object
+
+    Returns
+    -------
+    bytes
+        UTF-8.
+    """
+    return (json.dumps(obj, indent=2) + "\n").encode("utf-8")
+
+
 def write_json_atomic(path, obj) -> Path:
     """Write ``obj`` as indented JSON to ``path`` atomically.
 
@@ -134,7 +150,7 @@ def write_json_atomic(path, obj) -> Path:
     -------
     Path
     """
-    return write_text_atomic(path, json.dumps(obj, indent=2) + "\n")
+    return write_bytes_atomic(path, json_bytes(obj))
 
 
 @contextmanager
