@@ -7,7 +7,7 @@ from dataclasses import replace
 import pytest
 
 from nnbs.analysis.chatter import StepGain, step_gains
-from nnbs.checks.verify import Check, VerifyResult, _chatter_cause
+from nnbs.checks.verify import Check, VerifyResult, chatter_cause
 from nnbs.scenarios.build import build_problem
 
 
@@ -50,9 +50,9 @@ def test_analysis_warns_at_2_ms(problem):
 
 
 def test_verify_names_the_failing_check_and_the_cause(problem):
-    cause = _chatter_cause(replace(problem, Ts=2e-3))
+    cause = chatter_cause(replace(problem, Ts=2e-3))
     assert cause == "theta chatters at this Ts (step 2: K g s Ts / g_min = 3.13 > 2): see nnbs analyze"
-    assert _chatter_cause(problem) == ""
+    assert chatter_cause(problem) == ""
     checks = [Check("a", 1e-9, 1e-3), Check("20 s loop, C float vs C double: max rel dx", 0.106, 1e-3, cause=cause),
               Check("b", "x / y", "same", False)]
     line = VerifyResult("paper", tuple(checks)).verdict()

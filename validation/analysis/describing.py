@@ -24,7 +24,13 @@ __all__ = ["DeadZoneNonlinearity", "first_harmonic", "ChannelDescribing", "descr
 
 
 class DeadZoneNonlinearity(control.DescribingFunctionNonlinearity):
-    """The dead-zone (1b) as a python-control describing-function nonlinearity."""
+    """The dead-zone (1b) as a python-control describing-function nonlinearity.
+
+    Parameters
+    ----------
+    dz : DeadZone
+        Slopes and breakpoints.
+    """
 
     def __init__(self, dz: DeadZone) -> None:
         super().__init__()
@@ -36,14 +42,40 @@ class DeadZoneNonlinearity(control.DescribingFunctionNonlinearity):
 
     @staticmethod
     def symmetric(A: float, s: float, h: float) -> float:
-        """Describing function of the symmetric dead-zone (slope ``s``, breakpoints ``+-h``)."""
+        """The describing function of a symmetric dead-zone.
+
+        Parameters
+        ----------
+        A : float
+            Amplitude of the input sine, input units.
+        s : float
+            Slope.
+        h : float
+            Breakpoints ``+-h``, input units.
+
+        Returns
+        -------
+        float
+            ``N_s(A; s, h)`` of the module docstring (0 for ``A <= h``).
+        """
         if A <= h:
             return 0.0
         q = h / A
         return s * (1.0 - (2.0 / math.pi) * (math.asin(q) + q * math.sqrt(1.0 - q * q)))
 
     def describing_function(self, A: float) -> float:
-        """``N(A)`` (module docstring), ``A`` > 0 in input units."""
+        """The describing function of the asymmetric dead-zone.
+
+        Parameters
+        ----------
+        A : float
+            Amplitude of the input sine (> 0), input units.
+
+        Returns
+        -------
+        float
+            ``N(A)`` of the module docstring: the mean of the two one-sided functions.
+        """
         dz = self.dz
         return 0.5 * (self.symmetric(A, dz.s_r, dz.h_r) + self.symmetric(A, dz.s_l, dz.h_l))
 
@@ -52,8 +84,22 @@ class DeadZoneNonlinearity(control.DescribingFunctionNonlinearity):
 
 
 def first_harmonic(f, A: float, n: int = 20000) -> complex:
-    """Numerical first harmonic ``(b1 + j a1) / A`` of ``f(A sin(theta))`` (midpoint rule, ``n``
-    points over one period)."""
+    """The numerical first harmonic of a static nonlinearity (midpoint rule over one period).
+
+    Parameters
+    ----------
+    f : callable
+        ``f(u) -> float``.
+    A : float
+        Amplitude of the input sine.
+    n : int
+        Points over one period.
+
+    Returns
+    -------
+    complex
+        ``(b1 + j a1) / A`` of ``f(A sin(theta))``.
+    """
     theta = (np.arange(n) + 0.5) * 2 * np.pi / n
     y = np.array([f(A * np.sin(t)) for t in theta])
     b1 = 2.0 / n * np.sum(y * np.sin(theta))
@@ -63,12 +109,26 @@ def first_harmonic(f, A: float, n: int = 20000) -> complex:
 
 @dataclass(frozen=True, eq=False)
 class ChannelDescribing:
-    """Describing-function result of one channel: ``H`` the loop seen by the dead-zone (from
-    ``Uz_j`` to ``-u_j``, slope 1; continuous, or the sampled loop's frequency response at ``Ts``),
-    ``cycles`` ``[(amplitude in input units, frequency rad/s), ...]`` (empty: none predicted),
-    the python-control ``response`` (has ``.plot()``) and ``n_inf = (s_r + s_l) / 2``, the
-    large-amplitude limit of ``N``, and ``nyquist_point`` ``H(z = -1)`` of a sampled loop. A crossing where ``N`` rises with ``A`` is an unstable cycle:
-    oscillations of the command larger than its amplitude grow, smaller ones decay."""
+    """The describing-function result of one channel, for the loop ``H`` seen by the dead-zone
+    (from ``Uz_j`` to ``-u_j``, slope 1; continuous, or the sampled loop's frequency response at
+    ``Ts``). A crossing where ``N`` rises with ``A`` is an unstable cycle: oscillations of the
+    command larger than its amplitude grow, smaller ones decay.
+
+    Parameters
+    ----------
+    name : str
+        The plant input.
+    Ts : float or None
+        Sample time, s (None: continuous).
+    cycles : list of (float, float)
+        Predicted cycles: amplitude (input units), frequency (rad/s); empty: none.
+    response : control.DescribingFunctionResponse
+        python-control's result.
+    n_inf : float
+        ``(s_r + s_l) / 2``, the large-amplitude limit of ``N``.
+    nyquist_point : complex or None
+        ``H(z = -1)`` of a sampled loop.
+    """
 
     name: str
     Ts: float | None
@@ -77,13 +137,18 @@ class ChannelDescribing:
     n_inf: float
     nyquist_point: complex | None = None
 
-    def plot(self, path) -> str:
+    def plot(self):
         """Nyquist curve of ``H`` and ``-1/N(A)`` (python-control's plot), zoomed on the
-        critical region around ``-1/N(inf) = -2/(s_r + s_l)``; written to ``path`` (PNG)."""
+        critical region around ``-1/N(inf) = -2/(s_r + s_l)``.
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+        """
         import matplotlib.pyplot as plt
-        plt.figure(figsize=(6, 5))
+        fig = plt.figure(figsize=(6, 5))
         self.response.plot()
-        ax = plt.gca()
+        ax = fig.gca()
         left = 4.0 / self.n_inf
         if self.nyquist_point is not None:
             ax.plot(self.nyquist_point.real, self.nyquist_point.imag, "ks", label="H(z = -1)")
@@ -91,10 +156,8 @@ class ChannelDescribing:
         ax.set_xlim(-left, 0.25 * left)
         ax.set_ylim(-0.6 * left, 0.6 * left)
         ax.set_title(f"describing function, {self.name}" + (f", Ts = {self.Ts:g} s" if self.Ts else ""), fontsize=9)
-        plt.gcf().suptitle(f"Nyquist curve of the loop seen by the dead-zone at {self.name}, and -1/N(A)")
-        plt.savefig(path, dpi=100)
-        plt.close("all")
-        return str(path)
+        fig.suptitle(f"Nyquist curve of the loop seen by the dead-zone at {self.name}, and -1/N(A)")
+        return fig
 
 
 def _nyquist_cycle(h: complex, Ts: float, F: DeadZoneNonlinearity, A: np.ndarray) -> list:
@@ -115,10 +178,25 @@ def _nyquist_cycle(h: complex, Ts: float, F: DeadZoneNonlinearity, A: np.ndarray
 
 def describing_analysis(jac: ClosedLoopJacobians, deadzones, Ts: float | None = None,
                         amplitudes=None) -> list[ChannelDescribing]:
-    """Run ``control.describing_function_response`` for every channel whose trim command sits in
-    the dead band (elsewhere the dead-zone is a plain slope for small amplitudes). ``deadzones``:
-    one :class:`DeadZone` per input; ``amplitudes`` (input units) default from just above the
-    smaller breakpoint (where ``N > 0``) to 1e3."""
+    """``control.describing_function_response`` for every channel whose trim command sits in the
+    dead band (elsewhere the dead-zone is a plain slope for small amplitudes).
+
+    Parameters
+    ----------
+    jac : ClosedLoopJacobians
+        The linearised loop.
+    deadzones : sequence of DeadZone
+        One per input.
+    Ts : float, optional
+        Sample time, s (None: continuous).
+    amplitudes : array_like, optional
+        Input units; default from just above the smaller breakpoint (where ``N > 0``) to 1e3.
+
+    Returns
+    -------
+    list of ChannelDescribing
+        One per channel in the dead band.
+    """
     out = []
     for j, dz in enumerate(deadzones):
         if not -dz.h_l < jac.point.u[j] < dz.h_r:

@@ -15,6 +15,7 @@ from typing import Callable
 import control
 import numpy as np
 
+from nnbs.codegen.files import json_bytes, write_files_atomic
 from nnbs.symbolic.linearize import DEADZONE_SLOPES, OperatingPoint, trim_command
 
 from nnbs.analysis.baselines import (design_lqr, design_pole_placement, format_comparison,
@@ -24,6 +25,7 @@ from nnbs.analysis.describing import describing_analysis
 from nnbs.analysis.linear import ClosedLoopJacobians, linearize_loop, linearize_plant
 from nnbs.problem import Problem
 from nnbs.sim.sampled import simulate_sampled
+from nnbs.tables import cell, fixed_columns
 from nnbs.analysis.stability import eigen, input_margins, max_stable_Ts, sample_time_sweep
 
 __all__ = ["CHECK_SAMPLES", "Analysis", "analyze"]
@@ -32,17 +34,32 @@ __all__ = ["CHECK_SAMPLES", "Analysis", "analyze"]
 CHECK_SAMPLES = 5000
 
 
-def _fmt(v, spec: str = ".4g") -> str:
-    return "-" if v is None else format(v, spec)
-
-
 @dataclass(eq=False)
 class Analysis:
-    """Results of :func:`analyze`. ``data``: the JSON-ready record (``analysis.json``); the
-    objects behind it: ``loop`` (:class:`~nnbs.symbolic.linearize.ClosedLoopJacobians` at ``w0``),
-    ``sweep``, ``margins`` (sampled), ``describing``, ``eigen`` (frozen at w0, at the end
-    weights), ``comparison`` (Markdown table of the baselines), ``gains`` (the
-    :class:`~nnbs.analysis.chatter.StepGain` of every step)."""
+    """The result of :func:`analyze`, with ``to_dict()``, ``summary()`` (``analysis.md``),
+    ``summary_lines()`` (what ``nnbs analyze`` prints), ``headline()``, ``plot()`` and ``save(dir)``.
+
+    Parameters
+    ----------
+    problem : Problem
+        What was analysed.
+    data : dict
+        The JSON-ready record (``analysis.json``).
+    loop : ClosedLoopJacobians
+        The loop linearised at ``w0``.
+    sweep : SampleTimeSweep
+        Spectral radius against Ts at ``w0``.
+    margins : list of InputMargins
+        Of the sampled loop, per plant input.
+    describing : list of ChannelDescribing
+        Per channel in the dead band.
+    eigen : dict of str to Eigen
+        Weights frozen at ``w0`` and, after a run, at its end weights (``w_end``).
+    comparison : str
+        The Markdown table of the baselines ("" without simulations).
+    gains : list of StepGain
+        The sampled-data gain of every step.
+    """
 
     problem: Problem
     data: dict
@@ -55,11 +72,22 @@ class Analysis:
     gains: list
 
     def summary_lines(self) -> list[str]:
-        """The lines ``nnbs analyze`` prints: :meth:`linear_lines` and the baseline table."""
+        """What ``nnbs analyze`` prints.
+
+        Returns
+        -------
+        list of str
+            :meth:`linear_lines` and the baseline table.
+        """
         return self.linear_lines() + self.comparison.splitlines()
 
     def linear_lines(self) -> list[str]:
-        """Summary of the linear analysis and the simulation checks."""
+        """The linear analysis and the simulation checks in words.
+
+        Returns
+        -------
+        list of str
+        """
         d = self.data
         cl, ad = d["closed_loop"], d["closed_loop_adaptive"]
         nx = len(self.problem.state_names)
@@ -72,31 +100,30 @@ class Analysis:
         lines += self.gain_lines()
         if cl.get("run"):
             run = cl["run"]
-            settle = ", ".join(f"{n} {_fmt(v, '.3g')}" for n, v in run["settling_time"].items())
+            settle = ", ".join(f"{n} {cell(v, '.3g')}" for n, v in run["settling_time"].items())
             lines.append(f"scenario run (sampled, Ts = {d['Ts']:g} s): {run['status']}"
                          + (f" at t = {run['status_time']:.3g} s" if run["status_time"] else "")
                          + f"; measured 2 % settling times (s): {settle}")
         if cl.get("w_end"):
             lines.append(f"closed loop, weights at the end of the run: {cl['w_end']['verdict']}, max stable Ts "
-                         f"{_fmt(cl['w_end']['max_stable_Ts'])} s")
+                         f"{cell(cl['w_end']['max_stable_Ts'], '.4g')} s")
         lines.append(f"closed loop, adaptive (weights as states): {ad['verdict']} "
-                     f"({ad['n_marginal']} marginal modes), max stable Ts {_fmt(ad['max_stable_Ts'])} s")
+                     f"({ad['n_marginal']} marginal modes), max stable Ts {cell(ad['max_stable_Ts'], '.4g')} s")
         s = d["sampled"]
-        lines.append(f"sampled data: max stable Ts {_fmt(s['max_stable_Ts'])} s (linear, w0); scenario Ts "
+        lines.append(f"sampled data: max stable Ts {cell(s['max_stable_Ts'], '.4g')} s (linear, w0); scenario Ts "
                      f"{d['Ts']:g} s has spectral radius {s['radius_at_Ts']:.4g}")
         if s["checks"]:
-            lines.append("  Ts (s)   | linear radius | smallest DF cycle amplitude | simulation")
-        for c in s["checks"]:
-            lines.append(f"  {c['Ts']:<9.3g}| {c['radius']:<14.4g}| {_fmt(c['df_amplitude'], '<28.3g'):<28}| "
-                         f"{c['status']}" + (f" at t = {c['status_time']:.3g} s" if c["status_time"] else "")
-                         + f" (T = {c['T']:.3g} s)")
+            lines += fixed_columns([("Ts (s)", "linear radius", "smallest DF cycle amplitude", "simulation")] + [
+                (f"{c['Ts']:.3g}", f"{c['radius']:.4g}", cell(c["df_amplitude"]), c["status"]
+                 + (f" at t = {c['status_time']:.3g} s" if c["status_time"] else "") + f" (T = {c['T']:.3g} s)")
+                for c in s["checks"]], widths=(9, 14, 28))
         if s.get("simulated_limit"):
             lo, hi = s["simulated_limit"]
             lines.append(f"  simulation: ok at {lo:.3g} s, diverged at {hi:.3g} s "
                          f"(linear bound / simulated limit = {s['max_stable_Ts'] / hi:.2g}..{s['max_stable_Ts'] / lo:.2g})")
         for m in d["margins_sampled"]:
             disk = ("n/a (closed loop unstable)" if m["disk_alpha"] is None else
-                    f"{m['disk_alpha']:.4g} (gain x{'inf' if m['disk_gm'] is None else format(m['disk_gm'], '.4g')}, phase {_fmt(m['disk_pm'])} deg)")
+                    f"{m['disk_alpha']:.4g} (gain x{'inf' if m['disk_gm'] is None else format(m['disk_gm'], '.4g')}, phase {cell(m['disk_pm'], '.4g')} deg)")
             lines.append(f"margins at {m['name']} (sampled, Ts = {d['Ts']:g} s): GM "
                          f"{'inf' if m['gm'] is None else format(m['gm'], '.4g')}, PM "
                          f"{'none (no gain crossover)' if m['pm'] is None else format(m['pm'], '.4g') + ' deg'}, "
@@ -107,8 +134,13 @@ class Analysis:
         return lines
 
     def gain_lines(self) -> list[str]:
-        """The sampled-data gain of every step (:mod:`nnbs.analysis.chatter`) and a plain
-        warning for each step that chatters or overshoots."""
+        """The sampled-data gain of every step (:mod:`nnbs.analysis.chatter`).
+
+        Returns
+        -------
+        list of str
+            The gains per chain, then a plain warning for each step that chatters or overshoots.
+        """
         gains = self.data["step_gains"]
         per_chain: dict[str, list[str]] = {}
         for g in gains:
@@ -123,15 +155,21 @@ class Analysis:
         return lines
 
     def headline(self) -> str:
-        """One line for ``nnbs demo``: stable or not, max Ts, smallest sampled margins."""
+        """The line ``nnbs demo`` prints.
+
+        Returns
+        -------
+        str
+            Stable or not, max Ts, smallest sampled margins, largest step gain.
+        """
         d = self.data
         gms = [m["gm"] for m in d["margins_sampled"] if m["gm"] is not None]
         pms = [m["pm"] for m in d["margins_sampled"] if m["pm"] is not None]
         return (f"analysis {d['scenario']}: linearised loop {d['closed_loop']['w0']['verdict']}, max stable Ts "
-                f"{_fmt(d['sampled']['max_stable_Ts'])} s; at its Ts = {d['Ts']:g} s "
+                f"{cell(d['sampled']['max_stable_Ts'], '.4g')} s; at its Ts = {d['Ts']:g} s "
                 f"{'stable' if d['sampled']['radius_at_Ts'] < 1 else 'UNSTABLE'} (spectral radius "
-                f"{d['sampled']['radius_at_Ts']:.3g}), min GM {_fmt(min(gms, default=None))}, "
-                f"min PM {_fmt(min(pms, default=None))} deg; " + self._worst_gain())
+                f"{d['sampled']['radius_at_Ts']:.3g}), min GM {cell(min(gms, default=None), '.4g')}, "
+                f"min PM {cell(min(pms, default=None), '.4g')} deg; " + self._worst_gain())
 
     def _worst_gain(self) -> str:
         worst = max(self.gains, key=lambda g: g.ratio, default=None)
@@ -140,65 +178,63 @@ class Analysis:
         return (f"largest K g s Ts / g_min {worst.ratio:.3g} ({worst.chain} step {worst.step}"
                 + ("" if worst.level == "ok" else f": {'CHATTERS' if worst.level == 'chatter' else 'overshoots'}") + ")")
 
-    def plot(self, out_dir) -> list[str]:
-        """Pole map, spectral radius vs Ts (with the simulation checks), Bode and Nyquist of the
-        sampled loops at every input, describing-function plots, baseline comparison (PNG)."""
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
+    def plot(self) -> dict:
+        """The figures of the analysis.
 
-        def save(name):
-            path = out / name
-            plt.gcf().savefig(path, dpi=100, bbox_inches="tight")
-            plt.close("all")
-            return str(path)
-        paths = []
-        ax = plt.figure(figsize=(7, 5)).gca()
-        for label, e in self.eigen.items():
-            ax.plot(e.values.real, e.values.imag, "x" if label == "w0" else "+", label=f"weights {label}")
-        ax.set_xscale("symlog", linthresh=1.0)
-        ax.set(xlabel="Re (1/s)", ylabel="Im (1/s)", title=f"{self.problem.name}: closed-loop poles, weights frozen")
-        ax.legend()
-        paths.append(save("poles.png"))
-        ax = plt.figure(figsize=(8, 4), layout="constrained").gca()
-        self.sweep.plot(ax, {c["Ts"]: c["status"] for c in self.data["sampled"]["checks"]}, self.problem.Ts)
-        paths.append(save("spectral_radius.png"))
-        loops = [m.loop for m in self.margins]
-        omega = np.logspace(-1, np.log10(np.pi / self.problem.Ts), 400)
-        plt.figure(figsize=(8, 6))
-        control.bode_plot(loops, omega, label=[m.name for m in self.margins])
-        paths.append(save("bode.png"))
-        plt.figure(figsize=(7, 6))
-        control.nyquist_plot(loops, omega, label=[m.name for m in self.margins],
-                             warn_encirclements=False, warn_nyquist=False)
-        paths.append(save("nyquist.png"))
-        paths += [c.plot(out / f"describing_{c.name}.png") for c in self.describing]
-        rows = self.data["baselines"]
-        if rows:
-            names = list(next(iter(rows.values()))["channels"].keys())
-            fig, axes = plt.subplots(1, 2, figsize=(10, 4))
-            for k, (ctrl, record) in enumerate(rows.items()):
-                metrics = record["channels"]
-                x = np.arange(len(names)) + 0.25 * (k - 1)
-                axes[0].bar(x, [metrics[n]["rmse"] or np.nan for n in names], 0.25, label=ctrl)
-                axes[1].bar(x, [metrics[n]["energy"] for n in names], 0.25, label=ctrl)
-            for a, title in zip(axes, ("RMSE on [2, T] (m, rad)", "control energy int u^2 dt")):
-                a.set_xticks(range(len(names)), names)
-                a.set_yscale("log")
-                a.set_title(title)
-                a.legend()
-            paths.append(save("baselines.png"))
-        return paths
+        Returns
+        -------
+        dict of str to matplotlib.figure.Figure
+            File name -> figure (:func:`nnbs.analysis.figures.analysis_figures`).
+        """
+        from nnbs.analysis.figures import analysis_figures
+        return analysis_figures(self)
+
+    def save(self, out_dir) -> list[Path]:
+        """Write ``analysis.json`` (:meth:`to_dict`), ``analysis.md`` (:meth:`summary`) and the
+        figures of :meth:`plot` (PNG, 100 dpi) into ``out_dir``, all or nothing.
+
+        Parameters
+        ----------
+        out_dir : str or os.PathLike
+            The analysis folder (created if needed).
+
+        Returns
+        -------
+        list of pathlib.Path
+            The PNGs in :meth:`plot` order, then analysis.json and analysis.md.
+        """
+        from nnbs.sim.figures import figure_png
+        out, figures = Path(out_dir), self.plot()
+        # the describing-function plots keep python-control's own margins (no crop to the drawing)
+        files = {out / name: figure_png(fig, dpi=100, tight=not name.startswith("describing_"))
+                 for name, fig in figures.items()}
+        files[out / "analysis.json"] = json_bytes(self.to_dict())
+        files[out / "analysis.md"] = self.summary(list(figures)).encode()
+        return write_files_atomic(files)
 
     def to_dict(self) -> dict:
-        """The JSON-ready record (``analysis.json``)."""
+        """The analysis as data.
+
+        Returns
+        -------
+        dict
+            The JSON-ready record (``analysis.json``).
+        """
         return self.data
 
     def summary(self, figures=()) -> str:
-        """The report as Markdown (``analysis.md``): the linear analysis, the baselines and links
-        to the figure files named in ``figures``."""
+        """The report as Markdown (``analysis.md``).
+
+        Parameters
+        ----------
+        figures : sequence of str or os.PathLike
+            Figure files to link (their names; the file names of :meth:`plot` in ``analysis.md``).
+
+        Returns
+        -------
+        str
+            The linear analysis, the baselines and the figure links.
+        """
         text = ["# Linearised analysis: " + self.problem.name, "", "```", *self.linear_lines(), "```", "",
                 "## Baselines (sampled, nonlinear plant)", "", self.comparison, ""]
         text += [f"![{Path(p).stem}]({Path(p).name})" for p in figures]
@@ -257,11 +293,30 @@ def _lqr_scales(problem: Problem, run, u_trim: np.ndarray) -> tuple[np.ndarray, 
 def analyze(problem: Problem, *, deadzone: str = "mean", Ts_grid=None, Ts_checks=None,
             simulate: bool = True, check_samples: int = CHECK_SAMPLES,
             progress: Callable[[str], None] | None = None) -> Analysis:
-    """Linearised analysis of ``problem`` (see the module docstring). ``deadzone``: slope choice
-    of :mod:`nnbs.symbolic.linearize`; ``Ts_grid``: sample times (s) of the spectral-radius sweep;
-    ``Ts_checks``: sample times simulated against the linear prediction (default: 0.9 and 1.1
-    times the predicted limit and 1e-4 .. 1e-2 s); ``simulate=False`` skips every simulation
-    (scenario run, checks, baselines); ``progress(text)`` is told each phase as it starts."""
+    """Linearised analysis of a problem (see the module docstring).
+
+    Parameters
+    ----------
+    problem : Problem
+    deadzone : str
+        The slope choice of :mod:`nnbs.symbolic.linearize` ("exact", "mean", "steepest").
+    Ts_grid : array_like, optional
+        Sample times of the spectral-radius sweep, s (default 60 from 1e-5 to 10^-1.5).
+    Ts_checks : sequence of float, optional
+        Sample times simulated against the linear prediction, s (default: 0.9 and 1.1 times the
+        predicted limit and 1e-4 .. 1e-2 s).
+    simulate : bool
+        False skips every simulation (scenario run, checks, baselines).
+    check_samples : int
+        Samples per simulation check (horizon ``min(T, check_samples Ts)``).
+    progress : callable, optional
+        ``progress(text)`` is told each phase as it starts.
+
+    Returns
+    -------
+    Analysis
+        ``ValueError`` for an unknown ``deadzone``.
+    """
     say = progress or (lambda text: None)
     if deadzone not in DEADZONE_SLOPES:
         raise ValueError(f"deadzone = {deadzone!r}: must be one of {DEADZONE_SLOPES}")

@@ -20,9 +20,20 @@ MARGINAL_TOL = 1e-9
 
 @dataclass(frozen=True, eq=False)
 class Eigen:
-    """Eigenvalues (1/s) of a continuous loop: ``verdict`` "Hurwitz", "marginal" (some
-    ``|Re| <= MARGINAL_TOL``, none to the right) or "unstable"; ``time_constants`` (s) are
-    ``-1/Re`` of the slowest stable modes (at most 4, slowest first, marginal ones left out)."""
+    """The eigenvalues of a continuous loop and their verdict.
+
+    Parameters
+    ----------
+    values : numpy.ndarray
+        (n,) eigenvalues, 1/s.
+    verdict : str
+        "Hurwitz", "marginal" (some ``|Re| <= MARGINAL_TOL``, none to the right) or "unstable".
+    n_marginal : int
+        Eigenvalues with ``|Re| <= MARGINAL_TOL``.
+    time_constants : numpy.ndarray
+        ``-1/Re`` of the slowest stable modes (at most 4, slowest first, marginal ones left
+        out), s.
+    """
 
     values: np.ndarray
     verdict: str
@@ -31,11 +42,22 @@ class Eigen:
 
     @property
     def max_real(self) -> float:
+        """The largest real part, 1/s."""
         return float(np.max(self.values.real))
 
 
 def eigen(A: np.ndarray) -> Eigen:
-    """:class:`Eigen` of the continuous system matrix ``A`` (n, n)."""
+    """The eigenvalues of a continuous system matrix and their verdict.
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        (n, n), 1/s.
+
+    Returns
+    -------
+    Eigen
+    """
     ev = np.linalg.eigvals(A)
     re = ev.real
     n_marginal = int(np.sum(np.abs(re) <= MARGINAL_TOL))
@@ -53,10 +75,26 @@ def _radius(jac: ClosedLoopJacobians, Ts: float, adaptive: bool) -> float:
 
 def max_stable_Ts(jac: ClosedLoopJacobians, adaptive: bool = False, lo: float = 1e-7,
                   hi: float = 1.0, rtol: float = 1e-4) -> float | None:
-    """Largest sample time ``Ts`` (s) with spectral radius < 1 of the sampled loop, by bisection
-    on ``log Ts`` in ``[lo, hi]``, to relative accuracy ``rtol``; ``None`` if unstable at ``lo``,
-    ``hi`` if stable there. Assumes a single stability boundary in the interval (checked on the
-    sweep plotted by :class:`SampleTimeSweep`)."""
+    """The largest sample time with spectral radius < 1 of the sampled loop, by bisection on
+    ``log Ts``. Assumes a single stability boundary in the interval (checked on the sweep
+    plotted by :class:`SampleTimeSweep`).
+
+    Parameters
+    ----------
+    jac : ClosedLoopJacobians
+        The linearised loop.
+    adaptive : bool
+        The weights are states (else frozen).
+    lo, hi : float
+        The interval, s.
+    rtol : float
+        Relative accuracy.
+
+    Returns
+    -------
+    float or None
+        s; None if unstable at ``lo``, ``hi`` if stable there.
+    """
     if _radius(jac, lo, adaptive) >= 1.0:
         return None
     if _radius(jac, hi, adaptive) < 1.0:
@@ -69,8 +107,20 @@ def max_stable_Ts(jac: ClosedLoopJacobians, adaptive: bool = False, lo: float = 
 
 @dataclass(frozen=True, eq=False)
 class SampleTimeSweep:
-    """Spectral radius ``radius`` (K,) of the sampled loop at sample times ``Ts`` (K,) (s), and
-    the bisected ``max_Ts`` (s) (None: unstable at every Ts tried)."""
+    """The spectral radius of the sampled loop against the sample time.
+
+    Parameters
+    ----------
+    Ts : numpy.ndarray
+        (K,) sample times, s.
+    radius : numpy.ndarray
+        (K,) spectral radius at each.
+    max_Ts : float or None
+        The bisected largest stable Ts (:func:`max_stable_Ts`), s; None: unstable at every Ts
+        tried.
+    label : str
+        Names the curve in the plot.
+    """
 
     Ts: np.ndarray
     radius: np.ndarray
@@ -78,12 +128,36 @@ class SampleTimeSweep:
     label: str = ""
 
     def radius_at(self, Ts: float) -> float:
-        """The plotted curve at ``Ts`` (s): log-log interpolation of the sweep."""
+        """The plotted curve at one sample time: log-log interpolation of the sweep.
+
+        Parameters
+        ----------
+        Ts : float
+            s.
+
+        Returns
+        -------
+        float
+        """
         return float(np.exp(np.interp(np.log(Ts), np.log(self.Ts), np.log(self.radius))))
 
     def plot(self, ax=None, simulated: dict | None = None, Ts: float | None = None):
-        """Radius vs Ts (log-log); ``simulated``: ``{Ts: status}`` of simulations, drawn on the
-        curve (o ok, x not); ``Ts``: the scenario's own sample time, marked."""
+        """Radius against Ts (log-log), the limit and the simulation checks on the curve.
+
+        Parameters
+        ----------
+        ax : matplotlib.axes.Axes, optional
+            Where to draw (default: a new figure's axes).
+        simulated : dict of float to str, optional
+            ``{Ts: status}`` of simulations, drawn on the curve (o ok, x not).
+        Ts : float, optional
+            The scenario's own sample time (s), marked.
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+            ``ax``.
+        """
         import matplotlib.pyplot as plt
         ax = ax or plt.figure(figsize=(8, 4), layout="constrained").gca()
         ax.loglog(self.Ts, self.radius, label=f"spectral radius {self.label}".strip())
@@ -108,7 +182,23 @@ class SampleTimeSweep:
 
 def sample_time_sweep(jac: ClosedLoopJacobians, Ts, adaptive: bool = False,
                       label: str = "") -> SampleTimeSweep:
-    """:class:`SampleTimeSweep` over the sample times ``Ts`` (K,) (s)."""
+    """The spectral radius of the sampled loop over a grid of sample times.
+
+    Parameters
+    ----------
+    jac : ClosedLoopJacobians
+        The linearised loop.
+    Ts : array_like
+        (K,) sample times, s.
+    adaptive : bool
+        The weights are states (else frozen).
+    label : str
+        Names the curve in the plot.
+
+    Returns
+    -------
+    SampleTimeSweep
+    """
     Ts = np.asarray(Ts, dtype=float)
     radius = np.array([_radius(jac, T, adaptive) for T in Ts])
     return SampleTimeSweep(Ts, radius, max_stable_Ts(jac, adaptive), label)
@@ -116,12 +206,27 @@ def sample_time_sweep(jac: ClosedLoopJacobians, Ts, adaptive: bool = False,
 
 @dataclass(frozen=True, eq=False)
 class InputMargins:
-    """Margins of the loop broken at plant input ``name`` (other loops closed, weights frozen):
-    gain margin ``gm`` (factor; inf if none), phase margin ``pm`` (deg), their crossover
-    frequencies ``wg``, ``wp`` (rad/s), and the balanced (skew 0) disk margin ``disk_alpha`` with
-    its gain and phase ranges ``disk_gm`` (factor), ``disk_pm`` (deg). ``Ts``: None for the
-    continuous loop, else the sample time of the sampled loop (s). ``loop``: the
-    ``control.StateSpace`` of ``L``."""
+    """The margins of the loop broken at one plant input (other loops closed, weights frozen).
+
+    Parameters
+    ----------
+    name : str
+        The plant input.
+    Ts : float or None
+        None for the continuous loop, else the sample time of the sampled loop, s.
+    gm : float
+        Gain margin, factor (inf if none).
+    pm : float
+        Phase margin, deg.
+    wg, wp : float
+        Their crossover frequencies, rad/s.
+    disk_alpha : float
+        The balanced (skew 0) disk margin (NaN when the closed loop is unstable).
+    disk_gm, disk_pm : float
+        Its gain (factor) and phase (deg) ranges.
+    loop : control.StateSpace
+        ``L``.
+    """
 
     name: str
     Ts: float | None
@@ -135,27 +240,37 @@ class InputMargins:
     loop: object
 
     def to_dict(self) -> dict:
+        """The margins as data.
+
+        Returns
+        -------
+        dict
+            Every field but ``loop``; non-finite numbers as None.
+        """
         return {k: (None if not np.isfinite(v) else float(v)) if isinstance(v, float) else v
                 for k, v in self.__dict__.items() if k != "loop"}
 
-    def plot(self, out_prefix):
-        """Write ``<out_prefix>bode.png`` and ``<out_prefix>nyquist.png``; return the paths."""
+    def plot(self) -> dict:
+        """Bode (with the margins marked) and Nyquist plots of ``L``.
+
+        Returns
+        -------
+        dict of str to matplotlib.figure.Figure
+            ``bode.png`` and ``nyquist.png``.
+        """
         import matplotlib.pyplot as plt
-        paths = []
+        figures = {}
         omega = _omega(self.Ts)
         for kind in ("bode", "nyquist"):
-            plt.figure(figsize=(7, 5))
+            fig = plt.figure(figsize=(7, 5))
             if kind == "bode":
                 control.bode_plot(self.loop, omega, display_margins=True)
             else:
                 control.nyquist_plot(self.loop, omega, warn_encirclements=False, warn_nyquist=False)
-            plt.suptitle(f"L at input {self.name}" + (f", sampled Ts = {self.Ts:g} s" if self.Ts else ", continuous"),
+            fig.suptitle(f"L at input {self.name}" + (f", sampled Ts = {self.Ts:g} s" if self.Ts else ", continuous"),
                          fontsize=9)
-            path = f"{out_prefix}{kind}.png"
-            plt.savefig(path, dpi=100)
-            plt.close("all")
-            paths.append(path)
-        return paths
+            figures[f"{kind}.png"] = fig
+        return figures
 
 
 def _omega(Ts: float | None) -> np.ndarray:
@@ -175,8 +290,21 @@ def _nyquist_point_margin(model, gm: float, wg: float) -> tuple[float, float]:
 
 
 def input_margins(jac: ClosedLoopJacobians, Ts: float | None = None) -> list[InputMargins]:
-    """:class:`InputMargins` at every plant input, continuous (``Ts=None``) or sampled. Disk
-    margins assume a stable closed loop: they are NaN (None in ``to_dict``) when it is not."""
+    """The margins at every plant input. Disk margins assume a stable closed loop: they are NaN
+    (None in ``to_dict``) when it is not.
+
+    Parameters
+    ----------
+    jac : ClosedLoopJacobians
+        The linearised loop.
+    Ts : float, optional
+        Sample time of the sampled loop, s (None: continuous).
+
+    Returns
+    -------
+    list of InputMargins
+        One per plant input.
+    """
     closed_stable = (eigen(jac.continuous().A).verdict == "Hurwitz" if Ts is None
                      else _radius(jac, Ts, False) < 1.0)
     out = []

@@ -28,16 +28,19 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
 from nnbs.codegen.binding import CompiledController
+from nnbs.codegen.files import json_bytes, write_files_atomic
 
 from nnbs.checks.loop import CLoopRun, LoopHook, compiled_controller, run_c_in_loop
 from nnbs.checks.soak import SoakResult, soak, soak_checks
 from nnbs.problem import Problem
 from nnbs.sim.metrics import settling_time
+from nnbs.tables import checks_table, markdown_table
 
 __all__ = ["FAULT_TIME", "BAND_START", "WEIGHT_GROWTH", "KINDS", "Fault", "paper_faults",
            "disturbance_parameters", "FaultRun", "run_fault", "FaultReport", "assess", "check_faults",
@@ -350,20 +353,18 @@ class FaultsResult:
         lines = [f"Faults: scenario {problem.name!r}, C controller (double) in the loop, {problem.T:g} s at "
                  f"{1 / problem.Ts / 1000:g} kHz; pre-fault band = max |e| over [{BAND_START:g}, onset) s; "
                  "recovery = time from the end of the fault (onset of a step) until |e| is back in the "
-                 "band for good.", "",
-                 "| fault | window | finite | rejected samples | max ‖w‖₂ (fault-free) | "
-                 "peak abs(e) / band (worst channel) | recovery (worst channel) | ok |",
-                 "|" + "---|" * 8]
+                 "band for good.", ""]
+        rows = []
         for r in self.reports:
             ratio = [p / b for p, b in zip(r.peak, r.band)]
             k, w = int(np.argmax(ratio)), r.worst
-            lines.append(f"| {r.name} | {r.window} | {'yes' if r.finite else 'NO'} | "
-                         f"{r.rejected} (expected {r.rejected_expected}) | {r.max_w_norm:.4g} "
-                         f"({r.nominal_max_w_norm:.4g}) | {ratio[k]:.3g} ({r.channel_names[k]}) | "
-                         f"{_seconds(r.recovery[w])} ({r.channel_names[w]}) | {'yes' if r.ok else 'NO'} |")
+            rows.append((r.name, r.window, "yes" if r.finite else "NO", f"{r.rejected} (expected {r.rejected_expected})",
+                         f"{r.max_w_norm:.4g} ({r.nominal_max_w_norm:.4g})", f"{ratio[k]:.3g} ({r.channel_names[k]})",
+                         f"{_seconds(r.recovery[w])} ({r.channel_names[w]})", "yes" if r.ok else "NO"))
+        lines += [markdown_table(("fault", "window", "finite", "rejected samples", "max ‖w‖₂ (fault-free)",
+                                  "peak abs(e) / band (worst channel)", "recovery (worst channel)", "ok"), rows)]
         lines += ["", f"Soak: scenario {soak_result.scenario!r}, {soak_result.duration:g} s of simulated "
-                  f"time (wall {soak_result.wall_time:.0f} s).", "", "| check | value | ok |", "|---|---|---|"]
-        lines += [f"| {name} | {value} | {'yes' if ok else 'NO'} |" for name, value, ok in soak_checks(soak_result)]
+                  f"time (wall {soak_result.wall_time:.0f} s).", "", checks_table(soak_checks(soak_result))]
         return "\n".join(lines)
 
     def to_dict(self) -> dict:
@@ -392,6 +393,24 @@ class FaultsResult:
                      "steps": list(soak_result.step_names), "wall_time_s": soak_result.wall_time,
                      "checks": [{"check": n, "value": v, "ok": ok} for n, v, ok in soak_checks(soak_result)]},
         }
+
+    def save(self, out_dir) -> list[Path]:
+        """Write ``check-faults-<scenario>.md`` (:meth:`summary`) and ``.json`` (:meth:`to_dict`)
+        into ``out_dir``, all or nothing.
+
+        Parameters
+        ----------
+        out_dir : str or os.PathLike
+            Where the report goes (created if needed).
+
+        Returns
+        -------
+        list of pathlib.Path
+            ``[check-faults-<scenario>.md, check-faults-<scenario>.json]``.
+        """
+        stem = Path(out_dir) / f"check-faults-{self.problem.name}"
+        return write_files_atomic({stem.with_name(stem.name + ".md"): (self.summary() + "\n").encode(),
+                                   stem.with_name(stem.name + ".json"): json_bytes(self.to_dict())})
 
 
 def _seconds(value: float | None) -> str:

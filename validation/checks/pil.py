@@ -17,6 +17,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 
@@ -27,8 +28,10 @@ from nnbs.codegen.firmware import (INSTRUCTIONS_PER_TICK, Firmware, LinkedSizes,
                                    build_firmware, build_plugin, controller_firmware, stub_firmware)
 
 from nnbs.checks.loop import generate_variant, run_c_in_loop, variant_name
+from nnbs.outputs import JsonResult
 from nnbs.problem import Problem
 from nnbs.sim.sampled import simulate_sampled
+from nnbs.tables import cell, checks_table, markdown_table
 
 __all__ = ["REL_DU_BOUND", "GOALS", "PilRow", "PilResult", "run_pil"]
 
@@ -165,8 +168,8 @@ class PilRow:
 
 
 @dataclass(frozen=True)
-class PilResult:
-    """The PIL runs of one problem.
+class PilResult(JsonResult):
+    """The PIL runs of one problem (``save(dir)`` writes ``pil.json``).
 
     Parameters
     ----------
@@ -189,6 +192,7 @@ class PilResult:
     clock_mhz: float
     rows: tuple[PilRow, ...]
     rmse_host: dict
+    json_file: ClassVar[str] = "pil.json"
 
     @property
     def channels(self) -> list[str]:
@@ -264,35 +268,26 @@ class PilResult:
             Markdown: one row per controller, the per-channel RMSE, the checks.
         """
         Ts_us = self.problem.Ts * 1e6
-        lines = [f"PIL on qemu mps2-an386 (Cortex-M4F), {self.problem.name}, {self.real}, -{self.opt}, "
-                 f"{self.problem.T:g} s ({self.rows[0].stats.steps} exchanges)", "",
-                 "| controller | instructions/step mean (min-max) | SysTick x40, -icount | est. us/step at "
-                 f"{self.clock_mhz:g} MHz, CPI 1-2 | share of Ts | stack of step (B) | state (B) | "
-                 "RAM (B) | linked .text/.data/.bss added (B) | of which libm .text | max rel du | "
-                 "rc != 0 | wall (s) |", "|" + "---|" * 13]
+        header = ("controller", "instructions/step mean (min-max)", "SysTick x40, -icount",
+                  f"est. us/step at {self.clock_mhz:g} MHz, CPI 1-2", "share of Ts", "stack of step (B)",
+                  "state (B)", "RAM (B)", "linked .text/.data/.bss added (B)", "of which libm .text",
+                  "max rel du", "rc != 0", "wall (s)")
+        rows = []
         for row in self.rows:
             ins = row.stats.instructions
             us = (ins.mean / self.clock_mhz, 2 * ins.mean / self.clock_mhz)
             text, data, bss = row.added()
-            lines.append(
-                f"| {row.label} | {ins.mean:.0f} ({ins.min}-{ins.max}) | {row.systick_instructions:.0f} | "
-                f"{us[0]:.1f}-{us[1]:.1f} | "
-                f"{100 * us[0] / Ts_us:.1f}-{100 * us[1] / Ts_us:.1f} % | {row.stats.stack_high_water} | "
-                f"{row.stats.state_size} | {row.ram} | {text}/{data}/{bss} | {row.sizes.of('libm')[0]} | "
-                f"{max(row.max_rel_du(self.channels).values()):.1e} | {int(np.count_nonzero(row.rc))} | "
-                f"{row.wall_time:.1f} |")
-        lines += ["", "| channel | RMSE PIL | RMSE host (simulate_sampled) |" +
-                  "".join(f" RMSE {r.label} |" for r in self.rows[1:]), "|" + "---|" * (3 + len(self.rows[1:]))]
-        for c in self.channels:
-            lines.append(f"| {c} | {_num(self.rows[0].rmse[c])} | {_num(self.rmse_host[c])} |"
-                         + "".join(f" {_num(r.rmse[c])} |" for r in self.rows[1:]))
-        lines += ["", "| check | value | ok |", "|---|---|---|"]
-        lines += [f"| {c} | {v} | {'yes' if ok else 'NO'} |" for c, v, ok in self.checks()]
-        return "\n".join(lines)
-
-
-def _num(v) -> str:
-    return "-" if v is None else f"{v:.3e}"
+            rows.append((row.label, f"{ins.mean:.0f} ({ins.min}-{ins.max})", f"{row.systick_instructions:.0f}",
+                         f"{us[0]:.1f}-{us[1]:.1f}", f"{100 * us[0] / Ts_us:.1f}-{100 * us[1] / Ts_us:.1f} %",
+                         row.stats.stack_high_water, row.stats.state_size, row.ram, f"{text}/{data}/{bss}",
+                         row.sizes.of("libm")[0], f"{max(row.max_rel_du(self.channels).values()):.1e}",
+                         int(np.count_nonzero(row.rc)), f"{row.wall_time:.1f}"))
+        rmse = markdown_table(("channel", "RMSE PIL", "RMSE host (simulate_sampled)", *(f"RMSE {r.label}" for r in self.rows[1:])),
+                              [(c, cell(self.rows[0].rmse[c], ".3e"), cell(self.rmse_host[c], ".3e"),
+                                *(cell(r.rmse[c], ".3e") for r in self.rows[1:])) for c in self.channels])
+        return "\n".join([f"PIL on qemu mps2-an386 (Cortex-M4F), {self.problem.name}, {self.real}, -{self.opt}, "
+                          f"{self.problem.T:g} s ({self.rows[0].stats.steps} exchanges)", "",
+                          markdown_table(header, rows), "", rmse, "", checks_table(self.checks())])
 
 
 def _loop(problem: Problem, firmware: Firmware, bare: Firmware, host, plugin: Path, run_dir: Path,

@@ -14,14 +14,19 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
+
 import numpy as np
+
+from nnbs.codegen.files import write_text_atomic
 
 from nnbs.checks.loop import compiled_controller, run_c_in_loop
 from nnbs.oracle import ReferenceController
 from nnbs.problem import Problem
 from nnbs.sim.sampled import simulate_sampled
+from nnbs.tables import cell, markdown_table
 
-__all__ = ["Check", "VerifyResult", "random_points", "same_to_2_digits", "verify"]
+__all__ = ["Check", "VerifyResult", "random_points", "same_to_2_digits", "chatter_cause", "verify"]
 
 #: Operating region of the random points: |x_i| <= 2, |r_j| <= 1, weights w0 +- 0.5.
 STATE_BOUND, REFERENCE_BOUND, WEIGHT_SPREAD = 2.0, 1.0, 0.5
@@ -145,7 +150,7 @@ def _loop_checks(problem: Problem, compiled: dict) -> list[Check]:
     runs = {real: run_c_in_loop(problem, compiled[real]).result() for real in ("double", "float")}
     c, f = runs["double"], runs["float"]
     T = f"{problem.T:g} s loop"
-    cause = _chatter_cause(problem)
+    cause = chatter_cause(problem)
     checks = [Check(f"{T}: C double in the loop, wall time (s)", f"{c.wall_time:.2f}"),
               Check(f"{T}, C double vs Python: max |du|", float(np.max(np.abs(c.u - py.u)))),
               Check(f"{T}, C double vs Python: max |dx|", float(np.max(np.abs(c.x - py.x))), 1e-9),
@@ -162,9 +167,19 @@ def _loop_checks(problem: Problem, compiled: dict) -> list[Check]:
     return checks
 
 
-def _chatter_cause(problem: Problem) -> str:
+def chatter_cause(problem: Problem) -> str:
     """The steps whose sampled-data gain chatters at ``problem.Ts`` (a chattering command makes
-    float and double runs part ways), as a hint; "" when none does."""
+    float and double runs part ways), as a hint for a failed check.
+
+    Parameters
+    ----------
+    problem : Problem
+
+    Returns
+    -------
+    str
+        One sentence per chattering step (:mod:`nnbs.analysis.chatter`); "" when none does.
+    """
     from nnbs.analysis.chatter import step_gains
     bad = [g for g in step_gains(problem) if g.level == "chatter"]
     if not bad:
@@ -205,12 +220,12 @@ class VerifyResult:
         str
             Markdown.
         """
-        lines = ["| check | value | bound | ok |", "|---|---|---|---|"]
+        rows = []
         for chk in self.checks:
             value = chk.value if isinstance(chk.value, str) else f"{chk.value:.3g}"
-            bound = "-" if chk.bound is None else chk.bound if isinstance(chk.bound, str) else f"{chk.bound:g}"
-            lines.append(f"| {chk.name} | {value} | {bound} | {'yes' if chk.ok else 'NO'} |")
-        return "\n".join(lines)
+            bound = chk.bound if isinstance(chk.bound, str) else cell(chk.bound, "g")
+            rows.append((chk.name, value, bound, "yes" if chk.ok else "NO"))
+        return markdown_table(("check", "value", "bound", "ok"), rows)
 
     def verdict(self) -> str:
         """The verdict.
@@ -250,6 +265,21 @@ class VerifyResult:
         return {"scenario": self.name, "ok": self.ok,
                 "checks": [{"name": c.name, "value": c.value, "bound": c.bound, "ok": c.ok,
                             "cause": c.cause} for c in self.checks]}
+
+    def save(self, out_dir) -> list[Path]:
+        """Write ``verify.md`` (:meth:`summary`) into ``out_dir``, atomically.
+
+        Parameters
+        ----------
+        out_dir : str or os.PathLike
+            Where verify.md goes (created if needed).
+
+        Returns
+        -------
+        list of pathlib.Path
+            ``[verify.md]``.
+        """
+        return [write_text_atomic(Path(out_dir) / "verify.md", self.summary() + "\n")]
 
 
 def verify(problem: Problem, work_dir, points: int = 10_000) -> VerifyResult:

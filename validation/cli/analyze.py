@@ -3,24 +3,14 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 from .common import (add_command, add_max_samples_argument, add_out_argument, add_scenario_argument,
-                     check_out_dir, load_problem_from, progress)
+                     check_out_dir, load_problem_from, progress, save_folder)
 
 __all__ = ["add_parser", "run"]
 
 #: Dead-zone slope choices (checked against :data:`nnbs.symbolic.linearize.DEADZONE_SLOPES` by the tests).
 DEADZONE_SLOPES = ("exact", "mean", "steepest")
-
-
-def save_analysis(result, folder: Path) -> None:
-    """``analysis.json``, ``analysis.md`` and the figures of ``result`` in ``folder``, all or nothing."""
-    from nnbs.codegen.files import staged_folder, write_json_atomic, write_text_atomic
-    with staged_folder(folder) as tmp:
-        figures = result.plot(tmp)
-        write_json_atomic(Path(tmp) / "analysis.json", result.to_dict())
-        write_text_atomic(Path(tmp) / "analysis.md", result.summary(figures))
 
 
 def run(args: argparse.Namespace) -> int:
@@ -31,8 +21,7 @@ def run(args: argparse.Namespace) -> int:
     problem = load_problem_from(args)
     result = analyze(problem, deadzone=args.deadzone, simulate=not args.no_simulate,
                      progress=progress(args))
-    folder = out / f"{result.problem.name}-analysis"
-    save_analysis(result, folder)
+    folder = save_folder(result, out / f"{result.problem.name}-analysis")
     print("\n".join(result.summary_lines()))
     print(f"wrote {folder}/ (analysis.json, analysis.md, figures)")
     return 0

@@ -19,9 +19,6 @@ SOAK_WINDOW_START = 2.0
 
 def run(args: argparse.Namespace) -> int:
     out = check_out_dir(args.out)
-    import json
-
-    from nnbs.codegen.files import write_files_atomic
     from nnbs.checks.faults import check_faults
 
     problem = load_problem_from(args)
@@ -30,10 +27,8 @@ def run(args: argparse.Namespace) -> int:
         result = check_faults(problem, tmp, args.soak_seconds, progress=say)
     text = result.summary()
     print(text)
-    stem = f"check-faults-{problem.name}"
-    write_files_atomic({out / f"{stem}.md": (text + "\n").encode(),
-                        out / f"{stem}.json": (json.dumps(result.to_dict(), indent=2) + "\n").encode()})
-    print(f"wrote {out / stem}.md and .json")
+    markdown, _ = result.save(out)
+    print(f"wrote {markdown.with_suffix('')}.md and .json")
     if not result.ok:
         print("nnbs check-faults: a check FAILED")
     return 0 if result.ok else 1

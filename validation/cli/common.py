@@ -14,7 +14,8 @@ from typing import Callable
 from nnbs.limits import MAX_SAMPLES
 
 __all__ = ["SCENARIO_HELP", "UsageError", "Parser", "number", "add_command", "add_scenario_argument",
-           "add_out_argument", "add_max_samples_argument", "check_out_dir", "progress", "plant_models",
+           "add_out_argument", "add_max_samples_argument", "check_out_dir", "run_folder_name", "save_folder",
+           "progress", "plant_models",
            "load_scenario_from", "load_problem_from"]
 
 SCENARIO_HELP = "paper | paper-literal | FILE.toml"
@@ -178,6 +179,44 @@ def check_out_dir(path: str | os.PathLike, flag: str = "--out") -> Path:
         raise UsageError(f"{flag} {path}: cannot write in {probe} ({exc.strerror or exc}); give a "
                          "writable folder") from None
     return out
+
+
+def run_folder_name(result) -> str:
+    """The folder of a run in ``--out``: ``<scenario>-<mode>[-<rate>kHz]`` (``paper-sampled-1kHz``).
+
+    Parameters
+    ----------
+    result : SimulationResult
+        Its scenario, mode and sample time name the folder.
+
+    Returns
+    -------
+    str
+    """
+    rate = f"-{1 / result.Ts / 1000:g}kHz" if result.Ts else ""
+    return f"{result.problem.name}-{result.mode}{rate}"
+
+
+def save_folder(result, folder: Path) -> Path:
+    """``result.save`` into ``folder``, all or nothing: the folder is written beside, then takes
+    the place of any earlier folder of that name (:func:`nnbs.codegen.files.staged_folder`).
+
+    Parameters
+    ----------
+    result : object with ``save(dir)``
+        A result object.
+    folder : pathlib.Path
+        The folder.
+
+    Returns
+    -------
+    pathlib.Path
+        ``folder``.
+    """
+    from nnbs.codegen.files import staged_folder
+    with staged_folder(folder) as tmp:
+        result.save(tmp)
+    return folder
 
 
 def progress(args: argparse.Namespace) -> Callable[[str], None]:

@@ -2,12 +2,10 @@
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 from .common import (add_command, add_max_samples_argument, add_out_argument, check_out_dir, load_problem_from,
-                     progress)
-from .simulate import run_and_save
+                     progress, run_folder_name, save_folder)
 
 __all__ = ["DEMO_RUNS", "add_parser", "run"]
 
@@ -22,14 +20,15 @@ DEMO_RUNS = (
 
 
 def _verify(out: Path) -> str:
-    """Verify "paper" (sources and libraries under ``out/verify``, all or nothing); returns the
-    table with its verdict."""
+    """Verify "paper" (sources and libraries under ``out/verify``, all or nothing; the table in
+    ``out/verify.md``); returns the table with its verdict."""
     from nnbs.codegen.files import staged_folder
     from nnbs.checks.verify import verify
     from nnbs.scenarios import load_problem
 
     with staged_folder(out / "verify") as tmp:
         result = verify(load_problem("paper"), tmp, 10_000)
+    result.save(out)
     return result.summary()
 
 
@@ -39,19 +38,18 @@ def _analysis(out: Path, say) -> str:
     from nnbs.analysis.report import analyze
     from nnbs.scenarios import load_problem
 
-    from .analyze import save_analysis
-
     lines = []
     for name in ("paper", "paper-literal"):
         result = analyze(load_problem(name),
                          progress=lambda text, name=name: say(f"analysis of {name}: {text}"))
-        save_analysis(result, out / f"{name}-analysis")
+        save_folder(result, out / f"{name}-analysis")
         lines.append(result.headline())
     return "\n".join(lines)
 
 
 def run(args: argparse.Namespace) -> int:
-    from nnbs.codegen.files import write_files_atomic
+    from nnbs.codegen.files import json_bytes, write_files_atomic
+    from nnbs.sim import simulate
     from nnbs.sim.metrics import format_table
 
     out = check_out_dir(args.out)
@@ -60,15 +58,16 @@ def run(args: argparse.Namespace) -> int:
     all_metrics = []
     for (name, mode, ts), problem in zip(DEMO_RUNS, problems):
         print(f"running {name} {mode}" + (f" at Ts = {ts:g} s" if ts else ""), flush=True)
-        all_metrics.append(run_and_save(problem, mode, out)[1])
+        result = simulate(problem, mode)
+        save_folder(result, out / run_folder_name(result))
+        all_metrics.append(result.metrics())
     table = format_table(all_metrics)
     print("generating, compiling and verifying the C controller", flush=True)
     verify_table = _verify(out)
     print("linearised stability analysis", flush=True)
     analysis_lines = _analysis(out, say)
     write_files_atomic({
-        out / "summary.json": (json.dumps(all_metrics, indent=2) + "\n").encode(),
-        out / "verify.md": (verify_table + "\n").encode(),
+        out / "summary.json": json_bytes(all_metrics),
         out / "summary.md": ("\n\n".join([table, verify_table, analysis_lines]) + "\n").encode()})
     print(table)
     print()

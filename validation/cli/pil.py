@@ -17,7 +17,6 @@ def run(args) -> int:
     if args.work is not None:
         check_out_dir(args.work, "--work")
     from nnbs.codegen.native import BuildError
-    from nnbs.codegen.files import write_json_atomic
     from nnbs.codegen.firmware import FirmwareError, qemu_missing
     from nnbs.codegen.targets import ToolchainMissing
     from nnbs.checks.pil import run_pil
@@ -35,7 +34,7 @@ def run(args) -> int:
             print(f"nnbs pil: {exc}", file=sys.stderr)
             return 2
     print(result.summary())
-    path = write_json_atomic(out / "pil.json", result.to_dict())
+    path, = result.save(out)
     print(f"wrote {path}")
     if not result.ok:
         print("nnbs pil: a bound failed")

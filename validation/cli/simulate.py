@@ -2,49 +2,20 @@
 from __future__ import annotations
 
 import argparse
-import io
 from pathlib import Path
 
 from .common import (UsageError, add_command, add_max_samples_argument, add_out_argument,
-                     add_scenario_argument, check_out_dir, load_problem_from, number, progress)
+                     add_scenario_argument, check_out_dir, load_problem_from, number, progress,
+                     run_folder_name, save_folder)
 
-__all__ = ["MODES", "add_parser", "run", "run_and_save", "save_run"]
+__all__ = ["MODES", "add_parser", "run"]
 
 #: Simulation modes (``nnbs.sim.simulate``).
 MODES = ("sampled", "continuous")
 
 
-def _run_dir_name(result) -> str:
-    rate = f"-{1 / result.Ts / 1000:g}kHz" if result.Ts else ""
-    return f"{result.problem.name}-{result.mode}{rate}"
-
-
-def run_and_save(problem, mode: str, out: Path):
-    """Simulate ``problem`` in ``mode``; write metrics.json, trajectory.npz and the figures to
-    ``out/<name>-<mode>[-<rate>]/``, all or nothing (see :func:`save_run`).
-    Returns ``(result, metrics, run folder)``."""
-    from nnbs.sim import simulate
-
-    result = simulate(problem, mode)
-    return save_run(result, out / _run_dir_name(result))
-
-
-def save_run(result, run_dir: Path):
-    """Write ``result``'s metrics.json, trajectory.npz and figures to ``run_dir``, all or nothing
-    (staged in a temporary folder, then renamed). Returns ``(result, metrics, run_dir)``."""
-    from nnbs.codegen.files import staged_folder, write_bytes_atomic, write_json_atomic
-
-    metrics = result.metrics()
-    with staged_folder(run_dir) as tmp:
-        write_json_atomic(tmp / "metrics.json", metrics)
-        buffer = io.BytesIO()
-        result.save(buffer)
-        write_bytes_atomic(tmp / "trajectory.npz", buffer.getvalue())
-        result.plot(tmp)
-    return result, metrics, run_dir
-
-
 def run(args: argparse.Namespace) -> int:
+    from nnbs.sim import simulate
     from nnbs.sim.metrics import format_table
 
     out = check_out_dir(args.out)
@@ -52,8 +23,9 @@ def run(args: argparse.Namespace) -> int:
         return _replay(args, out)
     problem = load_problem_from(args, ts=args.ts)
     progress(args)(f"simulating {problem.name} ({args.mode}, T = {problem.T:g} s)")
-    _, metrics, run_dir = run_and_save(problem, args.mode, out)
-    print(format_table([metrics]))
+    result = simulate(problem, args.mode)
+    run_dir = save_folder(result, out / run_folder_name(result))
+    print(format_table([result.metrics()]))
     print(f"wrote {run_dir}")
     return 0
 
@@ -73,8 +45,8 @@ def _replay(args: argparse.Namespace, out: Path) -> int:
     progress(args)(f"replaying run {args.run} of the campaign")
     spec = args.campaign or scenario_file(args.scenario)         # default: the scenario file's own table
     problem, result = replay_run(load_problem_from(args), spec, args.run)
-    _, metrics, run_dir = save_run(result, out / f"{problem.name}-campaign-run{args.run}")
-    print(format_table([metrics]))
+    run_dir = save_folder(result, out / f"{problem.name}-campaign-run{args.run}")
+    print(format_table([result.metrics()]))
     print(f"wrote {run_dir}")
     return 0
 

@@ -1,20 +1,24 @@
-"""Figures in the paper's layout (PNG): Fig. 2 outputs vs references, Fig. 3 tracking errors,
-Fig. 4 control inputs, plus the G^ estimates against their floors and the weight norms."""
+"""Figures in the paper's layout: Fig. 2 outputs vs references, Fig. 3 tracking errors, Fig. 4
+control inputs, plus the G^ estimates against their floors and the weight norms (matplotlib
+figures, drawn to no file); and the one way every result renders its figures to PNG files
+(:func:`figure_png`, :func:`save_figure`, :func:`png_files`)."""
 from __future__ import annotations
 
 import io
 from pathlib import Path
+from typing import Mapping
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter  # noqa: E402
 
 from nnbs.codegen.files import write_bytes_atomic  # noqa: E402
 
-__all__ = ["save_figure", "plot_result"]
+__all__ = ["figure_png", "save_figure", "png_files", "result_figures"]
 
 _GREEK = {"phi": r"\phi", "theta": r"\theta", "psi": r"\psi"}
 
@@ -62,35 +66,88 @@ def _log_axis(ax, values: np.ndarray) -> None:
         ax.set_ylim(lo / 1.15, hi * 1.15)
 
 
-def save_figure(fig, path: Path) -> Path:
-    """Write ``fig`` to ``path`` as a PNG (110 dpi, tight bounding box), atomically
+def figure_png(fig: Figure, dpi: int = 110, tight: bool = True) -> bytes:
+    """``fig`` rendered as a PNG, then closed.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+    dpi : int
+        Dots per inch.
+    tight : bool
+        Crop to the drawn area (``bbox_inches="tight"``).
+
+    Returns
+    -------
+    bytes
+    """
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=dpi, **({"bbox_inches": "tight"} if tight else {}))
+    plt.close(fig)
+    return buffer.getvalue()
+
+
+def save_figure(fig: Figure, path, dpi: int = 110, tight: bool = True) -> Path:
+    """Write ``fig`` to ``path`` as a PNG (:func:`figure_png`), atomically
     (:func:`nnbs.codegen.files.write_bytes_atomic`), and close it.
 
     Parameters
     ----------
     fig : matplotlib.figure.Figure
         The figure.
-    path : pathlib.Path
+    path : str or os.PathLike
         The file (its folder is created if needed).
+    dpi, tight
+        As :func:`figure_png`.
 
     Returns
     -------
     pathlib.Path
         ``path``.
     """
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=110, bbox_inches="tight")
-    plt.close(fig)
-    return write_bytes_atomic(path, buffer.getvalue())
+    return write_bytes_atomic(path, figure_png(fig, dpi, tight))
 
 
-def plot_result(result, out_dir, prefix: str = "") -> list[Path]:
-    """Write fig2_outputs, fig3_errors, fig4_inputs, g_hat and weights PNGs; return the paths."""
+def png_files(figures: Mapping[str, Figure], out_dir, dpi: int = 110, tight: bool = True) -> dict[Path, bytes]:
+    """Every figure rendered (:func:`figure_png`) under its file name in ``out_dir``: the PNG part of
+    a result's files for :func:`nnbs.codegen.files.write_files_atomic`.
+
+    Parameters
+    ----------
+    figures : mapping of str to matplotlib.figure.Figure
+        File name -> figure (a result's ``plot()``).
+    out_dir : str or os.PathLike
+        The folder.
+    dpi, tight
+        As :func:`figure_png`.
+
+    Returns
+    -------
+    dict of pathlib.Path to bytes
+    """
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    return {out / name: figure_png(fig, dpi, tight) for name, fig in figures.items()}
+
+
+def result_figures(result) -> dict[str, Figure]:
+    """The figures of a :class:`~nnbs.sim.results.SimulationResult` in the paper's layout.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run.
+
+    Returns
+    -------
+    dict of str to matplotlib.figure.Figure
+        ``fig2_outputs.png`` (outputs and references), ``fig3_errors.png`` (tracking errors),
+        ``fig4_inputs.png`` (command and dead-zone output), ``g_hat.png`` (G^ against its
+        floors, log scale) and ``weights.png`` (weight-block norms), one row of axes per channel.
+    """
     p, t = result.problem, result.t
     names, units, in_units = p.channel_names, p.output_units, p.input_units
-    paths = []
+    figures = {}
 
     fig, axes = _grid(result, "Fig. 2, outputs and references")
     for j, ax in enumerate(axes):
@@ -98,14 +155,14 @@ def plot_result(result, out_dir, prefix: str = "") -> list[Path]:
         ax.plot(t, result.r[:, j], "--", label=f"${_tex(names[j])}_d$")
         ax.set_ylabel(f"${_tex(names[j])}$ ({units[j]})")
         _legend(ax)
-    paths.append(save_figure(fig, out / f"{prefix}fig2_outputs.png"))
+    figures["fig2_outputs.png"] = fig
 
     fig, axes = _grid(result, "Fig. 3, tracking errors")
     for j, ax in enumerate(axes):
         ax.plot(t, result.error[:, j])
         ax.set_ylabel(f"$e_{{{_tex(names[j])}}}$ ({units[j]})")
         ax.axhline(0, color="k", lw=0.5)
-    paths.append(save_figure(fig, out / f"{prefix}fig3_errors.png"))
+    figures["fig3_errors.png"] = fig
 
     fig, axes = _grid(result, "Fig. 4, control inputs")
     for j, ax in enumerate(axes):
@@ -113,7 +170,7 @@ def plot_result(result, out_dir, prefix: str = "") -> list[Path]:
         ax.plot(t, result.Uz[:, j], alpha=0.7, label="$U_z(u)$ (after dead-zone)")
         ax.set_ylabel(f"$u_{j + 1}$ ({in_units[j]})")
         _legend(ax)
-    paths.append(save_figure(fig, out / f"{prefix}fig4_inputs.png"))
+    figures["fig4_inputs.png"] = fig
 
     fig, axes = _grid(result, r"$\hat G$ estimates and floors $g_{min}$")
     step = 0
@@ -126,7 +183,7 @@ def plot_result(result, out_dir, prefix: str = "") -> list[Path]:
         step += chain.order
         ax.set_ylabel(f"{names[j]}: $\\hat G$ (-)")
         _legend(ax)
-    paths.append(save_figure(fig, out / f"{prefix}g_hat.png"))
+    figures["g_hat.png"] = fig
 
     fig, axes = _grid(result, "weight norms")
     for j, ax in enumerate(axes):
@@ -135,5 +192,5 @@ def plot_result(result, out_dir, prefix: str = "") -> list[Path]:
                     label=f"$\\|\\hat {b.kind}_{b.step}\\|$")
         ax.set_ylabel(f"{names[j]}: norm (-)")
         _legend(ax)
-    paths.append(save_figure(fig, out / f"{prefix}weights.png"))
-    return paths
+    figures["weights.png"] = fig
+    return figures

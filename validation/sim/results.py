@@ -2,11 +2,14 @@
 ``[x; r; u; Uz; z; G_hat]`` and the divergence test shared by every simulator."""
 from __future__ import annotations
 
+import io
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
 from nnbs import limits
+from nnbs.codegen.files import json_bytes, write_files_atomic
 from nnbs.problem import Problem
 
 __all__ = ["MAX_WEIGHT_RECORDS", "SimulationResult", "first_bad_sample", "first_failure", "mark_divergence", "references",
@@ -18,12 +21,42 @@ MAX_WEIGHT_RECORDS = 2000
 
 @dataclass(eq=False)
 class SimulationResult:
-    """Trajectories on a common grid ``t`` (K,), s. ``x`` (K, nx), ``r`` (K, nr), ``u`` and ``Uz``
-    (K, nu) command and dead-zone output, ``z`` and ``G_hat`` (K, nsteps) errors and floored
-    G^ estimates, ``w`` (M, nw) weights at times ``t_w`` (M,). ``status`` is "ok", "diverged"
-    (first sample with a state beyond the divergence bound, at ``status_time``; arrays end
-    there), "non-finite" (first sample with NaN or +-inf anywhere in the loop, likewise) or
-    "stalled" (the integrator gave up at ``status_time``)."""
+    """A closed-loop run: trajectories on a common time grid, with ``metrics()``, ``plot()``
+    (the paper's figures) and ``save(dir)``.
+
+    Parameters
+    ----------
+    problem : Problem
+        What ran.
+    mode : str
+        "sampled" or "continuous".
+    t : numpy.ndarray
+        (K,) times, s.
+    x : numpy.ndarray
+        (K, nx) states (state units).
+    r : numpy.ndarray
+        (K, nr) references (output units).
+    u, Uz : numpy.ndarray
+        (K, nu) command and dead-zone output (input units).
+    z, G_hat : numpy.ndarray
+        (K, nsteps) backstepping errors and floored G^ estimates.
+    t_w : numpy.ndarray
+        (M,) times of the weight records, s.
+    w : numpy.ndarray
+        (M, nw) weights at ``t_w`` (layout: ``problem.controller.layout``).
+    status : str
+        "ok", "diverged" (first sample with a state beyond the divergence bound, at
+        ``status_time``; arrays end there), "non-finite" (first sample with NaN or +-inf anywhere
+        in the loop, likewise) or "stalled" (the integrator gave up at ``status_time``).
+    status_time : float or None
+        s.
+    message : str
+        What failed, in words ("" when ok).
+    wall_time : float
+        Wall time of the run, s.
+    Ts : float or None
+        Sample time, s (None: continuous).
+    """
 
     problem: Problem
     mode: str
@@ -60,49 +93,141 @@ class SimulationResult:
 
     def metrics(self, window_start: float = 2.0) -> dict:
         """Per-channel RMSE and max |error| on ``[window_start, T]``, peak |u|, 2 % settling
-        time and G^ floor fraction; see :func:`nnbs.sim.metrics.compute_metrics`."""
+        time and G^ floor fraction.
+
+        Parameters
+        ----------
+        window_start : float
+            Start of the error window, s.
+
+        Returns
+        -------
+        dict
+            :func:`nnbs.sim.metrics.compute_metrics` (the ``metrics.json`` of :meth:`save`).
+        """
         from nnbs.sim.metrics import compute_metrics
         return compute_metrics(self, window_start=window_start)
 
-    def plot(self, out_dir, prefix: str = "") -> list:
-        """Write the paper-layout figures (PNG) to ``out_dir``; returns their paths."""
-        from nnbs.sim.figures import plot_result
-        return plot_result(self, out_dir, prefix=prefix)
+    def plot(self) -> dict:
+        """The figures in the paper's layout (:func:`nnbs.sim.figures.result_figures`).
 
-    def save(self, path) -> None:
-        """Write the trajectories to a compressed ``.npz`` file."""
-        np.savez_compressed(path, t=self.t, x=self.x, r=self.r, u=self.u, Uz=self.Uz, z=self.z,
+        Returns
+        -------
+        dict of str to matplotlib.figure.Figure
+            File name -> figure: ``fig2_outputs.png``, ``fig3_errors.png``, ``fig4_inputs.png``,
+            ``g_hat.png``, ``weights.png``.
+        """
+        from nnbs.sim.figures import result_figures
+        return result_figures(self)
+
+    def save(self, out_dir) -> list[Path]:
+        """Write ``metrics.json`` (:meth:`metrics`), ``trajectory.npz`` (the arrays ``t, x, r, u,
+        Uz, z, G_hat, t_w, w``, compressed) and the figures of :meth:`plot` (PNG) into
+        ``out_dir``, all or nothing.
+
+        Parameters
+        ----------
+        out_dir : str or os.PathLike
+            The run's folder (created if needed); other files in it are left alone.
+
+        Returns
+        -------
+        list of pathlib.Path
+            metrics.json, trajectory.npz, then the five PNGs.
+        """
+        from nnbs.sim.figures import png_files
+        out, npz = Path(out_dir), io.BytesIO()
+        np.savez_compressed(npz, t=self.t, x=self.x, r=self.r, u=self.u, Uz=self.Uz, z=self.z,
                             G_hat=self.G_hat, t_w=self.t_w, w=self.w)
+        return write_files_atomic({out / "metrics.json": json_bytes(self.metrics()),
+                                   out / "trajectory.npz": npz.getvalue(), **png_files(self.plot(), out)})
 
 
 def first_bad_sample(x: np.ndarray, bound: float) -> int | None:
-    """Index of the first row of ``x`` with a non-finite entry or one above ``bound``."""
+    """The first row of a trajectory that leaves its bound.
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        (K, n) the trajectory.
+    bound : float
+        Largest allowed ``|x_i|``.
+
+    Returns
+    -------
+    int or None
+        Index of the first row with a non-finite entry or one above ``bound``; None if none.
+    """
     bad = ~np.all(np.isfinite(x) & (np.abs(np.nan_to_num(x, nan=np.inf)) <= bound), axis=1)
     return int(np.argmax(bad)) if bad.any() else None
 
 
 def references(problem: Problem, t: np.ndarray) -> np.ndarray:
-    """The references ``r(t)`` (K, nr) at the times ``t`` (K,) s."""
+    """The references at given times.
+
+    Parameters
+    ----------
+    problem : Problem
+        Its references and parameters.
+    t : numpy.ndarray
+        (K,) times, s.
+
+    Returns
+    -------
+    numpy.ndarray
+        (K, nr) ``r(t)``, output units.
+    """
     K = len(t)
     return np.array(problem.reference.map(K)(np.asarray(t)[None, :], problem.p)).T.reshape(K, -1)
 
 
 def output_layout(problem: Problem) -> tuple[tuple[str, int], ...]:
-    """The stacked per-sample output rows ``[x; r; u; Uz; z; G_hat]`` as ``(name, size)`` pairs
-    (:func:`nnbs.limits.output_layout`): shared by the CasADi horizon, the fast path and the
-    result assembly."""
+    """The stacked per-sample output rows ``[x; r; u; Uz; z; G_hat]``: shared by the CasADi
+    horizon, the fast path and the result assembly.
+
+    Parameters
+    ----------
+    problem : Problem
+
+    Returns
+    -------
+    tuple of (str, int)
+        ``(name, size)`` pairs (:func:`nnbs.limits.output_layout`).
+    """
     c = problem.controller
     return limits.output_layout(problem.plant.nx, c.nr, c.nu, c.nsteps)
 
 
 def output_rows(problem: Problem) -> int:
-    """Number of stacked output rows (:func:`nnbs.limits.output_rows`)."""
+    """Number of stacked output rows.
+
+    Parameters
+    ----------
+    problem : Problem
+
+    Returns
+    -------
+    int
+        :func:`nnbs.limits.output_rows`.
+    """
     c = problem.controller
     return limits.output_rows(problem.plant.nx, c.nr, c.nu, c.nsteps)
 
 
 def split_outputs(problem: Problem, y: np.ndarray) -> dict[str, np.ndarray]:
-    """Columns of the stacked output rows (K, ny) by name (views, see :func:`output_layout`)."""
+    """Columns of the stacked output rows by name.
+
+    Parameters
+    ----------
+    problem : Problem
+    y : numpy.ndarray
+        (K, ny) stacked outputs (:func:`output_layout`).
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        Name -> (K, size) view of ``y``.
+    """
     out, start = {}, 0
     for name, size in output_layout(problem):
         out[name] = y[:, start:start + size]
@@ -111,7 +236,23 @@ def split_outputs(problem: Problem, y: np.ndarray) -> dict[str, np.ndarray]:
 
 
 def diagnostics(problem: Problem, t: np.ndarray, x: np.ndarray, w: np.ndarray) -> dict:
-    """``r, u, Uz, z, G_hat`` at the samples of ``t`` (K,), ``x`` (K, nx), ``w`` (K, nw)."""
+    """The controller's signals along a trajectory.
+
+    Parameters
+    ----------
+    problem : Problem
+    t : numpy.ndarray
+        (K,) times, s.
+    x : numpy.ndarray
+        (K, nx) states.
+    w : numpy.ndarray
+        (K, nw) weights.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        ``r`` (K, nr), ``u`` and ``Uz`` (K, nu), ``z`` and ``G_hat`` (K, nsteps).
+    """
     K = len(t)
     r = references(problem, t)
     u, z, _, _, G_hat = problem.controller.control.map(K)(x.T, r.T, w.T)
@@ -126,9 +267,19 @@ _SIGNALS = (("x", "state x"), ("u", "command u"), ("Uz", "dead-zone output Uz"),
 
 
 def first_failure(result: SimulationResult) -> tuple[int, str, str] | None:
-    """The first sample at which ``result`` fails: ``(index, status, message)``, status
-    "diverged" (a finite state beyond ``divergence_bound``) or "non-finite" (NaN or +-inf in the
-    state, command, dead-zone output, errors, G^, reference or weights); None when it never fails."""
+    """The first sample at which a run fails.
+
+    Parameters
+    ----------
+    result : SimulationResult
+
+    Returns
+    -------
+    (int, str, str) or None
+        ``(index, status, message)``, status "diverged" (a finite state beyond
+        ``divergence_bound``) or "non-finite" (NaN or +-inf in the state, command, dead-zone
+        output, errors, G^, reference or weights); None when it never fails.
+    """
     failures = []   # (sample, 0 bound / 1 non-finite, signal order, message): the earliest wins
     for order, (name, words) in enumerate(_SIGNALS):
         values = getattr(result, name)
@@ -153,8 +304,14 @@ def first_failure(result: SimulationResult) -> tuple[int, str, str] | None:
 
 
 def mark_divergence(result: SimulationResult) -> None:
-    """Truncate ``result`` at its first failed sample (see :func:`first_failure`), if any, and set
-    its status, ``status_time`` and message (an earlier integrator message is kept after it)."""
+    """Truncate a run at its first failed sample (:func:`first_failure`), if any, and set its
+    status, ``status_time`` and message (an earlier integrator message is kept after it).
+
+    Parameters
+    ----------
+    result : SimulationResult
+        Changed in place.
+    """
     failure = first_failure(result)
     if failure is None:
         return
