@@ -1,22 +1,20 @@
-"""Figures of the claims study (PNG, matplotlib Agg): one function per figure, each returning its path."""
+"""Figures of the claims study (matplotlib, Agg): one function per figure, each returning it
+(the result's ``save`` writes them)."""
 from __future__ import annotations
-
-from pathlib import Path
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-
-from nnbs.sim.figures import save_figure  # noqa: E402  (tight layout, atomic write)
+from matplotlib.figure import Figure  # noqa: E402
 
 from .verdicts import DEADZONE_RMSE_FACTOR  # noqa: E402
 
 __all__ = ["plot_decay", "plot_ablations", "plot_deadzone", "plot_uub"]
 
 
-def plot_decay(plot: dict, path: Path) -> Path:
+def plot_decay(plot: dict) -> Figure:
     """The decay test, paper's laws (solid) against the finite-time option (dashed): error
     envelopes (log) against t and the local decay rate against the error level (log-log: flat
     = exponential, slope gamma - 1 = finite time), both from the largest start; and the time to
@@ -26,13 +24,10 @@ def plot_decay(plot: dict, path: Path) -> Path:
     ----------
     plot : dict
         The claim's plot data (:attr:`~nnbs.claims.settings.Claim.plot`).
-    path : pathlib.Path
-        The PNG file.
 
     Returns
     -------
-    pathlib.Path
-        ``path``.
+    matplotlib.figure.Figure
     """
     runs, names = plot["runs"], plot["names"]
     channels = list(runs["paper"]["fits"])
@@ -63,23 +58,20 @@ def plot_decay(plot: dict, path: Path) -> Path:
     for ax in axes:
         ax.grid(True, which="both", alpha=0.3)
     axes[1].legend(fontsize=7, ncol=2)
-    return save_figure(fig, path)
+    return fig
 
 
-def plot_ablations(plot: dict, path: Path) -> Path:
+def plot_ablations(plot: dict) -> Figure:
     """RMSE per channel of every ablation, relative to the scenario's own (log scale).
 
     Parameters
     ----------
     plot : dict
         The claim's plot data (:attr:`~nnbs.claims.settings.Claim.plot`).
-    path : pathlib.Path
-        The PNG file.
 
     Returns
     -------
-    pathlib.Path
-        ``path``.
+    matplotlib.figure.Figure
     """
     ablations, ref = plot["ablations"], plot["paper"]
     names = list(ablations)
@@ -95,23 +87,20 @@ def plot_ablations(plot: dict, path: Path) -> Path:
     ax.set(ylabel="RMSE / RMSE of the scenario", title="ablations (missing bar: run failed)")
     ax.grid(True, axis="y", which="both", alpha=0.3)
     ax.legend(fontsize=8)
-    return save_figure(fig, path)
+    return fig
 
 
-def plot_deadzone(plot: dict, path: Path) -> Path:
+def plot_deadzone(plot: dict) -> Figure:
     """Worst-channel RMSE / nominal against the dead-zone scale factor (slopes and breakpoints).
 
     Parameters
     ----------
     plot : dict
         The claim's plot data (:attr:`~nnbs.claims.settings.Claim.plot`).
-    path : pathlib.Path
-        The PNG file.
 
     Returns
     -------
-    pathlib.Path
-        ``path``.
+    matplotlib.figure.Figure
     """
     sweep, nominal = plot["sweep"], plot["nominal"]
     fig, ax = plt.subplots(figsize=(6, 4))
@@ -130,23 +119,20 @@ def plot_deadzone(plot: dict, path: Path) -> Path:
            title="dead-zone sweep, controller untouched (red dotted: diverged)")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
-    return save_figure(fig, path)
+    return fig
 
 
-def plot_uub(plot: dict, path: Path) -> Path:
+def plot_uub(plot: dict) -> Figure:
     """Theorem 4's bound against the measured error, per channel (log scale).
 
     Parameters
     ----------
     plot : dict
         The claim's plot data (:attr:`~nnbs.claims.settings.Claim.plot`).
-    path : pathlib.Path
-        The PNG file.
 
     Returns
     -------
-    pathlib.Path
-        ``path``.
+    matplotlib.figure.Figure
     """
     bounds = plot["bounds"]
     fig, ax = plt.subplots(figsize=(6, 4))
@@ -158,4 +144,4 @@ def plot_uub(plot: dict, path: Path) -> Path:
     ax.set(title="Theorem 4: bound against measurement")
     ax.grid(True, axis="y", which="both", alpha=0.3)
     ax.legend(fontsize=8)
-    return save_figure(fig, path)
+    return fig

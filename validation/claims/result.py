@@ -1,12 +1,16 @@
 """The result of the claims study: rows, ablations, the tuned scenario beside the paper's, with
-``to_dict()``, ``summary()`` (the verdict table) and ``.plot(out_dir)``."""
+``to_dict()``, ``summary()`` (the verdict table), ``report()`` (claims.md), ``plot()`` (the
+figures) and ``save(dir)``."""
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from . import figures
-from .settings import Claim
+from nnbs.codegen.files import json_bytes, write_files_atomic
+from nnbs.tables import cell, markdown_table
+
+from . import figures, verdicts as v
+from .settings import FULL, QUICK, Claim
 
 __all__ = ["ClaimsResult", "FIGURES"]
 
@@ -39,8 +43,6 @@ class ClaimsResult:
         The sizes used (:class:`~nnbs.claims.settings.ClaimsSettings`).
     wall_time : float
         s.
-    figure_files : list of str
-        Filled by :meth:`plot`.
     """
 
     scenario: str
@@ -50,10 +52,22 @@ class ClaimsResult:
     tuned: dict
     settings: dict
     wall_time: float = 0.0
-    figure_files: list[str] = field(default_factory=list)
+
+    @property
+    def figure_files(self) -> list[str]:
+        """The file names of :meth:`plot`: the figures of :data:`FIGURES` whose claim has plot data."""
+        by_id = {c.id: c for c in self.claims}
+        return [name for name, (cid, _) in FIGURES.items() if cid in by_id and by_id[cid].plot]
 
     def to_dict(self) -> dict:
-        """The claims.json content (keys ``claims``, ``ablations``, ...)."""
+        """claims.json.
+
+        Returns
+        -------
+        dict
+            Keys ``scenario``, ``claims`` (each row with the names of its figures), ``ablations``,
+            ``deadzone_sweep``, ``tuned``, ``settings``, ``wall_time``.
+        """
         claims = []
         for c in self.claims:
             row = c.to_dict()
@@ -64,41 +78,84 @@ class ClaimsResult:
                 "wall_time": self.wall_time}
 
     def summary(self) -> str:
-        """The verdict table (Markdown) and the tuned-scenario RMSE table."""
-        lines = ["| claim | where | experiment | measured | verdict |", "|---|---|---|---|---|"]
-        for c in self.claims:
-            lines.append(f"| **{c.id}**: {c.claim} | {c.where} | {c.experiment} | {c.measured} | "
-                         f"**{c.verdict}**: {c.reason} |")
-        names = list(self.tuned)
-        channels = list(next(iter(self.tuned.values()))["rmse"]) if self.tuned else []
-        lines += ["", "| scenario | status | " + " | ".join(f"RMSE {c} [2,T]" for c in channels) + " |",
-                  "|---|---|" + "---|" * len(channels)]
-        for n in names:
-            row = self.tuned[n]
-            cells = ["-" if row["rmse"][c] is None else f"{row['rmse'][c]:.3g}" for c in channels]
-            lines.append(f"| {n} | {row['status']} | " + " | ".join(cells) + " |")
-        return "\n".join(lines)
+        """What ``nnbs claims`` prints.
 
-    def plot(self, out_dir) -> list[Path]:
-        """Write the figures of :data:`FIGURES` (PNG).
+        Returns
+        -------
+        str
+            Markdown: the verdict table and the tuned-scenario RMSE table.
+        """
+        verdicts = markdown_table(("claim", "where", "experiment", "measured", "verdict"),
+                                  [(f"**{c.id}**: {c.claim}", c.where, c.experiment, c.measured,
+                                    f"**{c.verdict}**: {c.reason}") for c in self.claims])
+        channels = list(next(iter(self.tuned.values()))["rmse"]) if self.tuned else []
+        tuned = markdown_table(("scenario", "status", *(f"RMSE {c} [2,T]" for c in channels)),
+                               [(n, row["status"], *(cell(row["rmse"][c]) for c in channels))
+                                for n, row in self.tuned.items()])
+        return verdicts + "\n\n" + tuned
+
+    def report(self) -> str:
+        """``claims.md``: the verdict table, the rules behind the verdicts, the ablations, the
+        dead-zone sweep and the figures.
+
+        Returns
+        -------
+        str
+            Markdown.
+        """
+        mode = ("--quick (shorter horizons, fewer variants)" if self.settings == asdict(QUICK) else
+                "full" if self.settings == asdict(FULL) else "custom sizes")
+        rules = (f"Verdict rules (`validation/claims/verdicts.py`): decay kinds by majority "
+                 f"({100 * v.MAJORITY:.0f} % of the fits); learning holds when learning off raises the "
+                 f"worst-channel RMSE {v.LEARNING_GAIN:g}x at the paper's rates, with caveat when a swept rate "
+                 f"does or the gain is at least {v.LEARNING_MIN_GAIN:g}x; a dead-zone variant fails when it "
+                 f"diverges or its RMSE exceeds {v.DEADZONE_RMSE_FACTOR:g}x nominal, and failures inside "
+                 f"x{v.NOMINAL_RANGE[0]:g}..x{v.NOMINAL_RANGE[1]:g} mean does_not_hold; \"short\" is within "
+                 f"{100 * v.SHORT_FRACTION:.0f} % of the scenario's horizon; Theorem 4 holds with caveat when "
+                 "the bound holds but is loose (> 10x) or its printed algebra is wrong.")
+        links = "\n".join(f"![{name}]({name})" for name in self.figure_files)
+        return "\n\n".join([
+            f"# nnbs claims: scenario '{self.scenario}' ({mode}, {self.wall_time:.0f} s)",
+            self.summary(), rules, "## Ablations\n\n" + _rmse_table(self.ablations),
+            "## Dead-zone sweep (controller untouched)\n\n" + _rmse_table(self.deadzone, "factor"),
+            "## Figures\n\n" + links]) + "\n"
+
+    def plot(self) -> dict:
+        """The figures of :data:`FIGURES` whose claim has plot data.
+
+        Returns
+        -------
+        dict of str to matplotlib.figure.Figure
+            File name -> figure (:attr:`figure_files`).
+        """
+        by_id = {c.id: c for c in self.claims}
+        return {name: FIGURES[name][1](by_id[FIGURES[name][0]].plot) for name in self.figure_files}
+
+    def save(self, out_dir) -> list[Path]:
+        """Write ``claims.json`` (:meth:`to_dict`), ``claims.md`` (:meth:`report`) and the figures
+        of :meth:`plot` (PNG) into ``out_dir``, all or nothing.
 
         Parameters
         ----------
-        out_dir : os.PathLike
-            The folder (created if needed).
+        out_dir : str or os.PathLike
+            The study's folder (created if needed).
 
         Returns
         -------
         list of pathlib.Path
-            The files written.
+            The PNGs of :attr:`figure_files`, claims.json, claims.md.
         """
+        from nnbs.sim.figures import png_files
         out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
-        by_id = {c.id: c for c in self.claims}
-        paths = []
-        for name, (cid, fn) in FIGURES.items():
-            claim = by_id.get(cid)
-            if claim is not None and claim.plot:
-                paths.append(fn(claim.plot, out / name))
-        self.figure_files = [p.name for p in paths]
-        return paths
+        return write_files_atomic({**png_files(self.plot(), out), out / "claims.json": json_bytes(self.to_dict()),
+                                   out / "claims.md": self.report().encode()})
+
+
+def _rmse_table(rows: dict, extra: str | None = None) -> str:
+    """Markdown table of ``{name: {rmse: {channel: v}, status, T[, extra]}}``."""
+    if not rows:
+        return "(no runs: the scenario's own run did not finish)"
+    channels = list(next(iter(rows.values()))["rmse"])
+    header = ("run", "status", "T (s)", *((extra,) if extra else ()), *(f"RMSE {c} [2,T]" for c in channels))
+    return markdown_table(header, [(name, row["status"], f"{row['T']:g}", *((f"{row[extra]:g}",) if extra else ()),
+                                    *(cell(row["rmse"][c]) for c in channels)) for name, row in rows.items()])
