@@ -19,7 +19,6 @@ from nnbs.campaign import Checkpoint, CampaignError, parse_campaign, replay_run,
 from nnbs.campaign.engines import LocalEngine
 from nnbs.campaign.job import prepared
 from nnbs.campaign.run import campaign_job
-from nnbs.cli.campaign import write_outputs
 from nnbs.cli.main import main
 from nnbs.problem import ProblemError
 from nnbs.scenarios import load_problem, load_scenario, scenario_path
@@ -309,7 +308,7 @@ def test_an_interrupted_campaign_leaves_no_output_and_resumes(short, local, tmp_
     result = run_campaign(short[2], SPEC, engine=rest, checkpoint=Checkpoint(tmp_path, resume=True))
     assert len(rest.ran) == 4 and rest.ran[0] == (8, 12)          # 6 chunks of 4, 2 done before
     assert _csv(result) == _csv(local)
-    write_outputs(result, tmp_path, figures=False)
+    result.save(tmp_path, figures=False)
     assert (tmp_path / "runs.csv").read_text() == _csv(local)
 
 

@@ -1,18 +1,15 @@
-"""Campaign figures (PNG): RMSE histograms per channel, RMSE against each varied key and a
+"""Campaign figures (matplotlib): RMSE histograms per channel, RMSE against each varied key and a
 success/failure map over the two keys that matter most."""
 from __future__ import annotations
-
-from pathlib import Path
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
 
-from nnbs.sim.figures import save_figure  # noqa: E402  (atomic PNG write)
-
-__all__ = ["plot_campaign", "MAP_BINS"]
+__all__ = ["campaign_figures", "MAP_BINS"]
 
 #: Cells per axis of the success/failure map of a campaign with at least MAP_BINS**2 runs (fewer
 #: runs: one marker per run).
@@ -34,7 +31,7 @@ def _wide(r: np.ndarray) -> bool:
     return r.size > 1 and float(np.median(r)) > 0 and float(r.max()) > 20 * float(np.median(r))
 
 
-def _histograms(result, path: Path) -> Path:
+def _histograms(result) -> Figure:
     n = len(result.channels)
     fig, axes = plt.subplots(1, n, figsize=(3.2 * n, 3.0), squeeze=False)
     fig.suptitle(f"RMSE over [{result.window[0]:g}, {result.window[1]:g}] s, {_title(result)}", fontsize=10)
@@ -50,10 +47,10 @@ def _histograms(result, path: Path) -> Path:
             ax.set_title(f"{over} runs above {top:.3g} {unit} not shown", fontsize=8)
         ax.set_xlabel(f"RMSE {c} ({unit})")
     axes[0][0].set_ylabel("runs")
-    return save_figure(fig, path)
+    return fig
 
 
-def _against(result, i: int, path: Path) -> Path:
+def _against(result, i: int) -> Figure:
     key, n = result.keys[i], len(result.channels)
     fig, axes = plt.subplots(1, n, figsize=(3.2 * n, 3.0), squeeze=False)
     fig.suptitle(f"RMSE against {key}, {_title(result)}", fontsize=10)
@@ -66,10 +63,10 @@ def _against(result, i: int, path: Path) -> Path:
             ax.set_yscale("log")
         else:
             ax.ticklabel_format(axis="y", style="sci", scilimits=(-2, 3))
-    return save_figure(fig, path)
+    return fig
 
 
-def _success_map(result, i: int, j: int, path: Path) -> Path:
+def _success_map(result, i: int, j: int) -> Figure:
     fig, ax = plt.subplots(figsize=(5.5, 4.5))
     ok = result.ok
     x, y = result.values[:, i], result.values[:, j]
@@ -89,36 +86,30 @@ def _success_map(result, i: int, j: int, path: Path) -> Path:
     ax.set_xlabel(result.keys[i])
     ax.set_ylabel(result.keys[j])
     ax.set_title(f"success / failure, {_title(result)}", fontsize=9)
-    return save_figure(fig, path)
+    return fig
 
 
-def plot_campaign(result, out_dir, prefix: str = "") -> list[Path]:
-    """Write ``rmse_histograms.png``, ``rmse_vs_<key>.png`` per varied key and, with two or more
-    keys, ``success_map.png`` over the two keys most correlated with divergence (without
-    failures: with the RMSE).
+def campaign_figures(result) -> dict[str, Figure]:
+    """The figures of a campaign.
 
     Parameters
     ----------
     result : CampaignResult
         The campaign.
-    out_dir : os.PathLike
-        The folder (created if needed).
-    prefix : str
-        Prepended to every file name.
 
     Returns
     -------
-    list of pathlib.Path
+    dict of str to matplotlib.figure.Figure
+        ``rmse_histograms.png``, ``rmse_vs_<key>.png`` per varied key and, with two or more keys,
+        ``success_map.png`` over the two keys most correlated with divergence (without failures:
+        with the RMSE).
     """
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = [_histograms(result, out / f"{prefix}rmse_histograms.png")]
-    paths += [_against(result, i, out / f"{prefix}rmse_vs_{_slug(k)}.png") for i, k in enumerate(result.keys)]
+    figures = {"rmse_histograms.png": _histograms(result)}
+    figures.update({f"rmse_vs_{_slug(k)}.png": _against(result, i) for i, k in enumerate(result.keys)})
     if len(result.keys) >= 2:
         summary = result.summary()
         ranking = summary["failure_ranking"] + [k for k in summary["sensitivity_ranking"]
                                                 if k not in summary["failure_ranking"]]
         i, j = result.keys.index(ranking[0]), result.keys.index(ranking[1])
-        paths.append(_success_map(result, i, j, out / f"{prefix}success_map.png"))
-    plt.close("all")
-    return paths
+        figures["success_map.png"] = _success_map(result, i, j)
+    return figures

@@ -1,10 +1,11 @@
 """The result of a campaign: one row per run (the values used and the run's metrics), with
 ``to_dict()``, ``summary()`` (success rate, RMSE percentiles, worst runs, Spearman sensitivity),
-the ``runs.csv`` rows and ``.plot()``."""
+the ``runs.csv`` rows, ``report()`` (Markdown), ``plot()`` (figures) and ``save(dir)``."""
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 from scipy.stats import spearmanr
@@ -74,6 +75,7 @@ class CampaignResult:
     # -- columns -----------------------------------------------------------------------------
     @property
     def runs(self) -> int:
+        """Number of runs."""
         return len(self.values)
 
     def _column(self, name: str, j: int = 0) -> np.ndarray:
@@ -91,7 +93,13 @@ class CampaignResult:
         return self._column("diverged_at") < 0
 
     def status(self) -> list[str]:
-        """Per run "ok", "diverged" (a state beyond the divergence bound) or "non-finite"."""
+        """How each run ended.
+
+        Returns
+        -------
+        list of str
+            Per run "ok", "diverged" (a state beyond the divergence bound) or "non-finite".
+        """
         return [FAILURES[int(c)] for c in self._column("failure")]
 
     def rmse(self, channel: str) -> np.ndarray:
@@ -110,18 +118,36 @@ class CampaignResult:
         return self._column("rmse", self.channels.index(channel))
 
     def diverged_at(self) -> list[float | None]:
-        """Time the run failed (diverged or became non-finite), s (None for runs that finished)."""
+        """When each run failed.
+
+        Returns
+        -------
+        list of float or None
+            Per run the time it diverged or became non-finite, s (None for runs that finished).
+        """
         k = self._column("diverged_at")
         return [None if v < 0 else float(np.float64(int(v)) * self.Ts) for v in k]
 
     def header(self) -> list[str]:
-        """The ``runs.csv`` columns: run, seed, the varied keys, status, diverged_at and per
-        channel rmse, max_error, peak_u."""
+        """The ``runs.csv`` columns.
+
+        Returns
+        -------
+        list of str
+            run, seed, the varied keys, status, diverged_at and per channel rmse, max_error, peak_u.
+        """
         return (["run", "seed", *self.keys, "status", "diverged_at"]
                 + [f"{m}.{c}" for c in self.channels for m in ("rmse", "max_error", "peak_u")])
 
     def rows(self):
-        """The ``runs.csv`` rows as strings (floats as ``repr``: they read back exactly)."""
+        """The ``runs.csv`` rows.
+
+        Yields
+        ------
+        list of str
+            One row per run, the columns of :meth:`header` (floats as ``repr``: they read back
+            exactly; "" for a missing figure).
+        """
         at, status = self.diverged_at(), self.status()
         fmt = lambda v: "" if not math.isfinite(v) else repr(float(v))   # noqa: E731
         for k in range(self.runs):
@@ -134,8 +160,13 @@ class CampaignResult:
 
     # -- summary -----------------------------------------------------------------------------
     def sensitivity(self) -> dict[str, dict[str, float | None]]:
-        """Spearman rank correlation of each varied key with each channel's RMSE (finished
-        runs only; None when undefined, e.g. a constant column)."""
+        """The Spearman rank correlation of each varied key with each channel's RMSE (finished runs only).
+
+        Returns
+        -------
+        dict of str to dict of str to float or None
+            Key -> channel -> correlation (None when undefined, e.g. a constant column).
+        """
         ok = self.ok
         out = {}
         for i, key in enumerate(self.keys):
@@ -149,8 +180,13 @@ class CampaignResult:
         return out
 
     def failure_sensitivity(self) -> dict[str, float | None]:
-        """Spearman rank correlation of each varied key with divergence (1 diverged, 0 finished;
-        None without failures or for a constant column)."""
+        """The Spearman rank correlation of each varied key with divergence (1 diverged, 0 finished).
+
+        Returns
+        -------
+        dict of str to float or None
+            Key -> correlation (None without failures or for a constant column).
+        """
         failed = (~self.ok).astype(float)
         out = {}
         for i, key in enumerate(self.keys):
@@ -183,9 +219,16 @@ class CampaignResult:
         return order[:n]
 
     def summary(self) -> dict:
-        """Success rate, RMSE percentiles (50/90/99/max) per channel, peak |u| and G^-on-floor
-        share, the worst runs with their values, the Spearman ranking of the varied keys (by
-        their correlation with the RMSE of finished runs, and with divergence)."""
+        """The campaign's figures (``summary.json``; :meth:`report` prints them).
+
+        Returns
+        -------
+        dict
+            Success rate, RMSE percentiles (50/90/99/max) per channel, peak |u| and G^-on-floor
+            share, the worst runs with their values, the Spearman ranking of the varied keys (by
+            their correlation with the RMSE of finished runs, and with divergence), wall time and
+            throughput.
+        """
         ok = self.ok
         channels = {}
         for j, c in enumerate(self.channels):
@@ -214,23 +257,60 @@ class CampaignResult:
                 "engine": self.engine}
 
     def to_dict(self) -> dict:
-        """Everything as plain data: the spec, the summary and every run's row."""
+        """Everything as plain data.
+
+        Returns
+        -------
+        dict
+            The spec, the summary, the header and every run's row.
+        """
         return {"spec": self.spec, "summary": self.summary(), "header": self.header(),
                 "rows": [list(r) for r in self.rows()]}
 
-    def plot(self, out_dir, prefix: str = "") -> list:
-        """Write the campaign figures (PNG, :func:`~nnbs.campaign.figures.plot_campaign`).
+    def report(self) -> str:
+        """``summary.md``: :meth:`summary` as Markdown (:func:`~nnbs.campaign.report.summary_markdown`).
+
+        Returns
+        -------
+        str
+        """
+        from .report import summary_markdown
+        return summary_markdown(self.summary())
+
+    def plot(self) -> dict:
+        """The campaign figures (:func:`~nnbs.campaign.figures.campaign_figures`).
+
+        Returns
+        -------
+        dict of str to matplotlib.figure.Figure
+            File name -> figure.
+        """
+        from .figures import campaign_figures
+        return campaign_figures(self)
+
+    def save(self, out_dir, figures: bool = True) -> list[Path]:
+        """Write ``runs.csv``, ``summary.json`` (the spec and :meth:`summary`), ``summary.md``
+        (:meth:`report`) and, with ``figures``, the figures of :meth:`plot` (PNG) into
+        ``out_dir``, all or nothing.
 
         Parameters
         ----------
-        out_dir : os.PathLike
-            The folder.
-        prefix : str
-            Prepended to every file name.
+        out_dir : str or os.PathLike
+            The campaign's folder (created if needed).
+        figures : bool
+            Also the figures.
 
         Returns
         -------
         list of pathlib.Path
+            runs.csv, summary.json, summary.md, then the PNGs.
         """
-        from .figures import plot_campaign
-        return plot_campaign(self, out_dir, prefix)
+        from nnbs.codegen.files import json_bytes, write_files_atomic
+        from nnbs.sim.figures import png_files
+
+        from .report import runs_csv, summary_markdown
+        out, summary = Path(out_dir), self.summary()
+        files = {out / "runs.csv": runs_csv(self.header(), self.rows()).encode(),
+                 out / "summary.json": json_bytes({"spec": self.spec, **summary}),
+                 out / "summary.md": (summary_markdown(summary) + "\n").encode()}
+        return write_files_atomic({**files, **(png_files(self.plot(), out) if figures else {})})

@@ -7,8 +7,9 @@ from __future__ import annotations
 import os
 import time
 from dataclasses import dataclass
-from typing import Callable
+from typing import Callable, ClassVar
 
+from nnbs.outputs import JsonResult
 from nnbs.problem import Problem
 
 from .run import campaign_spec, run_campaign
@@ -48,13 +49,25 @@ class ThroughputRow:
         return self.runs / self.seconds
 
     def line(self) -> str:
-        """``   local: 10000 runs in 67.2 s = 149 runs/s, 89.7 CPU s (load average 2.3 -> 2.5)``."""
+        """The row as ``nnbs campaign --bench`` prints it.
+
+        Returns
+        -------
+        str
+            ``   local: 10000 runs in 67.2 s = 149 runs/s, 89.7 CPU s (load average 2.3 -> 2.5)``.
+        """
         cpu = "" if self.cpu_seconds is None else f", {self.cpu_seconds:.1f} CPU s"
         return (f"{self.engine:>8}: {self.runs} runs in {self.seconds:.1f} s = {self.runs_per_second:.0f} "
                 f"runs/s{cpu} (load average {self.load_before:.1f} -> {self.load_after:.1f})")
 
     def to_dict(self) -> dict:
-        """The ``bench.json`` row (``cpu_seconds`` on the local row only)."""
+        """The ``bench.json`` row.
+
+        Returns
+        -------
+        dict
+            Engine, runs, seconds, runs/s, load averages (``cpu_seconds`` on the local row only).
+        """
         row = {"engine": self.engine, "runs": self.runs, "seconds": self.seconds,
                "runs_per_second": self.runs_per_second, "load_before": self.load_before,
                "load_after": self.load_after}
@@ -62,8 +75,8 @@ class ThroughputRow:
 
 
 @dataclass(frozen=True)
-class ThroughputResult:
-    """The three rows of one benchmark.
+class ThroughputResult(JsonResult):
+    """The three rows of one benchmark (``save(dir)`` writes ``bench.json``).
 
     Parameters
     ----------
@@ -78,6 +91,7 @@ class ThroughputResult:
     rows: tuple[ThroughputRow, ThroughputRow, ThroughputRow]
     threads: int
     workers: int
+    json_file: ClassVar[str] = "bench.json"
 
     @property
     def dask_speedup(self) -> float:
@@ -90,14 +104,26 @@ class ThroughputResult:
         return 1 - self.rows[2].runs_per_second / self.rows[0].runs_per_second
 
     def summary(self) -> str:
-        """The rows and the two ratios, as printed by ``nnbs campaign --bench``."""
+        """What ``nnbs campaign --bench`` prints.
+
+        Returns
+        -------
+        str
+            The rows and the two ratios.
+        """
         return "\n".join([row.line() for row in self.rows]
                          + [f"Dask x{self.workers} / Dask x1 = {self.dask_speedup:.2f}; Dask x{self.workers} "
                             f"overhead against local ({self.threads} threads) = "
                             f"{100 * self.dask_overhead_vs_local:+.1f} %"])
 
     def to_dict(self) -> dict:
-        """``bench.json``: the rows and the two ratios."""
+        """``bench.json``.
+
+        Returns
+        -------
+        dict
+            The rows and the two ratios.
+        """
         return {"rows": [row.to_dict() for row in self.rows], "dask_speedup": self.dask_speedup,
                 "dask_overhead_vs_local": self.dask_overhead_vs_local}
 

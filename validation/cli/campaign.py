@@ -4,17 +4,13 @@ interrupted one); ``--bench`` prints the engines' throughput (:mod:`nnbs.campaig
 from __future__ import annotations
 
 import argparse
-import csv
-import io
-import json
 import sys
 import time
-from pathlib import Path
 
 from .common import (UsageError, add_command, add_out_argument, add_scenario_argument, check_out_dir,
                      load_scenario_from, number, plant_models)
 
-__all__ = ["add_parser", "run", "format_summary", "write_outputs", "Progress"]
+__all__ = ["add_parser", "run", "Progress"]
 
 
 class Progress:
@@ -35,74 +31,15 @@ class Progress:
               f"runs/s, ETA {eta:.0f} s", file=sys.stderr, flush=True)
 
 
-def _g(v, fmt: str = ".3g") -> str:
-    return "-" if v is None else format(v, fmt)
-
-
-def format_summary(summary: dict) -> str:
-    """The campaign summary as Markdown: success rate, RMSE percentiles per channel, the
-    sensitivity ranking and the worst runs."""
-    s = summary
-    lines = [f"campaign on {s['scenario']}: {s['runs']} runs (seed {s['seed']}), "
-             f"{s['succeeded']} finished ({100 * (s['success_rate'] or 0):.2f} %), "
-             f"RMSE over [{s['window'][0]:g}, {s['window'][1]:g}] s; {s['engine']}, "
-             f"{s['wall_time']:.1f} s ({_g(s['runs_per_second'], '.0f')} runs/s)", "",
-             "| channel | RMSE p50 | RMSE p90 | RMSE p99 | RMSE max | peak abs u (max) |",
-             "|---|---|---|---|---|---|"]
-    for name, c in s["channels"].items():
-        r = c["rmse"]
-        lines.append(f"| {name} | {_g(r['p50'], '.2e')} {c['unit']} | {_g(r['p90'], '.2e')} {c['unit']} | "
-                     f"{_g(r['p99'], '.2e')} {c['unit']} | {_g(r['max'], '.2e')} {c['unit']} | "
-                     f"{_g(c['peak_u_max'])} {c['input_unit']} |")
-    if s["sensitivity"]:
-        chans = list(s["channels"])
-        lines += ["", "Sensitivity (Spearman rank correlation of each varied key with each channel's RMSE, "
-                  "most influential first):", "",
-                  "| key | " + " | ".join(chans) + " |", "|---|" + "---|" * len(chans)]
-        for key in s["sensitivity_ranking"]:
-            lines.append(f"| {key} | " + " | ".join(_g(s["sensitivity"][key][c], "+.2f") for c in chans) + " |")
-    if s["failure_ranking"]:
-        lines += ["", "Divergence (Spearman rank correlation of each varied key with diverging, most "
-                  "influential first): " + ", ".join(f"{k} {s['failure_sensitivity'][k]:+.2f}"
-                                                     for k in s["failure_ranking"])]
-    lines += ["", f"Worst {len(s['worst'])} runs:", "",
-              "| run | status | " + " | ".join(f"RMSE {c}" for c in s["channels"]) + " | values |",
-              "|---|---|" + "---|" * len(s["channels"]) + "---|"]
-    for w in s["worst"]:
-        status = w["status"] if w["diverged_at"] is None else f"{w['status']} at {w['diverged_at']:.4g} s"
-        values = ", ".join(f"{k} = {v:.4g}" for k, v in w["values"].items())
-        lines.append(f"| {w['run']} | {status} | " + " | ".join(_g(v, ".2e") for v in w["rmse"].values())
-                     + f" | {values} |")
-    return "\n".join(lines)
-
-
-def write_outputs(result, out: Path, figures: bool = True) -> list[Path]:
-    """runs.csv, summary.json and summary.md in one atomic step, then the figures."""
-    from nnbs.codegen.files import write_files_atomic
-    buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(result.header())
-    writer.writerows(result.rows())
-    summary = result.summary()
-    files = {out / "runs.csv": buffer.getvalue().encode(),
-             out / "summary.json": (json.dumps({"spec": result.spec, **summary}, indent=2) + "\n").encode(),
-             out / "summary.md": (format_summary(summary) + "\n").encode()}
-    paths = write_files_atomic(files)
-    if figures:
-        paths += result.plot(out)
-    return paths
-
-
-def _bench(args, problem, spec) -> int:
+def _bench(args, problem, spec, out) -> int:
     """``--bench``: :func:`nnbs.campaign.measure_throughput`, each row printed as it is measured;
     writes ``bench.json``."""
-    from nnbs.codegen.files import write_json_atomic
     from nnbs.campaign import measure_throughput
 
     result = measure_throughput(problem, spec, args.threads, args.workers,
                                 progress=lambda row: print(row.line(), flush=True))
     print(result.summary().splitlines()[-1])
-    write_json_atomic(Path(args.out) / "bench.json", result.to_dict())
+    result.save(out)
     return 0
 
 
@@ -124,14 +61,14 @@ def run(args: argparse.Namespace) -> int:
     if args.runs is not None:
         spec = replace(spec, runs=args.runs)                             # --runs is range-checked
     if args.bench:
-        return _bench(args, problem, spec)
+        return _bench(args, problem, spec, out)
     engine = "dask" if (args.dask or args.scheduler) else "local"
     checkpoint = Checkpoint(out, resume=args.resume)
     result = run_campaign(problem, spec, engine=engine, threads=args.threads, workers=args.workers,
                           scheduler=args.scheduler, progress=Progress(args.quiet), checkpoint=checkpoint)
-    write_outputs(result, out, figures=not args.no_figures)
+    result.save(out, figures=not args.no_figures)
     checkpoint.clear()
-    print(format_summary(result.summary()))
+    print(result.report())
     print(f"wrote {out}")
     return 0
 
