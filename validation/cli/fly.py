@@ -74,7 +74,6 @@ def run(args) -> int:
     problem = scenario.problem(plant_models(args))
     say = progress(args)
     from nnbs.codegen.native import BuildError
-    from nnbs.codegen.files import write_json_atomic
     from nnbs.codegen.firmware import FirmwareError, qemu_missing
     from nnbs.codegen.targets import ToolchainMissing
 
@@ -82,17 +81,17 @@ def run(args) -> int:
         if args.model_gap:
             from nnbs.flight.gap import model_gap
             say("open-loop model gap (four RotorPy configurations)")
-            result, name = model_gap(problem, vehicle), "model_gap.json"
+            result = model_gap(problem, vehicle)
         elif taus:
             from nnbs.flight.sweep import sweep_motor_tau
             say(f"motor time-constant sweep over {len(taus)} flights")
-            result, name = sweep_motor_tau(problem, vehicle, taus, settings), "motor_sweep.json"
+            result = sweep_motor_tau(problem, vehicle, taus, settings)
         else:
             from nnbs.flight.integrators import compare_integrators
             say("one flight per integrator")
-            result, name = compare_integrators(problem, vehicle, settings), "integrators.json"
+            result = compare_integrators(problem, vehicle, settings)
         print(result.summary())
-        print(f"wrote {write_json_atomic(out / name, result.to_dict())}")
+        print(f"wrote {result.save(out)[0]}")
         return 0
     if args.controller == "pil":
         reason = qemu_missing()

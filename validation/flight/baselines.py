@@ -16,8 +16,20 @@ __all__ = ["baseline_laws"]
 
 
 def baseline_laws(problem: Problem, own: SimulationResult) -> list[StateFeedback]:
-    """``[PD, LQR]`` for ``problem``; ``own``: its own-model run (the LQR scales: RMS state
-    excursion after 2 s and peak command change, unless the problem states its scales)."""
+    """The PD and LQR baselines of a problem, designed as ``nnbs analyze`` designs them.
+
+    Parameters
+    ----------
+    problem : Problem
+    own : SimulationResult
+        Its own-model run (the LQR scales: RMS state excursion after 2 s and peak command
+        change, unless the problem states its scales).
+
+    Returns
+    -------
+    list of StateFeedback
+        ``[PD, LQR]``.
+    """
     plant, ctrl = problem.bound_plant, problem.controller
     hover = np.zeros(plant.nx)
     point = OperatingPoint(hover, np.zeros(ctrl.nr), problem.w0, trim_command(plant, hover))

@@ -1,7 +1,7 @@
 """The controllers a flight can put in the loop, one interface: ``init()`` and
 ``command(t, x, r, s) -> (code, u)`` with the paper's state ``x`` (8,) as measured, the
 references ``r`` (4,), RotorPy's true state ``s`` (20,) (only RotorPy's own controller reads it)
-and the return code (0 ok, negative: the step failed).
+and the return code (0 ok, negative: the step failed); ``u`` (4,) in N and N m.
 
 - :class:`StepController`: anything with ``step_status(x, r) -> (code, u)``: the generated C
   through :class:`nnbs.codegen.binding.CompiledController` (double or float) or the firmware on
@@ -26,24 +26,58 @@ __all__ = ["StepController", "SessionController", "StateFeedbackController", "SE
 
 @dataclass(eq=False)
 class StepController:
-    """``stepper`` with ``init()`` and ``step_status(x, r) -> (code, u)`` (a compiled controller)."""
+    """A compiled controller in the loop.
+
+    Parameters
+    ----------
+    stepper : object
+        With ``init()`` and ``step_status(x, r) -> (code, u)``.
+    label : str
+        Names the run.
+    """
 
     stepper: Any
     label: str = "C"
 
     def init(self) -> None:
+        """The controller's initial weights."""
         self.stepper.init()
 
     def command(self, t: float, x: np.ndarray, r: np.ndarray, s: np.ndarray) -> tuple[int, np.ndarray]:
+        """One step of the interface of the module docstring.
+
+        Parameters
+        ----------
+        t : float
+            s.
+        x, r, s : numpy.ndarray
+            Measured state (8,), references (4,), RotorPy's true state (20,).
+
+        Returns
+        -------
+        (int, numpy.ndarray)
+            The return code and ``u`` (4,).
+        """
         return self.stepper.step_status(x, r)
 
 
 @dataclass(eq=False)
 class SessionController:
-    """A running :class:`~nnbs.codegen.firmware.PilSession` (the firmware initialised itself
-    at boot): ``command`` is one exchange ``session.step(x, r)``. ``host``: the same controller
-    compiled for the host (same precision), stepped in lock step on the same ``x``, ``r``; its
-    commands are kept in ``u_host`` (as ``nnbs pil`` does)."""
+    """The firmware in the loop: ``command`` is one exchange ``session.step(x, r)`` (the
+    firmware initialised itself at boot).
+
+    Parameters
+    ----------
+    session : PilSession
+        The running QEMU session (:class:`~nnbs.codegen.firmware.PilSession`).
+    host : object, optional
+        The same controller compiled for the host (same precision), stepped in lock step on the
+        same ``x``, ``r`` (as ``nnbs pil`` does).
+    label : str
+        Names the run.
+    u_host : list of numpy.ndarray
+        The host twin's commands, filled as the flight runs.
+    """
 
     session: Any
     host: Any = None
@@ -56,6 +90,7 @@ class SessionController:
             self.host.init()
 
     def command(self, t: float, x: np.ndarray, r: np.ndarray, s: np.ndarray) -> tuple[int, np.ndarray]:
+        """One exchange with the firmware (and one host step beside it); see :meth:`StepController.command`."""
         if self.host is not None:
             self.u_host.append(self.host.step_status(x, r)[1])
         return self.session.step(x, r)
@@ -63,8 +98,17 @@ class SessionController:
 
 @dataclass(eq=False)
 class StateFeedbackController:
-    """``u = u_trim + K (x_ref(r) - x)`` of ``law`` with ``x_ref`` = ``r_j`` at the states
-    ``output_states`` and 0 elsewhere (the baselines' law)."""
+    """A baselines' law ``u = u_trim + K (x_ref(r) - x)`` with ``x_ref`` = ``r_j`` at the
+    output states and 0 elsewhere.
+
+    Parameters
+    ----------
+    law : StateFeedback
+    output_states : tuple of int
+        The state index of each channel's output.
+    label : str
+        Names the run (default: the law's name).
+    """
 
     law: StateFeedback
     output_states: tuple[int, ...]
@@ -77,6 +121,7 @@ class StateFeedbackController:
         """Stateless."""
 
     def command(self, t: float, x: np.ndarray, r: np.ndarray, s: np.ndarray) -> tuple[int, np.ndarray]:
+        """The law at ``x``, ``r`` (code 0); see :meth:`StepController.command`."""
         x_ref = np.zeros(len(x))
         x_ref[list(self.output_states)] = r
         return 0, self.law.u_trim + self.law.K @ (x_ref - x)
@@ -84,10 +129,21 @@ class StateFeedbackController:
 
 @dataclass(eq=False)
 class SE3Controller:
-    """RotorPy's ``SE3Control`` for ``params`` (the vehicle's parameter dict) holding the
-    horizontal position ``xy`` (2,) m and following ``z_d(t)`` and ``psi_d(t)`` from
-    ``reference(t) -> r`` (4,) (roll and pitch references do not apply: SE3 chooses its
-    attitude from the position error). Reads RotorPy's true state, as RotorPy's examples do."""
+    """RotorPy's ``SE3Control`` holding the horizontal position and following ``z_d(t)`` and
+    ``psi_d(t)`` (roll and pitch references do not apply: SE3 chooses its attitude from the
+    position error). Reads RotorPy's true state, as RotorPy's examples do.
+
+    Parameters
+    ----------
+    params : dict
+        The vehicle's parameters (RotorPy's layout).
+    reference : callable
+        ``reference(t) -> r`` (4,).
+    xy : (float, float)
+        The horizontal position held, m.
+    label : str
+        Names the run.
+    """
 
     params: dict
     reference: Callable[[float], np.ndarray]
@@ -96,9 +152,12 @@ class SE3Controller:
     _control: Any = field(init=False, repr=False, default=None)
 
     def init(self) -> None:
+        """A new ``SE3Control``."""
         self._control = rotorpy_module("controllers.quadrotor_control").SE3Control(self.params)
 
     def command(self, t: float, x: np.ndarray, r: np.ndarray, s: np.ndarray) -> tuple[int, np.ndarray]:
+        """SE3Control's thrust and moments from the true state ``s`` (code 0); see
+        :meth:`StepController.command`."""
         h = 1e-4
         z = [float(self.reference(t + d)[0]) for d in (-h, 0.0, h)]
         flat = {"x": np.array([self.xy[0], self.xy[1], z[1]]),

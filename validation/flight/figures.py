@@ -13,7 +13,17 @@ __all__ = ["tracking_figure", "rotor_figure", "path_figure"]
 
 
 def tracking_figure(result) -> Figure:
-    """Output and reference per channel; the own-model run dashed; failure time marked."""
+    """Output and reference per channel; the own-model run dashed; failure time marked.
+
+    Parameters
+    ----------
+    result : FlightResult
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Four rows of axes: z (m), phi, theta, psi (rad) against t (s).
+    """
     fig = Figure(figsize=(9, 8), layout="constrained")
     axes = fig.subplots(4, 1, sharex=True)
     run, own = result.flight, result.own
@@ -32,7 +42,17 @@ def tracking_figure(result) -> Figure:
 
 
 def rotor_figure(result) -> Figure:
-    """RotorPy's four rotor speeds with the speed limits."""
+    """RotorPy's four rotor speeds with the speed limits.
+
+    Parameters
+    ----------
+    result : FlightResult
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One axes: rotor speeds (rad/s) against t (s).
+    """
     fig = Figure(figsize=(9, 4), layout="constrained")
     ax = fig.subplots()
     run = result.flight
@@ -46,7 +66,17 @@ def rotor_figure(result) -> Figure:
 
 
 def path_figure(result) -> Figure:
-    """The 3-D path (x, y are not controlled by the paper's controller: they drift)."""
+    """The 3-D path (x, y are not controlled by the paper's controller: they drift).
+
+    Parameters
+    ----------
+    result : FlightResult
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One 3-D axes: x, y, z (m).
+    """
     fig = Figure(figsize=(6, 6), layout="constrained")
     ax = fig.add_subplot(projection="3d")
     p = result.flight.position

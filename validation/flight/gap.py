@@ -8,12 +8,15 @@ dynamics in (31)-(34)) from the aerodynamic terms (README "Flight in an independ
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import casadi as ca
 import numpy as np
 
+from nnbs.outputs import JsonResult
 from nnbs.problem import Problem
 from nnbs.sim.plant import rk4_step
+from nnbs.tables import markdown_table
 
 from .loop import initial_rotorpy_state
 from .physics import RotorPyPlant
@@ -30,9 +33,26 @@ _UNITS = ("m", "m/s", "rad", "rad/s", "rad", "rad/s", "rad", "rad/s")
 
 
 def pulse_inputs(t: np.ndarray, mass: float, inertia: tuple[float, float, float], g: float = 9.81) -> np.ndarray:
-    """Inputs (K, 4) on the grid ``t`` (s): thrust ``m g`` with a +10 % pulse on [0.6, 0.7) s;
-    each torque a +-pulse of 2 rad/s^2 times its inertia (roll on [0.1, 0.2) and [0.3, 0.4),
-    pitch on [0.2, 0.3) and [0.5, 0.6), yaw on [0.4, 0.5) s, the second of each pair negative)."""
+    """The held inputs of the model gap: thrust ``m g`` with a +10 % pulse on [0.6, 0.7) s; each
+    torque a +-pulse of 2 rad/s^2 times its inertia (roll on [0.1, 0.2) and [0.3, 0.4), pitch on
+    [0.2, 0.3) and [0.5, 0.6), yaw on [0.4, 0.5) s, the second of each pair negative).
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        (K,) times, s.
+    mass : float
+        kg.
+    inertia : (float, float, float)
+        Ixx, Iyy, Izz, kg m^2.
+    g : float
+        m/s^2.
+
+    Returns
+    -------
+    numpy.ndarray
+        (K, 4) thrust (N) and torques (N m).
+    """
     u = np.zeros((len(t), 4))
     u[:, 0] = mass * g * (1.0 + 0.1 * ((t >= 0.6) & (t < 0.7)))
     for j, pulses in ((1, ((0.1, 1), (0.3, -1))), (2, ((0.2, 1), (0.5, -1))), (3, ((0.4, 1),))):
@@ -42,30 +62,53 @@ def pulse_inputs(t: np.ndarray, mass: float, inertia: tuple[float, float, float]
 
 
 @dataclass(frozen=True)
-class GapResult:
-    """``max_diff[config label]`` (8,) per state (state units) over ``T`` s; ``vehicle`` name;
-    ``scenario`` name; ``tau_m`` of the vehicle (s)."""
+class GapResult(JsonResult):
+    """The model gap (``save(dir)`` writes ``model_gap.json``).
+
+    Parameters
+    ----------
+    scenario, vehicle : str
+        Their names.
+    T : float
+        Horizon, s.
+    tau_m : float
+        The vehicle's motor time constant, s.
+    max_diff : dict of str to numpy.ndarray
+        Configuration label (:data:`GAP_CONFIGS`) -> (8,) ``max_t |x_RotorPy - x_model|`` per
+        state (state units).
+    """
 
     scenario: str
     vehicle: str
     T: float
     tau_m: float
     max_diff: dict
+    json_file: ClassVar[str] = "model_gap.json"
 
     def to_dict(self) -> dict:
+        """model_gap.json.
+
+        Returns
+        -------
+        dict
+        """
         return {"scenario": self.scenario, "vehicle": self.vehicle, "T": self.T, "tau_m": self.tau_m,
                 "states": list(STATE_NAMES),
                 "max_abs_difference": {k: [float(v) for v in d] for k, d in self.max_diff.items()}}
 
     def summary(self) -> str:
-        """Markdown: one row per state, one column per configuration."""
-        head = " | ".join(self.max_diff)
-        lines = [f"Model gap, open loop over {self.T:g} s: {self.scenario}'s model (31)-(34) against RotorPy "
-                 f"{self.vehicle} (own motors {1e3 * self.tau_m:g} ms), max abs difference per state", "",
-                 f"| state | {head} |", "|" + "---|" * (len(self.max_diff) + 1)]
-        for i, name in enumerate(STATE_NAMES):
-            lines.append(f"| {name} ({_UNITS[i]}) | " + " | ".join(f"{d[i]:.2e}" for d in self.max_diff.values()) + " |")
-        return "\n".join(lines)
+        """What ``nnbs fly --model-gap`` prints.
+
+        Returns
+        -------
+        str
+            Markdown: one row per state, one column per configuration.
+        """
+        rows = [(f"{name} ({_UNITS[i]})", *(f"{d[i]:.2e}" for d in self.max_diff.values()))
+                for i, name in enumerate(STATE_NAMES)]
+        return "\n".join([f"Model gap, open loop over {self.T:g} s: {self.scenario}'s model (31)-(34) against "
+                          f"RotorPy {self.vehicle} (own motors {1e3 * self.tau_m:g} ms), max abs difference per state",
+                          "", markdown_table(("state", *self.max_diff), rows)])
 
 
 #: The drag parameters of the quadrotor model (zeroed against RotorPy with aerodynamics off).
@@ -90,7 +133,20 @@ def _model_trajectory(problem: Problem, u: np.ndarray, Ts: float, drag: bool) ->
 
 
 def model_gap(problem: Problem, vehicle: Vehicle, T: float = 1.0) -> GapResult:
-    """:class:`GapResult` of ``problem``'s model against ``vehicle`` over ``T`` s at the problem's Ts."""
+    """The model gap of a problem's model against a vehicle, at the problem's Ts.
+
+    Parameters
+    ----------
+    problem : Problem
+        A quadrotor problem.
+    vehicle : Vehicle
+    T : float
+        Horizon, s.
+
+    Returns
+    -------
+    GapResult
+    """
     Ts = problem.Ts
     N = int(round(T / Ts))
     t = np.arange(N + 1) * Ts

@@ -6,11 +6,14 @@ from __future__ import annotations
 
 import tempfile
 from dataclasses import dataclass, replace
+from typing import ClassVar
 
 import numpy as np
 
 from nnbs.checks.loop import compiled_controller
+from nnbs.outputs import JsonResult
 from nnbs.problem import Problem
+from nnbs.tables import cell, markdown_table
 
 from .controllers import StepController
 from .gap import STATE_NAMES
@@ -24,20 +27,47 @@ __all__ = ["IntegratorComparison", "compare_integrators"]
 
 
 @dataclass(frozen=True)
-class IntegratorComparison:
-    """``runs[integrator]``: the flight with that integrator (the last one is ``solve_ivp``)."""
+class IntegratorComparison(JsonResult):
+    """The same flight with each integrator (``save(dir)`` writes ``integrators.json``).
+
+    Parameters
+    ----------
+    scenario, vehicle : str
+        Their names.
+    runs : dict of str to FlightRun
+        Integrator -> its flight (the last one is ``solve_ivp``).
+    """
 
     scenario: str
     vehicle: str
     runs: dict
+    json_file: ClassVar[str] = "integrators.json"
 
     def differences(self, name: str) -> np.ndarray:
-        """``max_t |x_name - x_solve_ivp|`` per state (8,) over the common samples."""
+        """The largest state difference from the ``solve_ivp`` flight.
+
+        Parameters
+        ----------
+        name : str
+            The integrator.
+
+        Returns
+        -------
+        numpy.ndarray
+            (8,) ``max_t |x_name - x_solve_ivp|`` per state over the common samples.
+        """
         a, b = self.runs[name].x, self.runs["solve_ivp"].x
         n = min(len(a), len(b))
         return np.max(np.abs(a[:n] - b[:n]), axis=0)
 
     def to_dict(self) -> dict:
+        """integrators.json.
+
+        Returns
+        -------
+        dict
+            Per integrator: status, wall and CPU time, horizon flown, differences, max rel du.
+        """
         ref = self.runs["solve_ivp"]
         return {"scenario": self.scenario, "vehicle": self.vehicle, "states": list(STATE_NAMES),
                 "runs": {k: {"status": r.status, "wall_time": r.wall_time, "cpu_time": r.cpu_time, "T_flown": float(r.t[-1]),
@@ -45,24 +75,44 @@ class IntegratorComparison:
                              "max_rel_du": max_rel_du(r.u, ref.u)} for k, r in self.runs.items()}}
 
     def summary(self) -> str:
-        """Markdown: one row per integrator."""
-        lines = [f"Integrators: {self.scenario} on RotorPy {self.vehicle}, C double, "
-                 f"{float(self.runs['solve_ivp'].t[-1]):g} s; difference from RotorPy's solve_ivp step", "",
-                 "| integrator | status | " + " | ".join(f"max abs d{n}" for n in STATE_NAMES) +
-                 " | max rel du | RMSE z/phi/theta/psi [2,T] | wall (s) |", "|" + "---|" * (len(STATE_NAMES) + 5)]
+        """What ``nnbs fly --compare-integrators`` prints.
+
+        Returns
+        -------
+        str
+            Markdown: one row per integrator.
+        """
         ref = self.runs["solve_ivp"]
+        rows = []
         for name, run in self.runs.items():
             ch = flight_metrics(run)["channels"]
-            rmse = "/".join("-" if ch[c]["rmse"] is None else f"{ch[c]['rmse']:.4g}" for c in CHANNELS)
-            lines.append(f"| {name} | {run.status} | " + " | ".join(f"{v:.1e}" for v in self.differences(name)) +
-                         f" | {max_rel_du(run.u, ref.u):.1e} | {rmse} | {run.wall_time:.1f} |")
-        return "\n".join(lines)
+            rows.append((name, run.status, *(f"{v:.1e}" for v in self.differences(name)),
+                         f"{max_rel_du(run.u, ref.u):.1e}", "/".join(cell(ch[c]["rmse"], ".4g") for c in CHANNELS),
+                         f"{run.wall_time:.1f}"))
+        return "\n".join([f"Integrators: {self.scenario} on RotorPy {self.vehicle}, C double, "
+                          f"{float(ref.t[-1]):g} s; difference from RotorPy's solve_ivp step", "",
+                          markdown_table(("integrator", "status", *(f"max abs d{n}" for n in STATE_NAMES),
+                                          "max rel du", "RMSE z/phi/theta/psi [2,T]", "wall (s)"), rows)])
 
 
 def compare_integrators(problem: Problem, vehicle: Vehicle, settings: FlightSettings | None = None,
                         work_dir=None) -> IntegratorComparison:
-    """Fly ``problem``'s double C controller on ``vehicle`` with each integrator of
-    :data:`~nnbs.flight.physics.INTEGRATORS` (``solve_ivp`` last) under ``settings``."""
+    """Fly a problem's double C controller on a vehicle with each integrator of
+    :data:`~nnbs.flight.physics.INTEGRATORS` (``solve_ivp`` last).
+
+    Parameters
+    ----------
+    problem : Problem
+    vehicle : Vehicle
+    settings : FlightSettings, optional
+        The flight's settings (its integrator is replaced).
+    work_dir : str or os.PathLike, optional
+        Where the C is built (default: a temporary folder).
+
+    Returns
+    -------
+    IntegratorComparison
+    """
     settings = settings or FlightSettings()
     if settings.T is not None:
         problem = replace(problem, T=float(settings.T))

@@ -33,9 +33,16 @@ SENSORS = ("state", "mocap")
 
 @dataclass(frozen=True)
 class ActuatorModel:
-    """What acts on the commands before RotorPy's motors: ``deadzone`` True applies the
-    scenario's dead-zones ``D(u)`` of (1)-(2) to u1..u4 (the actuator model of the paper);
-    ``motor_tau`` (s) replaces RotorPy's motor time constant ``tau_m`` (None: the vehicle's)."""
+    """What acts on the commands before RotorPy's motors.
+
+    Parameters
+    ----------
+    deadzone : bool
+        Apply the scenario's dead-zones ``D(u)`` of (1)-(2) to u1..u4 (the actuator model of
+        the paper).
+    motor_tau : float or None
+        Replaces RotorPy's motor time constant ``tau_m``, s (None: the vehicle's).
+    """
 
     deadzone: bool = True
     motor_tau: float | None = None
@@ -47,13 +54,33 @@ class ActuatorModel:
 
 @dataclass(frozen=True)
 class FlightSettings:
-    """One flight's settings: ``wind``; ``sensor`` "state" (RotorPy's true state) or "mocap"
-    (RotorPy's ``MotionCapture`` noise, no artifacts); ``delay_samples`` whole samples between
-    measuring and acting; ``actuator``; ``payload`` extra mass as a share of the vehicle's;
-    ``T`` horizon (s, None: the scenario's); ``integrator`` of :class:`RotorPyPlant`;
-    ``aero`` RotorPy's aerodynamics; ``seed`` of the noise and gusts (numpy's legacy global
-    generator, which RotorPy's sensor and wind use); failure bounds ``attitude_bound`` (rad, on
-    |phi| and |theta|) and ``altitude_bound`` (m, on |z - z_d|)."""
+    """One flight's settings, checked when made.
+
+    Parameters
+    ----------
+    wind : WindSpec
+    sensor : str
+        "state" (RotorPy's true state) or "mocap" (RotorPy's ``MotionCapture`` noise, no
+        artifacts).
+    delay_samples : int
+        Whole samples between measuring and acting.
+    actuator : ActuatorModel
+    payload : float
+        Extra mass as a share of the vehicle's, in [0, 2].
+    T : float or None
+        Horizon, s (None: the scenario's).
+    integrator : str
+        Of :class:`~nnbs.flight.physics.RotorPyPlant`.
+    aero : bool
+        RotorPy's aerodynamics.
+    seed : int
+        Of the noise and gusts (numpy's legacy global generator, which RotorPy's sensor and
+        wind use).
+    attitude_bound : float
+        Failure bound on |phi| and |theta|, rad.
+    altitude_bound : float
+        Failure bound on |z - z_d|, m.
+    """
 
     wind: WindSpec = field(default_factory=WindSpec)
     sensor: str = "state"
@@ -77,7 +104,13 @@ class FlightSettings:
             raise ValueError(f"FlightSettings.payload = {self.payload!r}: must be in [0, 2] (share of the mass)")
 
     def to_dict(self) -> dict:
-        """Plain data for flight.json."""
+        """The settings as data.
+
+        Returns
+        -------
+        dict
+            For flight.json (the wind as its text).
+        """
         return {"wind": str(self.wind), "sensor": self.sensor, "delay_samples": self.delay_samples,
                 "deadzone": self.actuator.deadzone, "motor_tau": self.actuator.motor_tau,
                 "payload": self.payload, "T": self.T, "integrator": self.integrator, "aero": self.aero,
@@ -87,14 +120,42 @@ class FlightSettings:
 
 @dataclass(eq=False)
 class FlightRun:
-    """One flight on the grid ``t`` (K,) s: true paper state ``x`` and what the controller saw
-    ``x_seen`` (K, 8), references ``r`` (K, 4), commands ``u`` and their dead-zone ``Du`` (K, 4),
-    RotorPy's rotor speeds ``rotor_speeds`` and commanded ``rotor_commands`` (K, 4) rad/s,
-    ``at_limit`` (K,) a rotor command at a speed limit, ``position`` (K, 3) m, ``wind`` (K, 3)
-    m/s, ``codes`` (K,) controller return codes; ``status`` "ok" or "failed", ``failure`` the
-    reason and ``failure_time`` (s) when failed; ``speed_limits`` (min, max) rad/s; ``wall_time``
-    and ``cpu_time`` (s) of the loop (this process's CPU time: on a shared machine the wall time
-    also holds the waits for a core)."""
+    """One flight on a time grid.
+
+    Parameters
+    ----------
+    label : str
+        The controller.
+    t : numpy.ndarray
+        (K,) times, s.
+    x, x_seen : numpy.ndarray
+        (K, 8) the true paper state and what the controller saw.
+    r : numpy.ndarray
+        (K, 4) references.
+    u, Du : numpy.ndarray
+        (K, 4) commands and their dead-zone output, N and N m.
+    rotor_speeds, rotor_commands : numpy.ndarray
+        (K, 4) RotorPy's rotor speeds and the commanded ones, rad/s.
+    at_limit : numpy.ndarray
+        (K,) a rotor command at a speed limit.
+    position : numpy.ndarray
+        (K, 3) m.
+    wind : numpy.ndarray
+        (K, 3) m/s.
+    codes : numpy.ndarray
+        (K,) controller return codes.
+    status : str
+        "ok" or "failed".
+    failure : str
+        The reason ("" when ok).
+    failure_time : float or None
+        s, when failed.
+    speed_limits : (float, float)
+        Rotor speed limits (min, max), rad/s.
+    wall_time, cpu_time : float
+        Of the loop, s (this process's CPU time: on a shared machine the wall time also holds
+        the waits for a core).
+    """
 
     label: str
     t: np.ndarray
@@ -123,9 +184,20 @@ class FlightRun:
 
 
 def initial_rotorpy_state(vehicle: Vehicle, x0: np.ndarray) -> np.ndarray:
-    """RotorPy state (20,) of the paper's state ``x0`` (8,): height and climb rate, ZYX angles,
-    body rates from the Euler-angle rates (inverse kinematic transform), x = y = 0, no wind,
-    rotors at hover speed."""
+    """The RotorPy state of a paper state: height and climb rate, ZYX angles, body rates from the
+    Euler-angle rates (inverse kinematic transform), x = y = 0, no wind, rotors at hover speed.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    x0 : numpy.ndarray
+        (8,) ``z, z', phi, phi', theta, theta', psi, psi'`` (m, m/s, rad, rad/s).
+
+    Returns
+    -------
+    numpy.ndarray
+        (20,) RotorPy's state (position, velocity, quaternion, body rates, wind, rotor speeds).
+    """
     z, vz, phi, dphi, theta, dtheta, psi, dpsi = (float(v) for v in x0)
     s = np.zeros(20)
     s[2], s[5] = z, vz
@@ -140,8 +212,13 @@ def initial_rotorpy_state(vehicle: Vehicle, x0: np.ndarray) -> np.ndarray:
 
 
 class DeadZones:
-    """``D(u)`` (4,) of the problem's dead-zones at its parameters through CasADi's buffer
-    interface (one evaluation per sample, no per-call conversions)."""
+    """``dead_zones(u) -> D(u)`` (4,) of the problem's dead-zones at its parameters, through
+    CasADi's buffer interface (one evaluation per sample, no per-call conversions).
+
+    Parameters
+    ----------
+    problem : Problem
+    """
 
     def __init__(self, problem: Problem) -> None:
         self._u, self._out = np.zeros(problem.controller.nu), np.zeros(problem.controller.nu)
@@ -171,9 +248,26 @@ def _failure(s: np.ndarray, x: np.ndarray, r: np.ndarray, settings: FlightSettin
 
 def fly_loop(problem: Problem, vehicle: Vehicle, controller, settings: FlightSettings,
              x0: np.ndarray | None = None) -> FlightRun:
-    """Fly ``vehicle`` (already changed for payload and motors) with ``controller`` (see
-    :mod:`nnbs.flight.controllers`) on ``problem``'s references and sample time over
-    ``settings.T`` (default the problem's ``T``); ``x0`` (8,): the start (default the problem's)."""
+    """One flight: the sampled loop of the module docstring.
+
+    Parameters
+    ----------
+    problem : Problem
+        References and sample time.
+    vehicle : Vehicle
+        Already changed for payload and motors.
+    controller : object
+        With ``init()`` and ``command(t, x, r, s)`` (:mod:`nnbs.flight.controllers`).
+    settings : FlightSettings
+        The horizon ``settings.T`` (default the problem's ``T``), sensor, wind, actuator.
+    x0 : numpy.ndarray, optional
+        (8,) the start (default the problem's).
+
+    Returns
+    -------
+    FlightRun
+        Up to the first failure, if any.
+    """
     start, cpu_start = time.perf_counter(), time.process_time()
     Ts = problem.Ts
     T = problem.T if settings.T is None else settings.T
@@ -229,5 +323,17 @@ def fly_loop(problem: Problem, vehicle: Vehicle, controller, settings: FlightSet
 
 
 def controller_state_of_start(x0: np.ndarray | None, problem: Problem) -> np.ndarray:
-    """What a delayed measurement shows before the first sample: the start state (8,)."""
+    """What a delayed measurement shows before the first sample.
+
+    Parameters
+    ----------
+    x0 : numpy.ndarray or None
+        (8,) the flight's start (None: the problem's).
+    problem : Problem
+
+    Returns
+    -------
+    numpy.ndarray
+        (8,) the start state.
+    """
     return np.array(problem.x0 if x0 is None else x0, dtype=float)

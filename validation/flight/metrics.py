@@ -24,8 +24,26 @@ def _peak(a: np.ndarray) -> float | None:
 
 def channel_metrics(t: np.ndarray, error: np.ndarray, u: np.ndarray, du: np.ndarray, finished: bool,
                     window_start: float = 2.0) -> dict:
-    """``{channel: {rmse, max_error, peak_u, peak_Du}}`` from ``error`` (K, 4), commands ``u``
-    and their dead-zone ``du`` (K, 4) on the grid ``t`` (K,) s."""
+    """The error and command figures per channel.
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        (K,) times, s.
+    error : numpy.ndarray
+        (K, 4) ``y - r``: z (m), phi, theta, psi (rad).
+    u, du : numpy.ndarray
+        (K, 4) commands and their dead-zone output, N and N m.
+    finished : bool
+        The run flew its horizon (else the error figures are None).
+    window_start : float
+        Start of the error window, s.
+
+    Returns
+    -------
+    dict
+        ``{channel: {rmse, max_error, peak_u, peak_Du}}``.
+    """
     window = t >= window_start
     out = {}
     for j, name in enumerate(CHANNELS):
@@ -38,7 +56,20 @@ def channel_metrics(t: np.ndarray, error: np.ndarray, u: np.ndarray, du: np.ndar
 
 
 def flight_metrics(run: FlightRun, window_start: float = 2.0) -> dict:
-    """The metrics of a :class:`FlightRun` (see the module docstring)."""
+    """The figures of merit of a flight (the module docstring).
+
+    Parameters
+    ----------
+    run : FlightRun
+    window_start : float
+        Start of the error window, s.
+
+    Returns
+    -------
+    dict
+        Label, status, failure and its time, horizon flown, :func:`channel_metrics`, rotor-limit
+        share, drift, wind met, wall and CPU time.
+    """
     applied = np.isfinite(run.rotor_commands[:, 0])
     xy = run.position[:, :2]
     return {"label": run.label, "status": run.status, "failure": run.failure or None,
@@ -52,7 +83,20 @@ def flight_metrics(run: FlightRun, window_start: float = 2.0) -> dict:
 
 
 def own_model_metrics(own: SimulationResult, window_start: float = 2.0) -> dict:
-    """The same error figures for the own-model run (``simulate_sampled``)."""
+    """The same error figures for the own-model run.
+
+    Parameters
+    ----------
+    own : SimulationResult
+        The ``simulate_sampled`` run.
+    window_start : float
+        Start of the error window, s.
+
+    Returns
+    -------
+    dict
+        Status, failure time, :func:`channel_metrics`, wall time.
+    """
     return {"status": own.status, "failure_time": own.status_time,
             "channels": channel_metrics(own.t, own.error, own.u, own.Uz, own.status == "ok", window_start),
             "wall_time": own.wall_time}

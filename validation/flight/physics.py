@@ -28,7 +28,19 @@ INTEGRATORS = ("midpoint", "rk4", "solve_ivp")
 
 
 def hover_state(vehicle: Vehicle, z: float = 0.0) -> np.ndarray:
-    """RotorPy state (20,) at rest, level, at height ``z`` m, every rotor at hover speed."""
+    """The RotorPy state at rest, level, every rotor at hover speed.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    z : float
+        Height, m.
+
+    Returns
+    -------
+    numpy.ndarray
+        (20,) RotorPy's state.
+    """
     s = np.zeros(20)
     s[2], s[9] = z, 1.0
     s[16:] = vehicle.hover_rotor_speed
@@ -37,8 +49,16 @@ def hover_state(vehicle: Vehicle, z: float = 0.0) -> np.ndarray:
 
 @dataclass(eq=False)
 class RotorPyPlant:
-    """``vehicle`` flown through ``cmd_ctbm``; ``aero``: RotorPy's drag, induced inflow and
-    translational lift on (True) or off; ``integrator``: one of :data:`INTEGRATORS`."""
+    """A RotorPy vehicle flown through ``cmd_ctbm`` (collective thrust and body moments).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    aero : bool
+        RotorPy's drag, induced inflow and translational lift on (True) or off.
+    integrator : str
+        One of :data:`INTEGRATORS`.
+    """
 
     vehicle: Vehicle
     aero: bool = True
@@ -59,20 +79,59 @@ class RotorPyPlant:
         return self._low, self._high
 
     def rotor_commands(self, thrust: float, moments: np.ndarray) -> tuple[np.ndarray, bool]:
-        """RotorPy's allocation of ``thrust`` (N) and body ``moments`` (3,) N m to rotor speeds
-        (4,) rad/s, clipped to the limits, and whether any rotor was clipped (at a limit)."""
+        """RotorPy's allocation of thrust and body moments to rotor speeds.
+
+        Parameters
+        ----------
+        thrust : float
+            N.
+        moments : numpy.ndarray
+            (3,) body moments, N m.
+
+        Returns
+        -------
+        (numpy.ndarray, bool)
+            Rotor speeds (4,) rad/s, clipped to the limits, and whether any rotor was clipped.
+        """
         raw = self.model.get_cmd_motor_speeds(None, {"cmd_thrust": float(thrust),
                                                      "cmd_moment": np.asarray(moments, dtype=float)})
         low, high = float(raw.min()), float(raw.max())
         return np.clip(raw, self._low, self._high), low <= self._low or high >= self._high
 
     def substeps(self, Ts: float) -> int:
-        """Fixed steps per sample of ``Ts`` s: ``ceil(Ts / tau_m)``, at least 1."""
+        """Fixed integration steps per sample.
+
+        Parameters
+        ----------
+        Ts : float
+            Sample time, s.
+
+        Returns
+        -------
+        int
+            ``ceil(Ts / tau_m)``, at least 1.
+        """
         return max(1, math.ceil(Ts / float(self.vehicle.params["tau_m"]) - 1e-9))
 
     def step(self, s: np.ndarray, thrust: float, moments: np.ndarray, Ts: float) -> tuple[np.ndarray, np.ndarray, bool]:
-        """One sample of ``Ts`` s from state ``s`` (20,) with ``thrust`` (N) and body ``moments``
-        (3,) N m held: ``(next state (20,), commanded rotor speeds (4,) rad/s, any at a limit)``."""
+        """One sample with thrust and body moments held.
+
+        Parameters
+        ----------
+        s : numpy.ndarray
+            (20,) RotorPy's state.
+        thrust : float
+            N.
+        moments : numpy.ndarray
+            (3,) body moments, N m.
+        Ts : float
+            Sample time, s.
+
+        Returns
+        -------
+        (numpy.ndarray, numpy.ndarray, bool)
+            The next state (20,), the commanded rotor speeds (4,) rad/s, any of them at a limit.
+        """
         speeds, at_limit = self.rotor_commands(thrust, moments)
         if self.integrator == "solve_ivp":
             Multirotor = type(self.model)

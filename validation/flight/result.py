@@ -10,8 +10,10 @@ from pathlib import Path
 
 import numpy as np
 
-from nnbs.codegen.files import write_files_atomic
+from nnbs.codegen.files import json_bytes, write_files_atomic
+from nnbs.sim.figures import png_files
 from nnbs.sim.results import SimulationResult
+from nnbs.tables import MISSING, cell, checks_table, markdown_table
 
 from .figures import path_figure, rotor_figure, tracking_figure
 from .loop import FlightRun, FlightSettings
@@ -28,25 +30,53 @@ REL_DU_BOUND = 1e-4
 
 
 def max_rel_du(u: np.ndarray, u_ref: np.ndarray) -> float:
-    """Worst channel of ``max_k |u - u_ref| / max_k |u_ref|`` over the common samples."""
+    """The relative command difference of two runs.
+
+    Parameters
+    ----------
+    u, u_ref : numpy.ndarray
+        (K, nu) and (K', nu) commands.
+
+    Returns
+    -------
+    float
+        Worst channel of ``max_k |u - u_ref| / max_k |u_ref|`` over the common samples.
+    """
     n = min(len(u), len(u_ref))
     peak = np.maximum(np.max(np.abs(u_ref[:n]), axis=0), 1e-300)
     return float(np.max(np.max(np.abs(u[:n] - u_ref[:n]), axis=0) / peak))
 
 
-def _num(v, spec: str = ".3g") -> str:
-    return "-" if v is None else format(v, spec)
-
-
 @dataclass(eq=False)
 class FlightResult:
-    """``scenario`` name; ``vehicle`` its numbers (:func:`~nnbs.flight.vehicles.vehicle_summary`);
-    ``controller`` "c", "c-float" or "pil"; ``settings``; ``flight`` the run; ``own`` the
-    own-model run (None if skipped); ``others`` the same loop with other controllers (PD, LQR,
-    SE3Control, and for "pil" the float C controller flying on its own); ``task`` "scenario" or
-    "hover"; ``wall_time`` (s) of the whole command's work; ``scenario_T`` the scenario's horizon
-    (s); ``lockstep_u`` (K, 4): for "pil", the float C controller's commands on the firmware's
-    inputs, sample by sample."""
+    """The result of :func:`~nnbs.flight.run.fly`.
+
+    Parameters
+    ----------
+    scenario : str
+        The problem's name.
+    vehicle : dict
+        Its numbers (:func:`~nnbs.flight.vehicles.vehicle_summary`).
+    controller : str
+        "c", "c-float" or "pil".
+    settings : FlightSettings
+    flight : FlightRun
+        The flight.
+    own : SimulationResult or None
+        The own-model run (None if skipped).
+    others : list of FlightRun
+        The same loop with other controllers (PD, LQR, SE3Control, and for "pil" the float C
+        controller flying on its own).
+    task : str
+        "scenario" or "hover".
+    wall_time : float
+        Of the whole command's work, s.
+    scenario_T : float
+        The scenario's horizon, s.
+    lockstep_u : numpy.ndarray or None
+        (K, 4): for "pil", the float C controller's commands on the firmware's inputs, sample by
+        sample.
+    """
 
     scenario: str
     vehicle: dict
@@ -71,7 +101,14 @@ class FlightResult:
         return self.settings.T if self.settings.T is not None else self.scenario_T
 
     def attitude_ratio(self) -> float | None:
-        """Worst of phi, theta, psi: flight RMSE / own-model RMSE (None when either failed)."""
+        """How the flight's attitude tracking compares with the own model's.
+
+        Returns
+        -------
+        float or None
+            Worst of phi, theta, psi: flight RMSE / own-model RMSE (None when either failed or
+            there is no own-model run).
+        """
         if self.own is None:
             return None
         mine = flight_metrics(self.flight)["channels"]
@@ -81,19 +118,36 @@ class FlightResult:
         return max(ratios) if len(ratios) == 3 else None
 
     def pil_agreement(self) -> float | None:
-        """``max rel du`` of the firmware's commands against the float C controller's on the same
-        inputs, in lock step (None unless the controller is "pil")."""
+        """The firmware's commands against the float C controller's on the same inputs, in lock step.
+
+        Returns
+        -------
+        float or None
+            :func:`max_rel_du` (None unless the controller is "pil").
+        """
         return None if self.lockstep_u is None else max_rel_du(self.flight.u, self.lockstep_u)
 
     def separate_flights_du(self) -> float | None:
-        """``max rel du`` of the firmware's flight against the float C controller's own flight
-        (two closed loops: rounding differences grow where the loop amplifies them)."""
+        """The firmware's flight against the float C controller's own flight (two closed loops:
+        rounding differences grow where the loop amplifies them).
+
+        Returns
+        -------
+        float or None
+            :func:`max_rel_du` (None unless the controller is "pil").
+        """
         ref = [o for o in self.others if o.label == "C float"]
         return max_rel_du(self.flight.u, ref[0].u) if self.controller == "pil" and ref else None
 
     def checks(self) -> list[tuple[str, str, bool]]:
-        """``(what, value, ok)``: flew the horizon, attitude ratio, wall time (of a flight that
-        flew), PIL agreement."""
+        """The goals of a flight.
+
+        Returns
+        -------
+        list of (str, str, bool)
+            ``(what, value, ok)``: flew the horizon, attitude ratio, wall time (of a flight that
+            flew), PIL agreement.
+        """
         out = [("flew the whole horizon", self.flight.status if self.ok else
                 f"failed at {self.flight.failure_time:g} s", self.ok)]
         ratio = self.attitude_ratio()
@@ -112,9 +166,15 @@ class FlightResult:
         return out
 
     def to_dict(self) -> dict:
-        """flight.json: the flight's metrics (status, failure time, RMSE and max error per channel
-        over [2, T], peak |u| and |D(u)|, rotor-limit share, drift, wall time), the own-model run's
-        and the other controllers' beside them, the checks and the settings."""
+        """flight.json.
+
+        Returns
+        -------
+        dict
+            The flight's metrics (status, failure time, RMSE and max error per channel over
+            [2, T], peak |u| and |D(u)|, rotor-limit share, drift, wall time), the own-model run's
+            and the other controllers' beside them, the checks and the settings.
+        """
         return {"scenario": self.scenario, "vehicle": self.vehicle, "controller": self.controller,
                 "task": self.task, "settings": self.settings.to_dict(), "Ts": float(self.flight.t[1] - self.flight.t[0])
                 if len(self.flight.t) > 1 else None,
@@ -127,7 +187,13 @@ class FlightResult:
                 "command_wall_time": self.wall_time}
 
     def summary(self) -> str:
-        """Markdown: the settings line, one row per run, the checks."""
+        """What ``nnbs fly`` prints.
+
+        Returns
+        -------
+        str
+            Markdown: the settings line, one row per run, the checks.
+        """
         s, v = self.settings, self.vehicle
         wind = flight_metrics(self.flight)["wind"]
         tau = s.actuator.motor_tau if s.actuator.motor_tau is not None else v["tau_m"]
@@ -137,42 +203,58 @@ class FlightResult:
                  f"{'on' if s.actuator.deadzone else 'off'}, motors {1e3 * tau:g} ms, payload "
                  f"{100 * s.payload:g} %, integrator {s.integrator}; wind met: mean "
                  f"{'/'.join(f'{w:.3g}' for w in wind['mean'])} m/s, std {'/'.join(f'{w:.3g}' for w in wind['std'])} m/s",
-                 "",
-                 "| run | status | RMSE z [2,T] (m) | RMSE phi/theta/psi [2,T] (rad) | max abs err z (m) | "
-                 "max abs err phi/theta/psi (rad) | peak abs u1 (N) | peak abs u2/u3/u4 (N m) | "
-                 "rotor at limit | max abs x / y (m) | wall (s) |", "|" + "---|" * 11]
+                 ""]
         rows = [(f"{self.flight.label} on RotorPy", flight_metrics(self.flight))]
         if self.own is not None:
             rows.append(("own model (simulate_sampled)", own_model_metrics(self.own)))
         rows += [(f"{o.label} on RotorPy", flight_metrics(o)) for o in self.others]
+        table = []
         for label, m in rows:
             ch = m["channels"]
             status = m["status"] if m["status"] == "ok" or m.get("failure_time") is None else \
                 f"{m['status']} at {m['failure_time']:g} s" + (f" ({m['failure']})" if m.get("failure") else "")
             drift = m.get("drift")
-            drift_text = "-" if drift is None else f"{drift['max_abs_x']:.3g} / {drift['max_abs_y']:.3g}"
             share = m.get("rotor_limit_share")
-            share_text = "-" if share is None else f"{100 * share:.1f} %"
-            lines.append(
-                f"| {label} | {status} | {_num(ch['z']['rmse'])} | "
-                f"{'/'.join(_num(ch[c]['rmse']) for c in CHANNELS[1:])} | {_num(ch['z']['max_error'])} | "
-                f"{'/'.join(_num(ch[c]['max_error']) for c in CHANNELS[1:])} | {_num(ch['z']['peak_u'])} | "
-                f"{'/'.join(_num(ch[c]['peak_u']) for c in CHANNELS[1:])} | {share_text} | {drift_text} | "
-                f"{m['wall_time']:.1f} |")
-        lines += ["", "| check | value | ok |", "|---|---|---|"]
-        lines += [f"| {c} | {val} | {'yes' if ok else 'NO'} |" for c, val, ok in self.checks()]
+            table.append((label, status, cell(ch["z"]["rmse"]), "/".join(cell(ch[c]["rmse"]) for c in CHANNELS[1:]),
+                          cell(ch["z"]["max_error"]), "/".join(cell(ch[c]["max_error"]) for c in CHANNELS[1:]),
+                          cell(ch["z"]["peak_u"]), "/".join(cell(ch[c]["peak_u"]) for c in CHANNELS[1:]),
+                          MISSING if share is None else f"{100 * share:.1f} %",
+                          MISSING if drift is None else f"{drift['max_abs_x']:.3g} / {drift['max_abs_y']:.3g}",
+                          f"{m['wall_time']:.1f}"))
+        lines += [markdown_table(("run", "status", "RMSE z [2,T] (m)", "RMSE phi/theta/psi [2,T] (rad)",
+                                  "max abs err z (m)", "max abs err phi/theta/psi (rad)", "peak abs u1 (N)",
+                                  "peak abs u2/u3/u4 (N m)", "rotor at limit", "max abs x / y (m)", "wall (s)"), table),
+                  "", checks_table(self.checks())]
         return "\n".join(lines)
 
-    def plot(self) -> list:
-        """``[tracking, rotor speeds, 3-D path]`` as matplotlib figures."""
-        return [tracking_figure(self), rotor_figure(self), path_figure(self)]
+    def plot(self) -> dict:
+        """The figures of the flight.
+
+        Returns
+        -------
+        dict of str to matplotlib.figure.Figure
+            ``tracking.png`` (outputs against references, the own-model run dashed),
+            ``rotors.png`` (rotor speeds and their limits), ``path.png`` (the 3-D path).
+        """
+        return {"tracking.png": tracking_figure(self), "rotors.png": rotor_figure(self), "path.png": path_figure(self)}
 
     def save(self, out_dir) -> list[Path]:
-        """Write ``flight.json``, ``trajectory.npz`` and the figures (PNG) into ``out_dir``, all
-        or nothing; returns the paths."""
-        import json
+        """Write ``flight.json`` (:meth:`to_dict`), ``trajectory.npz`` (the flight's arrays and the
+        own-model run's ``t``, ``x``, ``u``) and the figures of :meth:`plot` (PNG) into
+        ``out_dir``, all or nothing.
+
+        Parameters
+        ----------
+        out_dir : str or os.PathLike
+            The flight's folder (created if needed).
+
+        Returns
+        -------
+        list of pathlib.Path
+            flight.json, trajectory.npz, tracking.png, rotors.png, path.png.
+        """
         out = Path(out_dir)
-        files = {out / "flight.json": (json.dumps(self.to_dict(), indent=2) + "\n").encode()}
+        files = {out / "flight.json": json_bytes(self.to_dict())}
         buffer = io.BytesIO()
         run = self.flight
         arrays = {"t": run.t, "x": run.x, "x_seen": run.x_seen, "r": run.r, "u": run.u, "Du": run.Du,
@@ -182,8 +264,5 @@ class FlightResult:
             arrays.update(own_t=self.own.t, own_x=self.own.x, own_u=self.own.u)
         np.savez_compressed(buffer, **arrays)
         files[out / "trajectory.npz"] = buffer.getvalue()
-        for name, fig in zip(("tracking.png", "rotors.png", "path.png"), self.plot()):
-            png = io.BytesIO()
-            fig.savefig(png, format="png", dpi=110)
-            files[out / name] = png.getvalue()
+        files.update(png_files(self.plot(), out, tight=False))
         return write_files_atomic(files)

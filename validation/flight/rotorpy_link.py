@@ -24,7 +24,13 @@ class FlightUnavailable(RuntimeError):
 
 
 def rotorpy_missing() -> str | None:
-    """None when RotorPy can be imported, else a one-line reason with the install hint."""
+    """Whether RotorPy can be imported.
+
+    Returns
+    -------
+    str or None
+        None when it can, else a one-line reason with the install hint.
+    """
     try:
         importlib.import_module("rotorpy.vehicles.multirotor")
     except ImportError as exc:
@@ -33,7 +39,18 @@ def rotorpy_missing() -> str | None:
 
 
 def rotorpy_module(name: str) -> Any:
-    """``rotorpy.<name>`` (e.g. ``"vehicles.multirotor"``); :class:`FlightUnavailable` if absent."""
+    """A RotorPy module.
+
+    Parameters
+    ----------
+    name : str
+        The module under ``rotorpy`` (e.g. ``"vehicles.multirotor"``).
+
+    Returns
+    -------
+    module
+        ``rotorpy.<name>``; :class:`FlightUnavailable` when RotorPy is absent.
+    """
     try:
         return importlib.import_module(f"rotorpy.{name}")
     except ImportError as exc:
@@ -41,7 +58,13 @@ def rotorpy_module(name: str) -> Any:
 
 
 def dryden_gust_class() -> type:
-    """RotorPy's numpy ``DrydenGust`` class, imported without torch if torch is absent."""
+    """RotorPy's numpy Dryden gust model, imported without torch if torch is absent.
+
+    Returns
+    -------
+    type
+        ``DrydenGust``.
+    """
     try:
         importlib.import_module("torch")
         return rotorpy_module("wind.dryden_winds").DrydenGust

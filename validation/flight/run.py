@@ -34,7 +34,19 @@ HOVER_HEIGHT = 1.0
 
 
 def hover_scenario(scenario: Scenario, height: float = HOVER_HEIGHT) -> Scenario:
-    """``scenario`` with the hover task: start and stay at ``height`` m, level, yaw 0."""
+    """A scenario with the hover task: start and stay at a height, level, yaw 0.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    height : float
+        m.
+
+    Returns
+    -------
+    Scenario
+        Named ``<name> (hover at <height> m)``.
+    """
     def change(data: dict) -> None:
         for channel in data["channel"]:
             channel["reference"] = {"offset": height if channel["name"] == "z" else 0.0}
@@ -44,11 +56,28 @@ def hover_scenario(scenario: Scenario, height: float = HOVER_HEIGHT) -> Scenario
 
 def fly_controller(problem: Problem, vehicle: Vehicle, controller: str, settings: FlightSettings,
                    work_dir, timeout: float = 10.0) -> tuple[list[FlightRun], np.ndarray | None]:
-    """Fly ``problem``'s controller of kind ``controller`` (see :data:`CONTROLLERS`), built under
-    ``work_dir``. For "pil" the float C controller runs in lock step beside the firmware (same
-    measured state and references each sample) and flies the same loop on its own afterwards.
-    ``timeout`` (s) bounds every firmware exchange. Returns ``([flight], None)`` or
-    ``([pil, C float], lock-step host commands (K, 4))``."""
+    """Fly a problem's controller. For "pil" the float C controller runs in lock step beside the
+    firmware (same measured state and references each sample) and flies the same loop on its
+    own afterwards.
+
+    Parameters
+    ----------
+    problem : Problem
+    vehicle : Vehicle
+        Already changed for payload and motors.
+    controller : str
+        One of :data:`CONTROLLERS`: "c" (double), "c-float", "pil" (the float firmware on QEMU).
+    settings : FlightSettings
+    work_dir : str or os.PathLike
+        Where the C and the firmware are built.
+    timeout : float
+        Bound on every firmware exchange, s.
+
+    Returns
+    -------
+    (list of FlightRun, numpy.ndarray or None)
+        ``([flight], None)`` or ``([pil, C float], lock-step host commands (K, 4))``.
+    """
     work = Path(work_dir)
     if controller in ("c", "c-float"):
         real = "double" if controller == "c" else "float"
@@ -70,11 +99,33 @@ def fly_controller(problem: Problem, vehicle: Vehicle, controller: str, settings
 def fly(problem: Problem, vehicle: Vehicle, controller: str = "c", settings: FlightSettings | None = None,
         *, compare: bool = True, task: str = "scenario", work_dir=None, timeout: float = 10.0,
         progress: Callable[[str], None] | None = None) -> FlightResult:
-    """Fly ``problem``'s controller (kind ``controller``) on ``vehicle`` (changed by the
-    settings' motor time constant and payload). ``compare``: also the own-model run
-    (``simulate_sampled`` at the same Ts and T), the PD and LQR baselines in the same loop and, for
-    ``task`` "hover", RotorPy's ``SE3Control``. ``work_dir``: where the C is built (default: a
-    temporary folder)."""
+    """Fly a problem's controller on a vehicle, with the runs beside it (``nnbs fly``).
+
+    Parameters
+    ----------
+    problem : Problem
+    vehicle : Vehicle
+        Changed by the settings' motor time constant and payload before the flight.
+    controller : str
+        One of :data:`CONTROLLERS`.
+    settings : FlightSettings, optional
+        Default ``FlightSettings()``.
+    compare : bool
+        Also the own-model run (``simulate_sampled`` at the same Ts and T), the PD and LQR
+        baselines in the same loop and, for the hover task, RotorPy's ``SE3Control``.
+    task : str
+        "scenario" or "hover".
+    work_dir : str or os.PathLike, optional
+        Where the C is built (default: a temporary folder).
+    timeout : float
+        Bound on every firmware exchange, s.
+    progress : callable, optional
+        ``progress(text)`` is told each run as it starts.
+
+    Returns
+    -------
+    FlightResult
+    """
     start = time.perf_counter()
     say = progress or (lambda text: None)
     settings = settings or FlightSettings()

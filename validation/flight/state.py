@@ -16,8 +16,18 @@ __all__ = ["euler_zyx", "euler_rates", "controller_state"]
 
 
 def euler_zyx(quat: np.ndarray) -> np.ndarray:
-    """ZYX Euler angles ``[phi, theta, psi]`` (rad; theta in [-pi/2, pi/2]) of the unit
-    quaternion ``quat`` = ``[qx, qy, qz, qw]`` (4,)."""
+    """ZYX Euler angles of a unit quaternion.
+
+    Parameters
+    ----------
+    quat : numpy.ndarray
+        (4,) ``[qx, qy, qz, qw]``.
+
+    Returns
+    -------
+    numpy.ndarray
+        (3,) ``[phi, theta, psi]``, rad; theta in [-pi/2, pi/2].
+    """
     x, y, z, w = (float(v) for v in quat)
     phi = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
     theta = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
@@ -26,9 +36,21 @@ def euler_zyx(quat: np.ndarray) -> np.ndarray:
 
 
 def euler_rates(angles: np.ndarray, body_rates: np.ndarray) -> np.ndarray:
-    """``[phi', theta', psi']`` (rad/s) from the ZYX angles ``[phi, theta, psi]`` (rad) and the
-    body rates ``[p, q, r]`` (rad/s, body axes): ``phi' = p + (q sin phi + r cos phi) tan theta``,
-    ``theta' = q cos phi - r sin phi``, ``psi' = (q sin phi + r cos phi) / cos theta``."""
+    """Euler-angle rates from body rates: ``phi' = p + (q sin phi + r cos phi) tan theta``,
+    ``theta' = q cos phi - r sin phi``, ``psi' = (q sin phi + r cos phi) / cos theta``.
+
+    Parameters
+    ----------
+    angles : numpy.ndarray
+        (3,) ZYX angles ``[phi, theta, psi]``, rad.
+    body_rates : numpy.ndarray
+        (3,) ``[p, q, r]``, rad/s, body axes.
+
+    Returns
+    -------
+    numpy.ndarray
+        (3,) ``[phi', theta', psi']``, rad/s.
+    """
     phi, theta = float(angles[0]), float(angles[1])
     p, q, r = (float(v) for v in body_rates)
     s, c = math.sin(phi), math.cos(phi)
@@ -38,9 +60,22 @@ def euler_rates(angles: np.ndarray, body_rates: np.ndarray) -> np.ndarray:
 
 def controller_state(position: np.ndarray, velocity: np.ndarray, quat: np.ndarray,
                      body_rates: np.ndarray) -> np.ndarray:
-    """The paper's state (8,): ``[z, z', phi, phi', theta, theta', psi, psi']`` from the world
-    position (3,) m, world velocity (3,) m/s, quaternion ``[qx, qy, qz, qw]`` and body rates (3,)
-    rad/s."""
+    """The paper's state from RotorPy's.
+
+    Parameters
+    ----------
+    position, velocity : numpy.ndarray
+        (3,) world position (m) and velocity (m/s).
+    quat : numpy.ndarray
+        (4,) ``[qx, qy, qz, qw]``.
+    body_rates : numpy.ndarray
+        (3,) rad/s, body axes.
+
+    Returns
+    -------
+    numpy.ndarray
+        (8,) ``[z, z', phi, phi', theta, theta', psi, psi']``.
+    """
     angles = euler_zyx(quat)
     rates = euler_rates(angles, body_rates)
     return np.array([position[2], velocity[2], angles[0], rates[0], angles[1], rates[1],

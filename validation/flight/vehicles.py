@@ -29,14 +29,32 @@ class VehicleError(ValueError):
 
 @dataclass(frozen=True)
 class Vehicle:
-    """``name`` and RotorPy's parameter dict ``params`` (SI units; a private copy)."""
+    """A vehicle to fly.
+
+    Parameters
+    ----------
+    name : str
+    params : dict
+        RotorPy's parameter dict (SI units; a private copy).
+    """
 
     name: str
     params: dict
 
     def with_changes(self, motor_tau: float | None = None, payload: float = 0.0) -> "Vehicle":
-        """A copy with the motor time constant ``motor_tau`` (s; None keeps the vehicle's) and
-        a payload of ``payload`` times the mass at the centre of mass (inertia unchanged)."""
+        """A copy with other motors and a payload at the centre of mass (inertia unchanged).
+
+        Parameters
+        ----------
+        motor_tau : float, optional
+            Motor time constant, s (None keeps the vehicle's).
+        payload : float
+            Extra mass as a share of the vehicle's.
+
+        Returns
+        -------
+        Vehicle
+        """
         params = copy.deepcopy(self.params)
         if motor_tau is not None:
             params["tau_m"] = float(motor_tau)
@@ -82,8 +100,21 @@ def _check(params: dict, where: str) -> None:
 
 
 def load_vehicle(spec: str, flag: str = "--vehicle") -> Vehicle:
-    """The vehicle ``spec`` names: ``"hummingbird"``, ``"crazyflie"`` or the path of a ``.py``
-    file defining ``quad_params``. Raises :class:`VehicleError` naming ``flag``."""
+    """The vehicle a ``--vehicle`` value names.
+
+    Parameters
+    ----------
+    spec : str
+        ``"hummingbird"``, ``"crazyflie"`` or the path of a ``.py`` file defining ``quad_params``
+        (imported, i.e. run).
+    flag : str
+        Named in the error.
+
+    Returns
+    -------
+    Vehicle
+        Its parameters checked; :class:`VehicleError` naming ``flag``.
+    """
     text = str(spec)
     if text in BUILT_IN:
         params = rotorpy_module(BUILT_IN[text]).quad_params
@@ -96,7 +127,18 @@ def load_vehicle(spec: str, flag: str = "--vehicle") -> Vehicle:
 
 
 def vehicle_summary(vehicle: Vehicle) -> dict[str, Any]:
-    """The numbers of ``vehicle`` that the scenario's plant is compared with (flight.json)."""
+    """The numbers of a vehicle that the scenario's plant is compared with (flight.json).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+
+    Returns
+    -------
+    dict
+        Name, mass (kg), inertias (kg m^2), ``tau_m`` (s), rotor speed limits and hover speed
+        (rad/s).
+    """
     p = vehicle.params
     return {"name": vehicle.name, "mass": p["mass"], "Ixx": p["Ixx"], "Iyy": p["Iyy"], "Izz": p["Izz"],
             "tau_m": p["tau_m"], "rotor_speed_min": p["rotor_speed_min"],

@@ -27,8 +27,16 @@ class WindError(ValueError):
 
 @dataclass(frozen=True)
 class WindSpec:
-    """``kind`` "none", "constant" or "dryden"; ``values`` (3,): the constant wind (m/s, world
-    x, y, z) or RotorPy's Dryden intensities per axis (see :data:`MAX_INTENSITY`)."""
+    """The wind of a flight.
+
+    Parameters
+    ----------
+    kind : str
+        "none", "constant" or "dryden".
+    values : (float, float, float)
+        The constant wind (m/s, world x, y, z) or RotorPy's Dryden intensities per axis (see
+        :data:`MAX_INTENSITY`).
+    """
 
     kind: str = "none"
     values: tuple[float, float, float] = (0.0, 0.0, 0.0)
@@ -39,8 +47,18 @@ class WindSpec:
         return f"{self.kind}:{','.join(f'{v:g}' for v in self.values)}"
 
     def profile(self, Ts: float):
-        """A RotorPy wind object (``update(t, position) -> (3,)`` m/s, world axes) sampled every
-        ``Ts`` s (the Dryden filter's step)."""
+        """A RotorPy wind object.
+
+        Parameters
+        ----------
+        Ts : float
+            Sample time, s (the Dryden filter's step).
+
+        Returns
+        -------
+        object
+            With ``update(t, position) -> (3,)`` m/s, world axes.
+        """
         winds = rotorpy_module("wind.default_winds")
         if self.kind == "none":
             return winds.NoWind()
@@ -50,7 +68,20 @@ class WindSpec:
 
 
 def parse_wind(text: str, flag: str = "--wind") -> WindSpec:
-    """The :class:`WindSpec` of ``text`` (see :data:`WIND_HELP`); :class:`WindError` names ``flag``."""
+    """The wind a ``--wind`` text names.
+
+    Parameters
+    ----------
+    text : str
+        See :data:`WIND_HELP`.
+    flag : str
+        Named in the error.
+
+    Returns
+    -------
+    WindSpec
+        :class:`WindError` naming ``flag`` when the text cannot be parsed.
+    """
     kind, _, rest = str(text).partition(":")
     bad = WindError(f"{flag} {text!r}: must be {WIND_HELP}; wind speeds at most {MAX_WIND:g} m/s in "
                     f"magnitude, intensities in [0, {MAX_INTENSITY:g}]")
