@@ -10,9 +10,9 @@ from .generate import check_name, generate, source_files
 from .native import DEFAULT_CFLAGS, BuildError, CompilerOptions, SharedLibrary, run_compiler
 from .options import CodegenOptions
 from .pipeline import build_and_load
-from .targets import TARGETS, SizeReport, ToolchainMissing, cross_compile, format_size_table
+from .targets import TARGETS, SizeReport, ToolchainMissing, cross_compile
 
 __all__ = ["CodegenOptions", "CompilerOptions", "DEFAULT_CFLAGS", "generate", "check_name", "source_files",
            "build", "BuildError", "run_compiler", "SharedLibrary", "CStep", "compile_program",
            "harness_defines", "load", "CompiledController", "StepError", "build_and_load", "TARGETS",
-           "SizeReport", "ToolchainMissing", "cross_compile", "format_size_table"]
+           "SizeReport", "ToolchainMissing", "cross_compile"]

@@ -14,7 +14,7 @@ from .native import CompilerOptions, run_compiler
 from .template import TEMPLATES
 
 __all__ = ["TARGETS", "ToolchainMissing", "SizeReport", "StackUse", "target_tool", "cross_compile",
-           "cross_compile_step", "step_stack_use", "harness_timings", "format_size_table"]
+           "cross_compile_step", "step_stack_use", "harness_timings"]
 
 #: Cross-compiler and flags per target name.
 TARGETS = {
@@ -169,37 +169,6 @@ def harness_timings(c_steps: dict[str, CStep], build_dir, compiler: CompilerOpti
                                  check=True).stdout.split()
             runs[label].append((float(out[0]), float(out[1])))
     return {label: (min(r[0] for r in rs), min(r[1] for r in rs)) for label, rs in runs.items()}
-
-
-#: A row of :func:`format_size_table`: (label, sizes, host ns/step or None).
-SizeRow = tuple[str, SizeReport, float | None]
-
-
-def format_size_table(rows: list[SizeRow], anchor: SizeRow | None = None) -> str:
-    """The size table (Markdown).
-
-    Parameters
-    ----------
-    rows : list of (str, SizeReport, float or None)
-        One row per ``(label, report, host ns/step or None)``.
-    anchor : (str, SizeReport, float or None), optional
-        The hand-written step measured in the same run (same cross flags, same host harness and
-        flags), printed as the last row; the "/ hand-written" columns are each row's ratio to
-        it, "-" without one (the comparison does not apply) or without a host time.
-
-    Returns
-    -------
-    str
-    """
-    lines = ["| variant | target | .text | .data | .bss | max stack frame | text / hand-written | "
-             "ns/step (host) | ns / hand-written | library calls |", "|" + "---|" * 10]
-    for label, rep, ns in rows + ([anchor] if anchor else []):
-        text_ratio = f"{rep.text / anchor[1].text:.2f}x" if anchor else "-"
-        ns_ratio = f"{ns / anchor[2]:.2f}x" if anchor and None not in (ns, anchor[2]) else "-"
-        lines.append(f"| {label} | {rep.target} | {rep.text} | {rep.data} | {rep.bss} | "
-                     f"{rep.max_stack} B ({rep.max_stack_function}) | {text_ratio} | "
-                     f"{'-' if ns is None else f'{ns:.0f}'} | {ns_ratio} | {' '.join(rep.undefined) or '-'} |")
-    return "\n".join(lines)
 
 
 _NODE = re.compile(r'node: \{ title: "([^"]+)" label: "[^"]*\\n(\d+) bytes \((\w+)\)')

@@ -68,6 +68,21 @@ def test_cli_choices_match_the_library():
     assert tuple(analyze.DEADZONE_SLOPES) == tuple(DEADZONE_SLOPES)
 
 
+def _size(text: int):
+    from nnbs.codegen import SizeReport
+    return SizeReport("cortex-m4", text, 0, 0, 100, "f", ("expf",))
+
+
+def test_size_table_ratios_come_from_the_measured_anchor():
+    from nnbs.cli.codegen import format_size_table
+    rows = [("generated (float)", _size(3000), 600.0)]
+    ratios = lambda table: table.splitlines()[2].split("|")[7:10]
+    assert ratios(format_size_table(rows, ("anchor", _size(1000), 300.0))) == [" 3.00x ", " 600 ", " 2.00x "]
+    assert ratios(format_size_table(rows, ("anchor", _size(1500), 200.0))) == [" 2.00x ", " 600 ", " 3.00x "]
+    assert ratios(format_size_table(rows)) == [" - ", " 600 ", " - "]            # no anchor: n/a
+    assert format_size_table(rows, ("anchor", _size(1000), 300.0)).splitlines()[-1].startswith("| anchor |")
+
+
 @pytest.mark.parametrize("real", ["float", "double"])
 def test_codegen_ratios_come_from_the_anchor_measured_in_the_run(tmp_path, monkeypatch, capsys, real):
     """``nnbs codegen --target host|cortex-m4``: the generated / hand-written ratios are those of

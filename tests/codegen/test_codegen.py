@@ -14,8 +14,7 @@ from nnbs.codegen.csource import drop_null_checks, silence_unused_parameters, to
 from nnbs.codegen.generate import check_name, generate
 from nnbs.codegen.native import CompilerOptions
 from nnbs.codegen.options import CodegenOptions
-from nnbs.codegen.targets import (TARGETS, SizeReport, ToolchainMissing, cross_compile, cross_compile_step,
-                             format_size_table, harness_timings)
+from nnbs.codegen.targets import TARGETS, ToolchainMissing, cross_compile, cross_compile_step, harness_timings
 from nnbs.codegen.anchor import ANCHOR, anchor_applies
 from nnbs.oracle import quadrotor_loop
 from conftest import C_NAMES
@@ -136,17 +135,7 @@ def test_anchor_compiles_strict_for_host_and_cortex_m4(tmp_path):
     assert report.text > 0 and "nnbs_anchor_init" not in report.undefined
 
 
-def _size(text: int) -> SizeReport:
-    return SizeReport("cortex-m4", text, 0, 0, 100, "f", ("expf",))
-
-
-def test_size_table_ratios_come_from_the_measured_anchor():
-    rows = [("generated (float)", _size(3000), 600.0)]
-    ratios = lambda table: table.splitlines()[2].split("|")[7:10]
-    assert ratios(format_size_table(rows, ("anchor", _size(1000), 300.0))) == [" 3.00x ", " 600 ", " 2.00x "]
-    assert ratios(format_size_table(rows, ("anchor", _size(1500), 200.0))) == [" 2.00x ", " 600 ", " 3.00x "]
-    assert ratios(format_size_table(rows)) == [" - ", " 600 ", " - "]            # no anchor: n/a
-    assert format_size_table(rows, ("anchor", _size(1000), 300.0)).splitlines()[-1].startswith("| anchor |")
+def test_the_anchor_applies_to_the_float_paper_step_only():
     assert anchor_applies("paper", "float") and not anchor_applies("paper", "double")
     assert not anchor_applies("other", "float")
 

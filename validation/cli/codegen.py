@@ -9,7 +9,7 @@ from pathlib import Path
 
 from .common import add_command, add_out_argument, add_scenario_argument, check_out_dir, load_problem_from
 
-__all__ = ["add_parser", "run"]
+__all__ = ["add_parser", "run", "format_size_table"]
 
 #: CasADi graphs of the step (kept here so ``--help`` needs no CasADi import; checked against
 #: :data:`nnbs.codegen.options.FORMULATIONS` by the tests).
@@ -27,7 +27,7 @@ def run(args: argparse.Namespace) -> int:
     from nnbs.codegen.build import CStep, build
     from nnbs.codegen.native import CompilerOptions
     from nnbs.codegen.targets import (TARGETS, ToolchainMissing, cross_compile, cross_compile_step,
-                                      format_size_table, harness_timings, step_stack_use)
+                                      harness_timings, step_stack_use)
     from nnbs.checks.loop import generate_variant, variant_name
 
     problem = load_problem_from(args)
@@ -65,6 +65,33 @@ def run(args: argparse.Namespace) -> int:
     for target, use in stacks.items():
         print(f"max stack of step ({target}): {use}")
     return 0
+
+
+def format_size_table(rows: list[tuple], anchor: tuple | None = None) -> str:
+    """The size table of ``nnbs codegen --target`` (Markdown).
+
+    Parameters
+    ----------
+    rows : list of (str, SizeReport, float or None)
+        One row per ``(label, sizes, host ns/step or None)`` (:class:`nnbs.codegen.SizeReport`).
+    anchor : (str, SizeReport, float or None), optional
+        The hand-written step measured in the same run (same cross flags, same host harness and
+        flags), printed as the last row; the "/ hand-written" columns are each row's ratio to
+        it, "-" without one (the comparison does not apply) or without a host time.
+
+    Returns
+    -------
+    str
+    """
+    from nnbs.tables import MISSING, cell, markdown_table
+    lines = []
+    for label, rep, ns in rows + ([anchor] if anchor else []):
+        text_ratio = f"{rep.text / anchor[1].text:.2f}x" if anchor else MISSING
+        ns_ratio = f"{ns / anchor[2]:.2f}x" if anchor and None not in (ns, anchor[2]) else MISSING
+        lines.append((label, rep.target, rep.text, rep.data, rep.bss, f"{rep.max_stack} B ({rep.max_stack_function})",
+                      text_ratio, cell(ns, ".0f"), ns_ratio, " ".join(rep.undefined) or MISSING))
+    return markdown_table(("variant", "target", ".text", ".data", ".bss", "max stack frame", "text / hand-written",
+                           "ns/step (host)", "ns / hand-written", "library calls"), lines)
 
 
 def add_parser(subparsers) -> None:
