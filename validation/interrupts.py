@@ -33,7 +33,13 @@ class InterruptWatch:
 @contextmanager
 def watch_interrupts() -> Iterator[InterruptWatch]:
     """Within the block, SIGINT and SIGTERM are noted on the yielded watch and then handled as
-    before (only Python-level handlers are wrapped; outside the main thread nothing changes)."""
+    before (only Python-level handlers are wrapped; outside the main thread nothing changes).
+
+    Yields
+    ------
+    InterruptWatch
+        ``received`` (the signals seen) and ``raise_if_interrupted()``.
+    """
     watch = InterruptWatch()
     if threading.current_thread() is not threading.main_thread():
         yield watch

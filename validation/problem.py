@@ -335,6 +335,7 @@ class Problem:
 
     @property
     def channel_names(self) -> list[str]:
+        """The chains' names, in order (one output and one input each)."""
         return [c.name for c in self.controller.chains]
 
     @property

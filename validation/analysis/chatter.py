@@ -29,9 +29,26 @@ OVERSHOOT_RATIO = 1.0
 
 @dataclass(frozen=True)
 class StepGain:
-    """Step ``step`` (1-based) of chain ``chain``: gain ``K``, plant gain ``g`` on its drive at the
-    operating point (``|g_{j,i}(x)|``, drive units per input unit), steepest dead-zone slope ``s``
-    (1 before the last step), floor ``g_min`` and sample time ``Ts`` (s)."""
+    """The sampled-data gain of one backstepping step.
+
+    Parameters
+    ----------
+    chain : str
+        The chain's name.
+    step : int
+        The step, 1-based.
+    K : float
+        Its gain, 1/s.
+    g : float
+        The plant's gain on its drive at the operating point (``|g_{j,i}(x)|``, drive units per
+        input unit).
+    s : float
+        The steepest dead-zone slope (1 before the last step).
+    g_min : float
+        The floor of G^.
+    Ts : float
+        Sample time, s.
+    """
 
     chain: str
     step: int
@@ -58,13 +75,26 @@ class StepGain:
                 "overshoot" if self.ratio > OVERSHOOT_RATIO else "ok")
 
     def limits(self) -> dict[str, float]:
-        """What brings ``rho`` to 2: the smallest ``g_min``, the largest ``K`` and ``Ts``."""
+        """What brings ``rho`` to 2, one change at a time.
+
+        Returns
+        -------
+        dict of str to float
+            The smallest ``g_min``, the largest ``K`` (1/s) and the largest ``Ts`` (s).
+        """
         k = self.K * self.g * self.s * self.Ts
         return {"g_min": k / CHATTER_RATIO, "K": CHATTER_RATIO * self.K / self.ratio if self.ratio else float("inf"),
                 "Ts": CHATTER_RATIO * self.Ts / self.ratio if self.ratio else float("inf")}
 
     def warning(self) -> str | None:
-        """A plain sentence when the step chatters or overshoots; None when it is fine."""
+        """The warning of ``nnbs analyze`` for this step.
+
+        Returns
+        -------
+        str or None
+            A plain sentence when the step chatters or overshoots (with the limits of
+            :meth:`limits` for a chatter); None when it is fine.
+        """
         head = f"{self.chain} step {self.step}: K g s Ts / g_min = {self.ratio:.3g}"
         if self.level == "chatter":
             lim = self.limits()
@@ -76,12 +106,32 @@ class StepGain:
         return None
 
     def to_dict(self) -> dict:
+        """The step as data.
+
+        Returns
+        -------
+        dict
+            The fields, ``gain``, ``ratio`` and ``level``.
+        """
         return {**asdict(self), "gain": self.gain, "ratio": self.ratio, "level": self.level}
 
 
 def step_gains(problem, x=None, Ts: float | None = None) -> list[StepGain]:
-    """:class:`StepGain` of every step of every chain of ``problem`` at the state ``x`` (nx,)
-    (default 0, the hover of the quadrotor) and sample time ``Ts`` (default ``problem.Ts``)."""
+    """The sampled-data gain of every step of every chain.
+
+    Parameters
+    ----------
+    problem : Problem
+    x : array_like, optional
+        (nx,) the state where the plant gains are taken (default 0, the hover of the quadrotor).
+    Ts : float, optional
+        Sample time, s (default ``problem.Ts``).
+
+    Returns
+    -------
+    list of StepGain
+        Chain by chain, step by step.
+    """
     plant, ctrl = problem.bound_plant, problem.controller
     x = np.zeros(plant.nx) if x is None else np.asarray(x, dtype=float)
     Ts = problem.Ts if Ts is None else float(Ts)
@@ -97,9 +147,24 @@ def step_gains(problem, x=None, Ts: float | None = None) -> list[StepGain]:
 
 
 def radius_along_run(problem, result, points: int = 12, deadzone: str = "steepest") -> list[tuple[float, float]]:
-    """Spectral radius of the sampled loop linearised at ``x = 0`` with the weights frozen at
-    ``points`` of the weight records of ``result`` (a run of ``problem``): ``[(t (s), radius)]``.
-    Above 1 the loop is locally unstable with the weights learnt by then."""
+    """The spectral radius of the sampled loop linearised at ``x = 0`` with the weights a run has
+    learnt: above 1 the loop is locally unstable with the weights learnt by then.
+
+    Parameters
+    ----------
+    problem : Problem
+    result : SimulationResult
+        A run of ``problem``.
+    points : int
+        How many of its weight records, evenly spread.
+    deadzone : str
+        The slope choice (:data:`nnbs.symbolic.linearize.DEADZONE_SLOPES`).
+
+    Returns
+    -------
+    list of (float, float)
+        ``(t (s), radius)``.
+    """
     from nnbs.symbolic.linearize import OperatingPoint, trim_command
     from nnbs.analysis.linear import linearize_loop
     plant = problem.bound_plant

@@ -21,7 +21,19 @@ __all__ = ["LinearModel", "ClosedLoopJacobians", "zoh", "linearize_plant", "line
 @dataclass(frozen=True, eq=False)
 class LinearModel:
     """``x' = A x + B u, y = C x + D u`` (``dt = 0``) or ``x+ = A x + B u`` (``dt = Ts`` s), in
-    deviations from the operating point, with names for states, inputs and outputs."""
+    deviations from the operating point, with names for states, inputs and outputs.
+
+    Parameters
+    ----------
+    A, B, C, D : numpy.ndarray
+        (n, n), (n, m), (p, n), (p, m).
+    states, inputs, outputs : tuple of str
+        n, m and p names.
+    dt : float
+        0 (continuous) or the sample time, s.
+    name : str
+        The system's name in python-control.
+    """
 
     A: np.ndarray
     B: np.ndarray
@@ -34,7 +46,13 @@ class LinearModel:
     name: str = "linear"
 
     def ss(self):
-        """The model as a named ``control.StateSpace``."""
+        """The model in python-control.
+
+        Returns
+        -------
+        control.StateSpace
+            Named states, inputs and outputs; ``dt`` as the model's.
+        """
         import control
         return control.ss(self.A, self.B, self.C, self.D, self.dt, name=self.name,
                           states=list(self.states), inputs=list(self.inputs),
@@ -46,12 +64,30 @@ class LinearModel:
         return self.C @ np.linalg.solve(s * np.eye(n) - self.A, self.B.astype(complex)) + self.D
 
     def poles(self) -> np.ndarray:
-        """Eigenvalues of ``A`` (1/s, or z-plane for ``dt > 0``)."""
+        """The poles.
+
+        Returns
+        -------
+        numpy.ndarray
+            (n,) eigenvalues of ``A`` (1/s, or z-plane for ``dt > 0``).
+        """
         return np.linalg.eigvals(self.A)
 
     def subsystem(self, states, inputs, outputs, name: str) -> "LinearModel":
-        """The model restricted to the named ``states``, ``inputs`` and ``outputs`` (exact only when
-        the dropped states do not couple into the kept ones)."""
+        """The model restricted to some states, inputs and outputs (exact only when the dropped
+        states do not couple into the kept ones).
+
+        Parameters
+        ----------
+        states, inputs, outputs : sequence of str
+            The names kept, in the new order.
+        name : str
+            The new model's name.
+
+        Returns
+        -------
+        LinearModel
+        """
         s = [self.states.index(n) for n in states]
         i = [self.inputs.index(n) for n in inputs]
         o = [self.outputs.index(n) for n in outputs]
@@ -61,8 +97,21 @@ class LinearModel:
 
 
 def zoh(A: np.ndarray, B: np.ndarray, Ts: float) -> tuple[np.ndarray, np.ndarray]:
-    """Zero-order-hold discretisation ``(Ad, Bd)`` of ``x' = A x + B u`` at ``Ts`` (s), by the
-    matrix exponential of ``[[A, B], [0, 0]] Ts``."""
+    """Zero-order-hold discretisation of ``x' = A x + B u``, by the matrix exponential of
+    ``[[A, B], [0, 0]] Ts``.
+
+    Parameters
+    ----------
+    A, B : numpy.ndarray
+        (n, n) and (n, m).
+    Ts : float
+        Sample time, s.
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray)
+        ``(Ad, Bd)`` of ``x+ = Ad x + Bd u``.
+    """
     n, m = B.shape
     M = np.zeros((n + m, n + m))
     M[:n, :n], M[:n, n:] = A, B
@@ -72,10 +121,30 @@ def zoh(A: np.ndarray, B: np.ndarray, Ts: float) -> tuple[np.ndarray, np.ndarray
 
 @dataclass(frozen=True, eq=False)
 class ClosedLoopJacobians:
-    """The pieces of the linearised loop: plant ``A`` (nx, nx) and ``Buz`` (nx, nu) (input after
-    the dead-zone), the dead-zone ``slopes`` (nu,), controller ``K`` (dict of
-    :func:`controller_jacobians`), output selection ``C`` (ny, nx), and names. Build models with
-    :meth:`continuous`, :meth:`sampled` and :meth:`loop_at_input`."""
+    """The pieces of the linearised loop; build models with :meth:`continuous`, :meth:`sampled`,
+    :meth:`channel` and :meth:`loop_at_input`.
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        (nx, nx) plant Jacobian, 1/s.
+    Buz : numpy.ndarray
+        (nx, nu) plant input Jacobian for the dead-zone output.
+    K : dict
+        Controller Jacobians (:func:`nnbs.symbolic.linearize.controller_jacobians`).
+    C : numpy.ndarray
+        (ny, nx) output selection.
+    slopes : numpy.ndarray
+        (nu,) dead-zone slopes at the point.
+    point : OperatingPoint
+        Where the loop is linearised.
+    state_names, weight_names, reference_names, output_names, input_names : tuple of str
+        The names of x, w, r, y and u.
+    chain_states : tuple of tuple of int
+        The state indices of each chain.
+    deadzone : str
+        The slope choice (:data:`nnbs.symbolic.linearize.DEADZONE_SLOPES`).
+    """
 
     A: np.ndarray
     Buz: np.ndarray
@@ -119,8 +188,17 @@ class ClosedLoopJacobians:
         return C, D
 
     def continuous(self, adaptive: bool = False) -> LinearModel:
-        """Continuous closed loop, inputs ``r``, outputs ``y`` and ``u``; weights frozen at the
-        point's ``w`` (``adaptive=False``) or states (``True``)."""
+        """The continuous closed loop, inputs ``r``, outputs ``y`` and ``u``.
+
+        Parameters
+        ----------
+        adaptive : bool
+            The weights are states (else frozen at the point's ``w``).
+
+        Returns
+        -------
+        LinearModel
+        """
         F, G = self._blocks(adaptive)
         C, D = self._outputs(adaptive)
         return LinearModel(F, G, C, D, self._states(adaptive), self.reference_names,
@@ -128,8 +206,21 @@ class ClosedLoopJacobians:
                            "closed_loop_adaptive" if adaptive else "closed_loop")
 
     def sampled(self, Ts: float, adaptive: bool = False) -> LinearModel:
-        """Sampled-data closed loop at ``Ts`` (s): ZOH plant, controller from ``x(t_k)``, weights by
-        forward Euler (README, Deviations). Inputs ``r_k``, outputs ``y_k`` and ``u_k``."""
+        """The sampled-data closed loop: ZOH plant, controller from ``x(t_k)``, weights by forward
+        Euler (README, Deviations); inputs ``r_k``, outputs ``y_k`` and ``u_k``.
+
+        Parameters
+        ----------
+        Ts : float
+            Sample time, s.
+        adaptive : bool
+            The weights are states (else frozen at the point's ``w``).
+
+        Returns
+        -------
+        LinearModel
+            ``dt = Ts``.
+        """
         Ad, Bd = zoh(self.A, self.B, Ts)
         K = self.K
         F, G = Ad + Bd @ K["Kx"], Bd @ K["Kr"]
@@ -143,21 +234,46 @@ class ClosedLoopJacobians:
                            "sampled_loop_adaptive" if adaptive else "sampled_loop")
 
     def channel(self, j: int, Ts: float | None = None) -> LinearModel:
-        """Closed loop of chain ``j`` alone (weights frozen): its states, input ``r_j``, outputs
-        ``y_j`` and ``u_j``; continuous (``Ts=None``) or sampled. Exact when the chains decouple at
-        the operating point, as they do at hover (the cross terms are products of rates)."""
+        """The closed loop of one chain alone (weights frozen): its states, input ``r_j``, outputs
+        ``y_j`` and ``u_j``. Exact when the chains decouple at the operating point, as they do at
+        hover (the cross terms are products of rates).
+
+        Parameters
+        ----------
+        j : int
+            The chain.
+        Ts : float, optional
+            Sample time, s (None: continuous).
+
+        Returns
+        -------
+        LinearModel
+        """
         model = self.continuous() if Ts is None else self.sampled(Ts)
         states = [self.state_names[s] for s in self.chain_states[j]]
         return model.subsystem(states, [self.reference_names[j]],
                                [self.output_names[j], self.input_names[j]], f"{model.name}_{j + 1}")
 
     def loop_at_input(self, j: int, Ts: float | None = None, through_deadzone: bool = True) -> LinearModel:
-        """Loop transfer ``L_j`` broken at plant input ``j`` with the other loops closed, weights
+        """The loop transfer ``L_j`` broken at a plant input, the other loops closed, weights
         frozen, negative-feedback convention (closed loop ``L / (1 + L)``): input applied at the
-        plant, output ``-u_j`` commanded. ``through_deadzone``: the input is the command ``u_j``
-        (dead-zone slope included, for margins) or the dead-zone output ``Uz_j`` (for the
-        describing function). Continuous (``Ts=None``) or sampled at ``Ts`` (ZOH plant,
-        controller at the samples)."""
+        plant, output ``-u_j`` commanded.
+
+        Parameters
+        ----------
+        j : int
+            The plant input.
+        Ts : float, optional
+            Sample time, s (ZOH plant, controller at the samples); None: continuous.
+        through_deadzone : bool
+            The input is the command ``u_j`` (dead-zone slope included, for margins), else the
+            dead-zone output ``Uz_j`` (for the describing function).
+
+        Returns
+        -------
+        LinearModel
+            One input, one output.
+        """
         Kx = self.K["Kx"]
         B = self.B.copy()
         if not through_deadzone:
@@ -177,8 +293,24 @@ class ClosedLoopJacobians:
 
 def linearize_plant(plant: StrictFeedbackPlant, point: OperatingPoint, deadzone: str = "mean",
                     state_names=None, input_names=None) -> LinearModel:
-    """Plant (1) linearised at ``point``: inputs the commands ``u`` (dead-zone slope included),
-    outputs ``y_j = x_{j,1}``."""
+    """Plant (1) linearised at an operating point.
+
+    Parameters
+    ----------
+    plant : StrictFeedbackPlant
+        With its parameters bound (``problem.bound_plant``).
+    point : OperatingPoint
+        Where.
+    deadzone : str
+        The slope choice (:data:`nnbs.symbolic.linearize.DEADZONE_SLOPES`).
+    state_names, input_names : sequence of str, optional
+        Default ``x1..``, ``u1..``.
+
+    Returns
+    -------
+    LinearModel
+        Inputs the commands ``u`` (dead-zone slope included), outputs ``y_j = x_{j,1}``.
+    """
     A, B = plant_jacobians(plant, point, deadzone)
     C = np.eye(plant.nx)[plant.output_states]
     states = tuple(state_names or (f"x{i + 1}" for i in range(plant.nx)))
@@ -190,8 +322,27 @@ def linearize_plant(plant: StrictFeedbackPlant, point: OperatingPoint, deadzone:
 def linearize_loop(plant: StrictFeedbackPlant, controller: Controller, point: OperatingPoint,
                    deadzone: str = "mean", side: str = "floor", state_names=None,
                    input_names=None) -> ClosedLoopJacobians:
-    """Exact Jacobians of plant (1) + controller (11), (17), (22) at ``point`` (see the module
-    docstring for the dead-zone and floor conventions)."""
+    """Exact Jacobians of plant (1) + controller (11), (17), (22) at an operating point (the
+    dead-zone and floor conventions: :mod:`nnbs.symbolic.linearize`).
+
+    Parameters
+    ----------
+    plant : StrictFeedbackPlant
+        With its parameters bound (``problem.bound_plant``).
+    controller : Controller
+    point : OperatingPoint
+        Where.
+    deadzone : str
+        The slope choice (:data:`nnbs.symbolic.linearize.DEADZONE_SLOPES`).
+    side : str
+        The G^ floor's side: "floor" (dG^/dW = 0 on the floor) or "raw".
+    state_names, input_names : sequence of str, optional
+        Default ``x1..``, ``u1..``.
+
+    Returns
+    -------
+    ClosedLoopJacobians
+    """
     A, Buz = plant_jacobians(plant, point, None)
     K = controller_jacobians(controller, point, side)
     states = tuple(state_names or (f"x{i + 1}" for i in range(plant.nx)))

@@ -12,7 +12,20 @@ __all__ = ["SimulationResult", "simulate", "simulate_sampled", "simulate_continu
 
 
 def simulate(problem: Problem, mode: str = "sampled") -> SimulationResult:
-    """Run ``mode`` "sampled" or "continuous"."""
+    """Simulate ``problem`` in closed loop.
+
+    Parameters
+    ----------
+    problem : Problem
+        What to run.
+    mode : str
+        "sampled" (:func:`simulate_sampled`: the controller at ``t = k Ts`` with a zero-order
+        hold) or "continuous" (:func:`simulate_continuous`: CVODES).
+
+    Returns
+    -------
+    SimulationResult
+    """
     if mode == "sampled":
         return simulate_sampled(problem)
     if mode == "continuous":

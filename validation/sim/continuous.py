@@ -22,9 +22,20 @@ CONTINUOUS_CHUNK = 0.1
 
 
 def closed_loop_ode(problem: Problem) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
-    """Continuous-time closed loop: state ``s = [x; w]``, time ``t``, parameters ``p`` and
-    ``s' = [plant(x, u, t, p); w_dot]`` with ``u`` from (11), (17) and ``w_dot`` from (22) at
-    ``r(t, p)``."""
+    """The continuous-time closed loop as one ODE.
+
+    Parameters
+    ----------
+    problem : Problem
+        Plant, controller and references.
+
+    Returns
+    -------
+    (casadi.SX, casadi.SX, casadi.SX, casadi.SX)
+        State ``s = [x; w]`` (nx + nw), time ``t`` (s), parameters ``p`` (np) and
+        ``s' = [plant(x, u, t, p); w_dot]`` with ``u`` from (11), (17) and ``w_dot`` from (22) at
+        ``r(t, p)``.
+    """
     plant, ctrl = problem.plant, problem.controller
     s = ca.SX.sym("s", plant.nx + ctrl.layout.nw)
     t, p = ca.SX.sym("t"), ca.SX.sym("p", plant.np)
@@ -53,8 +64,20 @@ def _integrate(integrator: ca.Function, s0: np.ndarray, p: np.ndarray, watch) ->
 
 
 def simulate_continuous(problem: Problem) -> SimulationResult:
-    """Continuous-time closed loop with CVODES (``problem.continuous``: method "bdf" or
-    "adams", rtol, atol, ``max_steps`` per output interval, output grid ``output_dt`` s)."""
+    """Continuous-time closed loop with CVODES.
+
+    Parameters
+    ----------
+    problem : Problem
+        What to run; ``problem.continuous`` sets the method ("bdf" or "adams"), rtol, atol,
+        ``max_steps`` per output interval and the output grid ``output_dt`` (s).
+
+    Returns
+    -------
+    SimulationResult
+        On the output grid; mode "continuous", ``Ts`` None; "stalled" with its time when
+        CVODES gives up.
+    """
     start = time.perf_counter()
     cfg = problem.continuous
     s, t, p, ode = closed_loop_ode(problem)

@@ -13,13 +13,22 @@ __all__ = ["LoopModel", "noise_table"]
 
 @dataclass(frozen=True)
 class LoopModel:
-    """``noise_std`` (nx,) or None: standard deviation of the Gaussian noise added to each state
-    the controller sees, per sample (state units); ``delay_samples``: the controller sees
-    ``x_{k - delay}`` (``x0`` before the start); ``saturation`` (nu,) or None: ``|u_j|`` limit of
-    each command before its dead-zone (input units; ``inf`` = no limit).
+    """Sensor and actuator models of the sampled loop, checked when made.
 
     The outputs of a run keep the true state ``x`` (metrics are on the true tracking error) and
-    the applied (saturated) command ``u``."""
+    the applied (saturated) command ``u``.
+
+    Parameters
+    ----------
+    noise_std : tuple of float or None
+        (nx,): standard deviation of the Gaussian noise added to each state the controller sees,
+        per sample (state units).
+    delay_samples : int
+        The controller sees ``x_{k - delay}`` (``x0`` before the start).
+    saturation : tuple of float or None
+        (nu,): ``|u_j|`` limit of each command before its dead-zone (input units; ``inf`` = no
+        limit).
+    """
 
     noise_std: tuple[float, ...] | None = None
     delay_samples: int = 0
@@ -52,7 +61,14 @@ class LoopModel:
         return self.noisy or self.delay_samples > 0 or self.saturation is not None
 
     def check(self, nx: int, nu: int) -> None:
-        """Raise ``ValueError`` when the sizes do not fit a plant with ``nx`` states, ``nu`` inputs."""
+        """Check the sizes against a plant.
+
+        Parameters
+        ----------
+        nx, nu : int
+            The plant's states and inputs; ``ValueError`` when ``noise_std`` or ``saturation``
+            has another length.
+        """
         for name, n in (("noise_std", nx), ("saturation", nu)):
             value = getattr(self, name)
             if value is not None and len(value) != n:
@@ -60,9 +76,24 @@ class LoopModel:
 
 
 def noise_table(loop: LoopModel, samples: int, seed: int, run: int) -> np.ndarray:
-    """The measurement noise of run ``run`` of a campaign with ``seed``: (samples + 1, nx), row k
-    the noise of sample k. A counter-based stream (numpy's Philox keyed by ``seed``, counter
-    ``run``), so it depends on ``(seed, run)`` alone, never on threads, workers or order."""
+    """The measurement noise of one run of a campaign: a counter-based stream (numpy's Philox
+    keyed by ``seed``, counter ``run``), so it depends on ``(seed, run)`` alone, never on
+    threads, workers or order.
+
+    Parameters
+    ----------
+    loop : LoopModel
+        Its ``noise_std`` (nx,).
+    samples : int
+        Samples of the run.
+    seed, run : int
+        The campaign's seed and the run's index.
+
+    Returns
+    -------
+    numpy.ndarray
+        (samples + 1, nx), state units: row k is the noise of sample k.
+    """
     std = np.asarray(loop.noise_std, dtype=float)
     rng = np.random.Generator(np.random.Philox(key=int(seed), counter=[0, 0, 1, int(run)]))
     return rng.standard_normal((samples + 1, std.size)) * std

@@ -11,7 +11,23 @@ __all__ = ["rk4_step", "plant_step_function", "PlantStepper"]
 
 
 def rk4_step(dynamics_uz: ca.Function, x, uz, t, p, Ts: float):
-    """One classical RK4 step of ``x' = dynamics_uz(x, uz, t, p)`` over ``[t, t + Ts]``, ``uz`` held."""
+    """One classical RK4 step of ``x' = dynamics_uz(x, uz, t, p)`` over ``[t, t + Ts]``, ``uz`` held.
+
+    Parameters
+    ----------
+    dynamics_uz : casadi.Function
+        ``(x, uz, t, p) -> x'``: the plant driven by the dead-zone output.
+    x, uz, t, p
+        State (nx), held dead-zone output (nu), time (s) and runtime parameters (np): numbers or
+        CasADi expressions.
+    Ts : float
+        The step, s.
+
+    Returns
+    -------
+    numpy.ndarray or casadi expression
+        ``x(t + Ts)`` (nx).
+    """
     k1 = dynamics_uz(x, uz, t, p)
     k2 = dynamics_uz(x + Ts / 2 * k1, uz, t + Ts / 2, p)
     k3 = dynamics_uz(x + Ts / 2 * k2, uz, t + Ts / 2, p)
@@ -20,8 +36,19 @@ def rk4_step(dynamics_uz: ca.Function, x, uz, t, p, Ts: float):
 
 
 def plant_step_function(problem: Problem) -> ca.Function:
-    """``(x_k, u_k, t_k, p) -> x_{k+1}``: the dead-zone, then one RK4 step of the plant over one
-    sample with ``Uz`` held (zero-order hold); ``p``: the plant's runtime parameters."""
+    """The plant over one sample: the dead-zone, then one RK4 step with ``Uz`` held (zero-order hold).
+
+    Parameters
+    ----------
+    problem : Problem
+        Plant and sample time.
+
+    Returns
+    -------
+    casadi.Function
+        ``plant_step(x (nx), u (nu), t (s), p (np)) -> x_next (nx)``; ``p``: the plant's runtime
+        parameters.
+    """
     plant = problem.plant
     x, u = ca.SX.sym("x", plant.nx), ca.SX.sym("u", problem.controller.nu)
     t, p = ca.SX.sym("t"), ca.SX.sym("p", plant.np)
@@ -30,9 +57,17 @@ def plant_step_function(problem: Problem) -> ca.Function:
 
 
 class PlantStepper:
-    """``step(x_k, u_k, t_k) -> x_{k+1}`` of :func:`plant_step_function` at the parameters
-    ``p`` (default: the problem's) through CasADi's low-overhead buffer interface, for Python
-    loops over samples (a compiled controller in the loop). Returns a new array (nx,) per call."""
+    """``stepper(x_k, u_k, t_k) -> x_{k+1}`` of :func:`plant_step_function` through CasADi's
+    low-overhead buffer interface, for Python loops over samples (a compiled controller in the
+    loop); a new array (nx,) per call.
+
+    Parameters
+    ----------
+    problem : Problem
+        Plant and sample time.
+    p : array_like, optional
+        (np,) runtime parameters (default: the problem's).
+    """
 
     def __init__(self, problem: Problem, p=None) -> None:
         self._x, self._u = np.zeros(problem.plant.nx), np.zeros(problem.controller.nu)

@@ -18,13 +18,24 @@ __all__ = ["sampled_step_function", "block_length", "horizon_function", "simulat
 
 
 def sampled_step_function(problem: Problem, loop: LoopModel | None = None) -> ca.Function:
-    """One sample of the loop: ``(s_k = [x_k; w_k], t_k, p) -> (s_{k+1}, y_k)`` with the
-    stacked outputs ``y_k = [x_k; r_k; u_k; Uz_k; z_k; G_hat_k]`` (see
-    :func:`~nnbs.sim.results.output_layout`) and ``p`` the plant's runtime parameters.
+    """One sample of the loop.
 
-    ``loop`` (:class:`~nnbs.sim.loop.LoopModel`, default none: the nominal loop): with a
-    delay of d samples the state carries the last d states, ``s = [x; w; x_{k-d}; ...; x_{k-1}]``;
-    with noise the Function takes a fourth input ``n`` (nx,), the noise of this sample."""
+    Parameters
+    ----------
+    problem : Problem
+        Plant, controller, references and sample time.
+    loop : LoopModel, optional
+        Sensor and actuator models (default none: the nominal loop).
+
+    Returns
+    -------
+    casadi.Function
+        ``sample(s_k = [x_k; w_k], t_k, p) -> (s_{k+1}, y_k)`` with the stacked outputs
+        ``y_k = [x_k; r_k; u_k; Uz_k; z_k; G_hat_k]`` (:func:`~nnbs.sim.results.output_layout`)
+        and ``p`` the plant's runtime parameters. With a delay of d samples the state carries the
+        last d states, ``s = [x; w; x_{k-d}; ...; x_{k-1}]``; with noise the Function takes a
+        fourth input ``n`` (nx,), the noise of this sample.
+    """
     plant, ctrl = problem.plant, problem.controller
     nx = plant.nx
     loop = loop or LoopModel()
@@ -60,7 +71,18 @@ CALL_SAMPLES = 5000
 
 
 def block_length(N: int) -> int:
-    """Samples per weight snapshot: the largest divisor of N not above ``ceil(N / MAX_WEIGHT_RECORDS)``."""
+    """Samples per weight snapshot.
+
+    Parameters
+    ----------
+    N : int
+        Samples of the horizon.
+
+    Returns
+    -------
+    int
+        The largest divisor of N not above ``ceil(N / MAX_WEIGHT_RECORDS)``.
+    """
     d = max(1, math.ceil(N / MAX_WEIGHT_RECORDS))
     while N % d:
         d -= 1
@@ -68,9 +90,20 @@ def block_length(N: int) -> int:
 
 
 def horizon_function(problem: Problem) -> tuple[ca.Function, int]:
-    """The N-sample recursion as one Function ``(s_0 = [x_0; w_0; p], t_row (1, N)) -> ([s; p] at
-    block ends (ns + np, N/d), y (ny, N))`` (nested ``mapaccum``; the parameters ride along in
-    the accumulated state), and the block length ``d``."""
+    """The N-sample recursion as one Function (nested ``mapaccum``; the parameters ride along in
+    the accumulated state).
+
+    Parameters
+    ----------
+    problem : Problem
+        Its N = T / Ts samples make the horizon.
+
+    Returns
+    -------
+    (casadi.Function, int)
+        ``horizon(s_0 = [x_0; w_0; p], t_row (1, N)) -> ([s; p] at the block ends (ns + np, N/d),
+        y (ny, N))`` and the block length ``d`` (:func:`block_length`).
+    """
     last, d = _block_function(problem)
     return last.mapaccum("horizon", problem.samples // d), d
 
@@ -102,10 +135,21 @@ def _blocks_per_call(blocks: int, d: int) -> int:
 
 
 def simulate_sampled(problem: Problem) -> SimulationResult:
-    """The sampled-data closed loop of README, Deviations over ``[0, T]``; arrays have N + 1 rows
-    (the controller outputs of the last row are computed but never applied). The horizon is
-    evaluated in calls of at most :data:`CALL_SAMPLES` samples (the same operations in the
-    same order as one call of :func:`horizon_function`)."""
+    """The sampled-data closed loop of README, Deviations over ``[0, T]``, evaluated in calls of at
+    most :data:`CALL_SAMPLES` samples (the same operations in the same order as one call of
+    :func:`horizon_function`; Ctrl-C is handled between the calls).
+
+    Parameters
+    ----------
+    problem : Problem
+        What to run.
+
+    Returns
+    -------
+    SimulationResult
+        Arrays of N + 1 rows on ``t_k = k Ts`` (the controller outputs of the last row are
+        computed but never applied), weights every :func:`block_length` samples.
+    """
     start = time.perf_counter()
     last, d = _block_function(problem)
     blocks = problem.samples // d
@@ -127,10 +171,27 @@ def simulate_sampled(problem: Problem) -> SimulationResult:
 
 def sampled_result(problem: Problem, s_blocks: np.ndarray, y: np.ndarray, d: int,
                    k0: int = 0) -> SimulationResult:
-    """Assemble the result of one horizon evaluation: ``s_blocks`` (ns, N/d) states ``[x; w]`` at
-    the block ends, ``y`` (N, ny) per-sample outputs, block length ``d``; ``k0``: index of the
-    first sample (the horizon ran on ``t_k = (k0 + k) Ts``; the appended last row, the outputs
-    at ``t_N``, is evaluated there)."""
+    """Assemble the result of one horizon evaluation.
+
+    Parameters
+    ----------
+    problem : Problem
+        What ran.
+    s_blocks : numpy.ndarray
+        (ns, N/d) states ``[x; w]`` at the block ends.
+    y : numpy.ndarray
+        (N, ny) per-sample outputs.
+    d : int
+        Block length, samples.
+    k0 : int
+        Index of the first sample: the horizon ran on ``t_k = (k0 + k) Ts``; the appended last
+        row, the outputs at ``t_N``, is evaluated there.
+
+    Returns
+    -------
+    SimulationResult
+        Marked diverged or non-finite at its first failed sample, if any.
+    """
     N, Ts, nx = problem.samples, problem.Ts, problem.plant.nx
     t = (int(k0) + np.arange(N + 1)) * Ts
     s_end = s_blocks[:, -1]
