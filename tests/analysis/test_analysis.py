@@ -57,11 +57,19 @@ def test_pd_matched_to_nn_loop_reproduces_its_gains(paper):
 
 
 def test_analyze_with_simulation_short_horizon(paper):
+    """The verdicts are regression values (the analysis's own output, README "Analysis"); each is
+    checked against what is known independently: the adaptive loop's marginal modes are the
+    directions the projection freezes, one per W block (G^ sits on its floor at w0, and (22)
+    projected keeps W^T Theta there), and the simulated verdicts at 1 ms and 8 ms lie on the two
+    sides of the linear bound on Ts."""
     result = analyze(dc.replace(paper, T=2.5), Ts_checks=[1e-3, 8e-3])
     d = result.data
     assert d["closed_loop"]["w0"]["verdict"] == "Hurwitz"
     assert d["closed_loop_adaptive"]["verdict"] == "marginal"      # projection freezes W along Theta
+    W_blocks = [b for b in paper.controller.layout.blocks if b.kind == "W"]
+    assert d["closed_loop_adaptive"]["n_marginal"] == len(W_blocks) == paper.controller.nsteps
     assert [c["status"] for c in d["sampled"]["checks"]] == ["ok", "diverged"]
+    assert 1e-3 < d["sampled"]["max_stable_Ts"] < 8e-3
     assert set(d["baselines"]) == {"NN", "LQR", "PD"}
     assert "| LQR |" in result.comparison
 

@@ -1,5 +1,8 @@
 """The worked example of the README section "Choosing the gains": a third-order chain with a first
-guess of gains K = 5/20/80. Every number that section quotes is asserted here."""
+guess of gains K = 5/20/80. Every number that section quotes is asserted here. The chatter
+criterion rho = K g s Ts / g_min is checked against its value by hand; the run figures (status,
+RMSE, peak |u|, sign changes, radius along the run) are regression values: the code's own output
+when the README was written, kept so that the section stays true."""
 from __future__ import annotations
 
 import casadi as ca
@@ -44,7 +47,10 @@ def _run(problem: Problem) -> dict:
 def test_a_low_last_floor_chatters_and_diverges():
     problem = third_order(0.35, 2.0)
     ratios = [g.ratio for g in step_gains(problem)]
-    assert [round(r, 2) for r in ratios] == [0.01, 0.04, 4.57]     # 80 * 10 * 2 * 1e-3 / 0.35
+    # by hand: steps 1 and 2 drive x2, x3 with g = 1 (slope 1), step 3 the input with g = 10 and
+    # the steepest slope s_l = 2; Ts = 1 ms over the floors 0.5, 0.5, 0.35
+    assert ratios == pytest.approx([5 * 1e-3 / 0.5, 20 * 1e-3 / 0.5, 80 * 10 * 2 * 1e-3 / 0.35], rel=1e-12)
+    assert [round(r, 2) for r in ratios] == [0.01, 0.04, 4.57]     # as the README prints them
     assert step_gains(problem)[2].level == "chatter"
     run = _run(problem)
     assert run["status"] == "diverged" and run["time"] == pytest.approx(0.013)
@@ -52,7 +58,9 @@ def test_a_low_last_floor_chatters_and_diverges():
 
 def test_fast_learning_gives_bursts_the_step_criterion_does_not_see():
     problem = third_order(2.0, 2.0)
-    assert [round(g.ratio, 2) for g in step_gains(problem)] == [0.01, 0.04, 0.8]
+    ratios = [g.ratio for g in step_gains(problem)]
+    assert ratios == pytest.approx([5 * 1e-3 / 0.5, 20 * 1e-3 / 0.5, 80 * 10 * 2 * 1e-3 / 2.0], rel=1e-12)
+    assert [round(r, 2) for r in ratios] == [0.01, 0.04, 0.8]
     run = _run(problem)
     assert run["status"] == "ok" and round(run["rmse"], 3) == 0.066
     assert round(run["peak"]) == 469 and run["sign_changes"] == 2793

@@ -32,7 +32,14 @@ def test_table_sections_and_missing_rows(report):
         assert title in text
     assert "issue" not in text.lower()                  # headings speak to the reader, not the tracker
     assert "not measured" in text                       # rows not run are said so, not hidden
-    assert "| 3    |" in text or "| 3 " in text
+    # the batch section: one row per batch size with the measured runs/s per thread count and their ratio
+    lines = text.split("\n4. Batch throughput", 1)[1].split("\n\n", 1)[0].splitlines()[3:]
+    cells = {row.split("|")[1].strip(): [c.strip() for c in row.split("|")[2:-1]] for row in lines}
+    table = report["rows"]["batch"]["table"]
+    assert set(cells) == {str(n) for n in TINY.batch_runs}
+    for n, (one, two, ratio) in cells.items():
+        rates = [table[f"{n}x{k}"]["runs_per_s"] for k in TINY.threads]
+        assert [one, two, ratio] == [f"{rates[0]:.1f}", f"{rates[1]:.1f}", f"{rates[1] / rates[0]:.2f}x"]
 
 
 def test_failing_row_is_reported(monkeypatch):

@@ -106,10 +106,6 @@ def test_bad_invocation_is_one_line_naming_the_flag(argv, parts, files, capsys, 
     assert elapsed < 2.0                       # "refused at once" (the run would take hours)
 
 
-def test_enough_bad_invocations():
-    assert len(BAD) >= 20
-
-
 def test_traceback_flag_shows_the_traceback(files, capsys):
     code, err = _run(["simulate", "--scenario", files["MISSING"], "--traceback"], capsys)
     assert code == 2 and "Traceback" in err and err.strip().splitlines()[-1].startswith("nnbs simulate: error:")

@@ -98,6 +98,7 @@ def test_analyze_any_plant(problem):
     result = analyze(problem, Ts_checks=[1e-3])
     d = result.data
     assert len(d["plant"]["poles"]) == 3 and d["plant"]["ctrb_rank"] == 3
+    # regression values (the analysis's own verdicts), beside the independent figures above
     assert d["closed_loop"]["w0"]["verdict"] == "Hurwitz" and d["closed_loop"]["run"]["status"] == "ok"
     assert set(d["baselines"]) == {"NN", "LQR", "pole placement"}
     assert d["sampled"]["checks"][0]["status"] == "ok"

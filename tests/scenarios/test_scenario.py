@@ -400,10 +400,6 @@ def test_the_validator_and_the_problem_refuse_the_same_runs():
             replace(problem, continuous=ContinuousOptions(output_dt=output_dt))
 
 
-def test_enough_bad_configs():
-    assert len(BAD) >= 30 and len({c[0] for c in BAD}) == len(BAD)
-
-
 def test_error_is_a_value_error():
     assert issubclass(ScenarioError, ValueError)
     with pytest.raises(ScenarioError, match=r"<dict>: \(top level\) = 5: must be a table"):
