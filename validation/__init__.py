@@ -22,9 +22,13 @@ _EXPORTS = {
     "simulate_sampled": "nnbs.sim", "simulate_continuous": "nnbs.sim",
     "simulate_fast": "nnbs.sim.fast", "simulate_batch": "nnbs.sim.fast",
     "compile_horizon": "nnbs.sim.fast", "CompileOptions": "nnbs.sim.fast",
-    "analyze": "nnbs.analysis.report", "verify": "nnbs.checks.verify",
-    "check_faults": "nnbs.checks.faults", "run_c_in_loop": "nnbs.checks.loop",
+    "analyze": "nnbs.analysis.report", "Analysis": "nnbs.analysis.report",
+    "verify": "nnbs.checks.verify", "VerifyResult": "nnbs.checks.verify",
+    "check_faults": "nnbs.checks.faults", "FaultsResult": "nnbs.checks.faults",
+    "run_pil": "nnbs.checks.pil", "PilResult": "nnbs.checks.pil", "run_c_in_loop": "nnbs.checks.loop",
     "run_campaign": "nnbs.campaign", "CampaignResult": "nnbs.campaign",
+    "run_claims": "nnbs.claims", "ClaimsResult": "nnbs.claims",
+    "fly": "nnbs.flight.run", "FlightResult": "nnbs.flight.result",
     "LoopModel": "nnbs.sim.loop",
 }
 
