@@ -176,6 +176,8 @@ def test_claims_quick_cli(tmp_path, capsys):
     assert all(row["measured"] <= row["bound"] and row["psi1"] == pytest.approx(0.002) for row in uub.values())
     text = (tmp_path / "claims.md").read_text()
     assert "| **finite_time**" in text and "## Ablations" in text
+    assert text.startswith("# nnbs claims: scenario 'paper' (--quick (shorter horizons, fewer variants), ")
+    assert text.rstrip().endswith("![deadzone.png](deadzone.png)")           # every figure linked
     assert "| claim | where | experiment | measured | verdict |" in capsys.readouterr().out
 
 
