@@ -1,6 +1,8 @@
 """Interrupts that survive CasADi: a SIGINT or SIGTERM that arrives while CasADi evaluates a
 right-hand side is turned into a failed evaluation by CasADi (the integrator then reports
-``CV_RHSFUNC_FAIL``); :func:`watch_interrupts` notes the signal so the caller can re-raise it."""
+``CV_RHSFUNC_FAIL``); :func:`watch_interrupts` notes the signal so the caller can re-raise it.
+:func:`defer_interrupts` holds a signal back until a short section that must not stop half-way
+(e.g. a write in two steps) has finished."""
 from __future__ import annotations
 
 import signal
@@ -8,7 +10,7 @@ import threading
 from contextlib import contextmanager
 from typing import Iterator
 
-__all__ = ["InterruptWatch", "watch_interrupts"]
+__all__ = ["InterruptWatch", "watch_interrupts", "defer_interrupts"]
 
 _SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
@@ -53,3 +55,31 @@ def watch_interrupts() -> Iterator[InterruptWatch]:
     finally:
         for signum, previous in watch._previous.items():
             signal.signal(signum, previous)
+
+
+@contextmanager
+def defer_interrupts() -> Iterator[InterruptWatch]:
+    """Within the block, SIGINT and SIGTERM are only noted; when it ends the first one noted is
+    handled as it would have been (its previous handler runs; for SIGINT: ``KeyboardInterrupt``).
+    Outside the main thread nothing changes.
+
+    Returns
+    -------
+    Iterator of InterruptWatch
+        Yields the watch of the signals held back.
+    """
+    watch = InterruptWatch()
+    if threading.current_thread() is not threading.main_thread():
+        yield watch
+        return
+    for signum in _SIGNALS:
+        previous = signal.getsignal(signum)
+        if previous is not None:                  # None: a handler not installed from Python
+            watch._previous[signum] = previous
+            signal.signal(signum, lambda num, frame: watch.received.append(num))
+    try:
+        yield watch
+    finally:
+        for signum, previous in watch._previous.items():
+            signal.signal(signum, previous)
+    watch.raise_if_interrupted()

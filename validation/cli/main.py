@@ -1,4 +1,5 @@
-"""The nnbs command line: simulate, demo, codegen, verify, analyze, check-faults, pil, bench, claims.
+"""The nnbs command line: simulate, demo, codegen, verify, analyze, check-faults, pil, bench, claims,
+campaign, tune, fly.
 
 Errors caused by the user (a bad flag, scenario field or output folder) are one line on stderr and
 exit status 2; an interrupt (Ctrl-C, SIGTERM) prints "interrupted" and exits 130 or 143, leaving
@@ -12,13 +13,13 @@ import signal
 import sys
 import traceback
 
-from . import analyze, bench, campaign, check_faults, claims, codegen, demo, fly, pil, simulate, verify
+from . import analyze, bench, campaign, check_faults, claims, codegen, demo, fly, pil, simulate, tune, verify
 from .common import Parser, UsageError
 
 __all__ = ["COMMANDS", "DESCRIPTION", "build_parser", "main"]
 
 #: The command modules, in the order ``nnbs --help`` lists them; each has ``add_parser(subparsers)``.
-COMMANDS = (simulate, demo, codegen, verify, analyze, check_faults, pil, bench, claims, campaign, fly)
+COMMANDS = (simulate, demo, codegen, verify, analyze, check_faults, pil, bench, claims, campaign, tune, fly)
 #: What ``nnbs --help`` says first.
 DESCRIPTION = ("Adaptive RBF neural-network backstepping control of strict-feedback plants with "
                "actuator dead-zones: simulate it, analyse it and generate its embedded C.")

@@ -76,6 +76,8 @@ _TOP: Spec = {
     "channel": (Raw("one [[channel]] table per chain of the plant"), MISSING),
     # a robustness campaign on this scenario: checked by nnbs.campaign (README "Robustness")
     "campaign": (Raw("the [campaign] table"), None),
+    # a tuning of this scenario's gains: checked by nnbs.tune (README "Tuning")
+    "tune": (Raw("the [tune] table"), None),
 }
 
 
