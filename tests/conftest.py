@@ -1,6 +1,10 @@
-"""Shared fixtures: the "paper" scenario and problem, its generated and compiled C controller, and
-an ``os.replace`` that fails on cue. The test folders mirror the packages."""
+"""Shared fixtures: the "paper" scenario and problem, its generated and compiled C controller, an
+``os.replace`` that fails on cue and a real Dask cluster. The test folders mirror the packages."""
 import os
+import socket
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 
@@ -68,3 +72,44 @@ def failing_replace(monkeypatch):
     yield fail_at
     monkeypatch.setattr(os, "replace", real_replace)
 
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        proc.terminate()
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(10)
+
+
+@pytest.fixture()
+def cluster(tmp_path):
+    """A real ``dask scheduler`` and two ``dask worker`` processes (no nanny, one thread each)
+    on 127.0.0.1; yields ``(address, worker processes)``; every process is stopped afterwards."""
+    from distributed import Client
+    dask = str(Path(sys.executable).with_name("dask"))
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    procs = []
+    log = open(tmp_path / "dask.log", "w")
+    try:
+        procs.append(subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port),
+                                       "--no-dashboard"], stdout=log, stderr=log, cwd=tmp_path))
+        workers = [subprocess.Popen([dask, "worker", address, "--nthreads", "1", "--no-nanny",
+                                     "--host", "127.0.0.1", "--no-dashboard"], stdout=log, stderr=log,
+                                    cwd=tmp_path) for _ in range(2)]
+        procs += workers
+        with Client(address, timeout="30s") as client:
+            client.wait_for_workers(2, timeout=60)
+        yield address, workers
+    finally:
+        for proc in reversed(procs):
+            _stop(proc)
+        log.close()

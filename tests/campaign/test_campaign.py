@@ -6,11 +6,7 @@ import csv
 import io
 import os
 import signal
-import socket
-import subprocess
-import sys
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -353,48 +349,6 @@ def test_a_python_problem_runs_locally_only_and_a_changed_structure_is_caught(sh
     rebuilt = replace(job, key="0" * 64, problem=None)       # as a worker gets it, naming another loop
     with pytest.raises(RuntimeError, match="rebuilt from its scenario compiles to loop"):
         prepared(rebuilt)
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def _stop(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
-        proc.terminate()
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(10)
-
-
-@pytest.fixture()
-def cluster(tmp_path):
-    """A real ``dask scheduler`` and two ``dask worker`` processes (no nanny, one thread each)
-    on 127.0.0.1; yields ``(address, worker processes)``; every process is stopped afterwards."""
-    from distributed import Client
-    dask = str(Path(sys.executable).with_name("dask"))
-    port = _free_port()
-    address = f"tcp://127.0.0.1:{port}"
-    procs = []
-    log = open(tmp_path / "dask.log", "w")
-    try:
-        procs.append(subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port),
-                                       "--no-dashboard"], stdout=log, stderr=log, cwd=tmp_path))
-        workers = [subprocess.Popen([dask, "worker", address, "--nthreads", "1", "--no-nanny",
-                                     "--host", "127.0.0.1", "--no-dashboard"], stdout=log, stderr=log,
-                                    cwd=tmp_path) for _ in range(2)]
-        procs += workers
-        with Client(address, timeout="30s") as client:
-            client.wait_for_workers(2, timeout=60)
-        yield address, workers
-    finally:
-        for proc in reversed(procs):
-            _stop(proc)
-        log.close()
 
 
 def test_a_real_scheduler_and_two_workers_give_the_same_runs_csv(short, local, cluster, tmp_path):

@@ -1,0 +1,187 @@
+"""A tiny study end to end: its objectives are those of the campaign of each candidate, its
+constraint values those of README "Analysis"; the same trials.csv locally, on a real Dask
+scheduler with two workers and after Ctrl-C and --resume; the outputs (tuned.toml, report,
+figures) describe the picked trial; a user plugin plant tunes too."""
+import csv
+import io
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from nnbs.campaign import load_campaign, run_campaign
+from nnbs.cli.main import main
+from nnbs.scenarios import load_problem
+from nnbs.sim import simulate_sampled
+
+PLANTS = Path(__file__).parents[1] / "plants"
+
+
+def _cli(short, out: Path, *extra: str) -> list[str]:
+    return ["tune", "--scenario", str(short[0]), "--campaign", str(short[1]), "--tune", str(short[2]),
+            "--out", str(out), "--threads", "2", *extra]
+
+
+@pytest.fixture(scope="module")
+def reference(short, tmp_path_factory):
+    """The study run locally from the command line: its output folder."""
+    out = tmp_path_factory.mktemp("reference")
+    assert main(_cli(short, out, "--quiet")) == 0
+    return out
+
+
+def _rows(out: Path) -> list[dict]:
+    return list(csv.DictReader(io.StringIO((out / "trials.csv").read_text())))
+
+
+def _edited(short, tmp_path: Path, fields: dict[tuple[str, str], list[float]]) -> Path:
+    """A copy of the short scenario file with whole per-step lists replaced, by plain text edits
+    of its [[channel]] tables (an independent way to the candidate's scenario)."""
+    text = short[0].read_text()
+    parts = text.split("[[channel]]")
+    names = [p.split('name = "')[1].split('"')[0] for p in parts[1:]]
+    for (channel, key), values in fields.items():
+        k = 1 + names.index(channel)
+        lines = parts[k].splitlines(keepends=True)
+        i = next(n for n, line in enumerate(lines) if line.startswith(f"{key} = "))
+        lines[i] = f"{key} = {[float(v) for v in values]!r}\n"
+        parts[k] = "".join(lines)
+    path = tmp_path / "edited.toml"
+    path.write_text("[[channel]]".join(parts))
+    return path
+
+
+def test_every_trial_has_the_objectives_of_its_own_campaign(short, reference, tmp_path):
+    rows = _rows(reference)
+    assert [r["trial"] for r in rows] == ["0", "1", "2", "3"] and {r["state"] for r in rows} == {"COMPLETE"}
+    problem = short[3]
+    sc = problem.origin.scenario
+    spec = load_campaign(short[1])
+    for row in rows[:2]:
+        factor, xi = float(row["channel.*.g_min[1]"]), float(row["channel.*.xi[1]"])
+        fields = {}
+        for ch in sc["channel"]:
+            g = ch["g_min"][1] * factor
+            fields[(ch["name"], "g_min")] = [ch["g_min"][0], g]
+            fields[(ch["name"], "xi")] = [ch["xi"][0], xi]
+            fields[(ch["name"], "w0_bias")] = [ch["w0_bias"][0], ch["w0_bias"][1] * factor]
+            fields[(ch["name"], "v0_bias")] = [ch["v0_bias"][0], ch["v0_bias"][1] * factor]
+        campaign = run_campaign(load_problem(_edited(short, tmp_path, fields)), spec, threads=2)
+        s = campaign.summary()
+        assert float(row["success"]) == s["success_rate"]
+        for c in problem.channel_names:
+            assert float(row[f"rmse_p90.{c}"]) == s["channels"][c]["rmse"]["p90"]
+            peak = [float(r[campaign.header().index(f"peak_u.{c}")]) for r in campaign.rows()]
+            assert float(row[f"peak_u_p99.{c}"]) == np.percentile(peak, 99)
+
+
+def test_the_constraints_are_the_linear_figures_of_readme_analysis(reference):
+    report = json.loads((reference / "report.json").read_text())
+    check = report["study"]["scenario_gains"]["check"]      # "paper"'s gains, README "Analysis"
+    assert check["spectral_radius"] == pytest.approx(0.9842, abs=5e-5)
+    assert check["rho"]["theta.2"] == pytest.approx(1.57, abs=5e-3) and check["worst_step"] == "theta.2"
+    for row in _rows(reference):
+        feasible = float(row["spectral_radius"]) <= 0.99 and float(row["rho_max"]) < 1.0
+        assert row["feasible"] == str(feasible).lower()
+    assert report["held_out"]["scenario"]["linear"]["rho_max"] == check["rho_max"]
+
+
+def test_the_outputs_describe_the_picked_trial(short, reference):
+    report = json.loads((reference / "report.json").read_text())
+    chosen = report["chosen"]
+    assert {p.name for p in reference.iterdir()} >= {"study.db", "tuned.toml", "trials.csv", "report.md",
+                                                    "report.json", "pareto.png", "history.png", "nominal.png"}
+    tuned = load_problem(reference / "tuned.toml")
+    assert tuned.name == "short-tuned" or tuned.name.endswith("-tuned")
+    got = {f"channel.{c.name}.g_min[1]": c.g_min[1] for c in tuned.controller.chains}
+    want = {g["field"]: g["tuned"] for g in chosen["gains"] if ".g_min[" in g["field"]}
+    assert got == want
+    # the held-out figures are those of a campaign of tuned.toml with the held-out seed
+    held = replace(load_campaign(short[1]), seed=6)
+    again = run_campaign(tuned, held, threads=2).summary()
+    assert report["held_out"]["tuned"]["success"] == again["success_rate"]
+    for c in short[3].channel_names:
+        assert report["held_out"]["tuned"]["channels"][c]["p90"] == again["channels"][c]["rmse"]["p90"]
+    # the nominal run of tuned.toml is the one reported
+    run = simulate_sampled(tuned)
+    for c in short[3].channel_names:
+        assert report["nominal"]["tuned"]["channels"][c]["rmse"] == run.metrics()["channels"][c]["rmse"]
+    text = (reference / "report.md").read_text()
+    assert f"Picked: trial {chosen['trial']}" in text and "| runs finished |" in text
+    assert (reference / "tuned.toml").read_text().startswith('# nnbs scenario "')
+
+
+def test_a_real_scheduler_and_two_workers_give_the_same_trials_csv(short, reference, cluster, tmp_path):
+    out = tmp_path / "dask"
+    assert main(_cli(short, out, "--quiet", "--scheduler", cluster[0])) == 0
+    assert (out / "trials.csv").read_text() == (reference / "trials.csv").read_text()
+    assert _held_out(out) == _held_out(reference)
+
+
+def _held_out(out: Path) -> dict:
+    """report.json's held-out comparison without its wall times."""
+    held = json.loads((out / "report.json").read_text())["held_out"]
+    return {k: {f: v for f, v in side.items() if f != "wall_time"} for k, side in held.items()}
+
+
+def _told(db: Path) -> int:
+    import optuna
+    storage = optuna.storages.RDBStorage(f"sqlite:///{db}")
+    study = optuna.load_study(study_name="nnbs-tune", storage=storage)
+    return sum(t.state.name == "COMPLETE" for t in study.get_trials(deepcopy=False))
+
+
+def test_ctrl_c_then_resume_gives_the_same_study(short, reference, tmp_path):
+    """A real SIGINT once the first batch is told: exit 130, no output but the study; --resume
+    finishes it with the trials of the uninterrupted study."""
+    out = tmp_path / "resumed"
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    proc = subprocess.Popen([sys.executable, "-m", "nnbs.cli", *_cli(short, out, "--quiet")], env=env,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 300
+        while time.monotonic() < deadline and proc.poll() is None:
+            if (out / "study.db").exists():
+                try:
+                    if _told(out / "study.db") >= 2:
+                        break
+                except Exception:              # the study is being created
+                    pass
+            time.sleep(0.05)
+        assert proc.poll() is None, proc.stderr.read()
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(120) == 130
+        assert "nnbs tune: interrupted" in proc.stderr.read()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    told = _told(out / "study.db")
+    assert 2 <= told < 4 and not (out / "trials.csv").exists()
+    assert main(_cli(short, out, "--quiet", "--resume")) == 0
+    assert (out / "trials.csv").read_text() == (reference / "trials.csv").read_text()
+    assert json.loads((out / "report.json").read_text())["study"]["resumed_from"] == told
+
+
+def test_a_user_plugin_plant_tunes(tmp_path, capsys):
+    tune_file = tmp_path / "tune.toml"
+    tune_file.write_text('[tune]\ntrials = 2\nbatch = 2\nruns = 3\nhorizon = 2.5\n[tune.gains]\n'
+                         '"channel.y.g_min[2]" = { log = [0.5, 4.0] }\n"channel.y.K[0]" = { linear = [1.0, 3.0] }\n')
+    campaign = tmp_path / "campaign.toml"
+    campaign.write_text('[campaign]\nruns = 3\nseed = 2\n[campaign.vary]\n"plant.a" = { scale = [0.8, 1.2] }\n')
+    out = tmp_path / "out"
+    assert main(["tune", "--scenario", str(PLANTS / "third_order.toml"), "--plugin", str(PLANTS / "third_order.py"),
+                 "--campaign", str(campaign), "--tune", str(tune_file), "--out", str(out), "--quiet"]) == 0
+    assert "| runs finished | " in capsys.readouterr().out
+    rows = _rows(out)
+    assert len(rows) == 2 and all(0.5 <= float(r["channel.y.g_min[2]"]) <= 4.0 for r in rows)
+    tuned = load_problem(out / "tuned.toml", plugins=[PLANTS / "third_order.py"])
+    report = json.loads((out / "report.json").read_text())
+    assert tuned.controller.chains[0].g_min[2] == [g["tuned"] for g in report["chosen"]["gains"]
+                                                   if g["field"] == "channel.y.g_min[2]"][0]
