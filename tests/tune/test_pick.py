@@ -14,7 +14,7 @@ from nnbs.tune.gains import candidate_problem, field_values, resolve_gains
 from nnbs.tune.objectives import ObjectiveColumn, objective_values
 from nnbs.tune.pick import closest_to_ideal, pareto_front, pick_trial
 from nnbs.tune.spec import parse_tune
-from nnbs.tune.study import TrialRecord
+from nnbs.tune.trials import TrialRecord
 from nnbs.scenarios.origin import scenario_of
 
 COLS = [ObjectiveColumn("success", "success"), ObjectiveColumn("rmse_p90.y", "rmse", 90, 0)]

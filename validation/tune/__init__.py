@@ -5,7 +5,7 @@ on the campaign engine (README "Tuning").
 candidate's problem; :mod:`.objectives` a trial's objectives from its runs' metrics;
 :mod:`.constraints` the linear constraints and margins; :mod:`.engine` a batch of campaigns on
 one engine; :mod:`.evaluate` the one function that evaluates a batch of candidates;
-:mod:`.study` the Optuna study (batches, SQLite, resume); :mod:`.pick` the Pareto front and the
+:mod:`.study` the Optuna study (batches, SQLite, resume), :mod:`.trials` its trials as data; :mod:`.pick` the Pareto front and the
 pick; :mod:`.holdout` the held-out comparison; :mod:`.tuned` tuned.toml; :mod:`.result` the
 result object; :mod:`.figures` its plots; :mod:`.run` :func:`tune`."""
 from __future__ import annotations

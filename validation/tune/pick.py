@@ -10,7 +10,7 @@ from typing import Sequence
 import numpy as np
 
 from .objectives import ObjectiveColumn
-from .study import TrialRecord
+from .trials import TrialRecord
 
 __all__ = ["PICK_RULES", "minimised", "pareto_front", "closest_to_ideal", "pick_trial"]
 

@@ -22,7 +22,8 @@ from .holdout import HeldOutSide
 from .objectives import ObjectiveColumn
 from .pick import PICK_RULES
 from .spec import TuneSpec
-from .study import StudyOutcome, TrialRecord
+from .study import StudyOutcome
+from .trials import TrialRecord
 
 __all__ = ["TuneResult", "FIGURES"]
 

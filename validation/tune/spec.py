@@ -241,8 +241,8 @@ def _range(key: str, value: Any, path: str) -> Range:
         raise Invalid(f"{path}.{kind}", pair, f"unknown range; {rule}")
     low, high = _PAIR(pair, f"{path}.{kind}")
     if not low < high or (kind.startswith("log") and not low > 0):
-        raise Invalid(f"{path}.{kind}", list(pair), f"must be {RANGES[kind].split(',')[0]} with "
-                      + ("0 < low < high" if kind.startswith("log") else "low < high"))
+        raise Invalid(f"{path}.{kind}", list(pair), "must be [low, high] with "
+                      + ("0 < low < high" if kind.startswith("log") else "low < high") + f" ({RANGES[kind]})")
     return Range(kind, low, high)
 
 

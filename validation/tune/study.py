@@ -30,46 +30,14 @@ from .engine import BatchEngine
 from .evaluate import evaluate
 from .gains import GainTarget, candidate_problem, field_values
 from .objectives import ObjectiveColumn, objective_values
+from .pick import pick_trial
 from .spec import TuneError, TuneSpec
+from .trials import TrialRecord
 
-__all__ = ["STUDY_NAME", "TrialRecord", "StudyProgress", "StudyOutcome", "run_study", "fingerprint"]
+__all__ = ["STUDY_NAME", "StudyProgress", "StudyOutcome", "run_study", "fingerprint"]
 
 #: The study's name in ``study.db``.
 STUDY_NAME = "nnbs-tune"
-
-
-@dataclass(frozen=True)
-class TrialRecord:
-    """One trial (or the scenario's own gains, ``number = -1``) on the tuning runs.
-
-    Parameters
-    ----------
-    number : int
-        Optuna's trial number (-1: the scenario's gains).
-    params : dict of str to float
-        Search value per searched key (the scenario's gains: their search values, or None for
-        tied fields that differ).
-    values : tuple of float or None
-        The objectives (None while not evaluated).
-    constraints : tuple of float or None
-        Optuna's constraint values, :data:`~.constraints.CONSTRAINT_NAMES` order (<= 0: met).
-    check : dict or None
-        :meth:`~.constraints.LinearCheck.to_dict`.
-    state : str
-        Optuna's trial state ("COMPLETE", "RUNNING", ...).
-    """
-
-    number: int
-    params: dict
-    values: tuple[float, ...] | None
-    constraints: tuple[float, ...] | None
-    check: dict | None
-    state: str
-
-    @property
-    def feasible(self) -> bool:
-        """Every constraint met."""
-        return self.constraints is not None and all(c <= 0 for c in self.constraints)
 
 
 @dataclass(frozen=True)
@@ -85,7 +53,7 @@ class StudyProgress:
     rate : float or None
         Trials per second in this process (None before the first batch).
     best : TrialRecord or None
-        The feasible trial with the highest success share so far (None: none feasible).
+        The trial the study's pick rule takes so far (None: none feasible yet).
     """
 
     done: int
@@ -179,11 +147,11 @@ def _record(trial: optuna.trial.FrozenTrial) -> TrialRecord:
                        trial.user_attrs.get("check"), trial.state.name)
 
 
-def _best(records: Sequence[TrialRecord], cols: Sequence[ObjectiveColumn]) -> TrialRecord | None:
-    """The feasible evaluated trial with the highest success share (the first such)."""
-    k = next((i for i, c in enumerate(cols) if c.maximise), 0)
-    ok = [r for r in records if r.feasible and r.values is not None]
-    return max(ok, key=lambda r: (r.values[k], -r.number)) if ok else None
+def _best(records: Sequence[TrialRecord], cols: Sequence[ObjectiveColumn], rule: str) -> TrialRecord | None:
+    """The trial ``rule`` picks so far (None while no evaluated trial is feasible)."""
+    if not any(r.feasible and r.values is not None for r in records):
+        return None
+    return pick_trial(records, cols, rule)[0]
 
 
 def run_study(problem: Problem, spec: CampaignSpec, tune: TuneSpec, targets: Sequence[GainTarget],
@@ -257,7 +225,7 @@ def run_study(problem: Problem, spec: CampaignSpec, tune: TuneSpec, targets: Seq
             seconds = time.perf_counter() - start
             records = [_record(t) for t in study.get_trials(deepcopy=False)]
             progress(StudyProgress(told, tune.trials, seconds, told_here / seconds if seconds > 0 else None,
-                                   _best(records, cols)))
+                                   _best(records, cols, tune.pick)))
     base = study.user_attrs["baseline"]
     baseline = TrialRecord(-1, {t.key: t.scenario_value for t in targets}, tuple(base["values"]),
                            tuple(base["constraints"]), base["check"], "COMPLETE")
