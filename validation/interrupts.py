@@ -8,7 +8,7 @@ from __future__ import annotations
 import signal
 import threading
 from contextlib import contextmanager
-from typing import Iterator
+from typing import ContextManager, Iterator
 
 __all__ = ["InterruptWatch", "watch_interrupts", "defer_interrupts"]
 
@@ -33,21 +33,23 @@ class InterruptWatch:
 
 
 @contextmanager
-def watch_interrupts() -> Iterator[InterruptWatch]:
-    """Within the block, SIGINT and SIGTERM are noted on the yielded watch and then handled as
-    before (only Python-level handlers are wrapped; outside the main thread nothing changes)."""
+def _noting(passing: bool) -> Iterator[InterruptWatch]:
+    """SIGINT and SIGTERM are noted on the yielded watch within the block; ``passing``: each is
+    then handled by its previous Python-level handler at once, else held back. Outside the main
+    thread nothing changes."""
     watch = InterruptWatch()
     if threading.current_thread() is not threading.main_thread():
         yield watch
         return
     for signum in _SIGNALS:
         previous = signal.getsignal(signum)
-        if callable(previous):
+        if callable(previous) or (not passing and previous is not None):   # None: not set from Python
             watch._previous[signum] = previous
 
             def note(num, frame, previous=previous):
                 watch.received.append(num)
-                previous(num, frame)
+                if passing:
+                    previous(num, frame)
 
             signal.signal(signum, note)
     try:
@@ -55,6 +57,18 @@ def watch_interrupts() -> Iterator[InterruptWatch]:
     finally:
         for signum, previous in watch._previous.items():
             signal.signal(signum, previous)
+
+
+def watch_interrupts() -> ContextManager[InterruptWatch]:
+    """Within the block, SIGINT and SIGTERM are noted on the yielded watch and then handled as
+    before (only Python-level handlers are wrapped; outside the main thread nothing changes).
+
+    Returns
+    -------
+    ContextManager of InterruptWatch
+        Yields the watch of the signals noted.
+    """
+    return _noting(passing=True)
 
 
 @contextmanager
@@ -68,18 +82,6 @@ def defer_interrupts() -> Iterator[InterruptWatch]:
     Iterator of InterruptWatch
         Yields the watch of the signals held back.
     """
-    watch = InterruptWatch()
-    if threading.current_thread() is not threading.main_thread():
+    with _noting(passing=False) as watch:
         yield watch
-        return
-    for signum in _SIGNALS:
-        previous = signal.getsignal(signum)
-        if previous is not None:                  # None: a handler not installed from Python
-            watch._previous[signum] = previous
-            signal.signal(signum, lambda num, frame: watch.received.append(num))
-    try:
-        yield watch
-    finally:
-        for signum, previous in watch._previous.items():
-            signal.signal(signum, previous)
     watch.raise_if_interrupted()

@@ -35,7 +35,7 @@ def relative_worst(result, kind: str) -> np.ndarray | None:
     idx = [k for k, c in enumerate(result.cols) if c.kind == kind]
     if not idx:
         return None
-    done = [r for r in result.study.trials if r.values is not None]
+    done = result.evaluated
     values = np.array([[r.values[k] for k in idx] for r in done], dtype=float).reshape(len(done), len(idx))
     base = np.array([result.study.baseline.values[k] for k in idx], dtype=float)
     finite = np.where(np.isfinite(values), values, np.nan)
@@ -58,7 +58,7 @@ def pareto_figure(result):
     -------
     matplotlib.figure.Figure
     """
-    done = [r for r in result.study.trials if r.values is not None]
+    done = result.evaluated
     k = next((i for i, c in enumerate(result.cols) if c.maximise), 0)
     share = np.array([r.values[k] for r in done])
     x = relative_worst(result, "rmse")
@@ -105,7 +105,7 @@ def history_figure(result):
     -------
     matplotlib.figure.Figure
     """
-    done = [r for r in result.study.trials if r.values is not None]
+    done = result.evaluated
     n = len(result.cols)
     cols = min(3, n)
     rows = math.ceil(n / cols)

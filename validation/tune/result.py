@@ -102,6 +102,11 @@ class TuneResult:
     load: tuple[float, float]
     cpu_time: float
 
+    @property
+    def evaluated(self) -> list[TrialRecord]:
+        """The trials that have objectives, in number order."""
+        return [r for r in self.study.trials if r.values is not None]
+
     # -- trials.csv --------------------------------------------------------------------------
     def trials_header(self) -> list[str]:
         """The trials.csv columns: trial, state, feasible, each searched key, each objective,
