@@ -16,7 +16,7 @@ from nnbs.scenarios.schema import ScenarioError
 
 __all__ = ["TuneError", "Range", "Objective", "Constraints", "Holdout", "TuneSpec", "RANGES",
            "GAIN_FIELDS", "OBJECTIVES", "DEFAULT_OBJECTIVES", "SAMPLERS", "PICKS", "parse_tune",
-           "load_tune", "gain_key_parts"]
+           "load_tune", "tune_names", "gain_key_parts"]
 
 #: How a searched gain is drawn by the sampler: absolute values (the field's unit) or factors on
 #: the scenario's own value of each field the key names; ``log`` kinds search the logarithm.
@@ -328,19 +328,33 @@ def parse_tune(data: Any, source: str = "<dict>") -> TuneSpec:
                     holdout=Holdout(**top["holdout"]), source=source)
 
 
+def tune_names() -> list[str]:
+    """Names of the shipped ``[tune]`` files (``validation/tune/*.toml``).
+
+    Returns
+    -------
+    list of str
+        Sorted.
+    """
+    return sorted(p.stem for p in pathlib.Path(__file__).parent.glob("*.toml"))
+
+
 def load_tune(path: str | os.PathLike) -> TuneSpec:
-    """The ``[tune]`` table of a TOML file (a file of its own or a scenario file holding one).
+    """The ``[tune]`` table of a TOML file (a file of its own or a scenario file holding one) or
+    of a shipped one by name.
 
     Parameters
     ----------
     path : str or os.PathLike
-        The file.
+        A file, or a shipped name (``"paper-robust"``).
 
     Returns
     -------
     TuneSpec
         Its ``source`` is the file's path. Raises :class:`TuneError`.
     """
+    if isinstance(path, str) and path in tune_names():
+        path = pathlib.Path(__file__).parent / f"{path}.toml"
     path = pathlib.Path(path)
     data = read_toml(path, "tune", TuneError)
     if "tune" not in data:

@@ -86,8 +86,9 @@ class StudyOutcome:
 
 
 def fingerprint(problem: Problem, spec: CampaignSpec, tune: TuneSpec) -> str:
-    """SHA-256 of what a study depends on (its scenario, tuning campaign and ``[tune]`` table,
-    less the number of trials, which a resumed study may raise).
+    """SHA-256 of what a study depends on: its scenario, tuning campaign and ``[tune]`` table,
+    less the number of trials (a resumed study may raise it), the pick rule and the held-out
+    campaign (neither changes a trial).
 
     Parameters
     ----------
@@ -100,7 +101,7 @@ def fingerprint(problem: Problem, spec: CampaignSpec, tune: TuneSpec) -> str:
     str
     """
     data = {"scenario": scenario_of(problem, "nnbs tune").to_dict(), "campaign": spec.to_dict(),
-            "tune": {k: v for k, v in tune.to_dict().items() if k != "trials"},
+            "tune": {k: v for k, v in tune.to_dict().items() if k not in ("trials", "pick", "holdout")},
             "plugins": list(problem.origin.plugins)}
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
 
