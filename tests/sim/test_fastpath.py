@@ -201,3 +201,46 @@ def test_batch_chunks_reuse_buffers_safely(options, monkeypatch):
         for e, f, k in zip(expected, finals, kept):
             assert np.array_equal(f, e.x[-1]) and np.array_equal(k, e.x)
         assert compiled.batch_stats["chunks"] == -(-9 // threads) and compiled.batch_stats["c_s"] > 0
+
+
+def test_runs_flagged_for_the_divergence_scan_are_those_numpy_finds(options):
+    """The C driver flags a run for :func:`mark_divergence` exactly when its outputs or weight
+    snapshots hold a non-finite value or a state beyond the run's bound (what a numpy pass over
+    the trajectories finds); a flagged run that never fails stays "ok"."""
+    from test_nonfinite import overflowing_weights
+    compiled = compile_horizon(problem(T=0.05), options)
+    nominal = compiled.problem
+    peak = np.abs(compiled.run(nominal).x).max()
+    problems = [nominal, replace(nominal, divergence_bound=1e-3), replace(nominal, w0=overflowing_weights(nominal)),
+                replace(nominal, divergence_bound=float(peak)),            # exactly at the bound: not beyond
+                replace(nominal, divergence_bound=float(np.nextafter(peak, 0)))]
+    chunk = compiled._simulate_chunk(problems, 2, 0)
+    n = len(problems)
+    s_blocks, y = chunk.buffers[0][:n], chunk.buffers[1][:n]
+    x = y[:, :, :nominal.plant.nx]
+    bounds = np.array([p.divergence_bound for p in problems])
+    with np.errstate(invalid="ignore"):
+        beyond = (np.abs(x) > bounds[:, None, None]).any(axis=(1, 2))
+    numpy_flags = beyond | ~np.isfinite(y).all(axis=(1, 2)) | ~np.isfinite(s_blocks).all(axis=(1, 2))
+    assert chunk.scan.tolist() == numpy_flags.tolist() == [False, True, True, False, True]
+    statuses = [r.status for r in compiled._results(problems, chunk, 0)]
+    assert statuses == ["ok", "diverged", "non-finite", "ok", "diverged"]
+    for p, result in zip(problems, compiled.run_batch(problems, threads=2)):
+        assert_same(result, simulate_sampled(p), tol=0)
+
+
+def test_threads_take_runs_one_after_another_and_report_their_work(options):
+    """Every run is simulated once, by one of the C threads (each takes the next run when it is
+    free); the pool's own counters give each thread's runs and CPU time."""
+    compiled = compile_horizon(problem(T=0.05), options)
+    problems = [replace(compiled.problem, x0=np.full(8, 0.001 * k)) for k in range(7)]
+    expected = [compiled.run(p).x.copy() for p in problems]
+    for threads in (1, 2, 3):
+        kept = compiled.run_batch(problems, threads, collect=lambda r: r.x.copy())
+        assert all(np.array_equal(k, e) for k, e in zip(kept, expected))
+        stats = compiled.batch_stats
+        assert sum(stats["c_thread_runs"]) == len(problems)
+        assert len(stats["c_thread_runs"]) == threads and all(cpu > 0 for cpu in stats["c_thread_cpu_s"])
+    out = compiled.run_metrics(np.stack([compiled.initial_state(p.x0, p.w0) for p in problems]),
+                               np.stack([p.p for p in problems]), threads=2)
+    assert len(out) == len(problems) and sum(compiled.metrics_threads.runs) == len(problems)

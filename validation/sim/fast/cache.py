@@ -38,7 +38,7 @@ __all__ = ["CompileOptions", "CACHE_FORMAT", "ENTRY", "DRIVER", "COMPILE_COUNT",
            "sample_parts", "driver_source", "load_library"]
 
 #: Bumped whenever the generated library's interface changes (invalidates the disk cache).
-CACHE_FORMAT = 5
+CACHE_FORMAT = 6
 #: Name of the generated one-sample C function (CasADi names its entry points after it) and of
 #: the C file (CasADi prefixes the file-level helpers, e.g. ``nnbs_horizon_casadi_int_size``).
 ENTRY = "nnbs_sample"

@@ -18,10 +18,11 @@ outputs at ``t = T``) comes from C as well. Results are the same
 function: problems that differ only in parameter values, ``x0``, ``w0``, ``T``, ``name`` or
 ``divergence_bound`` share one library, kept in-process and on disk.
 
-**Batch.** :meth:`CompiledHorizon.run_batch` hands chunks of runs to the C driver, which splits
-each chunk over ``threads`` POSIX threads (each with its own work arrays); Python then only
-slices the output buffers into results (views, no copies; no CasADi call per run; one vectorised
-divergence check per chunk). Output buffers are pooled per horizon and reused once no result
+**Batch.** :meth:`CompiledHorizon.run_batch` hands chunks of runs to the C driver, whose
+``threads`` POSIX threads (each with its own work arrays) take one run after another; while it
+writes a run's outputs the driver also flags the runs that hold a non-finite value or a state
+beyond their bound, so Python only slices the output buffers into results (views, no copies; no
+CasADi call and no pass over the trajectories per run) and scans only the flagged runs. Output buffers are pooled per horizon and reused once no result
 refers to them (:class:`~nnbs.sim.fast.library.BufferPool`). CasADi's ``Function.map(n, "thread")`` is not used: with
 full trajectories its single-threaded output conversion (``DM`` -> numpy) dominates, and its
 nested ``mapaccum`` C copies the state and the outputs at every level of nesting (README,
@@ -39,6 +40,7 @@ from __future__ import annotations
 
 import threading
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
@@ -51,7 +53,7 @@ from nnbs.sim.results import SimulationResult, mark_divergence, output_rows, spl
 from nnbs.sim.sampled import block_length
 
 from .cache import COMPILE_COUNT, CompileOptions, library_key, load_library, sample_parts
-from .library import BufferPool, LoopLibrary
+from .library import BufferPool, LoopLibrary, ThreadStats
 from .metrics import FAILURES, METRIC_FIELDS, metric_columns, metrics_layout
 
 __all__ = ["CompileOptions", "CompiledHorizon", "library_key", "compile_horizon",
@@ -101,9 +103,12 @@ class CompiledHorizon:
         self._ns = problem.plant.nx * (1 + self.loop.delay_samples) + problem.controller.layout.nw
         self._ny = output_rows(problem)
         #: Of the last :meth:`run_batch`: ``c_s`` seconds in the C calls (summed over chunks),
-        #: ``python_s`` seconds assembling and collecting results (overlaps the C of the next
-        #: chunk), ``wall_s``, ``cpu_s`` (process CPU time, all threads), ``chunks``.
-        self.batch_stats: dict[str, float] = {}
+        #: ``python_s`` seconds assembling and collecting results, ``wall_s``, ``cpu_s``
+        #: (process CPU time, all threads), ``chunks``, and from the C pool's own counters
+        #: ``c_thread_cpu_s`` (CPU seconds of each C thread) and ``c_thread_runs``.
+        self.batch_stats: dict[str, Any] = {}
+        #: What the C threads of the last :meth:`run_metrics` did (the pool's own counters).
+        self.metrics_threads = ThreadStats()
         N, d = problem.samples, self.block_length
         self._pool = BufferPool(((N // d + 1, self._ns), (N + 1, self._ny)))   # of earlier runs
 
@@ -143,18 +148,27 @@ class CompiledHorizon:
         ref = self.problem
         s0 = np.empty((len(problems), self._ns))
         P = np.empty((len(problems), ref.plant.np))
-        names: dict[int, tuple[str, ...]] = {}      # per plant: its parameter order, read once
+        names: dict[tuple[int, int], tuple[str, ...]] = {}   # per plant and controller: checked once
         for i, p in enumerate(problems):
-            if (p.samples, p.Ts, p.plant.nx, p.controller.layout.nw, p.plant.np) != \
-                    (ref.samples, ref.Ts, ref.plant.nx, ref.controller.layout.nw, ref.plant.np):
-                raise ValueError(f"problem {p.name!r} does not fit this compiled horizon (N = "
-                                 f"{ref.samples}, Ts = {ref.Ts:g} s, nx = {ref.plant.nx}, nw = "
-                                 f"{ref.controller.layout.nw}, np = {ref.plant.np}): use compile_horizon(problem)")
+            structure = (id(p.plant), id(p.controller))
+            if structure not in names:
+                if (p.plant.nx, p.controller.layout.nw, p.plant.np) != \
+                        (ref.plant.nx, ref.controller.layout.nw, ref.plant.np):
+                    self._misfit(p)
+                names[structure] = p.plant.parameter_names
+            if (p.samples, p.Ts) != (ref.samples, ref.Ts):
+                self._misfit(p)
             s0[i] = self.initial_state(p.x0, p.w0)
-            if id(p.plant) not in names:
-                names[id(p.plant)] = p.plant.parameter_names
-            P[i] = [p.parameters[n] for n in names[id(p.plant)]]
+            parameters = p.parameters
+            P[i] = [parameters[n] for n in names[structure]]
         return s0, P
+
+    def _misfit(self, problem: Problem) -> None:
+        """Raise the error of a problem that does not fit this horizon."""
+        ref = self.problem
+        raise ValueError(f"problem {problem.name!r} does not fit this compiled horizon (N = "
+                         f"{ref.samples}, Ts = {ref.Ts:g} s, nx = {ref.plant.nx}, nw = "
+                         f"{ref.controller.layout.nw}, np = {ref.plant.np}): use compile_horizon(problem)")
 
     def initial_state(self, x0: np.ndarray, w0: np.ndarray) -> np.ndarray:
         """The loop state of an initial state and weights (with a measurement delay the
@@ -186,43 +200,37 @@ class CompiledHorizon:
     def _run_chunk(self, problems: Sequence[Problem], threads: int, k0: int = 0,
                    noise: np.ndarray | None = None) -> list[SimulationResult]:
         """One C call for ``problems``, then the results (views of the output buffers)."""
-        buffers, wall = self._simulate_chunk(problems, threads, k0, noise=noise)
+        chunk = self._simulate_chunk(problems, threads, k0, noise=noise)
         try:
-            return self._results(problems, buffers, wall, k0)
+            return self._results(problems, chunk, k0)
         finally:
-            self._pool.give(buffers)
+            self._pool.give(chunk.buffers)
 
     def _simulate_chunk(self, problems: Sequence[Problem], threads: int, k0: int,
-                        buffers: list | None = None, noise: np.ndarray | None = None):
-        """The C part of a chunk (releases the GIL): ``([s_blocks, y], seconds per run)``;
-        ``buffers``: a free ``[s_blocks, y]`` of at least this many runs to write into (fresh
-        memory costs a page fault per 4 KiB, see the module docstring)."""
+                        buffers: list | None = None, noise: np.ndarray | None = None) -> "_Chunk":
+        """The C part of a chunk (releases the GIL); ``buffers``: a free ``[s_blocks, y]`` of at
+        least this many runs to write into (else one from the pool: fresh memory costs a page
+        fault per 4 KiB, see the module docstring)."""
         start = time.perf_counter()
         d, n = self.block_length, len(problems)
         s0, P = self._initial_states(problems)
         if buffers is None or len(buffers[0]) < n:
             buffers = self._pool.take(n)
         s_blocks, y = buffers[0][:n], buffers[1][:n]
-        self._lib(s0, P, self._grid(k0)[2], d, s_blocks, y, threads, self._check_noise(noise, n))
-        return buffers, (time.perf_counter() - start) / max(1, n)
+        bounds = np.array([p.divergence_bound for p in problems], dtype=float)
+        scan, threads_used = self._lib(s0, P, self._grid(k0)[2], d, s_blocks, y, threads,
+                                       self._check_noise(noise, n), self.problem.plant.nx, bounds)
+        return _Chunk(buffers, scan, threads_used, time.perf_counter() - start)
 
-    def _results(self, problems: Sequence[Problem], buffers, per_run: float, k0: int) -> list[SimulationResult]:
-        """The results of a chunk from its C buffers: one vectorised divergence check for the
-        whole chunk, and :func:`~nnbs.sim.results.mark_divergence` only for runs that fail it."""
+    def _results(self, problems: Sequence[Problem], chunk: "_Chunk", k0: int) -> list[SimulationResult]:
+        """The results of a chunk from its C buffers (views, no copies):
+        :func:`~nnbs.sim.results.mark_divergence` only for the runs the C driver flagged."""
         n = len(problems)
-        s_blocks, y = buffers[0][:n], buffers[1][:n]
-        nx = self.problem.plant.nx
-        bounds = np.array([p.divergence_bound for p in problems])
-        x = y[:, :, :nx]
-        # max |x| per run without temporaries; NaN propagates through max/min and fails "<=";
-        # every output and weight finite: max - min of a run is finite (inf - inf, NaN are not)
-        with np.errstate(invalid="ignore", over="ignore"):
-            ok = np.maximum(x.max(axis=(1, 2)), -x.min(axis=(1, 2))) <= bounds          # (runs,)
-            for a in (y, s_blocks):
-                ok &= np.isfinite(a.max(axis=(1, 2)) - a.min(axis=(1, 2)))
+        s_blocks, y = chunk.buffers[0][:n], chunk.buffers[1][:n]
+        per_run = chunk.seconds / max(1, n)
         results = []
         for i, p in enumerate(problems):
-            result = self._result(p, s_blocks[i], y[i], k0, scan=not ok[i])
+            result = self._result(p, s_blocks[i], y[i], k0, scan=bool(chunk.scan[i]))
             result.wall_time = per_run
             results.append(result)
         return results
@@ -300,8 +308,9 @@ class CompiledHorizon:
         layout, g_min = metrics_layout(ref, t, window_start)
         out = np.empty((len(s0), metric_columns(ref)))
         if len(s0):
-            self._lib.metrics(s0, P, e, self._check_noise(noise, len(s0)), self._ny, self.block_length,
-                              layout, g_min, ref.divergence_bound, out, threads)
+            self.metrics_threads = self._lib.metrics(s0, P, e, self._check_noise(noise, len(s0)), self._ny,
+                                                     self.block_length, layout, g_min, ref.divergence_bound,
+                                                     out, threads)
         return out
 
     def run_batch(self, problems: Sequence[Problem], threads: int = 1,
@@ -325,39 +334,44 @@ class CompiledHorizon:
         """
         if threads < 1:
             raise ValueError(f"threads = {threads}: must be >= 1")
-        collect = collect or (lambda result: result)
         start, cpu = time.perf_counter(), time.process_time()
-        stats = self.batch_stats = {"c_s": 0.0, "python_s": 0.0}
         N = self.problem.samples
         per_run = 8 * ((N + 1) * self._ny + (N // self.block_length + 1) * self._ns)
-        chunk = max(threads, CHUNK_BYTES // per_run)
-        chunks = [problems[k:k + chunk] for k in range(0, len(problems), chunk)]
+        chunk = max(threads, CHUNK_BYTES // per_run // threads * threads)
+        parts = [problems[k:k + chunk] for k in range(0, len(problems), chunk)]
         out: list = []
-        stats["chunks"] = len(chunks)
-
-        def simulate(part, buffers=None):
+        c_s = python_s = 0.0
+        c_threads = ThreadStats()
+        # chunk by chunk: C (GIL released, ``threads`` threads taking one run after another),
+        # then Python makes that chunk's results (views; the C driver flagged the runs that
+        # need a divergence scan) and collects them. With a reducing ``collect`` the chunk's
+        # buffers go back to the pool and are reused; results that are kept keep theirs.
+        for part in parts:
+            done = self._simulate_chunk(part, threads, 0)
+            c_s += done.seconds
+            c_threads += done.threads
             t0 = time.perf_counter()
-            done = self._simulate_chunk(part, threads, 0, buffers)
-            stats["c_s"] += time.perf_counter() - t0
-            return done
-
-        def finish(part, buffers, per_run):
-            t0 = time.perf_counter()
-            out.extend(collect(r) for r in self._results(part, buffers, per_run, 0))
-            stats["python_s"] += time.perf_counter() - t0
-
-        # chunk by chunk: C (GIL released, ``threads`` threads), then Python assembles and
-        # collects that chunk's results. A chunk's buffers go back to the pool and are reused
-        # once no result refers to them any more (a reducing ``collect``). (Overlapping the
-        # Python of chunk k with the C of chunk k + 1 was slower on 2 cores: the third runnable
-        # thread made the short-lived C worker threads share one core for whole chunks.)
-        for part in chunks:
-            buffers, per_run = simulate(part)
-            finish(part, buffers, per_run)
-            self._pool.give(buffers)
-            del buffers
-        stats.update(wall_s=time.perf_counter() - start, cpu_s=time.process_time() - cpu)
+            results = self._results(part, done, 0)
+            out.extend(results if collect is None else [collect(r) for r in results])
+            del results
+            self._pool.give(done.buffers)
+            del done
+            python_s += time.perf_counter() - t0
+        self.batch_stats = {"c_s": c_s, "python_s": python_s, "chunks": len(parts),
+                            "wall_s": time.perf_counter() - start, "cpu_s": time.process_time() - cpu,
+                            "c_thread_cpu_s": list(c_threads.cpu_s), "c_thread_runs": list(c_threads.runs)}
         return out
+
+
+@dataclass
+class _Chunk:
+    """One C call of :meth:`CompiledHorizon.run_batch`: its output buffers ``[s_blocks, y]``,
+    the runs flagged for a divergence scan, what the C threads did, and its wall seconds."""
+
+    buffers: list
+    scan: np.ndarray
+    threads: ThreadStats
+    seconds: float
 
 
 _HORIZONS: dict[tuple[str, int], CompiledHorizon] = {}

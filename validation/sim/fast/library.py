@@ -9,13 +9,14 @@ from __future__ import annotations
 import ctypes
 import sys
 import threading
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from nnbs.codegen.native import SharedLibrary
 
-__all__ = ["LoopLibrary", "BufferPool", "POOL_SIZE"]
+__all__ = ["LoopLibrary", "ThreadStats", "BufferPool", "POOL_SIZE"]
 
 #: Output-buffer sets kept per compiled horizon for reuse (see :class:`BufferPool`).
 POOL_SIZE = 2
@@ -60,14 +61,16 @@ class LoopLibrary:
         c_int = ctypes.c_int
         common = [c_int, c_int, _RealPtr, _RealPtr, c_int, _RealPtr, c_int, _RealPtr, c_int, c_int, c_int,
                   c_int, c_int]
-        self._batch = lib.function("nnbs_fast_batch", [*common, _RealPtr, _RealPtr], c_int)
+        self._batch = lib.function("nnbs_fast_batch", [*common, _RealPtr, _RealPtr, c_int, _RealPtr,
+                                                       ctypes.POINTER(c_int), _RealPtr], c_int)
         self._metrics = lib.function("nnbs_fast_metrics", [*common, ctypes.POINTER(c_int), _RealPtr,
-                                                           ctypes.c_double, _RealPtr], c_int)
+                                                           ctypes.c_double, _RealPtr, _RealPtr], c_int)
 
     def __call__(self, s0: np.ndarray, p: np.ndarray, e: np.ndarray, d: int, s_blocks: np.ndarray,
-                 y: np.ndarray, threads: int, noise: np.ndarray | None = None) -> None:
-        """Run ``len(s0)`` horizons of ``len(e) - 1`` samples on ``threads`` threads; the GIL is
-        released during the call.
+                 y: np.ndarray, threads: int, noise: np.ndarray | None, nx: int,
+                 bounds: np.ndarray) -> tuple[np.ndarray, ThreadStats]:
+        """Run ``len(s0)`` horizons of ``len(e) - 1`` samples on ``threads`` threads (each takes
+        the next run when it finishes one); the GIL is released during the call.
 
         Parameters
         ----------
@@ -84,16 +87,32 @@ class LoopLibrary:
         y : ndarray (runs, N + 1, ny)
             Written: the outputs of every sample.
         threads : int
-        noise : ndarray (runs, N + 1, nx), optional
+        noise : ndarray (runs, N + 1, nx) or None
             Measurement noise of a noisy loop.
+        nx : int
+            Plant states (the first ``nx`` outputs of a sample).
+        bounds : ndarray (runs,)
+            Divergence bound of each run.
 
         All buffers are C-contiguous float64.
+
+        Returns
+        -------
+        scan : ndarray of bool (runs,)
+            True for a run with a non-finite value in ``y`` or ``s_blocks`` or a state beyond its
+            bound: only those need :func:`nnbs.sim.results.mark_divergence`.
+        stats : ThreadStats
+            What each C thread did.
         """
         (s0, p_buf, n_buf), nn = _inputs(s0, p, noise)
+        scan = np.zeros(len(s0), dtype=np.intc)
+        stats = np.zeros((max(1, threads), 3))
         status = self._batch(len(s0), threads, _ptr(s0), _ptr(p_buf), p.shape[1], _ptr(e), e.shape[1],
-                             _ptr(n_buf), nn, len(e) - 1, d, s0.shape[1], y.shape[2], _ptr(s_blocks), _ptr(y))
+                             _ptr(n_buf), nn, len(e) - 1, d, s0.shape[1], y.shape[2], _ptr(s_blocks), _ptr(y),
+                             nx, _ptr(bounds), scan.ctypes.data_as(ctypes.POINTER(ctypes.c_int)), _ptr(stats))
         if status:
             raise RuntimeError(f"{self.path}: nnbs_fast_batch() returned {status}")
+        return scan.astype(bool), ThreadStats.of(stats)
 
     def metrics(self, s0: np.ndarray, p: np.ndarray, e: np.ndarray, noise: np.ndarray | None,
                 ny: int, d: int, layout: np.ndarray, g_min: np.ndarray, bound: float,
@@ -114,14 +133,64 @@ class LoopLibrary:
             Divergence bound on ``|x_i|``.
         out : ndarray (runs, nm)
             Written: the metrics (:data:`nnbs.sim.fast.metrics.METRIC_FIELDS`).
+
+        Returns
+        -------
+        ThreadStats
+            What each C thread did.
         """
         (s0, p_buf, n_buf), nn = _inputs(s0, p, noise)
+        stats = np.zeros((max(1, threads), 3))
         status = self._metrics(len(s0), threads, _ptr(s0), _ptr(p_buf), p.shape[1], _ptr(e), e.shape[1],
                                _ptr(n_buf), nn, len(e) - 1, s0.shape[1], ny, d,
                                layout.ctypes.data_as(ctypes.POINTER(ctypes.c_int)), _ptr(g_min),
-                               float(bound), _ptr(out))
+                               float(bound), _ptr(out), _ptr(stats))
         if status:
             raise RuntimeError(f"{self.path}: nnbs_fast_metrics() returned {status}")
+        return ThreadStats.of(stats)
+
+
+@dataclass(frozen=True)
+class ThreadStats:
+    """What the C threads of one call did, from the pool's own counters (``clock_gettime``).
+
+    Parameters
+    ----------
+    cpu_s : tuple of float
+        CPU seconds of each thread (``CLOCK_THREAD_CPUTIME_ID``).
+    wall_s : tuple of float
+        Wall seconds from each thread's start to its end.
+    runs : tuple of int
+        Runs each thread simulated.
+    """
+
+    cpu_s: tuple[float, ...] = ()
+    wall_s: tuple[float, ...] = ()
+    runs: tuple[int, ...] = ()
+
+    @classmethod
+    def of(cls, table: np.ndarray) -> "ThreadStats":
+        """From the driver's ``threads x 3`` table (rows of threads that did not start dropped).
+
+        Parameters
+        ----------
+        table : ndarray (threads, 3)
+            CPU s, wall s, runs per thread.
+
+        Returns
+        -------
+        ThreadStats
+        """
+        used = table[table[:, 1] > 0]
+        return cls(tuple(used[:, 0].tolist()), tuple(used[:, 1].tolist()), tuple(int(n) for n in used[:, 2]))
+
+    def __add__(self, other: "ThreadStats") -> "ThreadStats":
+        """Per-thread sums of two calls (thread k of one with thread k of the other)."""
+        n = max(len(self.cpu_s), len(other.cpu_s))
+        pad = lambda v: list(v) + [0] * (n - len(v))
+        return ThreadStats(*(tuple(a + b for a, b in zip(pad(x), pad(y)))
+                             for x, y in ((self.cpu_s, other.cpu_s), (self.wall_s, other.wall_s),
+                                          (self.runs, other.runs))))
 
 
 def _unreferenced(buffers: list) -> bool:
