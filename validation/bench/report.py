@@ -2,6 +2,8 @@
 performance goals, from the result of :func:`nnbs.bench.runner.run_bench`."""
 from __future__ import annotations
 
+from .load import Conditions
+
 __all__ = ["format_table"]
 
 
@@ -24,52 +26,73 @@ def _table(header: tuple[str, ...], lines: list[tuple]) -> list[str]:
     return [fmt(header), "|" + "|".join("-" * (w + 2) for w in widths) + "|"] + [fmt(c) for c in cells[1:]]
 
 
+def _loaded(*measured: dict) -> bool:
+    """True when any of these rows or cells ran while the load average was above the core count."""
+    return any(Conditions.from_dict(m["conditions"]).loaded for m in measured if "conditions" in m)
+
+
+def _judged(ok: bool, *measured: dict) -> bool | None:
+    """``ok``, or None (not judged) when a figure behind it was measured under load."""
+    return None if _loaded(*measured) else ok
+
+
 def _goals(rows: dict) -> list[tuple[str, bool | None, str]]:
-    """(goal, met (None: not measured), measured figure and what limits it)."""
+    """(goal, met (None: not judged: not measured, or measured while the machine was loaded),
+    measured figure and what limits it)."""
     goals = []
     fast, native = rows.get("loop_fast", {}), rows.get("native", {})
     if "rtf" in fast:
-        goals.append(("fast path >= 2000x real time", fast["rtf"] >= 2000,
+        goals.append(("fast path >= 2000x real time", _judged(fast["rtf"] >= 2000, fast),
                       f"{fast['rtf']:.0f}x ({fast['per_sample_ns']:.0f} ns per sample: RK4 plant + "
                       f"controller step; the step alone is ~{native.get('double', {}).get('step_ns', float('nan')):.0f} ns in C)"))
         for name, label in (("loop_iosys", "input_output_response"), ("loop_python", "Python per-step loop")):
             row = rows.get(name, {})
             if "rtf" in row:
                 ratio = fast["rtf"] / row["rtf"]
-                goals.append((f"fast path >= 100x faster than {label}", ratio >= 100, f"{ratio:.0f}x"))
+                goals.append((f"fast path >= 100x faster than {label}", _judged(ratio >= 100, fast, row),
+                              f"{ratio:.0f}x"))
     for real in ("double", "float"):
         if real in native:
             r = native[real]
             vs = (f"; {r['vs_anchor']:.2f}x the hand-written anchor ({r['anchor_ns']:.0f} ns, "
                   f"{r['anchor_ratio']:.1f}x its floor)" if "vs_anchor" in r else "")
-            goals.append((f"native C step ({real}) <= 1.5x its exp floor", r["ratio"] <= 1.5,
+            goals.append((f"native C step ({real}) <= 1.5x its exp floor", _judged(r["ratio"] <= 1.5, native),
                           f"{r['ratio']:.1f}x ({r['step_ns']:.0f} ns vs {r['floor_ns']:.0f} ns for "
                           f"{native['exp_per_step']} exp: the rest is the 160-weight update (22) with projection{vs})"))
     if "double" in native:
         total = native["double"]["generate_s"] + native["double"]["compile_s"]
-        goals.append(("codegen + compile <= 2 s", total <= 2.0, f"{total:.2f} s"))
+        goals.append(("codegen + compile <= 2 s", _judged(total <= 2.0, native), f"{total:.2f} s"))
     batch = rows.get("batch", {}).get("table", {})
-    sizes = sorted({v["runs"] for v in batch.values()})
-    if sizes and f"{sizes[-1]}x2" in batch:
-        big = sizes[-1]
-        speed = batch[f"{big}x2"]["runs_per_s"] / batch[f"{big}x1"]["runs_per_s"]
-        goals.append(("batch: 2 threads >= 1.7x 1 thread", speed >= 1.7,
-                      f"{speed:.2f}x at {big} runs" + _batch_cause(batch[f"{big}x1"], batch[f"{big}x2"])))
+    for n in sorted({v["runs"] for v in batch.values() if v["runs"] >= 200}):
+        one, two = batch.get(f"{n}x1"), batch.get(f"{n}x2")
+        if one and two:
+            speed = two["runs_per_s"] / one["runs_per_s"]
+            goals.append((f"batch, full trajectories: 2 threads >= 1.8x 1 thread ({n} runs)",
+                          _judged(speed >= 1.8, one, two), f"{speed:.2f}x at {n} runs" + _batch_cause(one, two)))
     return goals
 
 
 def _batch_cause(one: dict, two: dict) -> str:
-    """What the measured batch figures say limits 2 threads vs 1 (from ``run_batch``'s stats)."""
+    """What the measured batch figures say limits 2 threads vs 1 (from ``run_batch``'s stats and
+    the C pool's per-thread CPU)."""
     if "c_s" not in one or "c_s" not in two:
         return ""
     c_speed = one["c_s"] / max(two["c_s"], 1e-12)
-    text = (f" (C calls {1e3 * one['c_s']:.0f} -> {1e3 * two['c_s']:.0f} ms = {c_speed:.2f}x; Python assembling "
-            f"results {1e3 * two['python_s']:.0f} ms, serial; process used {two['cores_used']:.2f} cores")
-    if c_speed < 1.7 and two["cores_used"] < 1.7:
-        text += ": the 2 C threads kept fewer than 2 cores busy inside run_batch"
-    elif two["python_s"] > 0.5 * two["wall_s"]:
-        text += ": Python assembly of the results dominates"
+    text = (f" (C calls {1e3 * one['c_s']:.0f} -> {1e3 * two['c_s']:.0f} ms = {c_speed:.2f}x; Python making "
+            f"the results {1e3 * two['python_s']:.0f} ms; process used {two['cores_used']:.2f} cores")
+    if "c_thread_cpu_s" in two and two["c_s"] > 0:
+        busy = sum(two["c_thread_cpu_s"]) / two["c_s"]
+        text += f", its C threads {busy:.2f}"
+        if busy < 1.7:
+            text += ": the C threads did not get two cores"
+    if two["python_s"] > 0.5 * two["wall_s"]:
+        text += ": making the results dominates"
     return text + ")"
+
+
+def _conditions(row: dict) -> str:
+    """The conditions of a measurement as one cell."""
+    return Conditions.from_dict(row["conditions"]).describe() if "conditions" in row else ""
 
 
 def format_table(report: dict) -> str:
@@ -162,15 +185,23 @@ def format_table(report: dict) -> str:
         threads = cfg["threads"]
         lines = []
         for n in cfg["batch_runs"]:
-            rates = [tab[f"{n}x{k}"]["runs_per_s"] for k in threads]
-            lines.append((n, *(f"{v:.1f}" for v in rates), f"{rates[-1] / rates[0]:.2f}x"))
-        title = f"4. Batch throughput (runs/s, {batch['T']:g} s horizon per run"
+            for k in threads:
+                cell = tab[f"{n}x{k}"]
+                speed = cell["runs_per_s"] / tab[f"{n}x{threads[0]}"]["runs_per_s"]
+                c_cpu = f"{sum(cell['c_thread_cpu_s']):.2f}" if "c_thread_cpu_s" in cell else ""
+                lines.append((n, k, f"{cell['runs_per_s']:.1f}", f"{speed:.2f}x", c_cpu, _conditions(cell)))
+        title = f"4. Batch throughput (full trajectories, {batch['T']:g} s horizon per run"
         title += ", --quick: shorter runs)" if cfg["quick"] else ")"
         out += [title + f", peak memory {_mem(batch)}",
-                *_table(("runs", *(f"{k} thread{'s' if k > 1 else ''}" for k in threads),
-                         f"{threads[-1]}/{threads[0]}"), lines), ""]
+                *_table(("runs", "threads", "runs/s", f"/ {threads[0]} thread", "C threads CPU s",
+                         "conditions (load average before -> after, process CPU, other processes)"), lines), ""]
     else:
         out += ["4. Batch throughput: " + (_missing(batch) or "not measured"), ""]
-    lines = [(g, "met" if ok else ("missed" if ok is False else "n/a"), fig) for g, ok, fig in _goals(rows)]
-    out += ["Performance goals", *_table(("goal", "status", "measured"), lines)]
+    lines = [(name, _conditions(row) or _missing(row) or "") for name, row in rows.items()]
+    out += ["Measurement conditions of each row (its own process: load average before -> after, its CPU "
+            "time, cores other processes used; LOADED: a figure of contention, not of capacity)",
+            *_table(("row", "conditions"), lines), ""]
+    lines = [(g, "met" if ok else ("missed" if ok is False else "not judged"), fig) for g, ok, fig in _goals(rows)]
+    out += ["Performance goals (judged only on figures measured while the load average stayed at or below "
+            "the core count; \"not judged\" otherwise)", *_table(("goal", "status", "measured"), lines)]
     return "\n".join(out)

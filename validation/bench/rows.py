@@ -17,6 +17,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
+from .load import measuring
+
 __all__ = ["SCENARIO", "CONTROLLER", "BenchConfig", "QUICK", "FULL", "ROWS", "measure_row"]
 
 #: Scenario of every row.
@@ -49,7 +51,7 @@ class BenchConfig:
     quick: bool
     loop_T: float
     batch_T: float
-    batch_runs: tuple[int, ...] = (1, 10, 100, 1000)
+    batch_runs: tuple[int, ...] = (1, 10, 200, 1000)
     threads: tuple[int, ...] = (1, 2)
     harness_steps: int = 200_000
     repeats: int = 5
@@ -244,23 +246,29 @@ def _row_loop_fast(cfg: BenchConfig) -> dict:
 
 
 def _row_batch(cfg: BenchConfig) -> dict:
+    """Runs/s of ``run_batch`` (full trajectories, every result made and dropped) for every size
+    and thread count, each with its measurement conditions and the C pool's per-thread CPU."""
     from dataclasses import replace
 
     import numpy as np
     from nnbs.sim.fast.horizon import CompileOptions, compile_horizon
+
     with tempfile.TemporaryDirectory(prefix="nnbs-bench-cache-") as cache:
         compiled = compile_horizon(_problem(cfg.batch_T), CompileOptions(cache_dir=Path(cache)))
         rng = np.random.default_rng(0)
         table = {}
         for n in cfg.batch_runs:
             problems = [replace(compiled.problem, x0=0.05 * rng.standard_normal(8)) for _ in range(n)]
-            compiled.run_batch(problems, 1, collect=lambda r: r.status)   # warm-up: pooled buffers
+            compiled.run_batch(problems[:2 * max(cfg.threads)], 1, collect=lambda r: r.status)   # warm-up
             for threads in cfg.threads:
-                wall = _best(lambda: compiled.run_batch(problems, threads, collect=lambda r: r.status), 1)
-                stats = compiled.batch_stats     # where the time went (C calls, Python, CPU)
-                table[f"{n}x{threads}"] = {"runs": n, "threads": threads, "wall_s": wall, "runs_per_s": n / wall,
-                                           "c_s": stats["c_s"], "python_s": stats["python_s"],
-                                           "cpu_s": stats["cpu_s"], "cores_used": stats["cpu_s"] / stats["wall_s"]}
+                with measuring() as probe:
+                    compiled.run_batch(problems, threads, collect=lambda r: r.status)
+                stats, wall = compiled.batch_stats, probe.conditions.wall_s
+                table[f"{n}x{threads}"] = {
+                    "runs": n, "threads": threads, "wall_s": wall, "runs_per_s": n / wall,
+                    "c_s": stats["c_s"], "python_s": stats["python_s"], "cpu_s": probe.conditions.cpu_s,
+                    "cores_used": probe.conditions.cores_used, "c_thread_cpu_s": stats["c_thread_cpu_s"],
+                    "conditions": probe.conditions.to_dict()}
     return {"T": cfg.batch_T, "table": table}
 
 
@@ -303,12 +311,15 @@ def measure_row(name: str, cfg: BenchConfig) -> dict:
     Returns
     -------
     dict
-        The row's figures and ``peak_rss_mib`` (this process's peak resident set size, MiB); an
-        error becomes ``{"missing": reason}``.
+        The row's figures, ``peak_rss_mib`` (this process's peak resident set size, MiB) and
+        ``conditions`` (:meth:`nnbs.bench.load.Conditions.to_dict` of the whole row); an error
+        becomes ``{"missing": reason}``.
     """
-    try:
-        row = ROWS[name](cfg)
-    except Exception as exc:  # a row that cannot run is reported, not fatal
-        row = {"missing": f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"[:300]}
+    with measuring() as probe:
+        try:
+            row = ROWS[name](cfg)
+        except Exception as exc:  # a row that cannot run is reported, not fatal
+            row = {"missing": f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"[:300]}
     row["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    row["conditions"] = probe.conditions.to_dict()
     return row
