@@ -244,3 +244,37 @@ def test_threads_take_runs_one_after_another_and_report_their_work(options):
     out = compiled.run_metrics(np.stack([compiled.initial_state(p.x0, p.w0) for p in problems]),
                                np.stack([p.p for p in problems]), threads=2)
     assert len(out) == len(problems) and sum(compiled.metrics_threads.runs) == len(problems)
+
+
+def test_lanes_equal_single_runs(options, monkeypatch):
+    """With the lanes library (four runs at once per thread, each lane with its own sample and
+    taking the next run when its run ends), batches and metrics-only runs equal one-run-at-a-time
+    evaluation bit for bit: full trajectories for 11 runs (not a multiple of lanes x threads),
+    and metrics of a noisy, delayed loop where some runs diverge early (lanes refilled)."""
+    from nnbs.sim.loop import LoopModel
+    monkeypatch.setattr(fastpath, "LANES_COMPILE_SAMPLES", 0)            # compile it for small batches
+    compiled = compile_horizon(problem(T=0.05), options)
+    probe = compiled._library(8, 2)[0]
+    if probe.lanes < 2:
+        pytest.skip("this processor runs no lanes (x86-64 with AVX2)")
+    nominal = compiled.problem
+    masses = np.linspace(0.3, 0.7, 11)
+    problems = [nominal.with_parameters({"plant.m": float(m)}) for m in masses]
+    problems[4] = replace(problems[4], divergence_bound=1e-3)
+    for threads in (1, 2):
+        assert compiled._library(len(problems), threads)[1] == 4
+        for p, result in zip(problems, compiled.run_batch(problems, threads)):
+            assert_same(result, simulate_sampled(p), tol=0)
+        assert sum(compiled.batch_stats["c_thread_runs"]) == len(problems)
+    loop = LoopModel(noise_std=(1e-3, 1e-1) * 4, delay_samples=1)
+    noisy = compile_horizon(nominal, options, loop)
+    rng = np.random.default_rng(5)
+    runs = 13
+    s0 = np.stack([noisy.initial_state(nominal.x0, nominal.w0)] * runs)
+    P = np.stack([nominal.with_parameters({"plant.Iz": float(v)}).p for v in rng.uniform(0.3, 1.7, runs) * 0.0132])
+    noise = rng.standard_normal((runs, nominal.samples + 1, nominal.plant.nx)) * (1 + 3 * (np.arange(runs) % 3 == 0))[:, None, None]
+    in_lanes = noisy.run_metrics(s0, P, noise, threads=2)
+    assert noisy._library(runs, 2)[1] == 4
+    one_by_one = np.concatenate([noisy.run_metrics(s0[i:i + 1], P[i:i + 1], noise[i:i + 1]) for i in range(runs)])
+    assert np.array_equal(in_lanes, one_by_one, equal_nan=True)
+    assert 0 < (in_lanes[:, 1] > 0).sum() < runs                  # some diverged, some did not

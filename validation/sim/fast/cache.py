@@ -24,21 +24,23 @@ from pathlib import Path
 
 import casadi as ca
 
+from nnbs.codegen import lanes as lanes_module
 from nnbs.codegen.csource import drop_null_checks
 from nnbs.codegen.files import write_json_atomic
+from nnbs.codegen.lanes import lanes_source
 from nnbs.codegen.native import CompilerOptions, run_compiler
-from nnbs.codegen.template import fill
+from nnbs.codegen.template import TEMPLATES, fill
 from nnbs.problem import Problem
 from nnbs.sim.loop import LoopModel
 from nnbs.sim.sampled import sampled_step_function
 
 from .library import LoopLibrary
 
-__all__ = ["CompileOptions", "CACHE_FORMAT", "ENTRY", "DRIVER", "COMPILE_COUNT", "library_key",
-           "sample_parts", "driver_source", "load_library"]
+__all__ = ["CompileOptions", "CACHE_FORMAT", "ENTRY", "DRIVER", "COMPILE_COUNT", "MAX_LANES", "FIXED_FLAGS",
+           "library_key", "sample_parts", "driver_source", "load_library"]
 
 #: Bumped whenever the generated library's interface changes (invalidates the disk cache).
-CACHE_FORMAT = 6
+CACHE_FORMAT = 7
 #: Name of the generated one-sample C function (CasADi names its entry points after it) and of
 #: the C file (CasADi prefixes the file-level helpers, e.g. ``nnbs_horizon_casadi_int_size``).
 ENTRY = "nnbs_sample"
@@ -53,6 +55,12 @@ SOURCE = "nnbs_horizon"
 DRIVER = Path(__file__).with_name("driver.c.in")
 #: Libraries compiled by this process (the tests count compiles with it).
 COMPILE_COUNT = [0]
+#: Most lanes of :attr:`CompileOptions.lanes`.
+MAX_LANES = 8
+#: Flags every loop library gets: no contraction of a multiply and an add into one rounding (a
+#: compiler may do it when the target has FMA), so that the compiled loop, scalar or in lanes,
+#: performs exactly the operations of CasADi's virtual machine.
+FIXED_FLAGS = ("-ffp-contract=off", "-shared", "-fPIC", "-pthread")
 
 
 def _default_cache_dir() -> Path:
@@ -71,17 +79,25 @@ class CompileOptions:
         Optimisation flags (``-shared -fPIC -pthread`` and ``-lm`` are always added).
     cache_dir : Path
         Folder of the compiled libraries (default ``$NNBS_CACHE``, else ``~/.cache/nnbs``).
+    lanes : int
+        Runs one C thread evaluates at once in a batch or a metrics-only call with at least
+        ``lanes`` runs per thread (a second library, compiled on first use, with the sample
+        function in lock step: :mod:`nnbs.codegen.lanes`; used where the processor has AVX2);
+        1: one run at a time always.
     """
 
     compiler: str = field(default_factory=lambda: os.environ.get("CC", "gcc"))
     flags: tuple[str, ...] = ("-O2",)
     cache_dir: Path = field(default_factory=_default_cache_dir)
+    lanes: int = 4
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "flags", tuple(self.flags))
         object.__setattr__(self, "cache_dir", Path(self.cache_dir))
         if shutil.which(self.compiler) is None:
             raise ValueError(f"CompileOptions.compiler = {self.compiler!r}: not found on PATH")
+        if not (isinstance(self.lanes, int) and 1 <= self.lanes <= MAX_LANES):
+            raise ValueError(f"CompileOptions.lanes = {self.lanes!r}: must be an integer in [1, {MAX_LANES}]")
 
     @property
     def native(self) -> CompilerOptions:
@@ -90,18 +106,27 @@ class CompileOptions:
         return CompilerOptions(self.compiler, self.flags)
 
 
-def driver_source() -> str:
+def driver_source(sample: ca.Function | None = None, lanes: int = 1) -> str:
     """The C driver.
+
+    Parameters
+    ----------
+    sample : casadi.Function, optional
+        The sample Function, needed for ``lanes`` > 1.
+    lanes : int
+        Lanes of the library (1: one run at a time).
 
     Returns
     -------
     str
-        :data:`DRIVER` filled for the sample function :data:`ENTRY`.
+        :data:`DRIVER` filled for the sample function :data:`ENTRY` (with its lock-step form
+        ``nnbs_sample_lanes`` for ``lanes`` > 1).
     """
-    return fill(DRIVER, {"entry": ENTRY})
+    code = lanes_source(sample, "nnbs_sample_lanes", lanes) if lanes > 1 else ""
+    return fill(DRIVER, {"entry": ENTRY, "lanes": lanes, "lanes_code": code})
 
 
-def library_key(sample: ca.Function, features: ca.Function, options: CompileOptions) -> str:
+def library_key(sample: ca.Function, features: ca.Function, options: CompileOptions, lanes: int = 1) -> str:
     """The cache key of a loop library (see the module docstring).
 
     Parameters
@@ -110,16 +135,22 @@ def library_key(sample: ca.Function, features: ca.Function, options: CompileOpti
         Of :func:`sample_parts`.
     options : CompileOptions
         Its compiler and flags.
+    lanes : int
+        Lanes of the library.
 
     Returns
     -------
     str
         Hex SHA-256 of the serialized Functions, the driver template, the cache format, the
-        CasADi version, the compiler and the flags.
+        CasADi version, the compiler and the flags (and for ``lanes`` > 1 the lanes and the code
+        that writes them).
     """
     digest = hashlib.sha256()
-    for part in (sample.serialize(), features.serialize(), DRIVER.read_text(), str(CACHE_FORMAT),
-                 ca.__version__, options.compiler, *options.flags):
+    parts = [sample.serialize(), features.serialize(), DRIVER.read_text(), str(CACHE_FORMAT), ca.__version__,
+             options.compiler, *options.flags, *FIXED_FLAGS]
+    if lanes > 1:
+        parts += [str(lanes), Path(lanes_module.__file__).read_text(), (TEMPLATES / "lanes.c.in").read_text()]
+    for part in parts:
         digest.update(part.encode() + b"\0")
     return digest.hexdigest()
 
@@ -154,9 +185,10 @@ def sample_parts(problem: Problem, loop: LoopModel | None = None) -> tuple[ca.Fu
     return sample, ca.Function("features", [t], [e_expr], ["t"], ["e"])
 
 
-def _compile(sample: ca.Function, options: CompileOptions, so_path: Path) -> None:
+def _compile(sample: ca.Function, options: CompileOptions, so_path: Path, lanes: int) -> None:
     """CasADi's C of ``sample`` (null-pointer tests dropped: the driver passes every buffer) and
-    the driver, compiled into ``so_path`` (built in a temporary folder beside it, then renamed)."""
+    the driver with ``lanes``, compiled into ``so_path`` (built in a temporary folder beside it,
+    then renamed)."""
     COMPILE_COUNT[0] += 1
     so_path.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=so_path.parent, prefix=".build-") as tmp:
@@ -165,24 +197,24 @@ def _compile(sample: ca.Function, options: CompileOptions, so_path: Path) -> Non
         gen = ca.CodeGenerator(source.name, {"with_header": False, "static_aux": True})
         gen.add(sample)
         gen.generate(str(Path(tmp)) + os.sep)
-        source.write_text(drop_null_checks(source.read_text()) + driver_source())
-        target = run_compiler(options.native, ["-shared", "-fPIC", "-pthread", source, "-lm"],
-                              Path(tmp) / so_path.name)
+        source.write_text(drop_null_checks(source.read_text()) + driver_source(sample, lanes))
+        target = run_compiler(options.native, [*FIXED_FLAGS, source, "-lm"], Path(tmp) / so_path.name)
         os.replace(target, so_path)
 
 
 _LIBRARIES: dict[str, LoopLibrary] = {}
-#: ``(plant, controller, reference, Ts, options, loop)`` -> ``(library key, features, objects)``
+#: ``(plant, controller, reference, Ts, options, loop)`` -> ``({lanes: library key}, features,
+#: objects)``
 #: for the last few problems (a problem and its :meth:`~nnbs.problem.Problem.with_parameters`
 #: copies share those objects, so the sample Function is built and hashed once for all of them).
-_SYMBOLIC: dict[tuple, tuple[str, ca.Function, tuple]] = {}
+_SYMBOLIC: dict[tuple, tuple[dict[int, str], ca.Function, tuple]] = {}
 _LOCK = threading.Lock()
 
 
-def load_library(problem: Problem, options: CompileOptions,
-                 loop: LoopModel) -> tuple[str, ca.Function, float, LoopLibrary]:
+def load_library(problem: Problem, options: CompileOptions, loop: LoopModel, lanes: int = 1,
+                 cached_only: bool = False) -> tuple[str, ca.Function, float, LoopLibrary | None]:
     """The loop library of a problem's structure: from memory or disk, else generated and
-    compiled now (about 1-2 s with gcc -O2).
+    compiled now (about 1-2 s with gcc -O2, 3-5 s with lanes).
 
     Parameters
     ----------
@@ -190,6 +222,12 @@ def load_library(problem: Problem, options: CompileOptions,
     options : CompileOptions
     loop : LoopModel
         Sensor and actuator models compiled into the sample.
+    lanes : int
+        Lanes of the library (1: one run at a time); raises
+        :class:`~nnbs.codegen.lanes.LanesUnsupported` for a sample with an operation that has no
+        lane form.
+    cached_only : bool
+        Do not compile: the library is None when neither memory nor disk has it.
 
     Returns
     -------
@@ -199,29 +237,36 @@ def load_library(problem: Problem, options: CompileOptions,
         The feature Function of :func:`sample_parts`.
     compile_time : float
         Seconds spent compiling in this call (0.0 from a cache).
-    library : LoopLibrary
+    library : LoopLibrary or None
     """
     with _LOCK:
         ident = (id(problem.plant), id(problem.controller), id(problem.reference), problem.Ts, options, loop)
         hit = _SYMBOLIC.get(ident)
+        sample = None
         if hit is not None:
-            key, features, _ = hit
+            keys, features, _ = hit
         else:
             sample, features = sample_parts(problem, loop)
-            key = library_key(sample, features, options)
+            keys = {}
             if len(_SYMBOLIC) >= 16:
                 _SYMBOLIC.pop(next(iter(_SYMBOLIC)))
             # the objects themselves are kept so that their ids are not reused while cached
-            _SYMBOLIC[ident] = (key, features, (problem.plant, problem.controller, problem.reference))
+            _SYMBOLIC[ident] = (keys, features, (problem.plant, problem.controller, problem.reference))
+        if lanes not in keys:
+            sample = sample or sample_parts(problem, loop)[0]
+            keys[lanes] = library_key(sample, features, options, lanes)
+        key = keys[lanes]
         compile_time = 0.0
         if key not in _LIBRARIES:
             so_path = options.cache_dir / f"nnbs_fast_{key[:32]}.so"
+            if not so_path.exists() and cached_only:
+                return key, features, 0.0, None
             if not so_path.exists():
                 start = time.perf_counter()
-                _compile(sample_parts(problem, loop)[0] if hit is not None else sample, options, so_path)
+                _compile(sample or sample_parts(problem, loop)[0], options, so_path, lanes)
                 compile_time = time.perf_counter() - start
                 write_json_atomic(so_path.with_suffix(".json"),
-                                  {"key": key, "problem": problem.name, "Ts": problem.Ts,
+                                  {"key": key, "problem": problem.name, "Ts": problem.Ts, "lanes": lanes,
                                    "parameters": list(problem.parameters), "options":
                                    {"compiler": options.compiler, "flags": list(options.flags)}})
             _LIBRARIES[key] = LoopLibrary(so_path, SOURCE)

@@ -38,6 +38,7 @@ per-sample input table made by the caller (README "Robustness").
 """
 from __future__ import annotations
 
+import platform
 import threading
 import time
 from dataclasses import dataclass
@@ -47,6 +48,7 @@ from typing import Any, Callable, Sequence
 import casadi as ca
 import numpy as np
 
+from nnbs.codegen.lanes import LanesUnsupported
 from nnbs.problem import Problem
 from nnbs.sim.loop import LoopModel
 from nnbs.sim.results import SimulationResult, mark_divergence, output_rows, split_outputs
@@ -60,6 +62,9 @@ __all__ = ["CompileOptions", "CompiledHorizon", "library_key", "compile_horizon"
            "simulate_fast", "simulate_batch", "sample_parts", "COMPILE_COUNT", "METRIC_FIELDS",
            "FAILURES"]
 
+#: Samples (runs x (N + 1)) of one call from which the lanes library is worth compiling (3-5 s)
+#: when no cache has it: at about 0.4 us saved per sample, a second or more on two threads.
+LANES_COMPILE_SAMPLES = 10_000_000
 #: Bytes of output buffers per batch chunk (runs go to C in chunks this size: small enough that
 #: the allocator reuses the buffers instead of page-faulting fresh ones in every chunk).
 CHUNK_BYTES = 16 << 20
@@ -81,6 +86,8 @@ class CompiledHorizon:
         The time features ``(t) -> e``.
     loop : LoopModel, optional
         Sensor and actuator models compiled into the loop.
+    options : CompileOptions, optional
+        How it was compiled (its lanes library, for large batches, is compiled the same way).
 
     Attributes
     ----------
@@ -89,13 +96,16 @@ class CompiledHorizon:
     """
 
     def __init__(self, problem: Problem, key: str, library: LoopLibrary, compile_time: float,
-                 features: ca.Function, loop: LoopModel | None = None) -> None:
+                 features: ca.Function, loop: LoopModel | None = None,
+                 options: CompileOptions | None = None) -> None:
         self.problem = problem
         #: The sensor and actuator models compiled into this loop (see :mod:`nnbs.sim.loop`).
         self.loop = loop or LoopModel()
         self.key = key
         self.compile_time = compile_time
+        self.options = options or CompileOptions()
         self._lib = library
+        self._lanes_lib: LoopLibrary | None | bool = False       # False: not loaded yet; None: none
         self._features = features
         self._features_map: ca.Function | None = None
         self.block_length = block_length(problem.samples)
@@ -141,6 +151,26 @@ class CompiledHorizon:
     def library_path(self) -> Path:
         """The compiled library's file."""
         return self._lib.path
+
+    def _library(self, runs: int, threads: int) -> tuple[LoopLibrary, int]:
+        """The library and lanes for a call of ``runs`` runs on ``threads`` threads: the lanes
+        library when every thread gets ``options.lanes`` runs at least and the processor runs it
+        (compiled for a call of :data:`LANES_COMPILE_SAMPLES` samples or more, else only if a
+        cache has it), else this one, one run at a time."""
+        lanes = self.options.lanes
+        if lanes < 2 or runs < lanes * threads or platform.machine().lower() not in ("x86_64", "amd64"):
+            return self._lib, 1
+        if self._lanes_lib is False:
+            cached_only = runs * (self.problem.samples + 1) < LANES_COMPILE_SAMPLES
+            try:
+                *_, compile_time, library = load_library(self.problem, self.options, self.loop, lanes, cached_only)
+            except LanesUnsupported:
+                library, compile_time = None, 0.0
+            if library is None and cached_only:
+                return self._lib, 1                      # not worth a compile yet: ask again next time
+            self._lanes_lib = library if library is not None and library.lanes > 1 else None
+            self.compile_time += compile_time
+        return (self._lanes_lib, lanes) if self._lanes_lib else (self._lib, 1)
 
     def _initial_states(self, problems: Sequence[Problem]) -> tuple[np.ndarray, np.ndarray]:
         """``(s0 (runs, ns), p (runs, np))`` of ``problems``, which must fit this horizon (with a
@@ -207,19 +237,20 @@ class CompiledHorizon:
             self._pool.give(chunk.buffers)
 
     def _simulate_chunk(self, problems: Sequence[Problem], threads: int, k0: int,
-                        buffers: list | None = None, noise: np.ndarray | None = None) -> "_Chunk":
-        """The C part of a chunk (releases the GIL); ``buffers``: a free ``[s_blocks, y]`` of at
-        least this many runs to write into (else one from the pool: fresh memory costs a page
-        fault per 4 KiB, see the module docstring)."""
+                        noise: np.ndarray | None = None,
+                        library: tuple[LoopLibrary, int] | None = None) -> "_Chunk":
+        """The C part of a chunk (releases the GIL), into pooled output buffers (fresh memory
+        costs a page fault per 4 KiB, see the module docstring); ``library``: the library and
+        lanes to use (default: :meth:`_library` of this chunk)."""
         start = time.perf_counter()
         d, n = self.block_length, len(problems)
         s0, P = self._initial_states(problems)
-        if buffers is None or len(buffers[0]) < n:
-            buffers = self._pool.take(n)
+        buffers = self._pool.take(n)
         s_blocks, y = buffers[0][:n], buffers[1][:n]
         bounds = np.array([p.divergence_bound for p in problems], dtype=float)
-        scan, threads_used = self._lib(s0, P, self._grid(k0)[2], d, s_blocks, y, threads,
-                                       self._check_noise(noise, n), self.problem.plant.nx, bounds)
+        library, lanes = library or self._library(n, threads)
+        scan, threads_used = library(s0, P, self._grid(k0)[2], d, s_blocks, y, threads,
+                                     self._check_noise(noise, n), self.problem.plant.nx, bounds, lanes)
         return _Chunk(buffers, scan, threads_used, time.perf_counter() - start)
 
     def _results(self, problems: Sequence[Problem], chunk: "_Chunk", k0: int) -> list[SimulationResult]:
@@ -308,16 +339,17 @@ class CompiledHorizon:
         layout, g_min = metrics_layout(ref, t, window_start)
         out = np.empty((len(s0), metric_columns(ref)))
         if len(s0):
-            self.metrics_threads = self._lib.metrics(s0, P, e, self._check_noise(noise, len(s0)), self._ny,
-                                                     self.block_length, layout, g_min, ref.divergence_bound,
-                                                     out, threads)
+            library, lanes = self._library(len(s0), threads)
+            self.metrics_threads = library.metrics(s0, P, e, self._check_noise(noise, len(s0)), self._ny,
+                                                   self.block_length, layout, g_min, ref.divergence_bound,
+                                                   out, threads, lanes)
         return out
 
     def run_batch(self, problems: Sequence[Problem], threads: int = 1,
                   collect: Callable[[SimulationResult], Any] | None = None) -> list:
         """Run many problems of this structure. Runs go to C in chunks of at most
-        :data:`CHUNK_BYTES` of output; a reducing ``collect`` (e.g. ``lambda r: r.metrics()``)
-        keeps memory at one chunk of trajectories.
+        :data:`CHUNK_BYTES` of output (or one run per thread and lane); a reducing ``collect``
+        (e.g. ``lambda r: r.metrics()``) keeps memory at one chunk of trajectories.
 
         Parameters
         ----------
@@ -337,7 +369,9 @@ class CompiledHorizon:
         start, cpu = time.perf_counter(), time.process_time()
         N = self.problem.samples
         per_run = 8 * ((N + 1) * self._ny + (N // self.block_length + 1) * self._ns)
-        chunk = max(threads, CHUNK_BYTES // per_run // threads * threads)
+        library = self._library(len(problems), threads)
+        group = threads * library[1]                 # runs the threads take at once
+        chunk = max(group, CHUNK_BYTES // per_run // group * group)
         parts = [problems[k:k + chunk] for k in range(0, len(problems), chunk)]
         out: list = []
         c_s = python_s = 0.0
@@ -347,7 +381,7 @@ class CompiledHorizon:
         # need a divergence scan) and collects them. With a reducing ``collect`` the chunk's
         # buffers go back to the pool and are reused; results that are kept keep theirs.
         for part in parts:
-            done = self._simulate_chunk(part, threads, 0)
+            done = self._simulate_chunk(part, threads, 0, library=library)
             c_s += done.seconds
             c_threads += done.threads
             t0 = time.perf_counter()
@@ -402,7 +436,7 @@ def compile_horizon(problem: Problem, options: CompileOptions | None = None,
         key, features, compile_time, library = load_library(problem, options, loop)
         horizon = _HORIZONS.get((key, problem.samples))
         if horizon is None:
-            horizon = CompiledHorizon(problem, key, library, compile_time, features, loop)
+            horizon = CompiledHorizon(problem, key, library, compile_time, features, loop, options)
             _HORIZONS[(key, problem.samples)] = horizon
         return horizon
 

@@ -59,18 +59,21 @@ class LoopLibrary:
         if int_size != ctypes.sizeof(_Int):
             raise RuntimeError(f"{path}: casadi_int is {int_size} bytes, expected {ctypes.sizeof(_Int)}")
         c_int = ctypes.c_int
-        common = [c_int, c_int, _RealPtr, _RealPtr, c_int, _RealPtr, c_int, _RealPtr, c_int, c_int, c_int,
+        common = [c_int, c_int, c_int, _RealPtr, _RealPtr, c_int, _RealPtr, c_int, _RealPtr, c_int, c_int, c_int,
                   c_int, c_int]
         self._batch = lib.function("nnbs_fast_batch", [*common, _RealPtr, _RealPtr, c_int, _RealPtr,
                                                        ctypes.POINTER(c_int), _RealPtr], c_int)
         self._metrics = lib.function("nnbs_fast_metrics", [*common, ctypes.POINTER(c_int), _RealPtr,
                                                            ctypes.c_double, _RealPtr, _RealPtr], c_int)
+        #: Runs one thread evaluates at once on this processor (1: one at a time).
+        self.lanes = lib.function("nnbs_fast_lanes_available", [], c_int)()
 
     def __call__(self, s0: np.ndarray, p: np.ndarray, e: np.ndarray, d: int, s_blocks: np.ndarray,
                  y: np.ndarray, threads: int, noise: np.ndarray | None, nx: int,
-                 bounds: np.ndarray) -> tuple[np.ndarray, ThreadStats]:
+                 bounds: np.ndarray, lanes: int = 1) -> tuple[np.ndarray, ThreadStats]:
         """Run ``len(s0)`` horizons of ``len(e) - 1`` samples on ``threads`` threads (each takes
-        the next run when it finishes one); the GIL is released during the call.
+        the next run when it finishes one, on :attr:`lanes` lanes when ``lanes`` > 1); the GIL is
+        released during the call.
 
         Parameters
         ----------
@@ -93,6 +96,8 @@ class LoopLibrary:
             Plant states (the first ``nx`` outputs of a sample).
         bounds : ndarray (runs,)
             Divergence bound of each run.
+        lanes : int
+            > 1: evaluate :attr:`lanes` runs at once per thread (same results).
 
         All buffers are C-contiguous float64.
 
@@ -107,7 +112,7 @@ class LoopLibrary:
         (s0, p_buf, n_buf), nn = _inputs(s0, p, noise)
         scan = np.zeros(len(s0), dtype=np.intc)
         stats = np.zeros((max(1, threads), 3))
-        status = self._batch(len(s0), threads, _ptr(s0), _ptr(p_buf), p.shape[1], _ptr(e), e.shape[1],
+        status = self._batch(len(s0), threads, lanes, _ptr(s0), _ptr(p_buf), p.shape[1], _ptr(e), e.shape[1],
                              _ptr(n_buf), nn, len(e) - 1, d, s0.shape[1], y.shape[2], _ptr(s_blocks), _ptr(y),
                              nx, _ptr(bounds), scan.ctypes.data_as(ctypes.POINTER(ctypes.c_int)), _ptr(stats))
         if status:
@@ -116,7 +121,7 @@ class LoopLibrary:
 
     def metrics(self, s0: np.ndarray, p: np.ndarray, e: np.ndarray, noise: np.ndarray | None,
                 ny: int, d: int, layout: np.ndarray, g_min: np.ndarray, bound: float,
-                out: np.ndarray, threads: int) -> None:
+                out: np.ndarray, threads: int, lanes: int = 1) -> ThreadStats:
         """Metrics-only runs (``nnbs_fast_metrics``), inputs as :meth:`__call__`.
 
         Parameters
@@ -133,6 +138,8 @@ class LoopLibrary:
             Divergence bound on ``|x_i|``.
         out : ndarray (runs, nm)
             Written: the metrics (:data:`nnbs.sim.fast.metrics.METRIC_FIELDS`).
+        lanes : int
+            As :meth:`__call__`.
 
         Returns
         -------
@@ -141,7 +148,7 @@ class LoopLibrary:
         """
         (s0, p_buf, n_buf), nn = _inputs(s0, p, noise)
         stats = np.zeros((max(1, threads), 3))
-        status = self._metrics(len(s0), threads, _ptr(s0), _ptr(p_buf), p.shape[1], _ptr(e), e.shape[1],
+        status = self._metrics(len(s0), threads, lanes, _ptr(s0), _ptr(p_buf), p.shape[1], _ptr(e), e.shape[1],
                                _ptr(n_buf), nn, len(e) - 1, s0.shape[1], ny, d,
                                layout.ctypes.data_as(ctypes.POINTER(ctypes.c_int)), _ptr(g_min),
                                float(bound), _ptr(out), _ptr(stats))
@@ -169,7 +176,7 @@ class ThreadStats:
     runs: tuple[int, ...] = ()
 
     @classmethod
-    def of(cls, table: np.ndarray) -> "ThreadStats":
+    def of(cls, table: np.ndarray) -> ThreadStats:
         """From the driver's ``threads x 3`` table (rows of threads that did not start dropped).
 
         Parameters
@@ -184,7 +191,7 @@ class ThreadStats:
         used = table[table[:, 1] > 0]
         return cls(tuple(used[:, 0].tolist()), tuple(used[:, 1].tolist()), tuple(int(n) for n in used[:, 2]))
 
-    def __add__(self, other: "ThreadStats") -> "ThreadStats":
+    def __add__(self, other: "ThreadStats") -> ThreadStats:
         """Per-thread sums of two calls (thread k of one with thread k of the other)."""
         n = max(len(self.cpu_s), len(other.cpu_s))
         pad = lambda v: list(v) + [0] * (n - len(v))
