@@ -3,6 +3,7 @@ import dataclasses as dc
 import json
 import math
 
+import control
 import numpy as np
 import pytest
 
@@ -12,7 +13,7 @@ from nnbs.analysis.linear import linearize_loop, linearize_plant
 from nnbs.analysis.report import analyze
 from nnbs.cli.main import build_parser
 from nnbs.analysis.baselines import design_pole_placement
-from nnbs.analysis.describing import DeadZoneNonlinearity, first_harmonic
+from nnbs.analysis.describing import DeadZoneNonlinearity, describing_response, first_harmonic
 from nnbs.scenarios.build import build_problem
 from nnbs.scenarios.schema import load_scenario
 
@@ -81,3 +82,40 @@ def test_analyze_cli_writes_outputs(tmp_path, capsys):
 def test_analyze_rejects_unknown_deadzone(paper):
     with pytest.raises(ValueError, match="deadzone"):
         analyze(paper, deadzone="typo", simulate=False)
+
+
+def _loop_with_crossings(order: int = 3, gain: float = 8.0):
+    """``gain / (s + 1)^order``: its Nyquist curve crosses the negative real axis at ``-gain / 8``
+    (``order`` 3, at w = sqrt(3)), so ``-1/N(A)`` of a dead-zone or a saturation meets it."""
+    s = control.tf("s")
+    return gain / (s + 1) ** order
+
+
+@pytest.mark.parametrize("refine", [True, False])
+def test_describing_response_equals_python_control(refine):
+    """The pruned search gives python-control's describing_function_response exactly: the same
+    intersections (refined or not) in the same order, positions and -1/N, for continuous loops
+    (python-control's own saturation example among them), a sampled loop's frequency response, a
+    dead-zone and a saturation, with and without crossings."""
+    omega = np.logspace(-2, 2, 400)
+    cases = [(control.tf([8], [1, 2, 2, 1]), control.saturation_nonlinearity(1.0), np.linspace(1, 4, 40)),
+             (_loop_with_crossings(gain=20.0), DeadZoneNonlinearity(DeadZone(1.0, 1.0, 0.3, 0.3)),
+              np.logspace(np.log10(0.301), 2, 200)),
+             (_loop_with_crossings(gain=20.0), DeadZoneNonlinearity(DeadZone(1.1, 3.0, 0.1, 0.4)),
+              np.logspace(np.log10(0.1001), 2, 300)),
+             (_loop_with_crossings(gain=2.0), DeadZoneNonlinearity(DeadZone(1.0, 1.0, 0.3, 0.3)),
+              np.logspace(np.log10(0.301), 2, 100))]           # gain 2: no crossing
+    sampled = control.c2d(control.ss(_loop_with_crossings(gain=20.0)), 0.05)
+    w = np.logspace(-2, np.log10(0.999 * np.pi / 0.05), 300)
+    cases.append((control.frd(sampled.frequency_response(w).complex.reshape(-1), w, smooth=True),
+                  DeadZoneNonlinearity(DeadZone(1.0, 1.0, 0.3, 0.3)), np.logspace(np.log10(0.301), 2, 200)))
+    found = 0
+    for H, F, A in cases:
+        omega_case = w if isinstance(H, control.FrequencyResponseData) else omega
+        expected = control.describing_function_response(H, F, A, omega_case, refine=refine, warn_nyquist=False)
+        got = describing_response(H, F, A, omega_case, refine=refine)
+        assert got.intersections == expected.intersections
+        assert np.array_equal(np.array(got.positions), np.array(expected.positions))
+        assert np.array_equal(got.N_vals, expected.N_vals)
+        found += len(expected.intersections)
+    assert found == 4                                     # one crossing in each case that has one

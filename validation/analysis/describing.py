@@ -20,7 +20,8 @@ import numpy as np
 from nnbs.symbolic import DeadZone
 from nnbs.analysis.linear import ClosedLoopJacobians
 
-__all__ = ["DeadZoneNonlinearity", "first_harmonic", "ChannelDescribing", "describing_analysis"]
+__all__ = ["DeadZoneNonlinearity", "first_harmonic", "ChannelDescribing", "describing_response",
+           "describing_analysis"]
 
 
 class DeadZoneNonlinearity(control.DescribingFunctionNonlinearity):
@@ -97,6 +98,66 @@ class ChannelDescribing:
         return str(path)
 
 
+def _crossing_segments(N: np.ndarray, H: np.ndarray, slack: float = 1e-6) -> np.ndarray:
+    """Indices ``i`` of the segments ``N[i] -> N[i + 1]`` that may cross a segment
+    ``H[j] -> H[j + 1]``: python-control's segment test (the crossing's position ``s1`` along the
+    first segment and ``s2`` along the second both in [0, 1], the determinant not below 1e-8)
+    evaluated for every pair at once, with ``slack`` on each bound so that no pair it would accept
+    is left out; a pair with a non-finite value is kept."""
+    L1a, L1t = N[:-1, None], (N[1:] - N[:-1])[:, None]
+    L2a, L2t = H[None, :-1], (H[1:] - H[:-1])[None, :]
+    b = L1a - L2a
+    det = L1t.imag * L2t.real - L1t.real * L2t.imag
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        s1 = (L2t.imag * b.real - L2t.real * b.imag) / det
+        s2 = (L1t.imag * b.real - L1t.real * b.imag) / det
+        inside = ((np.abs(det) >= 1e-8 * (1 - slack)) & (s1 >= -slack) & (s1 <= 1 + slack)
+                  & (s2 >= -slack) & (s2 <= 1 + slack))
+    unknown = ~(np.isfinite(s1) & np.isfinite(s2)) & (np.abs(det) >= 1e-8 * (1 - slack))
+    return np.flatnonzero((inside | unknown).any(axis=1))
+
+
+def describing_response(H, F, A: np.ndarray, omega: np.ndarray, refine: bool = True) -> control.DescribingFunctionResponse:
+    """``control.describing_function_response(H, F, A, omega, refine, warn_nyquist=False)``, the
+    same result, in time proportional to the amplitude segments that can cross the Nyquist curve:
+    python-control tests every pair of segments of ``-1/N(A)`` and of the curve (a Python loop,
+    about 0.6 s per channel for 300 amplitudes and 600 frequencies); here the same test runs for
+    all pairs at once in numpy (with slack), and python-control only on the runs of consecutive
+    amplitude segments that may cross, in increasing order, so every intersection it finds (and
+    refines) is found from the same numbers and listed in the same order.
+
+    Parameters
+    ----------
+    H : LTI system
+        The linear part (state space, transfer function or FRD).
+    F : DescribingFunctionNonlinearity
+        The nonlinearity.
+    A : ndarray
+        Amplitudes, input units.
+    omega : ndarray
+        Frequencies of the Nyquist curve, rad/s.
+    refine : bool
+        Refine each intersection (``scipy.optimize.minimize``), as python-control does.
+
+    Returns
+    -------
+    control.DescribingFunctionResponse
+        The Nyquist response and ``-1/N`` over all of ``A``, the intersections and their
+        positions.
+    """
+    A = np.asarray(A, dtype=float)
+    nyquist = control.nyquist_response(H, omega, warn_encirclements=False, warn_nyquist=False)
+    N = -1 / control.describing_function(F, A)
+    segments = _crossing_segments(N, np.asarray(H(nyquist.contour)).reshape(-1))
+    positions, intersections = [], []
+    for run in np.split(segments, np.flatnonzero(np.diff(segments) > 1) + 1) if segments.size else []:
+        part = control.describing_function_response(H, F, A[run[0]:run[-1] + 2], omega, refine=refine,
+                                                    warn_nyquist=False)
+        positions += list(part.positions)
+        intersections += list(part.intersections)
+    return control.DescribingFunctionResponse(nyquist, N, positions, intersections)
+
+
 def _nyquist_cycle(h: complex, Ts: float, F: DeadZoneNonlinearity, A: np.ndarray) -> list:
     """The sampled loop's phase crossover sits at the Nyquist frequency ``pi / Ts`` (``z = -1``),
     beyond any grid: solve ``N(a) |H(-1)| = 1`` there by bisection (``N`` rises with ``a``), if
@@ -115,7 +176,7 @@ def _nyquist_cycle(h: complex, Ts: float, F: DeadZoneNonlinearity, A: np.ndarray
 
 def describing_analysis(jac: ClosedLoopJacobians, deadzones, Ts: float | None = None,
                         amplitudes=None) -> list[ChannelDescribing]:
-    """Run ``control.describing_function_response`` for every channel whose trim command sits in
+    """Run :func:`describing_response` (python-control's) for every channel whose trim command sits in
     the dead band (elsewhere the dead-zone is a plain slope for small amplitudes). ``deadzones``:
     one :class:`DeadZone` per input; ``amplitudes`` (input units) default from just above the
     smaller breakpoint (where ``N > 0``) to 1e3."""
@@ -130,8 +191,7 @@ def describing_analysis(jac: ClosedLoopJacobians, deadzones, Ts: float | None = 
         omega = np.logspace(-2, 5 if Ts is None else np.log10(0.999 * np.pi / Ts), 600)
         if Ts is not None:  # frequency response of the sampled loop, as a continuous FRD
             H = control.frd(H.frequency_response(omega).complex.reshape(-1), omega, smooth=True)
-        response = control.describing_function_response(
-            H, DeadZoneNonlinearity(dz), A, omega, refine=Ts is None, warn_nyquist=False)
+        response = describing_response(H, DeadZoneNonlinearity(dz), A, omega, refine=Ts is None)
         cycles = [(float(a), float(w)) for a, w in response.intersections]
         h = complex(model(-1.0)[0, 0]) if Ts is not None else None
         if h is not None:
