@@ -4,6 +4,7 @@ nothing. A reader never sees a half-written file and an interrupted write leaves
 output intact. Files get the mode ``open()`` would give them (0666 less the umask)."""
 from __future__ import annotations
 
+import glob
 import json
 import os
 import shutil
@@ -13,7 +14,7 @@ from pathlib import Path
 from typing import Iterator, Mapping
 
 __all__ = ["write_bytes_atomic", "write_text_atomic", "write_json_atomic", "write_files_atomic",
-           "staged_folder"]
+           "staged_folder", "staged_leftovers"]
 
 
 def _umask() -> int:
@@ -175,3 +176,22 @@ def staged_folder(path) -> Iterator[Path]:
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+
+
+def staged_leftovers(path) -> list[Path]:
+    """The temporary folders :func:`staged_folder` of ``path`` leaves beside it when its process
+    is killed in the middle of the block.
+
+    Parameters
+    ----------
+    path : str or Path
+        The folder.
+
+    Returns
+    -------
+    list of Path
+        The leftovers, to be removed by whoever knows that no process writes ``path`` any more.
+    """
+    path = Path(path)
+    name = glob.escape(path.name)
+    return sorted(path.parent.glob(f".{name}.*.tmp"))

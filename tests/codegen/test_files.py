@@ -4,7 +4,8 @@ import stat
 
 import pytest
 
-from nnbs.codegen.files import write_files_atomic, write_json_atomic, write_text_atomic
+from nnbs.codegen.files import (staged_folder, staged_leftovers, write_files_atomic, write_json_atomic,
+                               write_text_atomic)
 
 
 def _listing(folder):
@@ -48,7 +49,6 @@ def test_files_follow_the_umask(tmp_path, umask, mode):
 
 
 def test_staged_folder_is_all_or_nothing(tmp_path):
-    from nnbs.codegen.files import staged_folder
     target = tmp_path / "run"
     with staged_folder(target) as tmp:
         (tmp / "a.txt").write_text("first")
@@ -63,3 +63,22 @@ def test_staged_folder_is_all_or_nothing(tmp_path):
         (tmp / "c.txt").write_text("second")
     assert [p.name for p in target.iterdir()] == ["c.txt"]        # replaced as a whole
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
+
+
+def test_staged_leftovers_of_a_killed_process(tmp_path):
+    """A process killed inside staged_folder leaves only its hidden temporary folder, which
+    staged_leftovers finds (and nothing of other folders); a finished block leaves none."""
+    import subprocess
+    import sys
+    code = ("import sys, time\nfrom nnbs.codegen.files import staged_folder\n"
+            "with staged_folder(sys.argv[1]) as tmp:\n"
+            "    (tmp / 'half.txt').write_text('half')\n    print('in', flush=True)\n    time.sleep(60)\n")
+    proc = subprocess.Popen([sys.executable, "-c", code, str(tmp_path / "run")], stdout=subprocess.PIPE, text=True)
+    assert proc.stdout.readline().strip() == "in"
+    proc.kill()
+    proc.wait()
+    with staged_folder(tmp_path / "run-other") as tmp:
+        (tmp / "done.txt").write_text("done")
+    leftovers = staged_leftovers(tmp_path / "run")
+    assert len(leftovers) == 1 and leftovers[0].name.startswith(".run.") and (leftovers[0] / "half.txt").exists()
+    assert not (tmp_path / "run").exists() and staged_leftovers(tmp_path / "run-other") == []

@@ -8,15 +8,16 @@ from pathlib import Path
 from .common import (UsageError, add_command, add_max_samples_argument, add_out_argument,
                      add_scenario_argument, check_out_dir, load_problem_from, number, progress)
 
-__all__ = ["MODES", "add_parser", "run", "run_and_save", "save_run"]
+__all__ = ["MODES", "add_parser", "run", "run_and_save", "save_run", "run_folder"]
 
 #: Simulation modes (``nnbs.sim.simulate``).
 MODES = ("sampled", "continuous")
 
 
-def _run_dir_name(result) -> str:
-    rate = f"-{1 / result.Ts / 1000:g}kHz" if result.Ts else ""
-    return f"{result.problem.name}-{result.mode}{rate}"
+def run_folder(problem, mode: str) -> str:
+    """The name of the folder of a run of ``problem`` in ``mode``: ``<name>-<mode>[-<rate>kHz]``."""
+    rate = f"-{1 / problem.Ts / 1000:g}kHz" if mode == "sampled" else ""
+    return f"{problem.name}-{mode}{rate}"
 
 
 def run_and_save(problem, mode: str, out: Path):
@@ -26,7 +27,7 @@ def run_and_save(problem, mode: str, out: Path):
     from nnbs.sim import simulate
 
     result = simulate(problem, mode)
-    return save_run(result, out / _run_dir_name(result))
+    return save_run(result, out / run_folder(problem, mode))
 
 
 def save_run(result, run_dir: Path):
