@@ -336,8 +336,9 @@ def test_cli_outputs_and_figures(short, local, tmp_path, capsys):
 
 # -- Dask --------------------------------------------------------------------------------------
 def test_embedded_local_cluster_gives_the_same_runs(short):
-    """The workers rebuild the problem from its scenario with the runtime values it was given
-    after it was made (here a heavier yaw inertia and a start off hover)."""
+    """The embedded cluster's workers run the problem with the runtime values it was given after
+    it was made (here a heavier yaw inertia and a start off hover): on Linux they are forked from
+    this process, elsewhere they rebuild it from its scenario (as real workers do, tested below)."""
     changed = replace(short[2].with_parameters({"plant.Iz": 9e-3}), x0=[0.02] + [0.0] * 7)
     result = run_campaign(changed, SPEC, engine="dask", workers=2)
     assert _csv(result) == _csv(run_campaign(changed, SPEC, threads=2))
@@ -402,6 +403,15 @@ def test_a_real_scheduler_and_two_workers_give_the_same_runs_csv(short, local, c
     assert main(["campaign", "--scenario", str(short[0]), "--campaign", str(short[1]), "--out", str(out),
                  "--scheduler", cluster[0], "--no-figures"]) == 0
     assert (out / "runs.csv").read_text() == _csv(local)
+
+
+def test_real_workers_rebuild_a_changed_problem_from_its_scenario(short, cluster):
+    """Workers in other processes rebuild the problem from its scenario with the runtime values it
+    was given after it was made (a heavier yaw inertia, a start off hover)."""
+    changed = replace(short[2].with_parameters({"plant.Iz": 9e-3}), x0=[0.02] + [0.0] * 7)
+    result = run_campaign(changed, SPEC, engine="dask", scheduler=cluster[0])
+    assert _csv(result) == _csv(run_campaign(changed, SPEC, threads=2))
+    assert _csv(result) != _csv(run_campaign(short[2], SPEC, threads=2))
 
 
 def _in_flight(client, address: str, timeout: float = 30.0) -> list:

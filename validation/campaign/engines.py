@@ -4,6 +4,7 @@ Dask cluster at a scheduler address). An engine calls ``done(start, values, metr
 chunk, in any order; a chunk lost with its worker is rerun by Dask elsewhere."""
 from __future__ import annotations
 
+import sys
 from typing import Callable, Sequence
 
 import numpy as np
@@ -74,7 +75,8 @@ class DaskEngine(Engine):
     """Chunks as Dask tasks on an existing cluster or an embedded ``LocalCluster``. Each
     worker process rebuilds the problem from the job's scenario data and compiles the loop once
     (cached in the process, and on disk where workers share a cache folder); a problem built in
-    Python has no scenario and is refused.
+    Python has no scenario and is refused. On Linux the embedded cluster's workers are forked
+    from this process, which has prepared the campaign: they start with its problem and loop.
 
     Parameters
     ----------
@@ -92,12 +94,17 @@ class DaskEngine(Engine):
         self.workers, self.scheduler = workers, scheduler
 
     def _client(self):
+        import dask
         from distributed import Client, LocalCluster
 
         if self.scheduler:
             return Client(self.scheduler, timeout="20s"), None
-        cluster = LocalCluster(n_workers=self.workers or 2, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=40)
+        # workers forked from this process, where the campaign is prepared (problem built, loop
+        # loaded): they start in a fraction of a second instead of importing everything again
+        method = "fork" if sys.platform == "linux" else dask.config.get("distributed.worker.multiprocessing-method")
+        with dask.config.set({"distributed.worker.multiprocessing-method": method}):
+            cluster = LocalCluster(n_workers=self.workers or 2, threads_per_worker=1, processes=True,
+                                   dashboard_address=None, silence_logs=40)
         return Client(cluster), cluster
 
     def run(self, job: CampaignJob, chunks: Sequence[tuple[int, int]], done: Done) -> None:

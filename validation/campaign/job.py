@@ -19,7 +19,7 @@ from nnbs.problem import Problem
 from nnbs.scenarios import PlantModel, Scenario, known_plants, parse_scenario, plugin_models
 from nnbs.scenarios.build import build_problem
 from nnbs.scenarios.origin import origin_plants, scenario_of
-from nnbs.sim.fast.horizon import compile_horizon
+from nnbs.sim.fast.horizon import LANES_COMPILE_SAMPLES, compile_horizon
 
 from .keys import Target, resolve_keys
 from .sampling import draw_values, loop_inputs
@@ -106,6 +106,8 @@ class Prepared:
         self.problem, self.spec, self.scenario = problem, spec, scenario
         self.targets: list[Target] = resolve_keys(spec, problem, scenario, spec.source, model)
         self.horizon = compile_horizon(problem, loop=spec.loop)
+        if spec.runs * (problem.samples + 1) >= LANES_COMPILE_SAMPLES:   # several runs at once per thread
+            self.horizon.prepare_lanes()
 
 
 def _prepare_here(problem: Problem, spec: CampaignSpec) -> Prepared:

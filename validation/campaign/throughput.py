@@ -1,14 +1,14 @@
 """The campaign throughput benchmark (README "Robustness", ``nnbs campaign --bench``): runs per
 second of one campaign on the local pool and on Dask with one and with several worker processes,
-measured in one go, with the load average around each row (on a shared machine other work takes
-cores from the campaign) and this process's CPU seconds for the local row."""
+measured in one go, each row with its conditions (:mod:`nnbs.bench.load`: the load average before
+and after, the CPU seconds of this process and its worker processes, the cores other processes
+took), so that a reader can tell capacity from contention on a shared machine."""
 from __future__ import annotations
 
-import os
-import time
 from dataclasses import dataclass
 from typing import Callable
 
+from nnbs.bench.load import Conditions, measuring
 from nnbs.problem import Problem
 
 from .run import campaign_spec, run_campaign
@@ -27,20 +27,20 @@ class ThroughputRow:
         "local", "dask x1", "dask x<workers>".
     runs : int
         Runs of the campaign.
-    seconds : float
-        Wall time, s.
-    load_before, load_after : float
-        The 1-minute load average before and after.
-    cpu_seconds : float or None
-        This process's CPU seconds (the local row only).
+    conditions : Conditions
+        Its wall time (start-up of the engine included), CPU seconds (this process and, once the
+        cluster has closed, its worker processes), load average before and after, other
+        processes' cores.
     """
 
     engine: str
     runs: int
-    seconds: float
-    load_before: float
-    load_after: float
-    cpu_seconds: float | None = None
+    conditions: Conditions
+
+    @property
+    def seconds(self) -> float:
+        """Wall time, s."""
+        return self.conditions.wall_s
 
     @property
     def runs_per_second(self) -> float:
@@ -48,17 +48,14 @@ class ThroughputRow:
         return self.runs / self.seconds
 
     def line(self) -> str:
-        """``   local: 10000 runs in 67.2 s = 149 runs/s, 89.7 CPU s (load average 2.3 -> 2.5)``."""
-        cpu = "" if self.cpu_seconds is None else f", {self.cpu_seconds:.1f} CPU s"
-        return (f"{self.engine:>8}: {self.runs} runs in {self.seconds:.1f} s = {self.runs_per_second:.0f} "
-                f"runs/s{cpu} (load average {self.load_before:.1f} -> {self.load_after:.1f})")
+        """``   local: 10000 runs in 67.2 s = 149 runs/s (load 0.42 -> 1.98, 133.1 CPU s in 67.2 s, ...)``."""
+        return (f"{self.engine:>8}: {self.runs} runs in {self.seconds:.1f} s = {self.runs_per_second:.0f} runs/s "
+                f"({self.conditions.describe()})")
 
     def to_dict(self) -> dict:
-        """The ``bench.json`` row (``cpu_seconds`` on the local row only)."""
-        row = {"engine": self.engine, "runs": self.runs, "seconds": self.seconds,
-               "runs_per_second": self.runs_per_second, "load_before": self.load_before,
-               "load_after": self.load_after}
-        return row if self.cpu_seconds is None else {**row, "cpu_seconds": self.cpu_seconds}
+        """The ``bench.json`` row."""
+        return {"engine": self.engine, "runs": self.runs, "seconds": self.seconds,
+                "runs_per_second": self.runs_per_second, "conditions": self.conditions.to_dict()}
 
 
 @dataclass(frozen=True)
@@ -89,17 +86,24 @@ class ThroughputResult:
         """1 - (Dask with ``workers`` workers) / (local with ``threads`` threads), runs/s."""
         return 1 - self.rows[2].runs_per_second / self.rows[0].runs_per_second
 
+    @property
+    def loaded(self) -> bool:
+        """True when a row ran while the load average was above the core count (its ratios show
+        contention, not the engines)."""
+        return any(row.conditions.loaded for row in self.rows)
+
     def summary(self) -> str:
         """The rows and the two ratios, as printed by ``nnbs campaign --bench``."""
+        note = "; a row ran above the core count: contention, not capacity" if self.loaded else ""
         return "\n".join([row.line() for row in self.rows]
                          + [f"Dask x{self.workers} / Dask x1 = {self.dask_speedup:.2f}; Dask x{self.workers} "
                             f"overhead against local ({self.threads} threads) = "
-                            f"{100 * self.dask_overhead_vs_local:+.1f} %"])
+                            f"{100 * self.dask_overhead_vs_local:+.1f} %{note}"])
 
     def to_dict(self) -> dict:
         """``bench.json``: the rows and the two ratios."""
         return {"rows": [row.to_dict() for row in self.rows], "dask_speedup": self.dask_speedup,
-                "dask_overhead_vs_local": self.dask_overhead_vs_local}
+                "dask_overhead_vs_local": self.dask_overhead_vs_local, "loaded": self.loaded}
 
 
 def measure_throughput(problem: Problem, spec: CampaignSpec | dict | str | os.PathLike,
@@ -129,10 +133,9 @@ def measure_throughput(problem: Problem, spec: CampaignSpec | dict | str | os.Pa
     for label, kw in (("local", {"engine": "local", "threads": threads}),
                       ("dask x1", {"engine": "dask", "workers": 1}),
                       (f"dask x{workers}", {"engine": "dask", "workers": workers})):
-        load, cpu = os.getloadavg()[0], time.process_time()
-        result = run_campaign(problem, spec, **kw)
-        row = ThroughputRow(label, result.runs, result.wall_time, load, os.getloadavg()[0],
-                            time.process_time() - cpu if label == "local" else None)
+        with measuring() as probe:
+            result = run_campaign(problem, spec, **kw)
+        row = ThroughputRow(label, result.runs, probe.conditions)
         rows.append(row)
         if progress is not None:
             progress(row)

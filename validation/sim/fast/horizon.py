@@ -152,25 +152,44 @@ class CompiledHorizon:
         """The compiled library's file."""
         return self._lib.path
 
+    def prepare_lanes(self, compile: bool = True) -> int:
+        """Load the lanes library (:attr:`CompileOptions.lanes` runs at once per thread), from a
+        cache or, with ``compile``, compiled now (3-5 s), for the calls that follow.
+
+        Parameters
+        ----------
+        compile : bool
+            Compile it if no cache has it.
+
+        Returns
+        -------
+        int
+            The lanes the calls of this horizon can use (1: none, e.g. no AVX2, an operation
+            without a lane form, lanes = 1, or not compiled).
+        """
+        lanes = self.options.lanes
+        if lanes < 2 or platform.machine().lower() not in ("x86_64", "amd64"):
+            return 1
+        if self._lanes_lib is False:
+            try:
+                *_, compile_time, library = load_library(self.problem, self.options, self.loop, lanes, not compile)
+            except LanesUnsupported:
+                library, compile_time = None, 0.0
+            if library is None and not compile:
+                return 1                                 # not compiled: ask again next time
+            self._lanes_lib = library if library is not None and library.lanes > 1 else None
+            self.compile_time += compile_time
+        return lanes if self._lanes_lib else 1
+
     def _library(self, runs: int, threads: int) -> tuple[LoopLibrary, int]:
         """The library and lanes for a call of ``runs`` runs on ``threads`` threads: the lanes
         library when every thread gets ``options.lanes`` runs at least and the processor runs it
         (compiled for a call of :data:`LANES_COMPILE_SAMPLES` samples or more, else only if a
-        cache has it), else this one, one run at a time."""
-        lanes = self.options.lanes
-        if lanes < 2 or runs < lanes * threads or platform.machine().lower() not in ("x86_64", "amd64"):
+        cache has it, see :meth:`prepare_lanes`), else this one, one run at a time."""
+        if runs < self.options.lanes * threads:
             return self._lib, 1
-        if self._lanes_lib is False:
-            cached_only = runs * (self.problem.samples + 1) < LANES_COMPILE_SAMPLES
-            try:
-                *_, compile_time, library = load_library(self.problem, self.options, self.loop, lanes, cached_only)
-            except LanesUnsupported:
-                library, compile_time = None, 0.0
-            if library is None and cached_only:
-                return self._lib, 1                      # not worth a compile yet: ask again next time
-            self._lanes_lib = library if library is not None and library.lanes > 1 else None
-            self.compile_time += compile_time
-        return (self._lanes_lib, lanes) if self._lanes_lib else (self._lib, 1)
+        lanes = self.prepare_lanes(compile=runs * (self.problem.samples + 1) >= LANES_COMPILE_SAMPLES)
+        return (self._lanes_lib, lanes) if lanes > 1 else (self._lib, 1)
 
     def _initial_states(self, problems: Sequence[Problem]) -> tuple[np.ndarray, np.ndarray]:
         """``(s0 (runs, ns), p (runs, np))`` of ``problems``, which must fit this horizon (with a

@@ -1,0 +1,43 @@
+"""nnbs.campaign.throughput: every engine row carries its measurement conditions (wall time with
+the engine's start-up, CPU seconds of the process and its workers, load average before and after),
+the ratios come from the rows, and a row measured above the core count marks the result."""
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import pytest
+
+from nnbs.bench.load import Conditions
+from nnbs.campaign import throughput
+from nnbs.campaign.throughput import ThroughputResult, ThroughputRow
+
+
+def test_rows_measure_every_engine_with_its_conditions(monkeypatch):
+    calls = []
+
+    def fake_campaign(problem, spec, **kw):
+        calls.append(kw)
+        return SimpleNamespace(runs=10)
+    monkeypatch.setattr(throughput, "run_campaign", fake_campaign)
+    monkeypatch.setattr(throughput, "campaign_spec", lambda spec: spec)
+    result = throughput.measure_throughput("problem", {"runs": 10}, threads=2, workers=3)
+    assert calls == [{"engine": "local", "threads": 2}, {"engine": "dask", "workers": 1}, {"engine": "dask", "workers": 3}]
+    assert [r.engine for r in result.rows] == ["local", "dask x1", "dask x3"]
+    for row in result.rows:
+        assert row.conditions.wall_s > 0 and row.conditions.cpu_s >= 0 and row.runs == 10
+        assert f"({row.conditions.describe()})" in row.line() and "runs/s" in row.line()
+        assert row.to_dict()["conditions"]["load_before"] == row.conditions.load_before
+
+
+def _row(engine: str, seconds: float, load: float) -> ThroughputRow:
+    return ThroughputRow(engine, 1000, Conditions(seconds, 2 * seconds, load, load, 2, 0.0))
+
+
+@pytest.mark.parametrize("load, loaded", [(0.5, False), (2.5, True)])
+def test_ratios_and_the_load_mark(load, loaded):
+    result = ThroughputResult((_row("local", 10.0, 0.5), _row("dask x1", 20.0, 0.5), _row("dask x2", 11.0, load)), 2, 2)
+    assert result.dask_speedup == pytest.approx(20 / 11) and result.dask_overhead_vs_local == pytest.approx(1 - 10 / 11)
+    assert result.loaded is loaded and result.to_dict()["loaded"] is loaded
+    assert result.summary().splitlines()[-1].endswith("contention, not capacity") is loaded
+    assert result.summary().splitlines()[-1].startswith("Dask x2 / Dask x1 = 1.82; Dask x2 overhead against local "
+                                                         "(2 threads) = +9.1 %")
