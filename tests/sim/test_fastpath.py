@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from nnbs import oracle
-from nnbs.sim.fast import cache, horizon as fastpath
+from nnbs.sim.fast import batch, cache, horizon as fastpath
+from nnbs.sim.fast.batch import chunk_results
 from nnbs.sim.fast.horizon import CompileOptions, compile_horizon, simulate_batch, simulate_fast
 from nnbs.scenarios.build import build_problem
 from nnbs.scenarios.schema import load_scenario, parse_scenario
@@ -194,7 +195,7 @@ def test_batch_chunks_reuse_buffers_safely(options, monkeypatch):
     compiled = compile_horizon(problem(T=0.05), options)
     problems = [replace(compiled.problem, x0=np.full(8, 0.002 * k)) for k in range(9)]
     expected = [compiled.run(p) for p in problems]
-    monkeypatch.setattr(fastpath, "CHUNK_BYTES", 1)           # one run per chunk
+    monkeypatch.setattr(batch, "CHUNK_BYTES", 1)              # one run per chunk
     for threads in (1, 2):
         finals = compiled.run_batch(problems, threads, collect=lambda r: r.x[-1].copy())
         kept = compiled.run_batch(problems, threads, collect=lambda r: r.x)   # views stay alive
@@ -214,7 +215,7 @@ def test_runs_flagged_for_the_divergence_scan_are_those_numpy_finds(options):
     problems = [nominal, replace(nominal, divergence_bound=1e-3), replace(nominal, w0=overflowing_weights(nominal)),
                 replace(nominal, divergence_bound=float(peak)),            # exactly at the bound: not beyond
                 replace(nominal, divergence_bound=float(np.nextafter(peak, 0)))]
-    chunk = compiled._simulate_chunk(problems, 2, 0)
+    chunk = compiled.simulate_chunk(problems, 2, 0)
     n = len(problems)
     s_blocks, y = chunk.buffers[0][:n], chunk.buffers[1][:n]
     x = y[:, :, :nominal.plant.nx]
@@ -223,7 +224,7 @@ def test_runs_flagged_for_the_divergence_scan_are_those_numpy_finds(options):
         beyond = (np.abs(x) > bounds[:, None, None]).any(axis=(1, 2))
     numpy_flags = beyond | ~np.isfinite(y).all(axis=(1, 2)) | ~np.isfinite(s_blocks).all(axis=(1, 2))
     assert chunk.scan.tolist() == numpy_flags.tolist() == [False, True, True, False, True]
-    statuses = [r.status for r in compiled._results(problems, chunk, 0)]
+    statuses = [r.status for r in chunk_results(compiled, problems, chunk, 0)]
     assert statuses == ["ok", "diverged", "non-finite", "ok", "diverged"]
     for p, result in zip(problems, compiled.run_batch(problems, threads=2)):
         assert_same(result, simulate_sampled(p), tol=0)
@@ -252,9 +253,9 @@ def test_lanes_equal_single_runs(options, monkeypatch):
     evaluation bit for bit: full trajectories for 11 runs (not a multiple of lanes x threads),
     and metrics of a noisy, delayed loop where some runs diverge early (lanes refilled)."""
     from nnbs.sim.loop import LoopModel
-    monkeypatch.setattr(fastpath, "LANES_COMPILE_SAMPLES", 0)            # compile it for small batches
+    monkeypatch.setattr(cache, "LANES_COMPILE_SAMPLES", 0)               # compile it for small batches
     compiled = compile_horizon(problem(T=0.05), options)
-    probe = compiled._library(8, 2)[0]
+    probe = compiled.library_for(8, 2)[0]
     if probe.lanes < 2:
         pytest.skip("this processor runs no lanes (x86-64 with AVX2)")
     nominal = compiled.problem
@@ -262,7 +263,7 @@ def test_lanes_equal_single_runs(options, monkeypatch):
     problems = [nominal.with_parameters({"plant.m": float(m)}) for m in masses]
     problems[4] = replace(problems[4], divergence_bound=1e-3)
     for threads in (1, 2):
-        assert compiled._library(len(problems), threads)[1] == 4
+        assert compiled.library_for(len(problems), threads)[1] == 4
         for p, result in zip(problems, compiled.run_batch(problems, threads)):
             assert_same(result, simulate_sampled(p), tol=0)
         assert sum(compiled.batch_stats["c_thread_runs"]) == len(problems)
@@ -274,7 +275,7 @@ def test_lanes_equal_single_runs(options, monkeypatch):
     P = np.stack([nominal.with_parameters({"plant.Iz": float(v)}).p for v in rng.uniform(0.3, 1.7, runs) * 0.0132])
     noise = rng.standard_normal((runs, nominal.samples + 1, nominal.plant.nx)) * (1 + 3 * (np.arange(runs) % 3 == 0))[:, None, None]
     in_lanes = noisy.run_metrics(s0, P, noise, threads=2)
-    assert noisy._library(runs, 2)[1] == 4
+    assert noisy.library_for(runs, 2)[1] == 4
     one_by_one = np.concatenate([noisy.run_metrics(s0[i:i + 1], P[i:i + 1], noise[i:i + 1]) for i in range(runs)])
     assert np.array_equal(in_lanes, one_by_one, equal_nan=True)
     assert 0 < (in_lanes[:, 1] > 0).sum() < runs                  # some diverged, some did not

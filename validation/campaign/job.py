@@ -19,7 +19,8 @@ from nnbs.problem import Problem
 from nnbs.scenarios import PlantModel, Scenario, known_plants, parse_scenario, plugin_models
 from nnbs.scenarios.build import build_problem
 from nnbs.scenarios.origin import origin_plants, scenario_of
-from nnbs.sim.fast.horizon import LANES_COMPILE_SAMPLES, compile_horizon
+from nnbs.sim.fast.cache import LANES_COMPILE_SAMPLES
+from nnbs.sim.fast.horizon import compile_horizon
 
 from .keys import Target, resolve_keys
 from .sampling import draw_values, loop_inputs

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import platform
 import shutil
 import tempfile
 import threading
@@ -27,7 +28,7 @@ import casadi as ca
 from nnbs.codegen import lanes as lanes_module
 from nnbs.codegen.csource import drop_null_checks
 from nnbs.codegen.files import write_json_atomic
-from nnbs.codegen.lanes import lanes_source
+from nnbs.codegen.lanes import LanesUnsupported, lanes_source
 from nnbs.codegen.native import CompilerOptions, run_compiler
 from nnbs.codegen.template import TEMPLATES, fill
 from nnbs.problem import Problem
@@ -37,7 +38,8 @@ from nnbs.sim.sampled import sampled_step_function
 from .library import LoopLibrary
 
 __all__ = ["CompileOptions", "CACHE_FORMAT", "ENTRY", "DRIVER", "COMPILE_COUNT", "MAX_LANES", "FIXED_FLAGS",
-           "library_key", "sample_parts", "driver_source", "load_library"]
+           "LANES_COMPILE_SAMPLES", "library_key", "sample_parts", "driver_source", "load_library",
+           "LoopLibraries"]
 
 #: Bumped whenever the generated library's interface changes (invalidates the disk cache).
 CACHE_FORMAT = 7
@@ -57,6 +59,9 @@ DRIVER = Path(__file__).with_name("driver.c.in")
 COMPILE_COUNT = [0]
 #: Most lanes of :attr:`CompileOptions.lanes`.
 MAX_LANES = 8
+#: Samples (runs x (N + 1)) of one call from which the lanes library is worth compiling (3-5 s)
+#: when no cache has it: at about 0.4 us saved per sample, a second or more on two threads.
+LANES_COMPILE_SAMPLES = 10_000_000
 #: Flags every loop library gets: no contraction of a multiply and an add into one rounding (a
 #: compiler may do it when the target has FMA), so that the compiled loop, scalar or in lanes,
 #: performs exactly the operations of CasADi's virtual machine.
@@ -271,3 +276,72 @@ def load_library(problem: Problem, options: CompileOptions, loop: LoopModel, lan
                                    {"compiler": options.compiler, "flags": list(options.flags)}})
             _LIBRARIES[key] = LoopLibrary(so_path, SOURCE)
         return key, features, compile_time, _LIBRARIES[key]
+
+
+class LoopLibraries:
+    """The libraries of one loop structure: one run at a time (always loaded) and the lanes
+    library (:attr:`CompileOptions.lanes` runs at once per thread), loaded or compiled on demand.
+
+    Parameters
+    ----------
+    problem : Problem
+    options : CompileOptions
+    loop : LoopModel
+    scalar : LoopLibrary
+        The library of one run at a time.
+    """
+
+    def __init__(self, problem: Problem, options: CompileOptions, loop: LoopModel, scalar: LoopLibrary) -> None:
+        self.problem, self.options, self.loop, self.scalar = problem, options, loop, scalar
+        #: Seconds spent compiling the lanes library in this process.
+        self.compile_time = 0.0
+        self._lanes: LoopLibrary | None | bool = False        # False: not loaded yet; None: none
+
+    def prepare_lanes(self, compile: bool = True) -> int:
+        """Load the lanes library, from a cache or, with ``compile``, compiled now (3-5 s).
+
+        Parameters
+        ----------
+        compile : bool
+            Compile it if no cache has it.
+
+        Returns
+        -------
+        int
+            The lanes calls can use (1: none, e.g. not x86-64, no AVX2, an operation without a
+            lane form, lanes = 1, or not compiled).
+        """
+        lanes = self.options.lanes
+        if lanes < 2 or platform.machine().lower() not in ("x86_64", "amd64"):
+            return 1
+        if self._lanes is False:
+            try:
+                *_, seconds, library = load_library(self.problem, self.options, self.loop, lanes, not compile)
+            except LanesUnsupported:
+                library, seconds = None, 0.0
+            if library is None and not compile:
+                return 1                                 # not compiled: ask again next time
+            self._lanes = library if library is not None and library.lanes > 1 else None
+            self.compile_time += seconds
+        return lanes if self._lanes else 1
+
+    def for_call(self, runs: int, threads: int) -> tuple[LoopLibrary, int]:
+        """The library and lanes for a call: the lanes library when every thread gets
+        ``options.lanes`` runs at least and the processor runs it (compiled for a call of
+        :data:`LANES_COMPILE_SAMPLES` samples or more, else only if a cache has it), else the
+        scalar one.
+
+        Parameters
+        ----------
+        runs, threads : int
+            Of the call.
+
+        Returns
+        -------
+        (LoopLibrary, int)
+            The library and the lanes to ask of it.
+        """
+        if runs < self.options.lanes * threads:
+            return self.scalar, 1
+        lanes = self.prepare_lanes(compile=runs * (self.problem.samples + 1) >= LANES_COMPILE_SAMPLES)
+        return (self._lanes, lanes) if lanes > 1 else (self.scalar, 1)

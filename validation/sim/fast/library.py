@@ -16,7 +16,7 @@ import numpy as np
 
 from nnbs.codegen.native import SharedLibrary
 
-__all__ = ["LoopLibrary", "ThreadStats", "BufferPool", "POOL_SIZE"]
+__all__ = ["LoopLibrary", "ThreadStats", "Chunk", "BufferPool", "POOL_SIZE"]
 
 #: Output-buffer sets kept per compiled horizon for reuse (see :class:`BufferPool`).
 POOL_SIZE = 2
@@ -198,6 +198,28 @@ class ThreadStats:
         return ThreadStats(*(tuple(a + b for a, b in zip(pad(x), pad(y)))
                              for x, y in ((self.cpu_s, other.cpu_s), (self.wall_s, other.wall_s),
                                           (self.runs, other.runs))))
+
+
+@dataclass
+class Chunk:
+    """One C call of full runs.
+
+    Parameters
+    ----------
+    buffers : list of ndarray
+        Its output buffers ``[s_blocks, y]`` (at least as many runs as the call had).
+    scan : ndarray of bool (runs,)
+        The runs flagged for a divergence scan.
+    threads : ThreadStats
+        What the C threads did.
+    seconds : float
+        Its wall time, s.
+    """
+
+    buffers: list
+    scan: np.ndarray
+    threads: ThreadStats
+    seconds: float
 
 
 def _unreferenced(buffers: list) -> bool:

@@ -1,0 +1,109 @@
+"""The inputs of a compiled loop's C calls: initial loop states, parameter vectors and noise
+tables of a batch of problems, each checked against the loop's structure."""
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from nnbs.problem import Problem
+from nnbs.sim.loop import LoopModel
+
+__all__ = ["LoopInputs"]
+
+
+class LoopInputs:
+    """The inputs of the loop compiled for ``problem`` with the sensor and actuator models
+    ``loop``.
+
+    Parameters
+    ----------
+    problem : Problem
+        The problem the loop was compiled for.
+    loop : LoopModel
+
+    Attributes
+    ----------
+    ns : int
+        Loop state size: ``nx`` (and ``nx`` per sample of delay) plus ``nw``.
+    """
+
+    def __init__(self, problem: Problem, loop: LoopModel) -> None:
+        self.problem, self.loop = problem, loop
+        self.ns = problem.plant.nx * (1 + loop.delay_samples) + problem.controller.layout.nw
+
+    def of(self, problems: Sequence[Problem]) -> tuple[np.ndarray, np.ndarray]:
+        """The initial loop states and parameter vectors of ``problems``.
+
+        Parameters
+        ----------
+        problems : sequence of Problem
+            They must have the structure of :attr:`problem` (the same plant sizes, ``N``, ``Ts``).
+
+        Returns
+        -------
+        s0 : ndarray (runs, ns)
+        P : ndarray (runs, np)
+        """
+        ref = self.problem
+        s0 = np.empty((len(problems), self.ns))
+        P = np.empty((len(problems), ref.plant.np))
+        names: dict[tuple[int, int], tuple[str, ...]] = {}   # per plant and controller: checked once
+        for i, p in enumerate(problems):
+            structure = (id(p.plant), id(p.controller))
+            if structure not in names:
+                if (p.plant.nx, p.controller.layout.nw, p.plant.np) != \
+                        (ref.plant.nx, ref.controller.layout.nw, ref.plant.np):
+                    self._misfit(p)
+                names[structure] = p.plant.parameter_names
+            if (p.samples, p.Ts) != (ref.samples, ref.Ts):
+                self._misfit(p)
+            s0[i] = self.initial_state(p.x0, p.w0)
+            parameters = p.parameters
+            P[i] = [parameters[n] for n in names[structure]]
+        return s0, P
+
+    def _misfit(self, problem: Problem) -> None:
+        """Raise the error of a problem that does not fit the compiled loop."""
+        ref = self.problem
+        raise ValueError(f"problem {problem.name!r} does not fit this compiled horizon (N = "
+                         f"{ref.samples}, Ts = {ref.Ts:g} s, nx = {ref.plant.nx}, nw = "
+                         f"{ref.controller.layout.nw}, np = {ref.plant.np}): use compile_horizon(problem)")
+
+    def initial_state(self, x0: np.ndarray, w0: np.ndarray) -> np.ndarray:
+        """The loop state ``[x0; w0; x0 ...]`` of an initial state and weights (with a measurement
+        delay the remembered states start at ``x0``).
+
+        Parameters
+        ----------
+        x0 : ndarray (nx,)
+        w0 : ndarray (nw,)
+
+        Returns
+        -------
+        ndarray (ns,)
+        """
+        return np.concatenate([x0, w0] + [x0] * self.loop.delay_samples)
+
+    def noise(self, noise: np.ndarray | None, runs: int) -> np.ndarray | None:
+        """The noise tables of a call, checked against :attr:`loop`.
+
+        Parameters
+        ----------
+        noise : ndarray (runs, N + 1, nx) or None
+        runs : int
+
+        Returns
+        -------
+        ndarray or None
+            C-contiguous float64 (None for a loop without noise).
+        """
+        if not self.loop.noisy:
+            if noise is not None:
+                raise ValueError("this horizon has no measurement noise input (LoopModel.noise_std)")
+            return None
+        shape = (runs, self.problem.samples + 1, self.problem.plant.nx)
+        if noise is None or np.shape(noise) != shape:
+            raise ValueError(f"noise: a noisy loop needs a noise table of shape {shape}, got "
+                             f"{None if noise is None else np.shape(noise)}")
+        return np.ascontiguousarray(noise, dtype=float)
