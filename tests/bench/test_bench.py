@@ -95,3 +95,23 @@ def test_c_loop_row_runs_the_scenario_problem_and_the_same_plant_built_in_python
     assert (f"problem from the scenario file ({row['scenario']['parameters']} runtime parameters)"
             in text and "the same plant built in Python (0 runtime parameters)" in text)
     assert "scenario-built / Python-built wall" in text
+
+
+def test_sample_parts_row_times_the_parts_and_the_lanes():
+    """Section 5: the controller step, the RK4 plant step and the sample function timed alone
+    in one harness, the fast path per sample one run at a time and in lanes; the table and the
+    two goals that use them."""
+    row = bench_rows.measure_row("sample_parts", TINY)
+    assert "missing" not in row, row.get("missing")
+    parts = row["parts"]
+    assert list(parts) == ["controller_step", "plant_rk4", "sample"]
+    assert (parts["controller_step"]["exp"], parts["plant_rk4"]["exp"], parts["sample"]["exp"]) == (36, 0, 36)
+    assert all(p["ns"] > 0 and p["floor_ns"] > 0 for p in parts.values())
+    assert row["sum_ns"] == parts["controller_step"]["ns"] + parts["plant_rk4"]["ns"]
+    assert row["fast_ns"] > 0 and row["metrics_ns"] > 0
+    assert ("lanes_ns" in row) == (row["lanes"] > 1) == ("metrics_lanes_ns" in row)
+    text = bench_report.format_table({"rows": {"sample_parts": row}, "config": asdict(TINY),
+                                      "machine": {"cpu": "cpu", "cores": 2, "python": "3"}, "casadi": "3"})
+    assert "5. One sample of the 20 s" in text and "sum of the two parts" in text
+    assert "fast path per sample <= 1.2x its parts alone" in text
+    assert ("runs per CPU-second >= 1.5x one at a time" in text) == (row["lanes"] > 1)

@@ -67,4 +67,4 @@ def test_report_judges_goals_only_on_unloaded_figures():
     assert _status(texts[False, 1.5], goal) == "missed"
     assert _status(texts[True, 1.9], goal) == "not judged"
     assert "LOADED (load above" in texts[True, 1.9] and "LOADED (load above" not in texts[False, 1.9]
-    assert "| 200  | 2       | 190.0  | 1.90x" in texts[False, 1.9]
+    assert "| 200  | 2       | 1     | 190.0  | 1.90x" in texts[False, 1.9]

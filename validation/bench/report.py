@@ -62,6 +62,19 @@ def _goals(rows: dict) -> list[tuple[str, bool | None, str]]:
     if "double" in native:
         total = native["double"]["generate_s"] + native["double"]["compile_s"]
         goals.append(("codegen + compile <= 2 s", _judged(total <= 2.0, native), f"{total:.2f} s"))
+    parts = rows.get("sample_parts", {})
+    if "fast_ns" in parts:
+        ratio = parts["fast_ns"] / parts["sum_ns"]
+        goals.append(("fast path per sample <= 1.2x its parts alone (controller step + RK4 plant step)",
+                      _judged(ratio <= 1.2, parts),
+                      f"{ratio:.2f}x ({parts['fast_ns']:.0f} ns vs {parts['parts']['controller_step']['ns']:.0f} + "
+                      f"{parts['parts']['plant_rk4']['ns']:.0f} ns; the sample function alone "
+                      f"{parts['parts']['sample']['ns']:.0f} ns)"))
+    for key, single, what in (("lanes_ns", "fast_ns", "full trajectories"), ("metrics_lanes_ns", "metrics_ns", "metrics only")):
+        if key in parts:
+            gain = parts[single] / parts[key]
+            goals.append((f"lanes ({parts['lanes']} runs at once, {what}): runs per CPU-second >= 1.5x one at a time",
+                          _judged(gain >= 1.5, parts), f"{gain:.2f}x ({parts[key]:.0f} vs {parts[single]:.0f} ns per sample)"))
     batch = rows.get("batch", {}).get("table", {})
     for n in sorted({v["runs"] for v in batch.values() if v["runs"] >= 200}):
         one, two = batch.get(f"{n}x1"), batch.get(f"{n}x2")
@@ -93,6 +106,26 @@ def _batch_cause(one: dict, two: dict) -> str:
 def _conditions(row: dict) -> str:
     """The conditions of a measurement as one cell."""
     return Conditions.from_dict(row["conditions"]).describe() if "conditions" in row else ""
+
+
+def _parts_section(parts: dict) -> list[str]:
+    """Section 5: one fast-path sample against its parts alone, and in lanes."""
+    if "fast_ns" not in parts:
+        return ["5. One sample against its parts: " + (_missing(parts) or "not measured"), ""]
+    named = {"controller_step": "controller step alone (CasADi C of Controller.step)",
+             "plant_rk4": "plant RK4 step alone (CasADi C of plant_step_function)",
+             "sample": "the fast path's sample function alone (both, time terms as inputs)"}
+    lines = [(named[k], f"{v['ns']:.0f} ns", f"{v['floor_ns']:.0f} ns ({v['exp']} exp, {v['cos']} cos)")
+             for k, v in parts["parts"].items()]
+    lines.append(("sum of the two parts", f"{parts['sum_ns']:.0f} ns", ""))
+    lines += [("fast path per sample, one run at a time, full trajectories", f"{parts['fast_ns']:.0f} ns", ""),
+              ("fast path per sample, one run at a time, metrics only", f"{parts['metrics_ns']:.0f} ns", "")]
+    for key, what in (("lanes_ns", "full trajectories"), ("metrics_lanes_ns", "metrics only")):
+        if key in parts:
+            lines.append((f"fast path per run and sample, {parts['lanes']} lanes, {what}", f"{parts[key]:.0f} ns", ""))
+    return ["5. One sample of the 20 s \"paper\" loop against its parts (CPU time per call of one thread, the "
+            "fast path's compiler and flags, best of the repeats; " + _conditions(parts) + ")",
+            *_table(("what", "per call", "its exp and cos calls alone"), lines), ""]
 
 
 def format_table(report: dict) -> str:
@@ -189,14 +222,16 @@ def format_table(report: dict) -> str:
                 cell = tab[f"{n}x{k}"]
                 speed = cell["runs_per_s"] / tab[f"{n}x{threads[0]}"]["runs_per_s"]
                 c_cpu = f"{sum(cell['c_thread_cpu_s']):.2f}" if "c_thread_cpu_s" in cell else ""
-                lines.append((n, k, f"{cell['runs_per_s']:.1f}", f"{speed:.2f}x", c_cpu, _conditions(cell)))
+                lines.append((n, k, cell.get("lanes", 1), f"{cell['runs_per_s']:.1f}", f"{speed:.2f}x", c_cpu,
+                              _conditions(cell)))
         title = f"4. Batch throughput (full trajectories, {batch['T']:g} s horizon per run"
         title += ", --quick: shorter runs)" if cfg["quick"] else ")"
         out += [title + f", peak memory {_mem(batch)}",
-                *_table(("runs", "threads", "runs/s", f"/ {threads[0]} thread", "C threads CPU s",
+                *_table(("runs", "threads", "lanes", "runs/s", f"/ {threads[0]} thread", "C threads CPU s",
                          "conditions (load average before -> after, process CPU, other processes)"), lines), ""]
     else:
         out += ["4. Batch throughput: " + (_missing(batch) or "not measured"), ""]
+    out += _parts_section(_row(rows, "sample_parts"))
     lines = [(name, _conditions(row) or _missing(row) or "") for name, row in rows.items()]
     out += ["Measurement conditions of each row (its own process: load average before -> after, its CPU "
             "time, cores other processes used; LOADED: a figure of contention, not of capacity)",

@@ -5,7 +5,8 @@ its peak memory.
 Sections: (1) one controller step; (2) the "paper" loop (real-time factor and ratio to the fast
 path, per simulated second, so rows with a shorter ``--quick`` horizon stay comparable; the C
 controller in the loop for the scenario-built problem and the same plant built in Python);
-(3) code generation + compile time; (4) batch throughput.
+(3) code generation + compile time; (4) batch throughput; (5) one fast-path sample against its
+parts, and in lanes.
 """
 from __future__ import annotations
 
@@ -255,6 +256,7 @@ def _row_batch(cfg: BenchConfig) -> dict:
 
     with tempfile.TemporaryDirectory(prefix="nnbs-bench-cache-") as cache:
         compiled = compile_horizon(_problem(cfg.batch_T), CompileOptions(cache_dir=Path(cache)))
+        compiled.prepare_lanes()                 # every size with enough runs uses them
         rng = np.random.default_rng(0)
         table = {}
         for n in cfg.batch_runs:
@@ -268,8 +270,58 @@ def _row_batch(cfg: BenchConfig) -> dict:
                     "runs": n, "threads": threads, "wall_s": wall, "runs_per_s": n / wall,
                     "c_s": stats["c_s"], "python_s": stats["python_s"], "cpu_s": probe.conditions.cpu_s,
                     "cores_used": probe.conditions.cores_used, "c_thread_cpu_s": stats["c_thread_cpu_s"],
-                    "conditions": probe.conditions.to_dict()}
+                    "lanes": stats["lanes"], "conditions": probe.conditions.to_dict()}
     return {"T": cfg.batch_T, "table": table}
+
+
+def _cpu_per_sample(compiled, problems, metrics: bool = False) -> float:
+    """CPU seconds of the C thread per run and sample of one call on one thread: full runs of
+    ``run_batch``, or ``run_metrics``."""
+    import numpy as np
+    if metrics:
+        s0 = np.stack([compiled.initial_state(p.x0, p.w0) for p in problems])
+        compiled.run_metrics(s0, np.stack([p.p for p in problems]))
+        cpu = sum(compiled.metrics_threads.cpu_s)
+    else:
+        compiled.run_batch(problems, 1, collect=lambda r: r.status)
+        cpu = sum(compiled.batch_stats["c_thread_cpu_s"])
+    return cpu / (len(problems) * (compiled.problem.samples + 1))
+
+
+def _row_sample_parts(cfg: BenchConfig) -> dict:
+    """One sample of the fast path against its parts timed alone (CasADi's C of the controller
+    step and of the plant RK4 step, the sample function, :mod:`nnbs.bench.parts`) with the fast
+    path's compiler and flags, and the fast path itself per sample: one run at a time, and in
+    lanes (four runs at once per thread), full trajectories and metrics only (C thread CPU time).
+    Measured in turn ``repeats`` times; each figure is its best (contention only adds time)."""
+    import numpy as np
+    from nnbs.sim.fast.cache import FIXED_FLAGS
+    from nnbs.sim.fast.horizon import CompileOptions, compile_horizon
+
+    from nnbs.codegen.native import CompilerOptions
+
+    from .parts import PartsHarness
+    p = _problem()
+    with tempfile.TemporaryDirectory(prefix="nnbs-bench-") as tmp:
+        options = CompileOptions(cache_dir=Path(tmp) / "cache")
+        harness = PartsHarness(p, CompilerOptions(options.compiler, (*options.flags, FIXED_FLAGS[0])),
+                               Path(tmp) / "parts")                 # the flags and -ffp-contract=off
+        compiled = compile_horizon(p, options)
+        lanes = compiled.prepare_lanes()
+        runs = [p.with_parameters({"plant.m": float(m)}) for m in np.linspace(0.45, 0.55, lanes)]
+        calls = {"fast_ns": ([p], False), "metrics_ns": ([p], True)}
+        if lanes > 1:
+            calls.update(lanes_ns=(runs, False), metrics_lanes_ns=(runs, True))
+        best: dict = {}
+        for _ in range(cfg.repeats):
+            for label, part in harness.run(cfg.harness_steps).items():
+                if label not in best or part["ns"] < best[label]["ns"]:
+                    best[label] = part
+            for key, (problems, metrics) in calls.items():
+                best[key] = min(best.get(key, float("inf")), 1e9 * _cpu_per_sample(compiled, problems, metrics))
+    parts = {label: best.pop(label) for label in list(best) if not label.endswith("_ns")}
+    return {"parts": parts, "lanes": lanes, **best,
+            "sum_ns": parts["controller_step"]["ns"] + parts["plant_rk4"]["ns"]}
 
 
 def _row_c_loop(cfg: BenchConfig) -> dict:
@@ -295,7 +347,7 @@ ROWS: dict[str, Callable[[BenchConfig], dict]] = {
     "imports": _row_imports, "step_numpy": _row_step_numpy, "step_casadi": _row_step_casadi,
     "step_ctypes": _row_step_ctypes, "native": _row_native, "loop_python": _row_loop_python,
     "loop_iosys": _row_loop_iosys, "loop_integrator": _row_loop_integrator,
-    "loop_fast": _row_loop_fast, "c_loop": _row_c_loop, "batch": _row_batch,
+    "loop_fast": _row_loop_fast, "sample_parts": _row_sample_parts, "c_loop": _row_c_loop, "batch": _row_batch,
 }
 
 
