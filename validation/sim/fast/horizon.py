@@ -181,12 +181,12 @@ class CompiledHorizon:
         return choice
 
     def initial_state(self, x0: np.ndarray, w0: np.ndarray) -> np.ndarray:
-        """The loop state of an initial state and weights (:meth:`LoopInputs.initial_state`).
+        """The loop state of an initial state and weights: :meth:`LoopInputs.initial_state` here.
 
         Parameters
         ----------
-        x0 : ndarray (nx,)
-        w0 : ndarray (nw,)
+        x0, w0 : ndarray
+            As there.
 
         Returns
         -------
@@ -315,20 +315,17 @@ class CompiledHorizon:
 
     def run_batch(self, problems: Sequence[Problem], threads: int = 1,
                   collect: Callable[[SimulationResult], Any] | None = None) -> list:
-        """Run many problems of this structure (:func:`nnbs.sim.fast.batch.run_batch`).
+        """Run many problems of this structure: :func:`nnbs.sim.fast.batch.run_batch` here.
 
         Parameters
         ----------
-        problems : sequence of Problem
-        threads : int
-            C threads (>= 1).
-        collect : callable, optional
-            Applied to each :class:`~nnbs.sim.results.SimulationResult`.
+        problems, threads, collect
+            As there.
 
         Returns
         -------
         list
-            ``collect(result)`` per problem, in order (default: the results themselves).
+            ``collect(result)`` per problem, in order.
         """
         return run_batch(self, problems, threads, collect)
 
