@@ -279,3 +279,32 @@ def test_lanes_equal_single_runs(options, monkeypatch):
     one_by_one = np.concatenate([noisy.run_metrics(s0[i:i + 1], P[i:i + 1], noise[i:i + 1]) for i in range(runs)])
     assert np.array_equal(in_lanes, one_by_one, equal_nan=True)
     assert 0 < (in_lanes[:, 1] > 0).sum() < runs                  # some diverged, some did not
+
+
+def test_the_c_call_releases_the_gil(options):
+    """Another Python thread keeps running while the C threads simulate: it records times inside
+    the call (with the GIL held through the call it could record none there)."""
+    import threading
+    import time
+    compiled = compile_horizon(problem(T=0.3), options)
+    problems = [replace(compiled.problem, x0=np.full(8, 0.001 * k)) for k in range(40)]
+    compiled.run_batch(problems, threads=1)          # the time grid and the library choice, once
+    seen, stop = [], threading.Event()
+
+    def watch():
+        while not stop.is_set():
+            seen.append(time.perf_counter())
+            time.sleep(0.001)
+    watcher = threading.Thread(target=watch)
+    watcher.start()
+    try:
+        start = time.perf_counter()
+        compiled.run_batch(problems, threads=1, collect=lambda r: r.status)
+        end = time.perf_counter()
+    finally:
+        stop.set()
+        watcher.join()
+    c_start = start + 0.25 * (end - start)
+    c_end = end - 0.25 * (end - start)
+    assert compiled.batch_stats["c_s"] > 0.5 * (end - start)        # the call is mostly C
+    assert sum(c_start < t < c_end for t in seen) >= 3
