@@ -5,6 +5,7 @@ import os
 import socket
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 if os.environ.get("PYTEST_XDIST_WORKER"):
@@ -24,6 +25,16 @@ from nnbs.scenarios.schema import load_scenario
 
 #: NNBS_NO_SKIPS=1 (CI) turns every skip into a failure (tests/no_skips.py).
 pytest_plugins = ["no_skips"]
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(items):
+    """Every test module is one ``xdist_group`` (README's test command runs ``--dist loadgroup``):
+    all of a module's tests run on one xdist worker, so its module-scoped fixtures (a tuning
+    study, a Dask cluster, a bench report) are built once instead of once per worker."""
+    for item in items:
+        if item.get_closest_marker("xdist_group") is None:
+            item.add_marker(pytest.mark.xdist_group(item.nodeid.split("::", 1)[0]))
 
 
 
@@ -102,27 +113,61 @@ def _stop(proc: subprocess.Popen) -> None:
             proc.wait(10)
 
 
-@pytest.fixture()
-def cluster(tmp_path):
-    """A real ``dask scheduler`` and two ``dask worker`` processes (no nanny, one thread each)
-    on 127.0.0.1; yields ``(address, worker processes)``; every process is stopped afterwards."""
-    from distributed import Client
-    dask = str(Path(sys.executable).with_name("dask"))
-    port = _free_port()
-    address = f"tcp://127.0.0.1:{port}"
-    procs = []
-    log = open(tmp_path / "dask.log", "w")
-    try:
-        procs.append(subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port),
-                                       "--no-dashboard"], stdout=log, stderr=log, cwd=tmp_path))
-        workers = [subprocess.Popen([dask, "worker", address, "--nthreads", "1", "--no-nanny",
-                                     "--host", "127.0.0.1", "--no-dashboard"], stdout=log, stderr=log,
-                                    cwd=tmp_path) for _ in range(2)]
-        procs += workers
-        with Client(address, timeout="30s") as client:
-            client.wait_for_workers(2, timeout=60)
-        yield address, workers
-    finally:
-        for proc in reversed(procs):
+class _Cluster:
+    """A real ``dask scheduler`` and ``dask worker`` processes (no nanny, one thread each) on
+    127.0.0.1, their output in ``log``."""
+
+    def __init__(self, folder: Path, workers: int = 2):
+        self.dask, self.folder = str(Path(sys.executable).with_name("dask")), folder
+        port = _free_port()
+        self.address = f"tcp://127.0.0.1:{port}"
+        self.log = open(folder / "dask.log", "w")
+        self.scheduler = self._start("scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard")
+        self.workers: list[subprocess.Popen] = []
+        self.size = workers
+        try:
+            self.revive()
+        except BaseException:
+            self.stop()
+            raise
+
+    def _start(self, *args: str) -> subprocess.Popen:
+        return subprocess.Popen([self.dask, *args], stdout=self.log, stderr=self.log, cwd=self.folder)
+
+    def revive(self) -> None:
+        """Replace the workers that have exited (a test killed one) and wait until all are up."""
+        from distributed import Client
+        self.workers = [w for w in self.workers if w.poll() is None]
+        while len(self.workers) < self.size:
+            self.workers.append(self._start("worker", self.address, "--nthreads", "1", "--no-nanny",
+                                            "--host", "127.0.0.1", "--no-dashboard"))
+        pids, deadline = {w.pid for w in self.workers}, time.monotonic() + 60
+        with Client(self.address, timeout="30s") as client:
+            # until the scheduler has exactly these workers (a killed one is gone, new ones are in)
+            while len(client.scheduler_info()["workers"]) != self.size or set(client.run(os.getpid).values()) != pids:
+                assert time.monotonic() < deadline, f"Dask workers did not come up: {self.folder / 'dask.log'}"
+                time.sleep(0.1)
+
+    def stop(self) -> None:
+        for proc in [*reversed(self.workers), self.scheduler]:
             _stop(proc)
-        log.close()
+        self.log.close()
+
+
+@pytest.fixture(scope="session")
+def _dask_cluster(tmp_path_factory):
+    """One cluster per test process (every test module runs on one xdist worker: its start-up,
+    about 15 CPU s, is paid once, not per test)."""
+    cluster = _Cluster(tmp_path_factory.mktemp("dask"))
+    try:
+        yield cluster
+    finally:
+        cluster.stop()
+
+
+@pytest.fixture()
+def cluster(_dask_cluster):
+    """``(address, worker processes)`` of a real Dask scheduler with two live workers (a worker
+    that an earlier test killed is replaced first)."""
+    _dask_cluster.revive()
+    return _dask_cluster.address, list(_dask_cluster.workers)

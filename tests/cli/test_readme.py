@@ -16,7 +16,7 @@ def _blocks(lang: str, page: Path = README) -> list[str]:
 def test_readme_starts_with_the_two_commands():
     bash = _blocks("bash")
     assert bash[0].strip().endswith("pip install -e . && nnbs demo")
-    assert bash[1].strip().endswith('pip install -e ".[test]" && python -m pytest -q -n auto')
+    assert bash[1].strip().endswith('pip install -e ".[test]" && python -m pytest -q -n auto --dist loadgroup')
     ci = (README.parent / ".ci" / "run").read_text()
     # CI runs the README's second bash block verbatim: the line it extracts is that block
     extract = re.search(r"test_command=\$\((awk .*) README\.md\)", ci).group(1)

@@ -134,8 +134,7 @@ def test_no_candidate_compiles_after_the_first_loop(short, reference, tmp_path, 
     assert cache.COMPILE_COUNT[0] - before == 1
     assert len(list((tmp_path / "fresh").rglob("*.so"))) == 1
     assert len({tuple(t.params.values()) for t in result.study.trials}) > 1
-    result.save(tmp_path / "out")
-    assert (tmp_path / "out" / "trials.csv").read_text() == (reference / "trials.csv").read_text()
+    assert result.trials_csv() == (reference / "trials.csv").read_text()        # (save() is tested below)
 
 
 def test_the_lanes_library_gives_the_same_metrics_per_candidate(short):
@@ -160,9 +159,10 @@ def test_the_lanes_library_gives_the_same_metrics_per_candidate(short):
 
 def test_a_real_scheduler_and_two_workers_give_the_same_trials_csv(short, reference, cluster, tmp_path):
     out = tmp_path / "dask"
-    assert main(_cli(short, out, "--quiet", "--scheduler", cluster[0])) == 0
+    assert main(_cli(short, out, "--quiet", "--scheduler", cluster[0], "--no-figures")) == 0
     assert (out / "trials.csv").read_text() == (reference / "trials.csv").read_text()
     assert _held_out(out) == _held_out(reference)
+    assert not list(out.glob("*.png")) and (out / "tuned.toml").read_bytes() == (reference / "tuned.toml").read_bytes()
 
 
 def _held_out(out: Path) -> dict:
@@ -202,7 +202,7 @@ def test_ctrl_c_then_resume_gives_the_same_study(short, reference, tmp_path):
             proc.kill()
     told = _told(out / "study.db")
     assert 2 <= told < 4 and not (out / "trials.csv").exists()
-    assert main(_cli(short, out, "--quiet", "--resume")) == 0
+    assert main(_cli(short, out, "--quiet", "--resume", "--no-figures")) == 0
     assert (out / "trials.csv").read_text() == (reference / "trials.csv").read_text()
     assert json.loads((out / "report.json").read_text())["study"]["resumed_from"] == told
 

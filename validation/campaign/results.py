@@ -8,7 +8,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from scipy.stats import spearmanr
 
 from nnbs.sim.fast.horizon import FAILURES, METRIC_FIELDS
 
@@ -16,6 +15,14 @@ __all__ = ["CampaignResult", "PERCENTILES", "WORST"]
 
 PERCENTILES = (50, 90, 99)   #: RMSE percentiles of the summary (plus the max)
 WORST = 10                   #: worst runs listed in the summary
+
+
+def _spearman(x: np.ndarray, y: np.ndarray) -> float:
+    """Spearman's rank correlation of ``x`` and ``y`` (n,). scipy.stats is imported here, not at
+    the top: it takes about 1 s, which every process importing the campaign (a Dask worker, each
+    CLI command) would pay without ever summarising."""
+    from scipy.stats import spearmanr
+    return float(spearmanr(x, y).statistic)
 
 
 def _num(v: float) -> float | None:
@@ -175,7 +182,7 @@ class CampaignResult:
                 x, y = self.values[ok, i], self.rmse(c)[ok]
                 rho = np.nan
                 if ok.sum() > 2 and np.ptp(x) > 0 and np.ptp(y) > 0:
-                    rho = float(spearmanr(x, y).statistic)
+                    rho = _spearman(x, y)
                 out[key][c] = _num(rho)
         return out
 
@@ -192,7 +199,7 @@ class CampaignResult:
         for i, key in enumerate(self.keys):
             x = self.values[:, i]
             ok = 0 < failed.sum() < self.runs and np.ptp(x) > 0
-            out[key] = _num(float(spearmanr(x, failed).statistic)) if ok else None
+            out[key] = _num(_spearman(x, failed)) if ok else None
         return out
 
     def worst(self, n: int = WORST) -> list[int]:

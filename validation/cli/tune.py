@@ -69,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
     result = tune(problem, campaign, spec, db, engine="dask" if (args.dask or args.scheduler) else "local",
                   threads=args.threads, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
                   name=args.name, template=Path(path).read_text(), progress=printer, say=say)
-    result.save(out)
+    result.save(out, figures=not args.no_figures)
     print(result.summary(), end="")
     print(f"wrote {out} ({time.perf_counter() - start:.0f} s)")
     return 0
@@ -92,4 +92,5 @@ def add_parser(subparsers) -> None:
     p.add_argument("--name", default=None, help="the tuned scenario's name (default: <scenario>-tuned)")
     add_engine_arguments(p)
     p.add_argument("--resume", action="store_true", help="continue the study in --out/study.db")
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.set_defaults(func=run)

@@ -217,13 +217,15 @@ class TuneResult:
         from .figures import history_figure, nominal_figure, pareto_figure
         return dict(zip(FIGURES, (pareto_figure(self), history_figure(self), nominal_figure(self))))
 
-    def save(self, out_dir) -> list[Path]:
-        """Write tuned.toml, trials.csv, report.md, report.json and the figures (PNG) into
-        ``out_dir``, all or nothing; returns the paths.
+    def save(self, out_dir, figures: bool = True) -> list[Path]:
+        """Write tuned.toml, trials.csv, report.md, report.json and, with ``figures``, the
+        figures (PNG) into ``out_dir``, all or nothing; returns the paths.
 
         Parameters
         ----------
         out_dir : os.PathLike
+        figures : bool
+            Also the figures of :meth:`plot`.
 
         Returns
         -------
@@ -234,4 +236,4 @@ class TuneResult:
         files = {out / "tuned.toml": self.tuned_text.encode(), out / "trials.csv": self.trials_csv().encode(),
                  out / "report.md": self.summary().encode(),
                  out / "report.json": json_bytes(self.to_dict())}
-        return write_files_atomic({**files, **png_files(self.plot(), out)})
+        return write_files_atomic({**files, **(png_files(self.plot(), out) if figures else {})})
