@@ -205,7 +205,7 @@ def test_batch_chunks_reuse_buffers_safely(options, monkeypatch):
         kept = compiled.run_batch(problems, threads, collect=lambda r: r.x)   # views stay alive
         for e, f, k in zip(expected, finals, kept):
             assert np.array_equal(f, e.x[-1]) and np.array_equal(k, e.x)
-        per_chunk = threads * compiled.batch_stats["lanes"]        # one run per thread and lane
+        per_chunk = compiled.batch_stats["lanes"]                  # one run per lane
         assert compiled.batch_stats["chunks"] == -(-9 // per_chunk) and compiled.batch_stats["c_s"] > 0
 
 

@@ -21,8 +21,10 @@ from nnbs.scenarios import PlantModel, Scenario, known_plants, parse_scenario, p
 from nnbs.scenarios.build import build_problem
 from nnbs.scenarios.origin import origin_plants, scenario_of
 from nnbs.sim.fast.cache import LANES_COMPILE_SAMPLES
+from nnbs.sim.fast.batch import CHUNKS_PER_THREAD
 from nnbs.sim.fast.horizon import compile_horizon
 from nnbs.sim.fast.metrics import metric_columns
+from nnbs.sim.fast.workers import on_workers
 
 from .keys import Target, resolve_keys
 from .sampling import draw_values, loop_inputs
@@ -33,6 +35,9 @@ __all__ = ["CampaignJob", "LOCAL_ONLY", "Prepared", "prepare", "prepared", "run_
 #: Runs per C call when the loop is noisy (each run's noise table is (N + 1) x nx doubles: 1.3 MB
 #: for 20 s at 1 kHz), so a chunk's memory stays bounded.
 NOISY_BATCH = 16
+#: Runs per C call at least when a chunk is split between worker threads (a C thread evaluates
+#: four runs at once, see :class:`nnbs.sim.fast.cache.LoopLibraries`).
+LANE_RUNS = 4
 
 
 @dataclass(frozen=True)
@@ -226,20 +231,31 @@ def run_chunk(job: CampaignJob, start: int, stop: int, threads: int = 1,
     runs = np.arange(start, stop)
     values = draw_values(p.spec, p.targets, runs)
     step = NOISY_BATCH if p.spec.loop.noisy else max(1, len(runs))
+    if threads > 1:      # several calls per worker, at least one run per lane each
+        step = min(step, max(LANE_RUNS, -(-len(runs) // (threads * CHUNKS_PER_THREAD))))
     batches = [slice(a, a + step) for a in range(0, len(runs), step)]
 
     def inputs(b: slice):
         return loop_inputs(p.problem, p.spec, p.targets, runs[b], values[b], p.horizon.initial_state, gains)
 
-    parts = []
-    # the next batch's inputs (its noise tables, ~2 ms per run) are made while C runs this one
-    with ThreadPoolExecutor(max_workers=1) as pool:
-        pending = pool.submit(inputs, batches[0]) if batches else None
-        for n in range(len(batches)):
-            ready = pending.result()
-            if n + 1 < len(batches):
-                pending = pool.submit(inputs, batches[n + 1])
-            parts.append(p.horizon.run_metrics(ready.s0, ready.P, ready.noise, threads,
-                                               p.spec.window_start))
+    parts: list = [None] * len(batches)
+    if threads > 1:
+        # workers each make a batch's inputs, then run it in a single-threaded C call (GIL
+        # released); none waits for another between batches
+        def one_batch(i: int, w: int) -> None:
+            ready = inputs(batches[i])
+            parts[i] = p.horizon.run_metrics(ready.s0, ready.P, ready.noise, 1, p.spec.window_start)
+        p.horizon.grid(0)                                  # made once, before the workers
+        p.horizon.library_for(step, 1)
+        on_workers(len(batches), threads, one_batch)
+    else:
+        # the next batch's inputs (its noise tables, ~2 ms per run) are made while C runs this one
+        with ThreadPoolExecutor(max_workers=1) as pool:
+            pending = pool.submit(inputs, batches[0]) if batches else None
+            for n in range(len(batches)):
+                ready = pending.result()
+                if n + 1 < len(batches):
+                    pending = pool.submit(inputs, batches[n + 1])
+                parts[n] = p.horizon.run_metrics(ready.s0, ready.P, ready.noise, threads, p.spec.window_start)
     metrics = np.concatenate(parts) if parts else np.empty((0, 0))
     return start, values, metrics

@@ -41,7 +41,7 @@ from nnbs.sim.sampled import block_length
 from .batch import chunk_results, run_batch, simulate_batch
 from .cache import COMPILE_COUNT, CompileOptions, LoopLibraries, library_key, load_library, sample_parts
 from .inputs import LoopInputs
-from .library import BufferPool, Chunk, LoopLibrary, ThreadStats
+from .library import POOL_SIZE, BufferPool, Chunk, LoopLibrary, ThreadStats
 from .metrics import FAILURES, METRIC_FIELDS, metric_columns, metrics_layout
 
 __all__ = ["CompileOptions", "CompiledHorizon", "library_key", "compile_horizon",
@@ -93,10 +93,11 @@ class CompiledHorizon:
         self._inputs = LoopInputs(problem, self.loop)
         self._ns = self._inputs.ns
         self._ny = output_rows(problem)
-        #: Of the last :meth:`run_batch`: ``c_s`` seconds in the C calls (summed over chunks),
-        #: ``python_s`` seconds assembling and collecting results, ``wall_s``, ``cpu_s``
-        #: (process CPU time, all threads), ``chunks``, ``lanes`` (runs per thread at once), and
-        #: from the C pool's own counters ``c_thread_cpu_s`` (CPU seconds of each C thread) and
+        #: Of the last :meth:`run_batch`: ``c_s`` seconds in the C calls (summed over a worker's
+        #: chunks, the largest of the workers), ``python_s`` seconds assembling and collecting
+        #: results (all workers), ``wall_s``, ``cpu_s`` (process CPU time, all threads),
+        #: ``chunks``, ``workers``, ``lanes`` (runs per thread at once), and from the C pool's own
+        #: counters ``c_thread_cpu_s`` (CPU seconds of each worker's C thread) and
         #: ``c_thread_runs``.
         self.batch_stats: dict[str, Any] = {}
         #: What the C threads of the last :meth:`run_metrics` did (the pool's own counters).
@@ -228,14 +229,16 @@ class CompiledHorizon:
                                      self._inputs.noise(noise, n), self.problem.plant.nx, bounds, lanes)
         return Chunk(buffers, scan, threads_used, time.perf_counter() - start)
 
-    def release(self, chunk: Chunk) -> None:
+    def release(self, chunk: Chunk, keep: int = POOL_SIZE) -> None:
         """Offer a chunk's output buffers back to the pool (reused once no result refers to them).
 
         Parameters
         ----------
         chunk : Chunk
+        keep : int
+            Buffer sets the pool keeps (:meth:`~nnbs.sim.fast.library.BufferPool.give`).
         """
-        self._pool.give(chunk.buffers)
+        self._pool.give(chunk.buffers, keep)
 
     @property
     def bytes_per_run(self) -> int:

@@ -265,15 +265,17 @@ class BufferPool:
                     return self._pool.pop(k)
         return [np.empty((n, *shape)) for shape in self.shapes]
 
-    def give(self, buffers: list[np.ndarray]) -> None:
+    def give(self, buffers: list[np.ndarray], keep: int = POOL_SIZE) -> None:
         """Offer buffers back (reused only once no result refers to them); the pool keeps the
-        last :data:`POOL_SIZE` sets.
+        last ``keep`` sets.
 
         Parameters
         ----------
         buffers : list of ndarray
             A set of :meth:`take`.
+        keep : int
+            Sets kept (default :data:`POOL_SIZE`; a batch on several workers keeps one each).
         """
         with self._lock:
             self._pool.append(buffers)
-            del self._pool[:-POOL_SIZE]
+            del self._pool[:-max(1, keep)]
