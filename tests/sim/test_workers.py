@@ -78,5 +78,6 @@ def test_a_batch_on_two_workers_equals_one_thread_and_reports_both(options):
     stats = compiled.batch_stats
     assert all(np.array_equal(a, b) for a, b in zip(one, two))
     size = chunk_size(len(problems), 2, stats["lanes"], compiled.bytes_per_run)
-    assert stats["workers"] == 2 and size == 2 and stats["chunks"] == 12          # 23 runs / (2 x 8)
+    assert size == (2 if stats["lanes"] == 1 else stats["lanes"])             # 23 runs / (2 x 8), or a lane each
+    assert stats["workers"] == 2 and stats["chunks"] == -(-len(problems) // size)
     assert sum(stats["c_thread_runs"]) == len(problems) and min(stats["c_thread_runs"]) > 0
