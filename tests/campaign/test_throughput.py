@@ -54,3 +54,25 @@ def test_dask_tasks_split_chunks_evenly_and_cover_every_run():
     big = split_tasks([(a, a + 250) for a in range(0, 10000, 250)], 2)
     assert [(a, b) for _, a, b in big] == [(a, a + 250) for a in range(0, 10000, 250)]    # chunks as they are
     assert {b - a for _, a, b in split_tasks([(0, 40)], 2)} == {TASK_RUNS, 40 - 2 * TASK_RUNS}
+
+
+def test_the_one_worker_row_runs_on_one_core(monkeypatch):
+    """The one-worker row is confined to one CPU (the worker's noise thread and the scheduler
+    beside it made it use more than one), the others have every CPU; all come back after."""
+    import os
+    allowed = os.sched_getaffinity(0)
+    seen = []
+
+    def fake_campaign(problem, spec, **kw):
+        seen.append(len(os.sched_getaffinity(0)))
+        return SimpleNamespace(runs=10)
+    monkeypatch.setattr(throughput, "run_campaign", fake_campaign)
+    monkeypatch.setattr(throughput, "campaign_spec", lambda spec: spec)
+    result = throughput.measure_throughput("problem", {"runs": 10}, threads=2, workers=2)
+    one = 1 if len(allowed) > 1 else None
+    assert seen == [len(allowed), 1, len(allowed)] and os.sched_getaffinity(0) == allowed
+    assert [row.cores for row in result.rows] == [None, one, None]
+    assert ("dask x1 on 1 core:" in result.rows[1].line()) is (one == 1)
+    assert ("Dask x2 / Dask x1 (on 1 core) =" in result.summary()) is (one == 1)
+    with throughput.on_cores(None) as confined:
+        assert confined is None and os.sched_getaffinity(0) == allowed
