@@ -9,7 +9,6 @@ from __future__ import annotations
 import hashlib
 import json
 import threading
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
@@ -214,7 +213,7 @@ def run_chunk(job: CampaignJob, start: int, stop: int, threads: int = 1,
     start, stop : int
         Runs ``start .. stop - 1``.
     threads : int
-        C threads.
+        Worker threads, each making a batch's inputs and then running it on one C thread.
     gains : mapping of str to float, optional
         Gains and initial bias weights for every run of the chunk in place of the problem's
         (keys of :meth:`~nnbs.problem.Problem.with_gains`, e.g. ``channel.z.K[0]``): inputs of
@@ -239,23 +238,15 @@ def run_chunk(job: CampaignJob, start: int, stop: int, threads: int = 1,
         return loop_inputs(p.problem, p.spec, p.targets, runs[b], values[b], p.horizon.initial_state, gains)
 
     parts: list = [None] * len(batches)
-    if threads > 1:
-        # workers each make a batch's inputs, then run it in a single-threaded C call (GIL
-        # released); none waits for another between batches
-        def one_batch(i: int, w: int) -> None:
-            ready = inputs(batches[i])
-            parts[i] = p.horizon.run_metrics(ready.s0, ready.P, ready.noise, 1, p.spec.window_start)
-        p.horizon.grid(0)                                  # made once, before the workers
-        p.horizon.library_for(step, 1)
-        on_workers(len(batches), threads, one_batch)
-    else:
-        # the next batch's inputs (its noise tables, ~2 ms per run) are made while C runs this one
-        with ThreadPoolExecutor(max_workers=1) as pool:
-            pending = pool.submit(inputs, batches[0]) if batches else None
-            for n in range(len(batches)):
-                ready = pending.result()
-                if n + 1 < len(batches):
-                    pending = pool.submit(inputs, batches[n + 1])
-                parts[n] = p.horizon.run_metrics(ready.s0, ready.P, ready.noise, threads, p.spec.window_start)
+
+    # ``threads`` workers, each making a batch's inputs (its noise tables, ~2 ms per run) and then
+    # running it in a single-threaded C call (GIL released); none waits for another between
+    # batches, and no thread beyond the ``threads`` is busy (a Dask worker's one thread is one core)
+    def one_batch(i: int, w: int) -> None:
+        ready = inputs(batches[i])
+        parts[i] = p.horizon.run_metrics(ready.s0, ready.P, ready.noise, 1, p.spec.window_start)
+    p.horizon.grid(0)                                      # made once, before the workers
+    p.horizon.library_for(step, 1)
+    on_workers(len(batches), threads, one_batch)
     metrics = np.concatenate(parts) if parts else np.empty((0, 0))
     return start, values, metrics
