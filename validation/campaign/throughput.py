@@ -205,7 +205,7 @@ def measure_throughput(problem: Problem, spec: CampaignSpec | dict | str | os.Pa
     progress : callable, optional
         Called with each row as it is measured.
     baseline_cores : int or None
-        CPUs of the one-worker row (:func:`on_cores`; None: all).
+        CPUs of the one-worker row (``on_cores`` of this module; None: all).
 
     Returns
     -------
