@@ -20,7 +20,7 @@ from nnbs.scenarios import PlantModel, Scenario, known_plants, parse_scenario, p
 from nnbs.scenarios.build import build_problem
 from nnbs.scenarios.origin import origin_plants, scenario_of
 from nnbs.sim.fast.cache import LANES_COMPILE_SAMPLES
-from nnbs.sim.fast.batch import CHUNKS_PER_THREAD
+from nnbs.sim.fast.batch import worker_share
 from nnbs.sim.fast.horizon import compile_horizon
 from nnbs.sim.fast.metrics import metric_columns
 from nnbs.sim.fast.workers import on_workers
@@ -34,9 +34,6 @@ __all__ = ["CampaignJob", "LOCAL_ONLY", "Prepared", "prepare", "prepared", "run_
 #: Runs per C call when the loop is noisy (each run's noise table is (N + 1) x nx doubles: 1.3 MB
 #: for 20 s at 1 kHz), so a chunk's memory stays bounded.
 NOISY_BATCH = 16
-#: Runs per C call at least when a chunk is split between worker threads (a C thread evaluates
-#: four runs at once, see :class:`nnbs.sim.fast.cache.LoopLibraries`).
-LANE_RUNS = 4
 
 
 @dataclass(frozen=True)
@@ -231,7 +228,7 @@ def run_chunk(job: CampaignJob, start: int, stop: int, threads: int = 1,
     values = draw_values(p.spec, p.targets, runs)
     step = NOISY_BATCH if p.spec.loop.noisy else max(1, len(runs))
     if threads > 1:      # several calls per worker, at least one run per lane each
-        step = min(step, max(LANE_RUNS, -(-len(runs) // (threads * CHUNKS_PER_THREAD))))
+        step = min(step, max(p.horizon.options.lanes, worker_share(len(runs), threads)))
     batches = [slice(a, a + step) for a in range(0, len(runs), step)]
 
     def inputs(b: slice):

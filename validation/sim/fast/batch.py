@@ -34,7 +34,8 @@ from .workers import on_workers
 if TYPE_CHECKING:
     from .horizon import CompiledHorizon
 
-__all__ = ["CHUNK_BYTES", "CHUNKS_PER_THREAD", "chunk_results", "chunk_size", "run_batch", "simulate_batch"]
+__all__ = ["CHUNK_BYTES", "CHUNKS_PER_THREAD", "chunk_results", "chunk_size", "run_batch", "simulate_batch",
+           "worker_share"]
 
 #: Bytes of output buffers per batch chunk (runs go to C in chunks this size, or one run per
 #: lane: small enough that the allocator reuses the buffers instead of page-faulting fresh ones
@@ -110,8 +111,23 @@ def chunk_size(runs: int, threads: int, lanes: int, bytes_per_run: int) -> int:
     """
     size = CHUNK_BYTES // max(1, bytes_per_run)
     if threads > 1:
-        size = min(size, -(-runs // (threads * CHUNKS_PER_THREAD)))
+        size = min(size, worker_share(runs, threads))
     return max(lanes, size // lanes * lanes)
+
+
+def worker_share(runs: int, threads: int) -> int:
+    """Runs per call that give each of ``threads`` workers :data:`CHUNKS_PER_THREAD` calls of
+    ``runs`` (rounded up).
+
+    Parameters
+    ----------
+    runs, threads : int
+
+    Returns
+    -------
+    int
+    """
+    return -(-runs // (threads * CHUNKS_PER_THREAD))
 
 
 def run_batch(horizon: CompiledHorizon, problems: Sequence[Problem], threads: int = 1,
