@@ -237,6 +237,15 @@ def test_noise_depends_on_seed_and_run_only():
     assert abs(a.std() - 1.0) < 0.02 and abs(a.mean()) < 0.02
 
 
+def test_noise_table_written_in_place_is_the_same_table():
+    loop = LoopModel(noise_std=[1e-3, 1e-2] * 4)
+    buffer = np.full((1001, 8), np.nan)
+    assert noise_table(loop, 1000, 1, 7, out=buffer) is buffer
+    assert np.array_equal(buffer, noise_table(loop, 1000, 1, 7))
+    with pytest.raises(ValueError, match=r"\(1001, 8\)"):
+        noise_table(loop, 1000, 1, 7, out=np.empty((1000, 8)))
+
+
 # -- reproducibility ---------------------------------------------------------------------------
 def test_one_or_two_threads_and_chunking_give_the_same_runs(short, local):
     one = run_campaign(short[2], {**SPEC, "chunk": 7}, threads=1)

@@ -231,16 +231,18 @@ def run_chunk(job: CampaignJob, start: int, stop: int, threads: int = 1,
         step = min(step, max(p.horizon.options.lanes, worker_share(len(runs), threads)))
     batches = [slice(a, a + step) for a in range(0, len(runs), step)]
 
-    def inputs(b: slice):
-        return loop_inputs(p.problem, p.spec, p.targets, runs[b], values[b], p.horizon.initial_state, gains)
-
     parts: list = [None] * len(batches)
+    tables: list = [None] * threads          # each worker's noise tables, reused batch after batch
 
     # ``threads`` workers, each making a batch's inputs (its noise tables, ~2 ms per run) and then
     # running it in a single-threaded C call (GIL released); none waits for another between
     # batches, and no thread beyond the ``threads`` is busy (a Dask worker's one thread is one core)
     def one_batch(i: int, w: int) -> None:
-        ready = inputs(batches[i])
+        b = batches[i]
+        if p.spec.loop.noisy and tables[w] is None:
+            tables[w] = np.empty((step, p.problem.samples + 1, len(p.spec.loop.noise_std)))
+        ready = loop_inputs(p.problem, p.spec, p.targets, runs[b], values[b], p.horizon.initial_state, gains,
+                            tables[w])
         parts[i] = p.horizon.run_metrics(ready.s0, ready.P, ready.noise, 1, p.spec.window_start)
     p.horizon.grid(0)                                      # made once, before the workers
     p.horizon.library_for(step, 1)

@@ -129,7 +129,8 @@ class LoopInputs:
 
 
 def loop_inputs(problem: Problem, spec: CampaignSpec, targets: Sequence[Target], runs: Sequence[int],
-                values: np.ndarray, initial_state, gains: Mapping[str, float] | None = None) -> LoopInputs:
+                values: np.ndarray, initial_state, gains: Mapping[str, float] | None = None,
+                noise_buffer: np.ndarray | None = None) -> LoopInputs:
     """The loop inputs of a chunk of runs with their drawn values, without making a Problem
     per run.
 
@@ -150,6 +151,9 @@ def loop_inputs(problem: Problem, spec: CampaignSpec, targets: Sequence[Target],
     gains : mapping of str to float, optional
         Gains and initial bias weights of every run in place of the problem's
         (:meth:`~nnbs.problem.Problem.gain_inputs`); the varied keys are set after them.
+    noise_buffer : numpy.ndarray, optional
+        C-contiguous float64 (>= n, N + 1, nx) that the noise tables are written into (its first
+        n rows), in place of a new array: a caller running batch after batch reuses one.
 
     Returns
     -------
@@ -170,5 +174,8 @@ def loop_inputs(problem: Problem, spec: CampaignSpec, targets: Sequence[Target],
     s0 = np.stack([initial_state(x, w) for x, w in zip(X0, W0)]) if n else np.empty((0, 0))
     noise = None
     if spec.loop.noisy:
-        noise = np.stack([noise_table(spec.loop, problem.samples, spec.seed, k) for k in runs])
+        shape = (n, problem.samples + 1, len(spec.loop.noise_std))
+        noise = np.empty(shape) if noise_buffer is None or len(noise_buffer) < n else noise_buffer[:n]
+        for table, k in zip(noise, runs):
+            noise_table(spec.loop, problem.samples, spec.seed, k, out=table)
     return LoopInputs(s0, P, noise)
