@@ -352,11 +352,24 @@ def test_embedded_local_cluster_gives_the_same_runs(short):
 
 def test_dask_tasks_smaller_than_chunks_give_the_same_runs(short, monkeypatch):
     """Chunks split into Dask tasks (here 4 runs into 2 + 2) are joined back in run order: the
-    runs, their values and metrics equal the local engine's."""
+    runs, their values and metrics equal the local engine's. The embedded cluster's workers run
+    with its quiet settings (no profiler, slow monitors), Dask's defaults outside it."""
+    import dask
+    from distributed import default_client
+
     import nnbs.campaign.engines as engines
     monkeypatch.setattr(engines, "TASK_RUNS", 1)
     assert {b - a for _, a, b in engines.split_tasks([(0, 4)] * 6, 2)} == {2}
-    assert _csv(run_campaign(short[2], SPEC, engine="dask", workers=2)) == _csv(run_campaign(short[2], SPEC, threads=2))
+    keys = sorted(engines.EMBEDDED_CLUSTER_CONFIG)
+    seen = []
+
+    def progress(done, total, seconds):
+        if not seen:
+            seen.extend(default_client().run(lambda: [dask.config.get(k) for k in keys]).values())
+    result = run_campaign(short[2], SPEC, engine="dask", workers=2, progress=progress)
+    assert seen == [[engines.EMBEDDED_CLUSTER_CONFIG[k] for k in keys]] * 2
+    assert [dask.config.get(k) for k in keys] != seen[0]
+    assert _csv(result) == _csv(run_campaign(short[2], SPEC, threads=2))
 
 
 def test_a_python_problem_runs_locally_only_and_a_changed_structure_is_caught(short):

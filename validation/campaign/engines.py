@@ -15,7 +15,7 @@ from nnbs.problem import ProblemError
 
 from .job import LOCAL_ONLY, CampaignJob, run_chunk
 
-__all__ = ["CONNECT_TIMEOUT", "EngineError", "Engine", "LocalEngine", "DaskEngine", "make_engine", "split_tasks",
+__all__ = ["CONNECT_TIMEOUT", "EMBEDDED_CLUSTER_CONFIG", "EngineError", "Engine", "LocalEngine", "DaskEngine", "make_engine", "split_tasks",
            "TASKS_PER_THREAD", "TASK_RUNS"]
 
 Done = Callable[[int, np.ndarray, np.ndarray], None]
@@ -95,6 +95,15 @@ class LocalEngine(Engine):
         return f"local ({self.threads} thread{'s' * (self.threads > 1)})"
 
 
+#: Dask settings of the embedded LocalCluster: no statistical profiler (a thread sampling the
+#: task's stack every 10 ms), and the event loops' health checks and the memory and system
+#: monitors at 1 s, 1 s and 5 s (Dask's defaults: 20 ms, 100 ms, 500 ms). An idle cluster of two
+#: workers kept 0.10-0.13 cores busy with Dask's defaults, 0.015-0.018 with these
+#: (docs/guides/performance.md, "Both cores"); nobody looks at a dashboard of an embedded cluster.
+EMBEDDED_CLUSTER_CONFIG = {"distributed.worker.profile.enabled": False,
+                           "distributed.admin.tick.interval": "1s",
+                           "distributed.worker.memory.monitor-interval": "1s",
+                           "distributed.admin.system-monitor.interval": "5s"}
 #: Dask tasks per worker thread at least: chunks are split into tasks of at most
 #: ``runs / (threads x TASKS_PER_THREAD)`` runs (their results joined into the chunk's), so that
 #: the last tasks of a campaign are short and the workers finish together.
@@ -163,10 +172,10 @@ class DaskEngine(Engine):
         # workers forked from this process, where the campaign is prepared (problem built, loop
         # loaded): they start in a fraction of a second instead of importing everything again
         method = "fork" if sys.platform == "linux" else dask.config.get("distributed.worker.multiprocessing-method")
-        with dask.config.set({"distributed.worker.multiprocessing-method": method}):
+        with dask.config.set({**EMBEDDED_CLUSTER_CONFIG, "distributed.worker.multiprocessing-method": method}):
             cluster = LocalCluster(n_workers=self.workers or 2, threads_per_worker=1, processes=True,
                                    dashboard_address=None, silence_logs=40)
-        return Client(cluster), cluster
+            return Client(cluster), cluster
 
     def run(self, job: CampaignJob, chunks: Sequence[tuple[int, int]], done: Done) -> None:
         """See :meth:`Engine.run`."""
