@@ -110,17 +110,17 @@ def work(monkeypatch):
     import nnbs.campaign.engines as engines
     import nnbs.campaign.job as job
     counts = {"loops": 0, "chunks": 0}
-    compile_horizon_, run_chunk_ = job.compile_horizon, engines.run_chunk
+    compile_horizon_, run_chunks_ = job.compile_horizon, engines.run_chunks
 
     def counted_compile(*args, **kwargs):
         counts["loops"] += 1
         return compile_horizon_(*args, **kwargs)
 
-    def counted_chunk(*args, **kwargs):
-        counts["chunks"] += 1
-        return run_chunk_(*args, **kwargs)
+    def counted_chunks(job, chunks, *args, **kwargs):
+        counts["chunks"] += len(chunks)
+        return run_chunks_(job, chunks, *args, **kwargs)
     monkeypatch.setattr(job, "compile_horizon", counted_compile)
-    monkeypatch.setattr(engines, "run_chunk", counted_chunk)
+    monkeypatch.setattr(engines, "run_chunks", counted_chunks)
     return counts
 
 
@@ -155,6 +155,8 @@ def test_a_bad_campaign_file_exits_2_with_the_source_and_field(short, tmp_path, 
     (["--dask", "--scheduler", "tcp://127.0.0.1:1"], ["--dask", "--scheduler", "one of them"]),
     (["--scheduler", "127.0.0.1:8786"], ["--scheduler 127.0.0.1:8786", "tcp://HOST:8786"]),
     (["--campaign", "nope.toml"], ["nope.toml: cannot read campaign file"]),
+    (["--rounds", "3"], ["--rounds 3", "--bench"]),
+    (["--bench", "--rounds", "0"], ["--rounds", ">= 1"]),
 ])
 def test_bad_campaign_flags_are_one_line_naming_the_flag(short, tmp_path, capsys, argv, parts):
     try:
@@ -251,6 +253,24 @@ def test_one_or_two_threads_and_chunking_give_the_same_runs(short, local):
     one = run_campaign(short[2], {**SPEC, "chunk": 7}, threads=1)
     assert _csv(one) == _csv(local)
     assert local.runs == 24
+
+
+def test_chunks_on_two_workers_are_each_reported_once_as_run_alone(short):
+    """run_chunks hands the batches of every chunk to the workers in one go: each chunk (here of
+    5, 19 and 0 runs) is reported once, with the values and metrics it has when run alone."""
+    from nnbs.campaign.job import run_chunk, run_chunks
+    job = campaign_job(short[2], SPEC)
+    reported = {}
+
+    def done(start, values, metrics):
+        assert start not in reported
+        reported[start] = (values, metrics)
+    run_chunks(job, [(0, 5), (5, 24), (24, 24)], 2, done)
+    assert sorted(reported) == [0, 5, 24] and reported[5][0].shape[0] == 19 and reported[24][1].shape[0] == 0
+    for start, stop in [(0, 5), (5, 24)]:
+        _, values, metrics = run_chunk(job, start, stop, 1)
+        assert np.array_equal(reported[start][0], values)
+        assert np.array_equal(reported[start][1], metrics, equal_nan=True)
 
 
 def test_the_varied_values_reach_the_loop(local):

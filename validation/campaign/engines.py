@@ -13,7 +13,7 @@ import numpy as np
 
 from nnbs.problem import ProblemError
 
-from .job import LOCAL_ONLY, CampaignJob, run_chunk
+from .job import LOCAL_ONLY, CampaignJob, run_chunk, run_chunks
 
 __all__ = ["CONNECT_TIMEOUT", "EMBEDDED_CLUSTER_CONFIG", "EngineError", "Engine", "LocalEngine", "DaskEngine", "make_engine", "split_tasks",
            "TASKS_PER_THREAD", "TASK_RUNS"]
@@ -70,7 +70,8 @@ class Engine:
 
 
 class LocalEngine(Engine):
-    """Chunks one after another in this process, each on ``threads`` C threads.
+    """Chunks in this process on ``threads`` worker threads that take the next batch of runs of
+    any chunk (:func:`~nnbs.campaign.job.run_chunks`).
 
     Parameters
     ----------
@@ -87,8 +88,7 @@ class LocalEngine(Engine):
 
     def run(self, job: CampaignJob, chunks: Sequence[tuple[int, int]], done: Done) -> None:
         """See :meth:`Engine.run`."""
-        for start, stop in chunks:
-            done(*run_chunk(job, start, stop, self.threads))
+        run_chunks(job, chunks, self.threads, done)
 
     def describe(self) -> str:
         """See :meth:`Engine.describe`."""

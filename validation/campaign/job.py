@@ -10,7 +10,7 @@ import hashlib
 import json
 import threading
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -29,7 +29,7 @@ from .keys import Target, resolve_keys
 from .sampling import draw_values, loop_inputs
 from .spec import CampaignError, CampaignSpec, parse_campaign
 
-__all__ = ["CampaignJob", "LOCAL_ONLY", "Prepared", "prepare", "prepared", "run_chunk", "NOISY_BATCH"]
+__all__ = ["CampaignJob", "LOCAL_ONLY", "Prepared", "prepare", "prepared", "run_chunk", "run_chunks", "NOISY_BATCH"]
 
 #: Runs per C call when the loop is noisy (each run's noise table is (N + 1) x nx doubles: 1.3 MB
 #: for 20 s at 1 kHz), so a chunk's memory stays bounded.
@@ -199,9 +199,83 @@ def prepared(job: CampaignJob) -> Prepared:
         return _keep(job.ident, _prepare_here(job.problem, parse_campaign(job.spec, job.source)))
 
 
+def run_chunks(job: CampaignJob, chunks: Sequence[tuple[int, int]], threads: int = 1,
+               done: Callable[[int, np.ndarray, np.ndarray], None] | None = None,
+               gains: Mapping[str, float] | None = None) -> None:
+    """Run chunks of a campaign on ``threads`` workers that each take the next batch of runs of
+    any chunk, so that no worker waits for another where one chunk ends and the next begins;
+    each chunk is reported once all of its batches are back.
+
+    Parameters
+    ----------
+    job : CampaignJob
+        The campaign.
+    chunks : sequence of (int, int)
+        ``(first run, last run + 1)`` of each chunk.
+    threads : int
+        Worker threads, each drawing a batch's values, making its inputs (its noise tables) and
+        then running it on one C thread.
+    done : callable, optional
+        ``done(start, values (n, keys), metrics (n, nm))`` once per chunk, in the order the
+        chunks finish, from the worker thread that finished it (one call at a time); metrics
+        columns: :data:`nnbs.sim.fast.horizon.METRIC_FIELDS`.
+    gains : mapping of str to float, optional
+        Gains and initial bias weights for every run in place of the problem's (keys of
+        :meth:`~nnbs.problem.Problem.with_gains`, e.g. ``channel.z.K[0]``): inputs of the
+        compiled loop, so any number of candidates run on the job's one loop; run k still
+        draws its perturbation and noise from ``(seed, k)`` alone (common random numbers).
+    """
+    p = prepared(job)
+    batches = [(c, a, min(a + step, stop)) for c, (start, stop) in enumerate(chunks)
+               for step in [_batch_runs(p, stop - start, threads)] for a in range(start, stop, step)]
+    parts: list[dict[int, tuple[np.ndarray, np.ndarray]]] = [{} for _ in chunks]
+    left = [0] * len(chunks)
+    for c, _, _ in batches:
+        left[c] += 1
+    tables: list = [None] * threads          # each worker's noise tables, reused batch after batch
+    lock, reporting = threading.Lock(), threading.Lock()
+
+    # ``threads`` workers, each making a batch's inputs (its noise tables, ~2 ms per run) and then
+    # running it in a single-threaded C call (GIL released); none waits for another between
+    # batches, and no thread beyond the ``threads`` is busy (a Dask worker's one thread is one core)
+    def one_batch(i: int, w: int) -> None:
+        c, a, b = batches[i]
+        runs = np.arange(a, b)
+        values = draw_values(p.spec, p.targets, runs)
+        if p.spec.loop.noisy and tables[w] is None:
+            tables[w] = np.empty((NOISY_BATCH, p.problem.samples + 1, len(p.spec.loop.noise_std)))
+        ready = loop_inputs(p.problem, p.spec, p.targets, runs, values, p.horizon.initial_state, gains, tables[w])
+        metrics = p.horizon.run_metrics(ready.s0, ready.P, ready.noise, 1, p.spec.window_start)
+        with lock:
+            parts[c][a] = (values, metrics)
+            left[c] -= 1
+            finished = left[c] == 0
+        if finished and done is not None:
+            ordered = [parts[c].pop(k) for k in sorted(parts[c])]
+            with reporting:
+                done(chunks[c][0], np.concatenate([v for v, _ in ordered]), np.concatenate([m for _, m in ordered]))
+    p.horizon.grid(0)                                      # made once, before the workers
+    for size in sorted({b - a for _, a, b in batches}):
+        p.horizon.library_for(size, 1)
+    on_workers(len(batches), threads, one_batch)
+    for c, (start, stop) in enumerate(chunks):
+        if start >= stop and done is not None:             # an empty chunk has no batch
+            done(start, np.empty((0, len(p.targets))), np.empty((0, metric_columns(p.problem))))
+
+
+def _batch_runs(p: Prepared, runs: int, threads: int) -> int:
+    """Runs per C call in a chunk of ``runs``: :data:`NOISY_BATCH` for a noisy loop (memory),
+    else the whole chunk; with several workers no more than their share
+    (:func:`~nnbs.sim.fast.batch.worker_share`), at least one run per lane."""
+    step = NOISY_BATCH if p.spec.loop.noisy else max(1, runs)
+    if threads > 1:
+        step = min(step, max(p.horizon.options.lanes, worker_share(runs, threads)))
+    return step
+
+
 def run_chunk(job: CampaignJob, start: int, stop: int, threads: int = 1,
               gains: Mapping[str, float] | None = None) -> tuple[int, np.ndarray, np.ndarray]:
-    """Run one chunk of a campaign.
+    """Run one chunk of a campaign (:func:`run_chunks` of that chunk alone).
 
     Parameters
     ----------
@@ -212,10 +286,7 @@ def run_chunk(job: CampaignJob, start: int, stop: int, threads: int = 1,
     threads : int
         Worker threads, each making a batch's inputs and then running it on one C thread.
     gains : mapping of str to float, optional
-        Gains and initial bias weights for every run of the chunk in place of the problem's
-        (keys of :meth:`~nnbs.problem.Problem.with_gains`, e.g. ``channel.z.K[0]``): inputs of
-        the compiled loop, so any number of candidates run on the job's one loop; run k still
-        draws its perturbation and noise from ``(seed, k)`` alone (common random numbers).
+        See :func:`run_chunks`.
 
     Returns
     -------
@@ -223,29 +294,6 @@ def run_chunk(job: CampaignJob, start: int, stop: int, threads: int = 1,
         ``(start, values (n, keys), metrics (n, nm))``; metrics columns:
         :data:`nnbs.sim.fast.horizon.METRIC_FIELDS`.
     """
-    p = prepared(job)
-    runs = np.arange(start, stop)
-    values = draw_values(p.spec, p.targets, runs)
-    step = NOISY_BATCH if p.spec.loop.noisy else max(1, len(runs))
-    if threads > 1:      # several calls per worker, at least one run per lane each
-        step = min(step, max(p.horizon.options.lanes, worker_share(len(runs), threads)))
-    batches = [slice(a, a + step) for a in range(0, len(runs), step)]
-
-    parts: list = [None] * len(batches)
-    tables: list = [None] * threads          # each worker's noise tables, reused batch after batch
-
-    # ``threads`` workers, each making a batch's inputs (its noise tables, ~2 ms per run) and then
-    # running it in a single-threaded C call (GIL released); none waits for another between
-    # batches, and no thread beyond the ``threads`` is busy (a Dask worker's one thread is one core)
-    def one_batch(i: int, w: int) -> None:
-        b = batches[i]
-        if p.spec.loop.noisy and tables[w] is None:
-            tables[w] = np.empty((step, p.problem.samples + 1, len(p.spec.loop.noise_std)))
-        ready = loop_inputs(p.problem, p.spec, p.targets, runs[b], values[b], p.horizon.initial_state, gains,
-                            tables[w])
-        parts[i] = p.horizon.run_metrics(ready.s0, ready.P, ready.noise, 1, p.spec.window_start)
-    p.horizon.grid(0)                                      # made once, before the workers
-    p.horizon.library_for(step, 1)
-    on_workers(len(batches), threads, one_batch)
-    metrics = np.concatenate(parts) if parts else np.empty((0, 0))
-    return start, values, metrics
+    out: list[tuple[int, np.ndarray, np.ndarray]] = []
+    run_chunks(job, [(start, stop)], threads, lambda *chunk: out.append(chunk), gains)
+    return out[0]

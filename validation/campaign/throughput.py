@@ -1,12 +1,13 @@
 """The campaign throughput benchmark (README "Robustness", ``nnbs campaign --bench``): runs per
-second of one campaign on the local pool and on Dask with one and with several worker processes,
-measured in one go, each row with its conditions (:mod:`nnbs.bench.load`: the load average before
-and after, the CPU seconds of this process and its worker processes, the cores other processes
-took), so that a reader can tell capacity from contention on a shared machine. The one-worker
-row runs on one core (this process, its scheduler and client, and the worker it forks): one
-worker process alone used more than one core (its thread making the next task's noise tables
-beside its C thread, the scheduler beside both), so it was no one-core baseline for the scaling
-ratio (docs/guides/performance.md, "Both cores")."""
+second of one campaign on the local engine with one and with several threads and on Dask with one
+and with several worker processes, measured in one go (in interleaved rounds if asked), each row
+with its conditions (:mod:`nnbs.bench.load`: the load average before and after, the CPU seconds
+of this process and its worker processes, the cores other processes took), so that a reader can
+tell capacity from contention on a shared machine. The one-thread and one-worker rows run on one
+core (this process, its scheduler and client, and the worker it forks): one worker process
+alone used more than one core (its thread making the next task's noise tables beside its C
+thread, the scheduler beside both), so it was no one-core baseline for the scaling ratio
+(docs/guides/performance.md, "Both cores")."""
 from __future__ import annotations
 
 import os
@@ -26,17 +27,17 @@ __all__ = ["ThroughputRow", "ThroughputResult", "measure_throughput"]
 
 @dataclass(frozen=True)
 class ThroughputRow:
-    """One engine's measurement.
+    """One engine's measurements, one per round.
 
     Parameters
     ----------
     engine : str
-        "local", "dask x1", "dask x<workers>".
+        "local x1", "local x<threads>", "dask x1", "dask x<workers>".
     runs : int
         Runs of the campaign.
-    conditions : Conditions
-        Its wall time (start-up of the engine included), CPU seconds (this process and, once the
-        cluster has closed, its worker processes), load average before and after, other
+    rounds : tuple of Conditions
+        Each round's wall time (start-up of the engine included), CPU seconds (this process and,
+        once the cluster has closed, its worker processes), load average before and after, other
         processes' cores.
     cores : int, optional
         The CPUs the row was confined to (None: all of them).
@@ -44,17 +45,23 @@ class ThroughputRow:
 
     engine: str
     runs: int
-    conditions: Conditions
+    rounds: tuple[Conditions, ...]
     cores: int | None = None
 
     @property
+    def conditions(self) -> Conditions:
+        """The round of median wall time (the lower one of the middle two for an even count)."""
+        ordered = sorted(self.rounds, key=lambda c: c.wall_s)
+        return ordered[(len(ordered) - 1) // 2]
+
+    @property
     def seconds(self) -> float:
-        """Wall time, s."""
+        """Wall time of the median round, s."""
         return self.conditions.wall_s
 
     @property
     def runs_per_second(self) -> float:
-        """Runs per second of wall time."""
+        """Runs per second of wall time (median round)."""
         return self.runs / self.seconds
 
     def line(self) -> str:
@@ -63,11 +70,14 @@ class ThroughputRow:
         Returns
         -------
         str
-            ``   local: 10000 runs in 67.2 s = 149 runs/s (load 0.42 -> 1.98, 133.1 CPU s in 67.2 s, ...)``.
+            ``local x2: 1000 runs in 4.5 s = 223 runs/s (load 1.01 -> 1.09, 8.72 CPU s in 4.49 s, ...)``,
+            with every round's wall time after several rounds.
         """
         where = f" on {self.cores} core{'s' * (self.cores > 1)}" if self.cores else ""
-        return (f"{self.engine:>8}{where}: {self.runs} runs in {self.seconds:.1f} s = {self.runs_per_second:.0f} runs/s "
-                f"({self.conditions.describe()})")
+        spread = (f"; median of {len(self.rounds)} rounds: " + ", ".join(f"{c.wall_s:.2f}" for c in self.rounds)
+                  + " s") if len(self.rounds) > 1 else ""
+        return (f"{self.engine + where:>18}: {self.runs} runs in {self.seconds:.1f} s = {self.runs_per_second:.0f} runs/s "
+                f"({self.conditions.describe()}{spread})")
 
     def to_dict(self) -> dict:
         """The ``bench.json`` row.
@@ -75,46 +85,53 @@ class ThroughputRow:
         Returns
         -------
         dict
-            Engine, runs, seconds, runs/s and the row's conditions (:meth:`Conditions.to_dict`).
+            Engine, runs, the median round's seconds and runs/s, every round's conditions
+            (:meth:`Conditions.to_dict`).
         """
         return {"engine": self.engine, "runs": self.runs, "seconds": self.seconds, "cores": self.cores,
-                "runs_per_second": self.runs_per_second, "conditions": self.conditions.to_dict()}
+                "runs_per_second": self.runs_per_second, "rounds": [c.to_dict() for c in self.rounds]}
 
 
 @dataclass(frozen=True)
 class ThroughputResult(JsonResult):
-    """The three rows of one benchmark (``save(dir)`` writes ``bench.json``).
+    """The four rows of one benchmark (``save(dir)`` writes ``bench.json``).
 
     Parameters
     ----------
     rows : tuple of ThroughputRow
-        Local, Dask with one worker, Dask with ``workers``.
+        Local with one thread (on ``baseline_cores``), local with ``threads``, Dask with one
+        worker (on ``baseline_cores``), Dask with ``workers``.
     threads : int
-        C threads of the local row.
+        C threads of the second row.
     workers : int
         Worker processes of the last row.
     """
 
-    rows: tuple[ThroughputRow, ThroughputRow, ThroughputRow]
+    rows: tuple[ThroughputRow, ThroughputRow, ThroughputRow, ThroughputRow]
     threads: int
     workers: int
     json_file: ClassVar[str] = "bench.json"
 
     @property
+    def local_speedup(self) -> float:
+        """Local with ``threads`` threads over local with one (runs/s)."""
+        return self.rows[1].runs_per_second / self.rows[0].runs_per_second
+
+    @property
     def dask_speedup(self) -> float:
         """Dask with ``workers`` workers over Dask with one (runs/s)."""
-        return self.rows[2].runs_per_second / self.rows[1].runs_per_second
+        return self.rows[3].runs_per_second / self.rows[2].runs_per_second
 
     @property
     def dask_overhead_vs_local(self) -> float:
         """1 - (Dask with ``workers`` workers) / (local with ``threads`` threads), runs/s."""
-        return 1 - self.rows[2].runs_per_second / self.rows[0].runs_per_second
+        return 1 - self.rows[3].runs_per_second / self.rows[1].runs_per_second
 
     @property
     def loaded(self) -> bool:
-        """True when a row ran while the load average was above the core count (its ratios show
-        contention, not the engines)."""
-        return any(row.conditions.loaded for row in self.rows)
+        """True when a round ran while the load average was above the core count (its ratios
+        show contention, not the engines)."""
+        return any(c.loaded for row in self.rows for c in row.rounds)
 
     def summary(self) -> str:
         """What ``nnbs campaign --bench`` prints.
@@ -122,14 +139,14 @@ class ThroughputResult(JsonResult):
         Returns
         -------
         str
-            The rows and the two ratios.
+            The rows and the three ratios.
         """
-        note = "; a row ran above the core count: contention, not capacity" if self.loaded else ""
-        one = self.rows[1].cores
+        note = "; a round ran above the core count: contention, not capacity" if self.loaded else ""
+        local_one, dask_one = (f" (on {row.cores} core)" if row.cores else "" for row in (self.rows[0], self.rows[2]))
         return "\n".join([row.line() for row in self.rows]
-                         + [f"Dask x{self.workers} / Dask x1{f' (on {one} core)' if one else ''} = "
-                            f"{self.dask_speedup:.2f}; Dask x{self.workers} "
-                            f"overhead against local ({self.threads} threads) = "
+                         + [f"local x{self.threads} / local x1{local_one} = {self.local_speedup:.2f}; "
+                            f"Dask x{self.workers} / Dask x1{dask_one} = {self.dask_speedup:.2f}; "
+                            f"Dask x{self.workers} overhead against local x{self.threads} = "
                             f"{100 * self.dask_overhead_vs_local:+.1f} %{note}"])
 
     def to_dict(self) -> dict:
@@ -138,10 +155,11 @@ class ThroughputResult(JsonResult):
         Returns
         -------
         dict
-            The rows and the two ratios.
+            The rows and the three ratios.
         """
-        return {"rows": [row.to_dict() for row in self.rows], "dask_speedup": self.dask_speedup,
-                "dask_overhead_vs_local": self.dask_overhead_vs_local, "loaded": self.loaded}
+        return {"rows": [row.to_dict() for row in self.rows], "local_speedup": self.local_speedup,
+                "dask_speedup": self.dask_speedup, "dask_overhead_vs_local": self.dask_overhead_vs_local,
+                "loaded": self.loaded}
 
 
 def _threads() -> list[int]:
@@ -189,10 +207,12 @@ def on_cores(cores: int | None) -> Iterator[int | None]:
 def measure_throughput(problem: Problem, spec: CampaignSpec | dict | str | os.PathLike,
                        threads: int = 2, workers: int = 2,
                        progress: Callable[[ThroughputRow], None] | None = None,
-                       baseline_cores: int | None = 1) -> ThroughputResult:
-    """Run one campaign three times: on the local engine with ``threads`` C threads, on an
-    embedded Dask LocalCluster with one worker process (on ``baseline_cores`` CPUs) and with
-    ``workers`` of them.
+                       baseline_cores: int | None = 1, rounds: int = 1) -> ThroughputResult:
+    """Run one campaign on the local engine with one and with ``threads`` C threads, and on an
+    embedded Dask LocalCluster with one worker process and with ``workers`` of them; the
+    one-thread and one-worker rows on ``baseline_cores`` CPUs. With several ``rounds`` the four
+    are run again, in reverse order every other round (so that a machine that speeds up or slows
+    down over the rounds favours no row), and each row reports its median round.
 
     Parameters
     ----------
@@ -201,26 +221,37 @@ def measure_throughput(problem: Problem, spec: CampaignSpec | dict | str | os.Pa
     spec : CampaignSpec, dict, str or os.PathLike
         The campaign (see :func:`nnbs.campaign.run.campaign_spec`).
     threads, workers : int
-        C threads of the local row, worker processes of the last row.
+        C threads of the second row, worker processes of the last row.
     progress : callable, optional
-        Called with each row as it is measured.
+        Called with each row once its last round is measured.
     baseline_cores : int or None
-        CPUs of the one-worker row (``on_cores`` of this module; None: all).
+        CPUs of the one-thread and one-worker rows (``on_cores`` of this module; None: all).
+    rounds : int
+        Rounds, >= 1.
 
     Returns
     -------
     ThroughputResult
         The rows and ratios.
     """
+    if int(rounds) < 1:
+        raise ValueError(f"rounds = {rounds}: must be >= 1")
     spec = campaign_spec(spec)
-    rows = []
-    for label, kw, cores in (("local", {"engine": "local", "threads": threads}, None),
-                             ("dask x1", {"engine": "dask", "workers": 1}, baseline_cores),
-                             (f"dask x{workers}", {"engine": "dask", "workers": workers}, None)):
-        with on_cores(cores) as confined, measuring() as probe:
-            result = run_campaign(problem, spec, **kw)
-        row = ThroughputRow(label, result.runs, probe.conditions, confined)
-        rows.append(row)
-        if progress is not None:
-            progress(row)
-    return ThroughputResult(tuple(rows), threads, workers)
+    plan = (("local x1", {"engine": "local", "threads": 1}, baseline_cores),
+            (f"local x{threads}", {"engine": "local", "threads": threads}, None),
+            ("dask x1", {"engine": "dask", "workers": 1}, baseline_cores),
+            (f"dask x{workers}", {"engine": "dask", "workers": workers}, None))
+    measured: list[list[Conditions]] = [[] for _ in plan]
+    confined: list[int | None] = [None] * len(plan)
+    runs = 0
+    for r in range(int(rounds)):
+        order = range(len(plan)) if r % 2 == 0 else reversed(range(len(plan)))
+        for i in order:
+            label, kw, cores = plan[i]
+            with on_cores(cores) as confined[i], measuring() as probe:
+                runs = run_campaign(problem, spec, **kw).runs
+            measured[i].append(probe.conditions)
+            if progress is not None and len(measured[i]) == rounds:
+                progress(ThroughputRow(label, runs, tuple(measured[i]), confined[i]))
+    rows = tuple(ThroughputRow(label, runs, tuple(m), c) for (label, _, _), m, c in zip(plan, measured, confined))
+    return ThroughputResult(rows, threads, workers)

@@ -9,9 +9,8 @@ import time
 
 from nnbs.limits import MAX_CAMPAIGN_RUNS
 
-from .common import (add_command, add_engine_arguments, add_out_argument, add_scenario_argument,
-                     check_engine_arguments, check_out_dir,
-                     load_scenario_from, number, plant_models)
+from .common import (UsageError, add_command, add_engine_arguments, add_out_argument, add_scenario_argument,
+                     check_engine_arguments, check_out_dir, load_scenario_from, number, plant_models)
 
 __all__ = ["add_parser", "run", "Progress"]
 
@@ -40,7 +39,7 @@ def _bench(args, problem, spec, out) -> int:
     from nnbs.campaign import measure_throughput
 
     result = measure_throughput(problem, spec, args.threads, args.workers,
-                                progress=lambda row: print(row.line(), flush=True))
+                                progress=lambda row: print(row.line(), flush=True), rounds=args.rounds)
     print(result.summary().splitlines()[-1])
     result.save(out)
     return 0
@@ -53,6 +52,8 @@ def run(args: argparse.Namespace) -> int:
     from nnbs.scenarios import scenario_file
 
     check_engine_arguments(args)
+    if args.rounds != 1 and not args.bench:
+        raise UsageError(f"--rounds {args.rounds}: counts the rounds of --bench, which is not given")
     out = check_out_dir(args.out)
     scenario = load_scenario_from(args)
     spec = campaign_spec(args.campaign or scenario_file(args.scenario))  # default: the scenario file's table
@@ -87,5 +88,9 @@ def add_parser(subparsers) -> None:
     p.add_argument("--resume", action="store_true", help="continue an interrupted campaign in --out")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--bench", action="store_true",
-                   help="measure runs/s: local engine, Dask with 1 and with --workers workers")
+                   help="measure runs/s: the local engine with 1 and with --threads threads, Dask with 1 "
+                        "and with --workers workers")
+    p.add_argument("--rounds", type=number(1, 100, integer=True, strict=False), default=1,
+                   help="--bench: measure every row this many times, in interleaved rounds, and "
+                        "report each row's median (default 1)")
     p.set_defaults(func=run)
