@@ -371,15 +371,16 @@ def test_embedded_local_cluster_gives_the_same_runs(short):
 
 
 def test_dask_tasks_smaller_than_chunks_give_the_same_runs(short, monkeypatch):
-    """Chunks split into Dask tasks (here 4 runs into 2 + 2) are joined back in run order: the
-    runs, their values and metrics equal the local engine's. The embedded cluster's workers run
-    with its quiet settings (no profiler, slow monitors), Dask's defaults outside it."""
+    """Chunks split into Dask tasks (here 4 runs into 2 + 2, the last 8 runs into single runs)
+    are joined back in run order: the runs, their values and metrics equal the local engine's.
+    The embedded cluster's workers run with its quiet settings (no profiler, slow monitors),
+    Dask's defaults outside it."""
     import dask
     from distributed import default_client
 
     import nnbs.campaign.engines as engines
     monkeypatch.setattr(engines, "TASK_RUNS", 1)
-    assert {b - a for _, a, b in engines.split_tasks([(0, 4)] * 6, 2)} == {2}
+    assert [b - a for _, a, b in engines.split_tasks([(4 * k, 4 * k + 4) for k in range(6)], 2)] == [2] * 8 + [1] * 8
     keys = sorted(engines.EMBEDDED_CLUSTER_CONFIG)
     seen = []
 

@@ -79,15 +79,22 @@ def test_ratios_and_the_load_mark(load, loaded):
 
 
 def test_dask_tasks_split_chunks_evenly_and_cover_every_run():
+    """Tasks of at most runs / (threads x 8) runs, in run order, every run once, none across a
+    chunk's end; those that reach into the last 2 x 4 x 16 runs are split into 16-run tasks."""
     from nnbs.campaign.engines import TASK_RUNS, split_tasks
     chunks = [(0, 250), (250, 500), (500, 750), (750, 1000)]
     tasks = split_tasks(chunks, 2)
-    sizes = {b - a for _, a, b in tasks}
-    assert len(tasks) >= 16 and max(sizes) == 63 and min(sizes) >= 1
-    assert sorted(k for _, a, b in tasks for k in range(a, b)) == list(range(1000))
+    assert [k for _, a, b in tasks for k in range(a, b)] == list(range(1000))
     assert all(c[0] <= a < b <= c[1] for c, a, b in tasks)
+    # chunk 750-1000 in 63-run tasks: 750-813 has 187 runs after it, 813-876 only 124 (< 128)
+    assert [(a, b) for _, a, b in tasks if b <= 813] == [(a, min(a + 63, c)) for c in (250, 500, 750)
+                                                         for a in range(c - 250, c, 63)] + [(750, 813)]
+    assert [(a, b) for _, a, b in tasks if a >= 813] == [(j, min(j + 16, b)) for a, b in [(813, 876), (876, 939),
+                                                                                          (939, 1000)]
+                                                         for j in range(a, b, 16)]
     big = split_tasks([(a, a + 250) for a in range(0, 10000, 250)], 2)
-    assert [(a, b) for _, a, b in big] == [(a, a + 250) for a in range(0, 10000, 250)]    # chunks as they are
+    assert [(a, b) for _, a, b in big][:39] == [(a, a + 250) for a in range(0, 9750, 250)]    # chunks as they are
+    assert [b - a for _, a, b in big][39:] == [16] * 15 + [10]
     assert {b - a for _, a, b in split_tasks([(0, 40)], 2)} == {TASK_RUNS, 40 - 2 * TASK_RUNS}
 
 

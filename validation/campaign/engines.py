@@ -111,6 +111,11 @@ TASKS_PER_THREAD = 8
 #: Runs of a task at least (a worker's C thread evaluates four runs at once, see
 #: :class:`nnbs.sim.fast.cache.LoopLibraries`).
 TASK_RUNS = 16
+#: Tasks of :data:`TASK_RUNS` per worker thread at the end of a campaign: the tasks that
+#: overlap its last ``threads x TAIL_TASKS x TASK_RUNS`` runs are split to that size, so that a
+#: worker that has run out of tasks waits at most for a short one (a 250-run task of the 20 s
+#: loop takes about 2 s).
+TAIL_TASKS = 4
 
 
 def split_tasks(chunks: Sequence[tuple[int, int]], threads: int) -> list[tuple[tuple[int, int], int, int]]:
@@ -126,11 +131,21 @@ def split_tasks(chunks: Sequence[tuple[int, int]], threads: int) -> list[tuple[t
     Returns
     -------
     list of ((int, int), int, int)
-        ``(chunk, start, stop)`` per task, in order.
+        ``(chunk, start, stop)`` per task, in order: at most ``runs / (threads x
+        TASKS_PER_THREAD)`` runs each, and :data:`TASK_RUNS` where they overlap the last
+        ``threads x TAIL_TASKS x TASK_RUNS`` runs.
     """
     runs = sum(b - a for a, b in chunks)
     size = max(TASK_RUNS, -(-runs // (threads * TASKS_PER_THREAD)))
-    return [((a, b), k, min(k + size, b)) for a, b in chunks for k in range(a, b, size)]
+    tail, later = threads * TAIL_TASKS * TASK_RUNS, runs
+    tasks = []
+    for chunk in chunks:
+        for k in range(chunk[0], chunk[1], size):
+            stop = min(k + size, chunk[1])
+            later -= stop - k
+            step = TASK_RUNS if later < tail else size
+            tasks += [(chunk, j, min(j + step, stop)) for j in range(k, stop, step)]
+    return tasks
 
 
 class DaskEngine(Engine):
