@@ -6,19 +6,16 @@ from __future__ import annotations
 
 import socket
 import sys
-from typing import Callable, Sequence
+from typing import Sequence
 from urllib.parse import urlsplit
-
-import numpy as np
 
 from nnbs.problem import ProblemError
 
-from .job import LOCAL_ONLY, CampaignJob, run_chunk, run_chunks
+from .job import LOCAL_ONLY, CampaignJob, ChunkParts, Done, run_chunk, run_chunks
 
-__all__ = ["CONNECT_TIMEOUT", "EMBEDDED_CLUSTER_CONFIG", "EngineError", "Engine", "LocalEngine", "DaskEngine", "make_engine", "split_tasks",
-           "TASKS_PER_THREAD", "TASK_RUNS"]
+__all__ = ["CONNECT_TIMEOUT", "EMBEDDED_CLUSTER_CONFIG", "EngineError", "Engine", "LocalEngine", "DaskEngine",
+           "make_engine", "split_tasks", "TASKS_PER_THREAD", "TASK_RUNS", "TAIL_TASKS"]
 
-Done = Callable[[int, np.ndarray, np.ndarray], None]
 #: Seconds allowed to reach a scheduler.
 CONNECT_TIMEOUT = 5.0
 
@@ -204,16 +201,12 @@ class DaskEngine(Engine):
             tasks = split_tasks(chunks, max(1, sum(client.nthreads().values())))
             futures = {client.submit(run_chunk, job, a, b, 1, key=f"nnbs-campaign-{tag}-{a}-{b}", pure=False,
                                      retries=2): (chunk, a) for chunk, a, b in tasks}
-            parts: dict[tuple[int, int], dict[int, tuple]] = {chunk: {} for chunk in chunks}
+            joined = ChunkParts(done)
             for future in as_completed(futures):
                 chunk, a = futures[future]
                 _, values, metrics = future.result()
                 future.release()
-                parts[chunk][a] = (values, metrics)
-                if sum(len(v) for v, _ in parts[chunk].values()) == chunk[1] - chunk[0]:
-                    pieces = parts.pop(chunk)
-                    ordered = [pieces[k] for k in sorted(pieces)]
-                    done(chunk[0], np.concatenate([v for v, _ in ordered]), np.concatenate([m for _, m in ordered]))
+                joined.add(chunk, a, values, metrics)
         finally:
             client.close()
             if cluster is not None:

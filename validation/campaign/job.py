@@ -29,8 +29,11 @@ from .keys import Target, resolve_keys
 from .sampling import draw_values, loop_inputs
 from .spec import CampaignError, CampaignSpec, parse_campaign
 
-__all__ = ["CampaignJob", "LOCAL_ONLY", "Prepared", "prepare", "prepared", "run_chunk", "run_chunks", "NOISY_BATCH"]
+__all__ = ["CampaignJob", "LOCAL_ONLY", "Prepared", "prepare", "prepared", "run_chunk", "run_chunks", "ChunkParts",
+           "Done", "NOISY_BATCH"]
 
+#: ``done(start, values (n, keys), metrics (n, nm))``: called once per finished chunk.
+Done = Callable[[int, np.ndarray, np.ndarray], None]
 #: Runs per C call when the loop is noisy (each run's noise table is (N + 1) x nx doubles: 1.3 MB
 #: for 20 s at 1 kHz), so a chunk's memory stays bounded.
 NOISY_BATCH = 16
@@ -199,8 +202,36 @@ def prepared(job: CampaignJob) -> Prepared:
         return _keep(job.ident, _prepare_here(job.problem, parse_campaign(job.spec, job.source)))
 
 
-def run_chunks(job: CampaignJob, chunks: Sequence[tuple[int, int]], threads: int = 1,
-               done: Callable[[int, np.ndarray, np.ndarray], None] | None = None,
+class ChunkParts:
+    """The pieces of chunks that come back in any order and from any thread: ``done(start,
+    values, metrics)`` is called once per chunk, when all of its runs are in, with its pieces in
+    run order (one call at a time).
+
+    Parameters
+    ----------
+    done : callable
+        ``done(start, values (n, keys), metrics (n, nm))``.
+    """
+
+    def __init__(self, done: Done) -> None:
+        self._done = done
+        self._parts: dict[tuple[int, int], dict[int, tuple[np.ndarray, np.ndarray]]] = {}
+        self._lock, self._reporting = threading.Lock(), threading.Lock()
+
+    def add(self, chunk: tuple[int, int], start: int, values: np.ndarray, metrics: np.ndarray) -> None:
+        """One piece: runs ``start .. start + len(values) - 1`` of ``chunk`` ``(start, stop)``."""
+        with self._lock:
+            parts = self._parts.setdefault(chunk, {})
+            parts[start] = (values, metrics)
+            if sum(len(v) for v, _ in parts.values()) < chunk[1] - chunk[0]:
+                return
+            del self._parts[chunk]
+        ordered = [parts[k] for k in sorted(parts)]
+        with self._reporting:
+            self._done(chunk[0], np.concatenate([v for v, _ in ordered]), np.concatenate([m for _, m in ordered]))
+
+
+def run_chunks(job: CampaignJob, chunks: Sequence[tuple[int, int]], threads: int, done: Done,
                gains: Mapping[str, float] | None = None) -> None:
     """Run chunks of a campaign on ``threads`` workers that each take the next batch of runs of
     any chunk, so that no worker waits for another where one chunk ends and the next begins;
@@ -215,10 +246,10 @@ def run_chunks(job: CampaignJob, chunks: Sequence[tuple[int, int]], threads: int
     threads : int
         Worker threads, each drawing a batch's values, making its inputs (its noise tables) and
         then running it on one C thread.
-    done : callable, optional
+    done : callable
         ``done(start, values (n, keys), metrics (n, nm))`` once per chunk, in the order the
-        chunks finish, from the worker thread that finished it (one call at a time); metrics
-        columns: :data:`nnbs.sim.fast.horizon.METRIC_FIELDS`.
+        chunks finish, from the worker thread that finished it (one call at a time,
+        :class:`ChunkParts`); metrics columns: :data:`nnbs.sim.fast.horizon.METRIC_FIELDS`.
     gains : mapping of str to float, optional
         Gains and initial bias weights for every run in place of the problem's (keys of
         :meth:`~nnbs.problem.Problem.with_gains`, e.g. ``channel.z.K[0]``): inputs of the
@@ -226,40 +257,28 @@ def run_chunks(job: CampaignJob, chunks: Sequence[tuple[int, int]], threads: int
         draws its perturbation and noise from ``(seed, k)`` alone (common random numbers).
     """
     p = prepared(job)
-    batches = [(c, a, min(a + step, stop)) for c, (start, stop) in enumerate(chunks)
+    batches = [((start, stop), a, min(a + step, stop)) for start, stop in chunks
                for step in [_batch_runs(p, stop - start, threads)] for a in range(start, stop, step)]
-    parts: list[dict[int, tuple[np.ndarray, np.ndarray]]] = [{} for _ in chunks]
-    left = [0] * len(chunks)
-    for c, _, _ in batches:
-        left[c] += 1
+    joined = ChunkParts(done)
     tables: list = [None] * threads          # each worker's noise tables, reused batch after batch
-    lock, reporting = threading.Lock(), threading.Lock()
 
     # ``threads`` workers, each making a batch's inputs (its noise tables, ~2 ms per run) and then
     # running it in a single-threaded C call (GIL released); none waits for another between
     # batches, and no thread beyond the ``threads`` is busy (a Dask worker's one thread is one core)
     def one_batch(i: int, w: int) -> None:
-        c, a, b = batches[i]
+        chunk, a, b = batches[i]
         runs = np.arange(a, b)
         values = draw_values(p.spec, p.targets, runs)
         if p.spec.loop.noisy and tables[w] is None:
             tables[w] = np.empty((NOISY_BATCH, p.problem.samples + 1, len(p.spec.loop.noise_std)))
         ready = loop_inputs(p.problem, p.spec, p.targets, runs, values, p.horizon.initial_state, gains, tables[w])
-        metrics = p.horizon.run_metrics(ready.s0, ready.P, ready.noise, 1, p.spec.window_start)
-        with lock:
-            parts[c][a] = (values, metrics)
-            left[c] -= 1
-            finished = left[c] == 0
-        if finished and done is not None:
-            ordered = [parts[c].pop(k) for k in sorted(parts[c])]
-            with reporting:
-                done(chunks[c][0], np.concatenate([v for v, _ in ordered]), np.concatenate([m for _, m in ordered]))
+        joined.add(chunk, a, values, p.horizon.run_metrics(ready.s0, ready.P, ready.noise, 1, p.spec.window_start))
     p.horizon.grid(0)                                      # made once, before the workers
     for size in sorted({b - a for _, a, b in batches}):
         p.horizon.library_for(size, 1)
     on_workers(len(batches), threads, one_batch)
-    for c, (start, stop) in enumerate(chunks):
-        if start >= stop and done is not None:             # an empty chunk has no batch
+    for start, stop in chunks:
+        if start >= stop:                                  # an empty chunk has no batch
             done(start, np.empty((0, len(p.targets))), np.empty((0, metric_columns(p.problem))))
 
 

@@ -70,7 +70,8 @@ class ThroughputRow:
         Returns
         -------
         str
-            ``local x2: 1000 runs in 4.5 s = 223 runs/s (load 1.01 -> 1.09, 8.72 CPU s in 4.49 s, ...)``,
+            ``local x2: 1000 runs in 4.5 s = 223 runs/s (load 1.01 -> 1.09, 8.72 CPU s in 4.49 s,
+            ...)``,
             with every round's wall time after several rounds.
         """
         where = f" on {self.cores} core{'s' * (self.cores > 1)}" if self.cores else ""
@@ -242,16 +243,16 @@ def measure_throughput(problem: Problem, spec: CampaignSpec | dict | str | os.Pa
             ("dask x1", {"engine": "dask", "workers": 1}, baseline_cores),
             (f"dask x{workers}", {"engine": "dask", "workers": workers}, None))
     measured: list[list[Conditions]] = [[] for _ in plan]
-    confined: list[int | None] = [None] * len(plan)
-    runs = 0
+    rows: list[ThroughputRow | None] = [None] * len(plan)    # each set once its last round is in
     for r in range(int(rounds)):
         order = range(len(plan)) if r % 2 == 0 else reversed(range(len(plan)))
         for i in order:
             label, kw, cores = plan[i]
-            with on_cores(cores) as confined[i], measuring() as probe:
+            with on_cores(cores) as confined, measuring() as probe:
                 runs = run_campaign(problem, spec, **kw).runs
             measured[i].append(probe.conditions)
-            if progress is not None and len(measured[i]) == rounds:
-                progress(ThroughputRow(label, runs, tuple(measured[i]), confined[i]))
-    rows = tuple(ThroughputRow(label, runs, tuple(m), c) for (label, _, _), m, c in zip(plan, measured, confined))
-    return ThroughputResult(rows, threads, workers)
+            if len(measured[i]) == rounds:
+                rows[i] = ThroughputRow(label, runs, tuple(measured[i]), confined)
+                if progress is not None:
+                    progress(rows[i])
+    return ThroughputResult(tuple(rows), threads, workers)

@@ -1,7 +1,7 @@
 """Tasks on a few worker threads that each take the next task when they finish one.
 
-The workers of a batch (:func:`nnbs.sim.fast.batch.run_batch`) and of a campaign chunk
-(:func:`nnbs.campaign.job.run_chunk`) spend their time in single-threaded C calls that release
+The workers of a batch (:func:`nnbs.sim.fast.batch.run_batch`) and of a campaign's chunks
+(:func:`nnbs.campaign.job.run_chunks`) spend their time in single-threaded C calls that release
 the GIL; none waits for another between tasks, so a core that runs faster takes more of them
 (docs/guides/performance.md, "Both cores").
 """
