@@ -15,6 +15,11 @@ def test_markdown_table():
     assert markdown_table(("only",), []) == "| only |\n|---|"
 
 
+def test_a_pipe_in_a_cell_is_escaped_so_the_row_keeps_its_cells():
+    assert markdown_row(["max |e|", "a|b"]) == "| max \\|e\\| | a\\|b |"
+    assert padded_table(("|u|",), [("1",)]) == ["| \\|u\\| |", "|-------|", "| 1     |"]
+
+
 def test_checks_table():
     assert checks_table([("bound a", "1e-3", True), ("bound b", "2", False)]) == (
         "| check | value | ok |\n|---|---|---|\n| bound a | 1e-3 | yes |\n| bound b | 2 | NO |")

@@ -28,19 +28,24 @@ def cell(value: float | None, spec: str = ".3g") -> str:
     return MISSING if value is None else format(value, spec)
 
 
+def _cell_text(value: object) -> str:
+    """A cell's text with its pipes escaped (``|e|`` -> ``\\|e\\|``), so that they do not end the cell."""
+    return str(value).replace("|", "\\|")
+
+
 def markdown_row(cells: Sequence[object]) -> str:
     """One row of a Markdown table: ``| a | b |``.
 
     Parameters
     ----------
     cells : sequence
-        The cells, each written with ``str``.
+        The cells, each written with ``str``, a ``|`` in them as ``\\|``.
 
     Returns
     -------
     str
     """
-    return "| " + " | ".join(str(c) for c in cells) + " |"
+    return "| " + " | ".join(_cell_text(c) for c in cells) + " |"
 
 
 def markdown_table(header: Sequence[object], rows: Iterable[Sequence[object]]) -> str:
@@ -87,14 +92,14 @@ def padded_table(header: Sequence[str], rows: Iterable[Sequence[object]]) -> lis
     header : sequence of str
         The column titles.
     rows : iterable of sequences
-        The rows, as many cells as the header.
+        The rows, as many cells as the header, each written with ``str``, a ``|`` in them as ``\\|``.
 
     Returns
     -------
     list of str
         The header, the rule (dashes as wide as each column) and the rows.
     """
-    cells = [tuple(header)] + [tuple(str(c) for c in row) for row in rows]
+    cells = [tuple(_cell_text(c) for c in header)] + [tuple(_cell_text(c) for c in row) for row in rows]
     widths = [max(len(c[i]) for c in cells) for i in range(len(header))]
 
     def line(values: tuple[str, ...]) -> str:
