@@ -9,6 +9,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
+from nnbs.sim.figures import legend_outside, plain_log_axis  # noqa: E402
+
 from .verdicts import DEADZONE_RMSE_FACTOR  # noqa: E402
 
 __all__ = ["plot_decay", "plot_ablations", "plot_deadzone", "plot_uub"]
@@ -57,7 +59,8 @@ def plot_decay(plot: dict) -> Figure:
                 title="time to the band against the initial error")
     for ax in axes:
         ax.grid(True, which="both", alpha=0.3)
-    axes[1].legend(fontsize=7, ncol=2)
+    handles, labels = axes[1].get_legend_handles_labels()
+    legend_outside(axes[2], handles=handles, labels=labels)
     return fig
 
 
@@ -104,17 +107,20 @@ def plot_deadzone(plot: dict) -> Figure:
     """
     sweep, nominal = plot["sweep"], plot["nominal"]
     fig, ax = plt.subplots(figsize=(6, 4))
+    ys_all = [DEADZONE_RMSE_FACTOR]
     for kind, marker in (("slope", "o"), ("breakpoint", "s")):
         rows = sorted((r["factor"], r) for n, r in sweep.items() if n.startswith(kind))
         xs = [1.0] + [f for f, _ in rows]
         ys = [1.0] + [max(r["rmse"][c] / nominal[c] for c in nominal) if r["status"] == "ok"
                       and all(r["rmse"].values()) else np.nan for _, r in rows]
+        ys_all += ys
         order = np.argsort(xs)
         ax.loglog(np.array(xs)[order], np.array(ys)[order], marker=marker, label=f"{kind}s scaled")
         for f, r in rows:
             if r["status"] != "ok":
                 ax.axvline(f, color="r", ls=":", lw=1)
     ax.axhline(DEADZONE_RMSE_FACTOR, color="k", ls="--", lw=0.8, label=f"failure: > {DEADZONE_RMSE_FACTOR:g}x")
+    plain_log_axis(ax, np.array(ys_all))
     ax.set(xlabel="scale factor", ylabel="worst-channel RMSE / nominal",
            title="dead-zone sweep, controller untouched (red dotted: diverged)")
     ax.grid(True, which="both", alpha=0.3)
@@ -139,9 +145,9 @@ def plot_uub(plot: dict) -> Figure:
     x = np.arange(len(bounds))
     ax.bar(x - 0.2, [b.measured for b in bounds], 0.4, label="measured max |(z1, z2)|, [T/2, T]")
     ax.bar(x + 0.2, [b.bound_half for b in bounds], 0.4, label="bound from (28)")
-    ax.set_yscale("log")
+    plain_log_axis(ax, np.array([v for b in bounds for v in (b.measured, b.bound_half)]))
     ax.set_xticks(x, [b.channel for b in bounds])
-    ax.set(title="Theorem 4: bound against measurement")
+    ax.set(title="Theorem 4: bound against measurement", ylabel="|(z1, z2)| (channel units)")
     ax.grid(True, axis="y", which="both", alpha=0.3)
-    ax.legend(fontsize=8)
+    legend_outside(ax)
     return fig

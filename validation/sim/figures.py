@@ -18,7 +18,7 @@ from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter  # noqa: 
 
 from nnbs.codegen.files import write_bytes_atomic  # noqa: E402
 
-__all__ = ["figure_png", "save_figure", "png_files", "result_figures"]
+__all__ = ["figure_png", "save_figure", "png_files", "result_figures", "legend_outside", "plain_log_axis"]
 
 _GREEK = {"phi": r"\phi", "theta": r"\theta", "psi": r"\psi"}
 
@@ -43,15 +43,15 @@ def _run_title(result) -> str:
     return f"scenario {result.problem.name}, {rate}{extra}"
 
 
-def _legend(ax, **kwargs) -> None:
-    """The legend to the right of the axes, outside the data."""
+def legend_outside(ax, **kwargs) -> None:
+    """The legend to the right of the axes, outside the data (``kwargs`` go to ``ax.legend``)."""
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, fontsize=8, **kwargs)
 
 
 _NICE = (1.0, 2.0, 5.0)
 
 
-def _log_axis(ax, values: np.ndarray) -> None:
+def plain_log_axis(ax, values: np.ndarray) -> None:
     """Log y axis with ticks at 1, 2, 5 per decade written as plain numbers (0.1, 0.2, 0.5, 1),
     its limits at the ticks just outside the finite positive ``values``, so both ends are labelled."""
     ax.set_yscale("log")
@@ -154,7 +154,7 @@ def result_figures(result) -> dict[str, Figure]:
         ax.plot(t, result.y[:, j], label=f"${_tex(names[j])}$")
         ax.plot(t, result.r[:, j], "--", label=f"${_tex(names[j])}_d$")
         ax.set_ylabel(f"${_tex(names[j])}$ ({units[j]})")
-        _legend(ax)
+        legend_outside(ax)
     figures["fig2_outputs.png"] = fig
 
     fig, axes = _grid(result, "Fig. 3, tracking errors")
@@ -169,7 +169,7 @@ def result_figures(result) -> dict[str, Figure]:
         ax.plot(t, result.u[:, j], label="$u$ (command)")
         ax.plot(t, result.Uz[:, j], alpha=0.7, label="$U_z(u)$ (after dead-zone)")
         ax.set_ylabel(f"$u_{j + 1}$ ({in_units[j]})")
-        _legend(ax)
+        legend_outside(ax)
     figures["fig4_inputs.png"] = fig
 
     fig, axes = _grid(result, r"$\hat G$ estimates and floors $g_{min}$")
@@ -179,10 +179,10 @@ def result_figures(result) -> dict[str, Figure]:
             line, = ax.plot(t, result.G_hat[:, step + i], label=f"$\\hat G_{i + 1}$")
             ax.axhline(chain.g_min[i], color=line.get_color(), ls=":", lw=1,
                        label=f"$g_{{min,{i + 1}}}$ = {chain.g_min[i]:g}")
-        _log_axis(ax, np.concatenate([result.G_hat[:, step:step + chain.order].ravel(), chain.g_min]))
+        plain_log_axis(ax, np.concatenate([result.G_hat[:, step:step + chain.order].ravel(), chain.g_min]))
         step += chain.order
         ax.set_ylabel(f"{names[j]}: $\\hat G$ (-)")
-        _legend(ax)
+        legend_outside(ax)
     figures["g_hat.png"] = fig
 
     fig, axes = _grid(result, "weight norms")
@@ -191,6 +191,6 @@ def result_figures(result) -> dict[str, Figure]:
             ax.plot(result.t_w, np.linalg.norm(result.w[:, b.slice], axis=1),
                     label=f"$\\|\\hat {b.kind}_{b.step}\\|$")
         ax.set_ylabel(f"{names[j]}: norm (-)")
-        _legend(ax)
+        legend_outside(ax)
     figures["weights.png"] = fig
     return figures
