@@ -20,6 +20,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from docutils import nodes
+
 __all__ = ["INDEX", "EXCLUDED", "ROOTS", "API_MODULES", "ApiPage", "api_pages", "aliases",
            "nnbs_version", "setup"]
 
@@ -265,8 +267,16 @@ def _dataclass_defaults(app, what, name, obj, options, signature, return_annotat
 
 
 def _no_object_base(app, name, obj, options, bases):
-    """``autodoc-process-bases``: no "Bases: object" line under a class without a base."""
+    """``autodoc-process-bases``: ``object`` is not listed as a class's base."""
     bases[:] = [b for b in bases if b is not object]
+
+
+def _no_empty_bases_line(app, doctree):
+    """``doctree-read``: autodoc writes a "Bases:" line under every class, also when
+    :func:`_no_object_base` left it no base; that empty line is removed."""
+    for paragraph in list(doctree.findall(nodes.paragraph)):
+        if paragraph.astext().strip() == "Bases:":
+            paragraph.parent.remove(paragraph)
 
 
 def setup(app):
@@ -274,4 +284,5 @@ def setup(app):
     app.connect("missing-reference", _resolve)
     app.connect("autodoc-process-signature", _dataclass_defaults)
     app.connect("autodoc-process-bases", _no_object_base)
+    app.connect("doctree-read", _no_empty_bases_line)
     return {"parallel_read_safe": True, "parallel_write_safe": True}
