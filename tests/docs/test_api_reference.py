@@ -78,3 +78,12 @@ def test_other_names_point_to_documented_objects():
     assert documented["nnbs.Problem"] is nnbs.Problem
     # a function named like a module of its package lives on that module's page
     assert documented["nnbs.codegen.generate.generate"] is nnbs.codegen.generate
+
+
+def test_an_empty_bases_line_is_removed_and_a_real_one_kept():
+    from docutils import nodes
+    doctree = nodes.document(None, None)
+    for text in ("Bases:", "Bases: ValueError", "A plant a scenario can name."):
+        doctree += nodes.paragraph(text=text)
+    API._no_empty_bases_line(None, doctree)
+    assert [p.astext() for p in doctree.findall(nodes.paragraph)] == ["Bases: ValueError", "A plant a scenario can name."]
