@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from nnbs.sim.metrics import finite_peak
 from nnbs.sim.results import SimulationResult
 
 from .loop import FlightRun
@@ -15,11 +16,6 @@ __all__ = ["CHANNELS", "UNITS", "channel_metrics", "flight_metrics", "own_model_
 
 CHANNELS = ("z", "phi", "theta", "psi")
 UNITS = ("m", "rad", "rad", "rad")
-
-
-def _peak(a: np.ndarray) -> float | None:
-    finite = np.abs(a[np.isfinite(a)])
-    return float(finite.max()) if finite.size else None
 
 
 def channel_metrics(t: np.ndarray, error: np.ndarray, u: np.ndarray, du: np.ndarray, finished: bool,
@@ -51,7 +47,7 @@ def channel_metrics(t: np.ndarray, error: np.ndarray, u: np.ndarray, du: np.ndar
         ok = finished and e.size > 0
         out[name] = {"rmse": float(np.sqrt(np.mean(e ** 2))) if ok else None,
                      "max_error": float(np.max(np.abs(e))) if ok else None,
-                     "peak_u": _peak(u[:, j]), "peak_Du": _peak(du[:, j])}
+                     "peak_u": finite_peak(u[:, j]), "peak_Du": finite_peak(du[:, j])}
     return out
 
 

@@ -5,7 +5,7 @@ import numpy as np
 
 from nnbs.tables import MISSING, cell, markdown_table
 
-__all__ = ["SETTLING_BAND", "compute_metrics", "format_table", "settling_time"]
+__all__ = ["SETTLING_BAND", "compute_metrics", "finite_peak", "format_table", "settling_time"]
 
 #: Settling band: ``|e| <= SETTLING_BAND * max_t |r_j(t)|`` (2 %).
 SETTLING_BAND = 0.02
@@ -36,8 +36,9 @@ def settling_time(t: np.ndarray, e: np.ndarray, band: float) -> float | None:
     return float(t[outside[-1] + 1])
 
 
-def _peak(u: np.ndarray) -> float | None:
-    """Largest finite ``|u|`` (None when there is none: an empty or all non-finite record)."""
+def finite_peak(u: np.ndarray) -> float | None:
+    """Largest finite ``|u|`` of an array of any shape, in its unit (None when there is none: an
+    empty or all non-finite record)."""
     finite = np.abs(u[np.isfinite(u)])
     return float(finite.max()) if finite.size else None
 
@@ -77,7 +78,7 @@ def compute_metrics(result, window_start: float = 2.0) -> dict:
             "unit": problem.output_units[j],
             "rmse": float(np.sqrt(np.mean(ew ** 2))) if finished and ew.size else None,
             "max_error": float(np.max(np.abs(ew))) if finished and ew.size else None,
-            "peak_u": _peak(result.u[:, j]),
+            "peak_u": finite_peak(result.u[:, j]),
             "input_unit": problem.input_units[j],
             "settling_time": settling_time(result.t, e, band) if finished and band > 0 else None,
             "floor_fraction": floor,
