@@ -137,6 +137,31 @@ def test_no_candidate_compiles_after_the_first_loop(short, reference, tmp_path, 
     assert result.trials_csv() == (reference / "trials.csv").read_text()        # (save() is tested below)
 
 
+@pytest.mark.filterwarnings("ignore::optuna.exceptions.ExperimentalWarning")   # PartialFixedSampler
+def test_a_repeated_trial_runs_no_campaign_and_is_told_the_first_ones_values(short, tmp_path, monkeypatch):
+    """A sampler that asks the same parameters every time: the study evaluates the scenario's
+    gains and one candidate, and its four trials carry that candidate's values."""
+    import optuna
+    from nnbs.tune import study as study_module
+    from nnbs.tune import tune
+
+    fixed = {"channel.*.g_min[1]": 2.0, "channel.*.xi[1]": 0.2}
+    monkeypatch.setattr(study_module, "_sampler", lambda spec, asked: optuna.samplers.PartialFixedSampler(
+        fixed, optuna.samplers.RandomSampler(seed=asked)))
+    evaluated = []
+
+    def counting(job, candidates, engine, lanes=False):
+        evaluated.append(list(candidates))
+        return real(job, candidates, engine, lanes)
+    real = study_module.evaluate
+    monkeypatch.setattr(study_module, "evaluate", counting)
+    trials = tune(short[3], short[1], short[2], tmp_path / "study.db", threads=2).study.trials
+    assert [len(c) for c in evaluated] == [1, 1, 0]        # the scenario's gains; batch 1: one new; batch 2: none
+    assert evaluated[0] == [{}] and evaluated[1][0]
+    assert len(trials) == 4 and all(t.params == fixed and t.state == "COMPLETE" for t in trials)
+    assert len({tuple(t.values) for t in trials}) == 1
+
+
 def test_the_lanes_library_gives_the_same_metrics_per_candidate(short):
     """A study long enough for the lanes library runs its candidates there (16 runs per call, 4
     lanes on each of 2 threads): the same metrics bit for bit as one run at a time per thread

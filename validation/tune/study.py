@@ -6,7 +6,12 @@ Reproducible and resumable: the sampler of each batch is made afresh with a seed
 storage; a batch's parameters and constraint values are in the storage as soon as they are asked
 (the asking is not interrupted half-way), so after an interrupt the trials of the batch in flight
 (left RUNNING) are evaluated again and told, and the study goes on exactly as it would have
-without the interrupt (only their evaluation is lost)."""
+without the interrupt (only their evaluation is lost).
+
+A trial whose parameters repeat those of a finished trial, or of an earlier trial of its batch
+(NSGA-II's crossover and mutation can return a parent unchanged), runs no campaign: it is told
+those values, which are the ones its campaign would give (the runs depend only on the campaign's
+seed and the gains)."""
 from __future__ import annotations
 
 import hashlib
@@ -15,7 +20,7 @@ import time
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Callable, Mapping, Sequence
 
 import numpy as np
 import optuna
@@ -142,6 +147,11 @@ def _open(storage: optuna.storages.BaseStorage, path: Path, key: str, cols: Sequ
     return study
 
 
+def _params_key(params: Mapping[str, float]) -> tuple[tuple[str, float], ...]:
+    """A trial's parameters as a key: two trials with the same key run the same campaign."""
+    return tuple(sorted(params.items()))
+
+
 def _record(trial: optuna.trial.FrozenTrial) -> TrialRecord:
     constraints = trial.constraints
     return TrialRecord(trial.number, dict(trial.params), None if trial.values is None else tuple(trial.values),
@@ -222,9 +232,13 @@ def run_study(problem: Problem, spec: CampaignSpec, tune: TuneSpec, targets: Seq
                         trial.set_constraint(name, value)
                     trial.set_user_attr("check", check.to_dict())
             pending = [t for t in study.get_trials(deepcopy=False) if t.state == optuna.trial.TrialState.RUNNING]
-        metrics = evaluate(job, [candidate(t.params) for t in pending], engine, lanes)
-        for trial, m in zip(pending, metrics):
-            study.tell(trial.number, objective_values(cols, m, problem))
+        values = {_params_key(t.params): t.values for t in study.get_trials(deepcopy=False)
+                  if t.state == optuna.trial.TrialState.COMPLETE}
+        new = list(dict.fromkeys(k for k in (_params_key(t.params) for t in pending) if k not in values))
+        metrics = evaluate(job, [candidate(dict(k)) for k in new], engine, lanes)
+        values.update((k, objective_values(cols, m, problem)) for k, m in zip(new, metrics))
+        for trial in pending:
+            study.tell(trial.number, values[_params_key(trial.params)])
         told += len(pending)
         told_here += len(pending)
         if progress is not None:
