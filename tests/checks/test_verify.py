@@ -52,7 +52,7 @@ def test_verify_cli_table_and_exit_code(tmp_path, capsys):
     args = _parser().parse_args(["verify", "--scenario", "paper", "--points", "200", "--work", str(tmp_path)])
     assert args.func(args) == 0
     out = capsys.readouterr().out
-    assert "C double vs Python: max |dx|" in out and "| NO |" not in out
+    assert "C double vs Python: max \\|dx\\|" in out and "| NO |" not in out
 
 
 def test_failed_check_is_reported():
