@@ -281,7 +281,13 @@ def test_lanes_equal_single_runs(options, monkeypatch):
     P = np.stack([loop_parameters(nominal.with_parameters({"plant.Iz": float(v)})) for v in rng.uniform(0.3, 1.7, runs) * 0.0132])
     noise = rng.standard_normal((runs, nominal.samples + 1, nominal.plant.nx)) * (1 + 3 * (np.arange(runs) % 3 == 0))[:, None, None]
     in_lanes = noisy.run_metrics(s0, P, noise, threads=2)
+    stats = noisy.metrics_threads
     assert noisy.library_for(runs, 2)[1] == 4
+    # every sample of every run (up to its failure) evaluated once: in a lanes call with more than
+    # half the lanes busy, or alone (the calls' ends)
+    samples = np.where(in_lanes[:, 0] >= 0, in_lanes[:, 0] + 1, nominal.samples + 1).sum()
+    assert sum(stats.lane_busy) + sum(stats.alone) == samples and sum(stats.alone) > 0
+    assert all(2 * busy > 4 * calls for busy, calls in zip(stats.lane_busy, stats.lane_calls) if calls)
     one_by_one = np.concatenate([noisy.run_metrics(s0[i:i + 1], P[i:i + 1], noise[i:i + 1]) for i in range(runs)])
     assert np.array_equal(in_lanes, one_by_one, equal_nan=True)
     assert 0 < (in_lanes[:, 1] > 0).sum() < runs                  # some diverged, some did not

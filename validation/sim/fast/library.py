@@ -9,7 +9,7 @@ from __future__ import annotations
 import ctypes
 import sys
 import threading
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 
 import numpy as np
@@ -111,7 +111,7 @@ class LoopLibrary:
         """
         (s0, p_buf, n_buf), nn = _inputs(s0, p, noise)
         scan = np.zeros(len(s0), dtype=np.intc)
-        stats = np.zeros((max(1, threads), 3))
+        stats = np.zeros((max(1, threads), ThreadStats.COLUMNS))
         status = self._batch(len(s0), threads, lanes, _ptr(s0), _ptr(p_buf), p.shape[1], _ptr(e), e.shape[1],
                              _ptr(n_buf), nn, len(e) - 1, d, s0.shape[1], y.shape[2], _ptr(s_blocks), _ptr(y),
                              nx, _ptr(bounds), scan.ctypes.data_as(ctypes.POINTER(ctypes.c_int)), _ptr(stats))
@@ -150,7 +150,7 @@ class LoopLibrary:
         if g_min.shape != (len(s0), layout[3]) or g_min.dtype != np.float64 or not g_min.flags.c_contiguous:
             raise ValueError(f"g_min {g_min.shape}: must be C-contiguous float64 (runs, nsteps) = "
                              f"({len(s0)}, {layout[3]})")
-        stats = np.zeros((max(1, threads), 3))
+        stats = np.zeros((max(1, threads), ThreadStats.COLUMNS))
         status = self._metrics(len(s0), threads, lanes, _ptr(s0), _ptr(p_buf), p.shape[1], _ptr(e), e.shape[1],
                                _ptr(n_buf), nn, len(e) - 1, s0.shape[1], ny, d,
                                layout.ctypes.data_as(ctypes.POINTER(ctypes.c_int)), _ptr(g_min),
@@ -172,35 +172,49 @@ class ThreadStats:
         Wall seconds from each thread's start to its end.
     runs : tuple of int
         Runs each thread simulated.
+    lane_calls : tuple of int
+        Calls of the lanes function (one sample of every lane) each thread made.
+    lane_busy : tuple of int
+        Lanes with a run, summed over those calls (``lane_busy / (lanes x lane_calls)`` is the
+        share of the lanes' work that was a run's).
+    alone : tuple of int
+        Samples each thread evaluated one run at a time: all of them without lanes, and with
+        lanes those of the calls' ends, where no more than half the lanes had a run.
     """
+
+    #: Columns of the driver's table per thread: the fields in order.
+    COLUMNS = 6
 
     cpu_s: tuple[float, ...] = ()
     wall_s: tuple[float, ...] = ()
     runs: tuple[int, ...] = ()
+    lane_calls: tuple[int, ...] = ()
+    lane_busy: tuple[int, ...] = ()
+    alone: tuple[int, ...] = ()
 
     @classmethod
     def of(cls, table: np.ndarray) -> ThreadStats:
-        """From the driver's ``threads x 3`` table (rows of threads that did not start dropped).
+        """From the driver's ``threads x COLUMNS`` table (rows of threads that did not start dropped).
 
         Parameters
         ----------
-        table : ndarray (threads, 3)
-            CPU s, wall s, runs per thread.
+        table : ndarray (threads, COLUMNS)
+            CPU s, wall s, runs, lanes calls, busy lanes, samples alone, per thread.
 
         Returns
         -------
         ThreadStats
         """
         used = table[table[:, 1] > 0]
-        return cls(tuple(used[:, 0].tolist()), tuple(used[:, 1].tolist()), tuple(int(n) for n in used[:, 2]))
+        return cls(tuple(used[:, 0].tolist()), tuple(used[:, 1].tolist()),
+                   *(tuple(int(n) for n in used[:, j]) for j in range(2, cls.COLUMNS)))
 
     def __add__(self, other: "ThreadStats") -> ThreadStats:
         """Per-thread sums of two calls (thread k of one with thread k of the other)."""
         n = max(len(self.cpu_s), len(other.cpu_s))
         pad = lambda v: list(v) + [0] * (n - len(v))
-        return ThreadStats(*(tuple(a + b for a, b in zip(pad(x), pad(y)))
-                             for x, y in ((self.cpu_s, other.cpu_s), (self.wall_s, other.wall_s),
-                                          (self.runs, other.runs))))
+        return ThreadStats(*(tuple(a + b for a, b in zip(pad(getattr(self, f.name)), pad(getattr(other, f.name))))
+                             for f in fields(self)))
 
 
 @dataclass
