@@ -374,7 +374,10 @@ def test_dask_tasks_smaller_than_chunks_give_the_same_runs(short, monkeypatch):
     """Chunks split into Dask tasks (here 4 runs into 2 + 2, the last 8 runs into single runs)
     are joined back in run order: the runs, their values and metrics equal the local engine's.
     The embedded cluster's workers run with its quiet settings (no profiler, slow monitors),
-    Dask's defaults outside it."""
+    Dask's defaults outside it; Dask's loggers are at ERROR here and in the workers while the
+    cluster lives, and at their own level again after."""
+    import logging
+
     import dask
     from distributed import default_client
 
@@ -384,12 +387,17 @@ def test_dask_tasks_smaller_than_chunks_give_the_same_runs(short, monkeypatch):
     keys = sorted(engines.EMBEDDED_CLUSTER_CONFIG)
     seen = []
 
+    def level() -> int:
+        return logging.getLogger("distributed.worker").getEffectiveLevel()
+
     def progress(done, total, seconds):
         if not seen:
-            seen.extend(default_client().run(lambda: [dask.config.get(k) for k in keys]).values())
+            seen.extend(default_client().run(lambda: [dask.config.get(k) for k in keys] + [level()]).values())
+            seen.append(level())
+    before = level()
     result = run_campaign(short[2], SPEC, engine="dask", workers=2, progress=progress)
-    assert seen == [[engines.EMBEDDED_CLUSTER_CONFIG[k] for k in keys]] * 2
-    assert [dask.config.get(k) for k in keys] != seen[0]
+    assert seen == [[engines.EMBEDDED_CLUSTER_CONFIG[k] for k in keys] + [logging.ERROR]] * 2 + [logging.ERROR]
+    assert [dask.config.get(k) for k in keys] != seen[0][:-1] and level() == before < logging.ERROR
     assert _csv(result) == _csv(run_campaign(short[2], SPEC, threads=2))
 
 

@@ -4,9 +4,11 @@ Dask cluster at a scheduler address). An engine calls ``done(start, values, metr
 chunk, in any order; a chunk lost with its worker is rerun by Dask elsewhere."""
 from __future__ import annotations
 
+import logging
 import socket
 import sys
-from typing import Sequence
+from contextlib import contextmanager, nullcontext
+from typing import Iterator, Sequence
 from urllib.parse import urlsplit
 
 from nnbs.problem import ProblemError
@@ -145,6 +147,22 @@ def split_tasks(chunks: Sequence[tuple[int, int]], threads: int) -> list[tuple[t
     return tasks
 
 
+@contextmanager
+def _quiet_dask_loggers() -> Iterator[None]:
+    """Dask's loggers (``distributed.*``) at ERROR while nnbs's embedded cluster lives, here and,
+    forked with this process, in its workers. Its start-up logs from its event-loop thread while
+    another thread forks the workers: a worker forked while that thread was writing a record to a
+    handler's stream (one of the application's, or pytest's) inherits the stream's lock held and
+    hangs at its first record of its own. Without the records neither happens."""
+    logger = logging.getLogger("distributed")
+    level = logger.level
+    logger.setLevel(logging.ERROR)
+    try:
+        yield
+    finally:
+        logger.setLevel(level)
+
+
 class DaskEngine(Engine):
     """Chunks as Dask tasks on an existing cluster or an embedded ``LocalCluster``. Each
     worker process rebuilds the problem from the job's scenario data and compiles the loop once
@@ -195,22 +213,23 @@ class DaskEngine(Engine):
 
         if job.scenario is None:
             raise ProblemError(LOCAL_ONLY)
-        client, cluster = self._client()
-        try:
-            tag = job.ident[:12]
-            tasks = split_tasks(chunks, max(1, sum(client.nthreads().values())))
-            futures = {client.submit(run_chunk, job, a, b, 1, key=f"nnbs-campaign-{tag}-{a}-{b}", pure=False,
-                                     retries=2): (chunk, a) for chunk, a, b in tasks}
-            joined = ChunkParts(done)
-            for future in as_completed(futures):
-                chunk, a = futures[future]
-                _, values, metrics = future.result()
-                future.release()
-                joined.add(chunk, a, values, metrics)
-        finally:
-            client.close()
-            if cluster is not None:
-                cluster.close()
+        with nullcontext() if self.scheduler else _quiet_dask_loggers():
+            client, cluster = self._client()
+            try:
+                tag = job.ident[:12]
+                tasks = split_tasks(chunks, max(1, sum(client.nthreads().values())))
+                futures = {client.submit(run_chunk, job, a, b, 1, key=f"nnbs-campaign-{tag}-{a}-{b}", pure=False,
+                                         retries=2): (chunk, a) for chunk, a, b in tasks}
+                joined = ChunkParts(done)
+                for future in as_completed(futures):
+                    chunk, a = futures[future]
+                    _, values, metrics = future.result()
+                    future.release()
+                    joined.add(chunk, a, values, metrics)
+            finally:
+                client.close()
+                if cluster is not None:
+                    cluster.close()
 
     def describe(self) -> str:
         """See :meth:`Engine.describe`."""
