@@ -299,7 +299,9 @@ def test_the_c_call_releases_the_gil(options):
     import threading
     import time
     compiled = compile_horizon(problem(T=0.3), options)
-    problems = [replace(compiled.problem, x0=np.full(8, 0.001 * k)) for k in range(40)]
+    # 400 runs: a call long enough that the middle half of it spans tens of the watcher's
+    # 1 ms sleeps even with the other core busy (with 40 runs the test failed once in a full run)
+    problems = [replace(compiled.problem, x0=np.full(8, 0.0001 * k)) for k in range(400)]
     compiled.run_batch(problems, threads=1)          # the time grid and the library choice, once
     seen, stop = [], threading.Event()
 

@@ -1,6 +1,6 @@
 """A tiny study end to end: its objectives are those of the campaign of each candidate, its
-constraint values those of README "Analysis"; the same trials.csv locally, on a real Dask
-scheduler with two workers and after Ctrl-C and --resume; the outputs (tuned.toml, report,
+constraint values those of README "Analysis"; the same trials.csv locally, on Dask (a real
+scheduler with two workers, and the embedded cluster) and after Ctrl-C and --resume; the outputs (tuned.toml, report,
 figures) describe the picked trial; a user plugin plant tunes too."""
 import csv
 import io
@@ -182,9 +182,12 @@ def test_the_lanes_library_gives_the_same_metrics_per_candidate(short):
     assert np.array_equal(lanes[1], built, equal_nan=True)
 
 
-def test_a_real_scheduler_and_two_workers_give_the_same_trials_csv(short, reference, cluster, tmp_path):
+@pytest.mark.parametrize("where", ["scheduler", "embedded"])
+def test_a_dask_cluster_gives_the_same_trials_csv(short, reference, cluster, tmp_path, where):
+    """A real scheduler with two workers, and the embedded LocalCluster of --dask."""
     out = tmp_path / "dask"
-    assert main(_cli(short, out, "--quiet", "--scheduler", cluster[0], "--no-figures")) == 0
+    engine = ("--scheduler", cluster[0]) if where == "scheduler" else ("--dask", "--workers", "2")
+    assert main(_cli(short, out, "--quiet", *engine, "--no-figures")) == 0
     assert (out / "trials.csv").read_text() == (reference / "trials.csv").read_text()
     assert _held_out(out) == _held_out(reference)
     assert not list(out.glob("*.png")) and (out / "tuned.toml").read_bytes() == (reference / "tuned.toml").read_bytes()

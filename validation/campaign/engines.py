@@ -7,7 +7,7 @@ from __future__ import annotations
 import logging
 import socket
 import sys
-from contextlib import contextmanager, nullcontext
+from contextlib import contextmanager
 from typing import Iterator, Sequence
 from urllib.parse import urlsplit
 
@@ -16,7 +16,7 @@ from nnbs.problem import ProblemError
 from .job import LOCAL_ONLY, CampaignJob, ChunkParts, Done, run_chunk, run_chunks
 
 __all__ = ["CONNECT_TIMEOUT", "EMBEDDED_CLUSTER_CONFIG", "EngineError", "Engine", "LocalEngine", "DaskEngine",
-           "make_engine", "split_tasks", "TASKS_PER_THREAD", "TASK_RUNS", "TAIL_TASKS"]
+           "dask_client", "make_engine", "split_tasks", "TASKS_PER_THREAD", "TASK_RUNS", "TAIL_TASKS"]
 
 #: Seconds allowed to reach a scheduler.
 CONNECT_TIMEOUT = 5.0
@@ -163,6 +163,51 @@ def _quiet_dask_loggers() -> Iterator[None]:
         logger.setLevel(level)
 
 
+@contextmanager
+def dask_client(workers: int | None = None, scheduler: str | None = None) -> Iterator:
+    """A ``distributed.Client``, closed on exit: of the cluster at ``scheduler``, or of an
+    embedded LocalCluster of ``workers`` single-threaded processes (default 2), closed with it.
+
+    The embedded cluster runs with :data:`EMBEDDED_CLUSTER_CONFIG` and Dask's loggers quiet while
+    it lives (:func:`_quiet_dask_loggers`); on Linux its workers are forked from this process,
+    where the campaign is prepared (problem built, loop loaded), so they start in a fraction of a
+    second instead of importing everything again.
+
+    Parameters
+    ----------
+    workers : int, optional
+    scheduler : str, optional
+        ``"tcp://HOST:PORT"``; one that does not answer raises :class:`EngineError`.
+
+    Yields
+    ------
+    distributed.Client
+    """
+    import dask
+    from distributed import Client, LocalCluster
+
+    if scheduler:
+        try:
+            client = Client(scheduler, timeout=f"{CONNECT_TIMEOUT:g}s")
+        except OSError as exc:
+            raise EngineError(f"--scheduler {scheduler}: {exc}") from None
+        with client:
+            yield client
+        return
+    method = "fork" if sys.platform == "linux" else dask.config.get("distributed.worker.multiprocessing-method")
+    with _quiet_dask_loggers():
+        with dask.config.set({**EMBEDDED_CLUSTER_CONFIG, "distributed.worker.multiprocessing-method": method}):
+            # the scheduler's HTTP server on a free port (with None it takes 8787, or warns)
+            cluster = LocalCluster(n_workers=workers or 2, threads_per_worker=1, processes=True,
+                                   dashboard_address=":0", silence_logs=logging.ERROR)
+            client = Client(cluster)
+        try:
+            yield client
+        finally:
+            client.close()
+            cluster.close()
+
+
 class DaskEngine(Engine):
     """Chunks as Dask tasks on an existing cluster or an embedded ``LocalCluster``. Each
     worker process rebuilds the problem from the job's scenario data and compiles the loop once
@@ -190,46 +235,23 @@ class DaskEngine(Engine):
         if scheduler:
             _check_reachable(scheduler)
 
-    def _client(self):
-        import dask
-        from distributed import Client, LocalCluster
-
-        if self.scheduler:
-            try:
-                return Client(self.scheduler, timeout=f"{CONNECT_TIMEOUT:g}s"), None
-            except OSError as exc:
-                raise EngineError(f"--scheduler {self.scheduler}: {exc}") from None
-        # workers forked from this process, where the campaign is prepared (problem built, loop
-        # loaded): they start in a fraction of a second instead of importing everything again
-        method = "fork" if sys.platform == "linux" else dask.config.get("distributed.worker.multiprocessing-method")
-        with dask.config.set({**EMBEDDED_CLUSTER_CONFIG, "distributed.worker.multiprocessing-method": method}):
-            cluster = LocalCluster(n_workers=self.workers or 2, threads_per_worker=1, processes=True,
-                                   dashboard_address=None, silence_logs=40)
-            return Client(cluster), cluster
-
     def run(self, job: CampaignJob, chunks: Sequence[tuple[int, int]], done: Done) -> None:
         """See :meth:`Engine.run`."""
         from distributed import as_completed
 
         if job.scenario is None:
             raise ProblemError(LOCAL_ONLY)
-        with nullcontext() if self.scheduler else _quiet_dask_loggers():
-            client, cluster = self._client()
-            try:
-                tag = job.ident[:12]
-                tasks = split_tasks(chunks, max(1, sum(client.nthreads().values())))
-                futures = {client.submit(run_chunk, job, a, b, 1, key=f"nnbs-campaign-{tag}-{a}-{b}", pure=False,
-                                         retries=2): (chunk, a) for chunk, a, b in tasks}
-                joined = ChunkParts(done)
-                for future in as_completed(futures):
-                    chunk, a = futures[future]
-                    _, values, metrics = future.result()
-                    future.release()
-                    joined.add(chunk, a, values, metrics)
-            finally:
-                client.close()
-                if cluster is not None:
-                    cluster.close()
+        with dask_client(self.workers, self.scheduler) as client:
+            tag = job.ident[:12]
+            tasks = split_tasks(chunks, max(1, sum(client.nthreads().values())))
+            futures = {client.submit(run_chunk, job, a, b, 1, key=f"nnbs-campaign-{tag}-{a}-{b}", pure=False,
+                                     retries=2): (chunk, a) for chunk, a, b in tasks}
+            joined = ChunkParts(done)
+            for future in as_completed(futures):
+                chunk, a = futures[future]
+                _, values, metrics = future.result()
+                future.release()
+                joined.add(chunk, a, values, metrics)
 
     def describe(self) -> str:
         """See :meth:`Engine.describe`."""

@@ -6,11 +6,13 @@ from __future__ import annotations
 
 import hashlib
 import json
+from contextlib import ExitStack
 from typing import Mapping, Sequence
 
 import numpy as np
 
 from nnbs.campaign import Engine
+from nnbs.campaign.engines import dask_client
 from nnbs.campaign.job import LOCAL_ONLY, CampaignJob, prepared, run_chunk
 from nnbs.problem import ProblemError
 
@@ -86,7 +88,8 @@ class BatchEngine(Engine):
             raise ValueError(f"workers = {workers}: must be >= 1")
         self.name = engine
         self.threads, self.workers, self.scheduler = int(threads), workers, scheduler
-        self._client = self._cluster = None
+        self._client = None
+        self._open = ExitStack()          # the Dask client (and embedded cluster) while open
 
     def __enter__(self) -> BatchEngine:
         return self
@@ -96,21 +99,13 @@ class BatchEngine(Engine):
 
     def close(self) -> None:
         """Close the Dask client and the embedded cluster, if any."""
-        if self._client is not None:
-            self._client.close()
-        if self._cluster is not None:
-            self._cluster.close()
-        self._client = self._cluster = None
+        self._open.close()
+        self._client = None
 
     def _dask(self):
+        """The client (:func:`nnbs.campaign.engines.dask_client`), made at the first batch."""
         if self._client is None:
-            from distributed import Client, LocalCluster
-            if self.scheduler:
-                self._client = Client(self.scheduler, timeout="20s")
-            else:
-                self._cluster = LocalCluster(n_workers=self.workers or 2, threads_per_worker=1,
-                                             processes=True, dashboard_address=None, silence_logs=40)
-                self._client = Client(self._cluster)
+            self._client = self._open.enter_context(dask_client(self.workers, self.scheduler))
         return self._client
 
     def _execute(self, work: Sequence[tuple[CampaignJob, int, int, Mapping[str, float] | None]], done,
