@@ -168,8 +168,9 @@ def dask_client(workers: int | None = None, scheduler: str | None = None) -> Ite
     """A ``distributed.Client``, closed on exit: of the cluster at ``scheduler``, or of an
     embedded LocalCluster of ``workers`` single-threaded processes (default 2), closed with it.
 
-    The embedded cluster runs with :data:`EMBEDDED_CLUSTER_CONFIG` and Dask's loggers quiet while
-    it lives (:func:`_quiet_dask_loggers`); on Linux its workers are forked from this process,
+    The embedded cluster runs with :data:`EMBEDDED_CLUSTER_CONFIG` and Dask's loggers at ERROR
+    while it lives, here and in its workers (a worker forked while a thread here writes a log
+    record could hang on the stream's lock); on Linux its workers are forked from this process,
     where the campaign is prepared (problem built, loop loaded), so they start in a fraction of a
     second instead of importing everything again.
 
