@@ -1,7 +1,7 @@
 """A tiny study end to end: its objectives are those of the campaign of each candidate, its
 constraint values those of README "Analysis"; the same trials.csv locally, on Dask (a real
-scheduler with two workers, and the embedded cluster) and after Ctrl-C and --resume; the outputs (tuned.toml, report,
-figures) describe the picked trial; a user plugin plant tunes too."""
+scheduler with two workers, and the embedded cluster) and after Ctrl-C and --resume; the
+outputs (tuned.toml, report, figures) describe the picked trial; a user plugin plant tunes too."""
 import csv
 import io
 import json

@@ -130,8 +130,8 @@ def noise_table(loop: LoopModel, samples: int, seed: int, run: int, out: np.ndar
     std = np.asarray(loop.noise_std, dtype=float)
     rng = np.random.Generator(np.random.Philox(key=int(seed), counter=[0, 0, 1, int(run)]))
     if out is None:
-        return rng.standard_normal((samples + 1, std.size)) * std
-    if out.shape != (samples + 1, std.size) or out.dtype != np.float64 or not out.flags.c_contiguous:
+        out = np.empty((samples + 1, std.size))
+    elif out.shape != (samples + 1, std.size) or out.dtype != np.float64 or not out.flags.c_contiguous:
         raise ValueError(f"noise_table out: {out.dtype} {out.shape}, must be C-contiguous float64 "
                          f"({samples + 1}, {std.size})")
     rng.standard_normal(out=out)

@@ -232,7 +232,7 @@ def run_study(problem: Problem, spec: CampaignSpec, tune: TuneSpec, targets: Seq
                         trial.set_constraint(name, value)
                     trial.set_user_attr("check", check.to_dict())
             pending = [t for t in study.get_trials(deepcopy=False) if t.state == optuna.trial.TrialState.RUNNING]
-        values = {_params_key(t.params): t.values for t in study.get_trials(deepcopy=False)
+        values = {_params_key(t.params): t.values for t in trials        # nothing told since fetched
                   if t.state == optuna.trial.TrialState.COMPLETE}
         new = list(dict.fromkeys(k for k in (_params_key(t.params) for t in pending) if k not in values))
         metrics = evaluate(job, [candidate(dict(k)) for k in new], engine, lanes)

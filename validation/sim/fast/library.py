@@ -111,7 +111,7 @@ class LoopLibrary:
         """
         (s0, p_buf, n_buf), nn = _inputs(s0, p, noise)
         scan = np.zeros(len(s0), dtype=np.intc)
-        stats = np.zeros((max(1, threads), ThreadStats.COLUMNS))
+        stats = ThreadStats.table(threads)
         status = self._batch(len(s0), threads, lanes, _ptr(s0), _ptr(p_buf), p.shape[1], _ptr(e), e.shape[1],
                              _ptr(n_buf), nn, len(e) - 1, d, s0.shape[1], y.shape[2], _ptr(s_blocks), _ptr(y),
                              nx, _ptr(bounds), scan.ctypes.data_as(ctypes.POINTER(ctypes.c_int)), _ptr(stats))
@@ -150,7 +150,7 @@ class LoopLibrary:
         if g_min.shape != (len(s0), layout[3]) or g_min.dtype != np.float64 or not g_min.flags.c_contiguous:
             raise ValueError(f"g_min {g_min.shape}: must be C-contiguous float64 (runs, nsteps) = "
                              f"({len(s0)}, {layout[3]})")
-        stats = np.zeros((max(1, threads), ThreadStats.COLUMNS))
+        stats = ThreadStats.table(threads)
         status = self._metrics(len(s0), threads, lanes, _ptr(s0), _ptr(p_buf), p.shape[1], _ptr(e), e.shape[1],
                                _ptr(n_buf), nn, len(e) - 1, s0.shape[1], ny, d,
                                layout.ctypes.data_as(ctypes.POINTER(ctypes.c_int)), _ptr(g_min),
@@ -182,9 +182,6 @@ class ThreadStats:
         lanes those of the calls' ends, where no more than half the lanes had a run.
     """
 
-    #: Columns of the driver's table per thread: the fields in order.
-    COLUMNS = 6
-
     cpu_s: tuple[float, ...] = ()
     wall_s: tuple[float, ...] = ()
     runs: tuple[int, ...] = ()
@@ -193,12 +190,27 @@ class ThreadStats:
     alone: tuple[int, ...] = ()
 
     @classmethod
-    def of(cls, table: np.ndarray) -> ThreadStats:
-        """From the driver's ``threads x COLUMNS`` table (rows of threads that did not start dropped).
+    def table(cls, threads: int) -> np.ndarray:
+        """The zeroed table a call's driver fills: one row per thread, one column per field in
+        order (the driver's ``NNBS_STATS``).
 
         Parameters
         ----------
-        table : ndarray (threads, COLUMNS)
+        threads : int
+
+        Returns
+        -------
+        ndarray (max(1, threads), fields)
+        """
+        return np.zeros((max(1, threads), len(fields(cls))))
+
+    @classmethod
+    def of(cls, table: np.ndarray) -> ThreadStats:
+        """From the driver's :meth:`table` (rows of threads that did not start dropped).
+
+        Parameters
+        ----------
+        table : ndarray (threads, fields)
             CPU s, wall s, runs, lanes calls, busy lanes, samples alone, per thread.
 
         Returns
@@ -207,7 +219,7 @@ class ThreadStats:
         """
         used = table[table[:, 1] > 0]
         return cls(tuple(used[:, 0].tolist()), tuple(used[:, 1].tolist()),
-                   *(tuple(int(n) for n in used[:, j]) for j in range(2, cls.COLUMNS)))
+                   *(tuple(int(n) for n in used[:, j]) for j in range(2, table.shape[1])))
 
     def __add__(self, other: "ThreadStats") -> ThreadStats:
         """Per-thread sums of two calls (thread k of one with thread k of the other)."""
