@@ -21,7 +21,7 @@ from nnbs.scenarios import load_problem, load_scenario, scenario_path
 from nnbs.sim import simulate_sampled
 from nnbs.sim.sampled import loop_parameters
 from nnbs.sim.fast.horizon import FAILURES, compile_horizon
-from nnbs.sim.loop import LoopModel, noise_table
+from nnbs.sim.loop import LoopModel, NoiseStream, noise_table
 
 T_SHORT = 2.5          # s: the metrics window [2, T] keeps 501 samples
 SPEC = {"runs": 24, "seed": 5, "chunk": 4,
@@ -251,11 +251,43 @@ def test_noise_table_written_in_place_is_the_same_table():
         noise_table(loop, 1000, 1, 7, out=np.empty((1000, 8)))
 
 
+def test_a_noise_stream_draws_each_runs_table_window_by_window():
+    loop = LoopModel(noise_std=[1e-3, 1e-2] * 4)
+    stream = NoiseStream(loop, 1, [7, 9], rows=300)
+    windows, going = [], np.array([True, True])
+    for start in range(0, 1001, 300):
+        windows.append(stream.draw(start, min(start + 300, 1001), going)[:, :min(300, 1001 - start)].copy())
+    for i, run in enumerate([7, 9]):
+        assert np.array_equal(np.concatenate([w[i] for w in windows]), noise_table(loop, 1000, 1, run))
+    with pytest.raises(ValueError, match="the next window starts at sample 1001"):
+        stream.draw(0, 300, going)
+    with pytest.raises(ValueError, match=r"\(>= 2, 300, 8\)"):
+        NoiseStream(loop, 1, [7, 9], rows=300, buffer=np.empty((2, 299, 8)))
+
+
 # -- reproducibility ---------------------------------------------------------------------------
 def test_one_or_two_threads_and_chunking_give_the_same_runs(short, local):
     one = run_campaign(short[2], {**SPEC, "chunk": 7}, threads=1)
     assert _csv(one) == _csv(local)
     assert local.runs == 24
+
+
+def test_noisy_batches_are_short_only_at_the_end_of_a_job_on_several_workers(short, local, monkeypatch):
+    """A noisy loop's C calls take NOISY_BATCH runs, and TAIL_BATCH where they overlap the last
+    threads x TAIL_BATCHES x TAIL_BATCH runs on several workers (here 8 and 2, the last 4 runs
+    of two workers); the runs are the same."""
+    import nnbs.campaign.job as job
+    from nnbs.sim.fast.horizon import CompiledHorizon
+    monkeypatch.setattr(job, "NOISY_BATCH", 8)
+    monkeypatch.setattr(job, "TAIL_BATCH", 2)
+    monkeypatch.setattr(job, "TAIL_BATCHES", 1)
+    sizes, run_metrics = [], CompiledHorizon.run_metrics
+    monkeypatch.setattr(CompiledHorizon, "run_metrics", lambda self, s0, *a, **k: sizes.append(len(s0)) or
+                        run_metrics(self, s0, *a, **k))
+    for threads, expected in ((2, [2, 2, 2, 2, 8, 8]), (1, [8, 8, 8])):
+        sizes.clear()
+        assert _csv(run_campaign(short[2], {**SPEC, "chunk": 24}, threads=threads)) == _csv(local)
+        assert sorted(sizes) == expected
 
 
 def test_chunks_on_two_workers_are_each_reported_once_as_run_alone(short):

@@ -293,6 +293,58 @@ def test_lanes_equal_single_runs(options, monkeypatch):
     assert 0 < (in_lanes[:, 1] > 0).sum() < runs                  # some diverged, some did not
 
 
+@pytest.mark.parametrize("lanes", [False, True], ids=["one-lane", "lanes"])
+def test_noise_drawn_window_by_window_gives_the_metrics_of_full_runs(options, monkeypatch, lanes):
+    """Metrics-only runs whose noise comes a window of samples at a time (one C call per window,
+    each run's state and sums carried over) equal numpy's metrics of each full run with its whole
+    noise table, bit for bit: windows of 37 samples (none ends on a leaf of the pairwise sum) and
+    one window longer than the horizon, on one and two threads; runs that diverge mid-window are
+    not drawn for after it."""
+    from nnbs.sim.loop import LoopModel, NoiseStream, noise_table
+    from nnbs.sim.fast.metrics import FAILURES
+    monkeypatch.setattr(cache, "LANES_COMPILE_SAMPLES", 0)
+    loop = LoopModel(noise_std=(1e-3, 2e-1) * 4, delay_samples=1)
+    noisy = compile_horizon(problem(T=0.6), options, loop)
+    nominal, runs = noisy.problem, 10
+    library, available = noisy.library_for(runs, 2)
+    if lanes and available < 2:
+        pytest.skip("this processor runs no lanes (x86-64 with AVX2)")
+    if not lanes:                                # one run at a time per thread
+        monkeypatch.setattr(noisy, "library_for", lambda runs, threads: (library, 1))
+    s0 = np.stack([noisy.initial_state(nominal.x0, nominal.w0)] * runs)
+    varied = [nominal.with_parameters({"plant.m": float(m)}) for m in np.linspace(0.4, 0.6, runs)]
+    P = np.stack([loop_parameters(p, loop) for p in varied])
+    tables = [noise_table(loop, nominal.samples, 4, k) for k in range(runs)]
+    full = [noisy.run(p, noise=table).metrics(window_start=0.1) for p, table in zip(varied, tables)]
+    diverged = [f["diverged"] for f in full]
+    assert 0 < sum(diverged) < runs
+    for rows, threads in ((37, 1), (37, 2), (1000, 2)):
+        stream = NoiseStream(loop, 4, range(runs), rows=rows, buffer=np.full((runs + 1, rows, 8), np.nan))
+        out = noisy.run_metrics(s0, P, stream, threads=threads, window_start=0.1)
+        assert (sum(noisy.metrics_threads.lane_calls) > 0) == lanes
+        for i, f in enumerate(full):
+            assert FAILURES[int(out[i, 1])] == f["status"] and (out[i, 0] >= 0) == f["diverged"]
+            if f["diverged"]:
+                assert out[i, 0] * nominal.Ts == f["diverged_at"]
+            nan = lambda v: np.nan if v is None else v   # noqa: E731
+            for j, c in enumerate(f["channels"].values()):
+                assert np.array_equal([out[i, 2 + j], out[i, 6 + j], out[i, 10 + j]],
+                                      [nan(c["rmse"]), nan(c["max_error"]), nan(c["peak_u"])], equal_nan=True)
+        # the last window drawn: rows of the runs still going are their table's, the others'
+        # were not drawn for (they ended in an earlier window)
+        last = (nominal.samples // rows) * rows
+        for i, table in enumerate(tables):
+            drawn = stream.table[i, :nominal.samples + 1 - last]
+            if not diverged[i] or rows > nominal.samples:
+                assert np.array_equal(drawn, table[last:])
+            elif out[i, 0] < last:
+                assert not np.array_equal(drawn, table[last:])
+    with pytest.raises(ValueError, match="a NoiseStream of 10 runs and 8 states is needed"):
+        noisy.run_metrics(s0, P, NoiseStream(loop, 4, range(runs - 1)))
+    with pytest.raises(ValueError, match="a NoiseStream is for metrics-only runs"):
+        noisy.simulate_chunk(varied[:1], 1, noise=NoiseStream(loop, 4, [0]))
+
+
 def test_the_c_call_releases_the_gil(options):
     """Another Python thread keeps running while the C threads simulate: it records times inside
     the call (with the GIL held through the call it could record none there)."""

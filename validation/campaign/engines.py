@@ -13,7 +13,7 @@ from urllib.parse import urlsplit
 
 from nnbs.problem import ProblemError
 
-from .job import LOCAL_ONLY, CampaignJob, ChunkParts, Done, run_chunk, run_chunks
+from .job import LOCAL_ONLY, CampaignJob, ChunkParts, Done, run_chunk, run_chunks, split_runs
 
 __all__ = ["CONNECT_TIMEOUT", "EMBEDDED_CLUSTER_CONFIG", "EngineError", "Engine", "LocalEngine", "DaskEngine",
            "dask_client", "make_engine", "split_tasks", "TASKS_PER_THREAD", "TASK_RUNS", "TAIL_TASKS"]
@@ -134,17 +134,8 @@ def split_tasks(chunks: Sequence[tuple[int, int]], threads: int) -> list[tuple[t
         TASKS_PER_THREAD)`` runs each, and :data:`TASK_RUNS` where they overlap the last
         ``threads x TAIL_TASKS x TASK_RUNS`` runs.
     """
-    runs = sum(b - a for a, b in chunks)
-    size = max(TASK_RUNS, -(-runs // (threads * TASKS_PER_THREAD)))
-    tail, later = threads * TAIL_TASKS * TASK_RUNS, runs
-    tasks = []
-    for chunk in chunks:
-        for k in range(chunk[0], chunk[1], size):
-            stop = min(k + size, chunk[1])
-            later -= stop - k
-            step = TASK_RUNS if later < tail else size
-            tasks += [(chunk, j, min(j + step, stop)) for j in range(k, stop, step)]
-    return tasks
+    size = max(TASK_RUNS, -(-sum(b - a for a, b in chunks) // (threads * TASKS_PER_THREAD)))
+    return split_runs(chunks, size, TASK_RUNS, threads * TAIL_TASKS * TASK_RUNS)
 
 
 @contextmanager

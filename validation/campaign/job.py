@@ -24,19 +24,28 @@ from nnbs.sim.fast.batch import worker_share
 from nnbs.sim.fast.horizon import compile_horizon
 from nnbs.sim.fast.metrics import metric_columns
 from nnbs.sim.fast.workers import on_workers
+from nnbs.sim.loop import NOISE_WINDOW
 
 from .keys import Target, resolve_keys
 from .sampling import draw_values, loop_inputs
 from .spec import CampaignError, CampaignSpec, parse_campaign
 
 __all__ = ["CampaignJob", "LOCAL_ONLY", "Prepared", "prepare", "prepared", "run_chunk", "run_chunks", "ChunkParts",
-           "Done", "NOISY_BATCH"]
+           "Done", "split_runs", "NOISY_BATCH", "TAIL_BATCH", "TAIL_BATCHES"]
 
 #: ``done(start, values (n, keys), metrics (n, nm))``: called once per finished chunk.
 Done = Callable[[int, np.ndarray, np.ndarray], None]
-#: Runs per C call when the loop is noisy (each run's noise table is (N + 1) x nx doubles: 1.3 MB
-#: for 20 s at 1 kHz), so a chunk's memory stays bounded.
-NOISY_BATCH = 16
+#: Runs per batch when the loop is noisy: their noise is drawn a window of samples at a time
+#: (:class:`~nnbs.sim.loop.NoiseStream`, 4 MB per worker for 8 states), one C call per window,
+#: for the runs still going. The more runs a window's call has, the fewer of its lanes idle at its
+#: end (one thread, 512 runs of paper-robustness: 6.2 CPU ms per run in 16-run batches, 5.9 in
+#: 64-run ones).
+NOISY_BATCH = 64
+#: Runs of the batches that overlap the last ``threads x TAIL_BATCHES x TAIL_BATCH`` runs on
+#: several workers, so that a worker that has run out of batches waits at most for a short one.
+TAIL_BATCH = 16
+#: See :data:`TAIL_BATCH`.
+TAIL_BATCHES = 4
 
 
 @dataclass(frozen=True)
@@ -244,8 +253,8 @@ def run_chunks(job: CampaignJob, chunks: Sequence[tuple[int, int]], threads: int
     chunks : sequence of (int, int)
         ``(first run, last run + 1)`` of each chunk.
     threads : int
-        Worker threads, each drawing a batch's values, making its inputs (its noise tables) and
-        then running it on one C thread.
+        Worker threads, each drawing a batch's values, making its inputs and then running it on
+        one C thread (with its noise, drawn a window at a time between the C calls).
     done : callable
         ``done(start, values (n, keys), metrics (n, nm))`` once per chunk, in the order the
         chunks finish, from the worker thread that finished it (one call at a time,
@@ -257,20 +266,19 @@ def run_chunks(job: CampaignJob, chunks: Sequence[tuple[int, int]], threads: int
         draws its perturbation and noise from ``(seed, k)`` alone (common random numbers).
     """
     p = prepared(job)
-    batches = [((start, stop), a, min(a + step, stop)) for start, stop in chunks
-               for step in [_batch_runs(p, stop - start, threads)] for a in range(start, stop, step)]
+    batches = _batches(p, chunks, threads)
     joined = ChunkParts(done)
-    tables: list = [None] * threads          # each worker's noise tables, reused batch after batch
+    tables: list = [None] * threads          # each worker's noise window, reused batch after batch
 
-    # ``threads`` workers, each making a batch's inputs (its noise tables, ~2 ms per run) and then
-    # running it in a single-threaded C call (GIL released); none waits for another between
+    # ``threads`` workers, each making a batch's inputs and then running it in single-threaded C
+    # calls (GIL released; between them, the noise of the next window); none waits for another between
     # batches, and no thread beyond the ``threads`` is busy (a Dask worker's one thread is one core)
     def one_batch(i: int, w: int) -> None:
         chunk, a, b = batches[i]
         runs = np.arange(a, b)
         values = draw_values(p.spec, p.targets, runs)
         if p.spec.loop.noisy and tables[w] is None:
-            tables[w] = np.empty((NOISY_BATCH, p.problem.samples + 1, len(p.spec.loop.noise_std)))
+            tables[w] = np.empty((NOISY_BATCH, NOISE_WINDOW, len(p.spec.loop.noise_std)))
         ready = loop_inputs(p.problem, p.spec, p.targets, runs, values, p.horizon.initial_state, gains, tables[w])
         joined.add(chunk, a, values, p.horizon.run_metrics(ready.s0, ready.P, ready.noise, 1, p.spec.window_start))
     p.horizon.grid(0)                                      # made once, before the workers
@@ -282,14 +290,46 @@ def run_chunks(job: CampaignJob, chunks: Sequence[tuple[int, int]], threads: int
             done(start, np.empty((0, len(p.targets))), np.empty((0, metric_columns(p.problem))))
 
 
-def _batch_runs(p: Prepared, runs: int, threads: int) -> int:
-    """Runs per C call in a chunk of ``runs``: :data:`NOISY_BATCH` for a noisy loop (memory),
-    else the whole chunk; with several workers no more than their share
+def split_runs(chunks: Sequence[tuple[int, int]], size: int, small: int,
+               tail: int) -> list[tuple[tuple[int, int], int, int]]:
+    """Pieces of chunks of runs: ``size`` runs each (a chunk's last piece can be shorter), and
+    ``small`` where they overlap the last ``tail`` runs of all the chunks.
+
+    Parameters
+    ----------
+    chunks : sequence of (int, int)
+        ``(start, stop)`` run indices of each chunk.
+    size, small, tail : int
+        Runs (``size``, ``small`` >= 1).
+
+    Returns
+    -------
+    list of ((int, int), int, int)
+        ``(chunk, start, stop)`` per piece, in run order; none across a chunk's end.
+    """
+    later, pieces = sum(b - a for a, b in chunks), []
+    for chunk in chunks:
+        for k in range(chunk[0], chunk[1], size):
+            stop = min(k + size, chunk[1])
+            later -= stop - k
+            step = small if later < tail else size
+            pieces += [(chunk, j, min(j + step, stop)) for j in range(k, stop, step)]
+    return pieces
+
+
+def _batches(p: Prepared, chunks: Sequence[tuple[int, int]], threads: int) -> list[tuple[tuple[int, int], int, int]]:
+    """The C calls' runs: for a noisy loop :data:`NOISY_BATCH` (:data:`TAIL_BATCH` at the end
+    with several workers); else a whole chunk, with several workers no more than their share
     (:func:`~nnbs.sim.fast.batch.worker_share`), at least one run per lane."""
-    step = NOISY_BATCH if p.spec.loop.noisy else max(1, runs)
-    if threads > 1:
-        step = min(step, max(p.horizon.options.lanes, worker_share(runs, threads)))
-    return step
+    if p.spec.loop.noisy:
+        return split_runs(chunks, NOISY_BATCH, TAIL_BATCH, threads * TAIL_BATCHES * TAIL_BATCH if threads > 1 else 0)
+    pieces = []
+    for start, stop in chunks:
+        step = max(1, stop - start)
+        if threads > 1:
+            step = min(step, max(p.horizon.options.lanes, worker_share(stop - start, threads)))
+        pieces += [((start, stop), a, min(a + step, stop)) for a in range(start, stop, step)]
+    return pieces
 
 
 def run_chunk(job: CampaignJob, start: int, stop: int, threads: int = 1,

@@ -9,7 +9,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from nnbs.problem import Problem
-from nnbs.sim.loop import LoopModel, noise_table
+from nnbs.sim.loop import LoopModel, NoiseStream
 from nnbs.sim.sampled import loop_parameters
 
 from .keys import Target
@@ -19,8 +19,8 @@ __all__ = ["draw_values", "run_problem", "run_loop", "LoopInputs", "loop_inputs"
 
 
 def _generator(seed: int, run: int) -> np.random.Generator:
-    """The parameter stream of run ``run`` (the noise stream, :func:`noise_table`, uses another
-    counter word, so the two never overlap)."""
+    """The parameter stream of run ``run`` (the noise stream, :func:`nnbs.sim.loop.noise_table`,
+    uses another counter word, so the two never overlap)."""
     return np.random.Generator(np.random.Philox(key=int(seed), counter=[0, 0, 0, int(run)]))
 
 
@@ -120,11 +120,11 @@ class LoopInputs:
     P : numpy.ndarray
         Parameter vectors (n, np + ng [+ nu]): the plant's parameters, the gains, the lag's time
         constants (:func:`~nnbs.sim.sampled.loop_parameters`).
-    noise : numpy.ndarray or None
-        Measurement noise tables (n, N + 1, nx), state units.
+    noise : NoiseStream or None
+        The runs' measurement noise (state units), drawn a window of samples at a time.
     """
 
-    def __init__(self, s0: np.ndarray, P: np.ndarray, noise: np.ndarray | None) -> None:
+    def __init__(self, s0: np.ndarray, P: np.ndarray, noise: NoiseStream | None) -> None:
         self.s0, self.P, self.noise = s0, P, noise
 
 
@@ -152,8 +152,9 @@ def loop_inputs(problem: Problem, spec: CampaignSpec, targets: Sequence[Target],
         Gains and initial bias weights of every run in place of the problem's
         (:meth:`~nnbs.problem.Problem.gain_inputs`); the varied keys are set after them.
     noise_buffer : numpy.ndarray, optional
-        C-contiguous float64 (>= n, N + 1, nx) that the noise tables are written into (its first
-        n rows), in place of a new array: a caller running batch after batch reuses one.
+        C-contiguous float64 (>= n, NOISE_WINDOW, nx) that the noise windows are drawn into (its
+        first n runs), in place of a new array (:class:`~nnbs.sim.loop.NoiseStream`): a caller
+        running batch after batch reuses one.
 
     Returns
     -------
@@ -172,10 +173,5 @@ def loop_inputs(problem: Problem, spec: CampaignSpec, targets: Sequence[Target],
     for col, t in enumerate(targets):
         columns[t.kind][:, t.index] = values[:, col]
     s0 = np.stack([initial_state(x, w) for x, w in zip(X0, W0)]) if n else np.empty((0, 0))
-    noise = None
-    if spec.loop.noisy:
-        shape = (n, problem.samples + 1, len(spec.loop.noise_std))
-        noise = np.empty(shape) if noise_buffer is None or len(noise_buffer) < n else noise_buffer[:n]
-        for table, k in zip(noise, runs):
-            noise_table(spec.loop, problem.samples, spec.seed, k, out=table)
+    noise = NoiseStream(spec.loop, spec.seed, runs, buffer=noise_buffer) if spec.loop.noisy else None
     return LoopInputs(s0, P, noise)

@@ -9,7 +9,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-__all__ = ["LoopModel", "noise_table"]
+__all__ = ["LoopModel", "noise_table", "NoiseStream", "NOISE_WINDOW"]
+
+#: Samples of noise that :class:`NoiseStream` draws at a time per run still going.
+NOISE_WINDOW = 1000
 
 
 #: ``field -> (rule, check)`` of the per-entry vectors of :class:`LoopModel`.
@@ -105,6 +108,11 @@ class LoopModel:
                 raise ValueError(f"LoopModel.{name} = {list(value)}: must have {n} entries, not {len(value)}")
 
 
+def _noise_generator(seed: int, run: int) -> np.random.Generator:
+    """The noise stream of run ``run`` of a campaign seeded ``seed``."""
+    return np.random.Generator(np.random.Philox(key=int(seed), counter=[0, 0, 1, int(run)]))
+
+
 def noise_table(loop: LoopModel, samples: int, seed: int, run: int, out: np.ndarray | None = None) -> np.ndarray:
     """The measurement noise of one run of a campaign: a counter-based stream (numpy's Philox
     keyed by ``seed``, counter ``run``), so it depends on ``(seed, run)`` alone, never on
@@ -128,7 +136,7 @@ def noise_table(loop: LoopModel, samples: int, seed: int, run: int, out: np.ndar
         (samples + 1, nx), state units: row k is the noise of sample k (``out`` if given).
     """
     std = np.asarray(loop.noise_std, dtype=float)
-    rng = np.random.Generator(np.random.Philox(key=int(seed), counter=[0, 0, 1, int(run)]))
+    rng = _noise_generator(seed, run)
     if out is None:
         out = np.empty((samples + 1, std.size))
     elif out.shape != (samples + 1, std.size) or out.dtype != np.float64 or not out.flags.c_contiguous:
@@ -136,3 +144,75 @@ def noise_table(loop: LoopModel, samples: int, seed: int, run: int, out: np.ndar
                          f"({samples + 1}, {std.size})")
     rng.standard_normal(out=out)
     return np.multiply(out, std, out=out)
+
+
+class NoiseStream:
+    """The noise tables of some runs of a campaign (the values of :func:`noise_table`), drawn a
+    window of samples at a time and only for the runs still going: a run that ends early never
+    draws the rest of its table. Each run's generator goes on from window to window, so the
+    windows put together are its table bit for bit.
+
+    Parameters
+    ----------
+    loop : LoopModel
+        Its ``noise_std`` (nx,).
+    seed : int
+        The campaign's seed.
+    runs : sequence of int
+        The runs' indices.
+    rows : int, optional
+        Samples per window (>= 1; default: the buffer's, else :data:`NOISE_WINDOW`).
+    buffer : numpy.ndarray, optional
+        C-contiguous float64 (>= len(runs), rows, nx) to draw into (its first runs) in place of a
+        new array: a caller drawing batch after batch reuses one.
+
+    Attributes
+    ----------
+    rows : int
+        Samples per window.
+    table : numpy.ndarray
+        (len(runs), rows, nx): after :meth:`draw`, row r of run i is its noise at sample
+        ``start + r``.
+    """
+
+    def __init__(self, loop: LoopModel, seed: int, runs, rows: int | None = None,
+                 buffer: np.ndarray | None = None) -> None:
+        self.std = np.asarray(loop.noise_std, dtype=float)
+        self._generators = [_noise_generator(seed, k) for k in runs]
+        rows = rows or (NOISE_WINDOW if buffer is None or buffer.ndim != 3 else buffer.shape[1])
+        n, shape = len(self._generators), (rows, self.std.size)
+        if buffer is None:
+            buffer = np.empty((n, *shape))
+        elif (len(buffer) < n or buffer.shape[1:] != shape or buffer.dtype != np.float64
+              or not buffer.flags.c_contiguous):
+            raise ValueError(f"NoiseStream buffer: {buffer.dtype} {buffer.shape}, must be C-contiguous float64 "
+                             f"(>= {n}, {rows}, {self.std.size})")
+        self.table = buffer[:n]
+        self.rows = rows
+        self._next = 0
+
+    def draw(self, start: int, stop: int, going: np.ndarray) -> np.ndarray:
+        """Draw samples ``start .. stop - 1`` (the window after the last one drawn, at most
+        ``rows``) of the runs ``going``, into the first rows of ``table``.
+
+        Parameters
+        ----------
+        start, stop : int
+            Samples.
+        going : ndarray of bool (runs,)
+            The runs to draw for (a run left out is never drawn for again).
+
+        Returns
+        -------
+        numpy.ndarray
+            ``table``.
+        """
+        if start != self._next or not 0 < stop - start <= self.rows:
+            raise ValueError(f"NoiseStream.draw({start}, {stop}): the next window starts at sample {self._next} "
+                             f"and holds 1 to {self.rows} samples")
+        for i in np.flatnonzero(going):
+            part = self.table[i, :stop - start]
+            self._generators[i].standard_normal(out=part)
+            np.multiply(part, self.std, out=part)
+        self._next = stop
+        return self.table

@@ -34,14 +34,14 @@ import casadi as ca
 import numpy as np
 
 from nnbs.problem import Problem
-from nnbs.sim.loop import LoopModel
+from nnbs.sim.loop import LoopModel, NoiseStream
 from nnbs.sim.results import SimulationResult, output_rows
 from nnbs.sim.sampled import block_length
 
 from .batch import chunk_results, run_batch, simulate_batch
 from .cache import COMPILE_COUNT, CompileOptions, LoopLibraries, library_key, load_library, sample_parts
 from .inputs import LoopInputs
-from .library import POOL_SIZE, BufferPool, Chunk, LoopLibrary, ThreadStats
+from .library import POOL_SIZE, BufferPool, Chunk, LoopLibrary, ThreadStats, Window
 from .metrics import FAILURES, METRIC_FIELDS, metric_columns, metrics_layout
 
 __all__ = ["CompileOptions", "CompiledHorizon", "library_key", "compile_horizon",
@@ -281,7 +281,8 @@ class CompiledHorizon:
 
     def run_metrics(self, s0: np.ndarray, P: np.ndarray, noise: np.ndarray | None = None,
                     threads: int = 1, window_start: float = 2.0) -> np.ndarray:
-        """Metrics-only runs: one C call on ``threads`` threads, no trajectory kept.
+        """Metrics-only runs: one C call on ``threads`` threads (one per window of a noise
+        stream), no trajectory kept.
 
         Parameters
         ----------
@@ -290,8 +291,9 @@ class CompiledHorizon:
         P : array_like (runs, np + ng [+ nu])
             Plant parameters, controller gains and (a lag) its time constants per run
             (:func:`~nnbs.sim.sampled.loop_parameters`).
-        noise : ndarray (runs, N + 1, nx), optional
-            For a noisy :attr:`loop`.
+        noise : ndarray (runs, N + 1, nx) or NoiseStream, optional
+            For a noisy :attr:`loop`: its tables, or a stream of them, drawn a window of samples
+            at a time for the runs still going (one C call per window; the same metrics).
         threads : int
         window_start : float
             Start of the RMSE and max-error window, s.
@@ -313,11 +315,17 @@ class CompiledHorizon:
         layout, floor_columns = metrics_layout(ref, t, window_start)
         g_min = np.ascontiguousarray(P[:, floor_columns])
         out = np.empty((len(s0), metric_columns(ref)))
-        if len(s0):
-            library, lanes = self.library_for(len(s0), threads)
-            self.metrics_threads = library.metrics(s0, P, e, self._inputs.noise(noise, len(s0)), self._ny,
-                                                   self.block_length, layout, g_min, ref.divergence_bound,
-                                                   out, threads, lanes)
+        if not len(s0):
+            return out
+        library, lanes = self.library_for(len(s0), threads)
+        call = lambda table, window=None: library.metrics(s0, P, e, table, self._ny, self.block_length, layout, g_min,
+                                                          ref.divergence_bound, out, threads, lanes, window)
+        noise = self._inputs.noise(noise, len(s0), stream=True)
+        if not isinstance(noise, NoiseStream):
+            self.metrics_threads = call(noise)
+            return out
+        window = Window(len(s0), self._ns, library.carry_size(ref.samples + 1 - int(layout[8]), ref.controller.nr))
+        self.metrics_threads = sum((call(table, window) for table in window.tables(noise, ref.samples)), ThreadStats())
         return out
 
     def run_batch(self, problems: Sequence[Problem], threads: int = 1,

@@ -7,7 +7,7 @@ from typing import Sequence
 import numpy as np
 
 from nnbs.problem import Problem
-from nnbs.sim.loop import LoopModel
+from nnbs.sim.loop import LoopModel, NoiseStream
 from nnbs.sim.sampled import loop_parameters, loop_state
 
 __all__ = ["LoopInputs"]
@@ -102,24 +102,36 @@ class LoopInputs:
         """
         return loop_state(self.problem, self.loop, x0, w0)
 
-    def noise(self, noise: np.ndarray | None, runs: int) -> np.ndarray | None:
+    def noise(self, noise: np.ndarray | NoiseStream | None, runs: int,
+              stream: bool = False) -> np.ndarray | NoiseStream | None:
         """The noise tables of a call, checked against ``loop``.
 
         Parameters
         ----------
-        noise : ndarray (runs, N + 1, nx) or None
+        noise : ndarray (runs, N + 1, nx), NoiseStream of ``runs`` runs, or None
         runs : int
+        stream : bool
+            Whether the call takes a NoiseStream (metrics-only runs do, full runs do not).
 
         Returns
         -------
-        ndarray or None
-            C-contiguous float64 (None for a loop without noise).
+        ndarray, NoiseStream or None
+            The tables as C-contiguous float64, or the stream (None for a loop without noise).
         """
         if not self.loop.noisy:
             if noise is not None:
                 raise ValueError("this horizon has no measurement noise input (LoopModel.noise_std)")
             return None
-        shape = (runs, self.problem.samples + 1, self.problem.plant.nx)
+        nx = self.problem.plant.nx
+        if isinstance(noise, NoiseStream):
+            if not stream:
+                raise ValueError("noise: full runs need the whole tables (runs, N + 1, nx); a NoiseStream is "
+                                 "for metrics-only runs (CompiledHorizon.run_metrics)")
+            if noise.table.shape != (runs, noise.rows, nx):
+                raise ValueError(f"noise: a NoiseStream of {runs} runs and {nx} states is needed, got its table "
+                                 f"{noise.table.shape}")
+            return noise
+        shape = (runs, self.problem.samples + 1, nx)
         if noise is None or np.shape(noise) != shape:
             raise ValueError(f"noise: a noisy loop needs a noise table of shape {shape}, got "
                              f"{None if noise is None else np.shape(noise)}")

@@ -11,12 +11,13 @@ import sys
 import threading
 from dataclasses import dataclass, fields
 from pathlib import Path
+from typing import Iterator
 
 import numpy as np
 
 from nnbs.codegen.native import SharedLibrary
 
-__all__ = ["LoopLibrary", "ThreadStats", "Chunk", "BufferPool", "POOL_SIZE"]
+__all__ = ["LoopLibrary", "Window", "ThreadStats", "Chunk", "BufferPool", "POOL_SIZE"]
 
 #: Output-buffer sets kept per compiled horizon for reuse (see :class:`BufferPool`).
 POOL_SIZE = 2
@@ -64,7 +65,9 @@ class LoopLibrary:
         self._batch = lib.function("nnbs_fast_batch", [*common, _RealPtr, _RealPtr, c_int, _RealPtr,
                                                        ctypes.POINTER(c_int), _RealPtr], c_int)
         self._metrics = lib.function("nnbs_fast_metrics", [*common, ctypes.POINTER(c_int), _RealPtr,
-                                                           ctypes.c_double, _RealPtr, _RealPtr], c_int)
+                                                           ctypes.c_double, _RealPtr, c_int, c_int, c_int,
+                                                           ctypes.POINTER(c_int), _RealPtr, _RealPtr, _RealPtr], c_int)
+        self._carry = lib.function("nnbs_fast_carry", [c_int, c_int], c_int)
         #: Runs one thread evaluates at once on this processor (1: one at a time).
         self.lanes = lib.function("nnbs_fast_lanes_available", [], c_int)()
 
@@ -121,7 +124,7 @@ class LoopLibrary:
 
     def metrics(self, s0: np.ndarray, p: np.ndarray, e: np.ndarray, noise: np.ndarray | None,
                 ny: int, d: int, layout: np.ndarray, g_min: np.ndarray, bound: float,
-                out: np.ndarray, threads: int, lanes: int = 1) -> ThreadStats:
+                out: np.ndarray, threads: int, lanes: int = 1, window: "Window | None" = None) -> ThreadStats:
         """Metrics-only runs (``nnbs_fast_metrics``), inputs as ``__call__``.
 
         Parameters
@@ -137,9 +140,14 @@ class LoopLibrary:
         bound : float
             Divergence bound on ``|x_i|``.
         out : ndarray (runs, nm)
-            Written: the metrics (:data:`nnbs.sim.fast.metrics.METRIC_FIELDS`).
+            Written: the metrics (:data:`nnbs.sim.fast.metrics.METRIC_FIELDS`); with a
+            ``window``, the same array from call to call (it holds the runs' sums until they end).
         lanes : int
             As ``__call__``.
+        window : Window, optional
+            Advance the runs still going to the window's end only; ``noise`` then holds the
+            window's samples (runs, rows >= window samples, nx). Without: every run to its end,
+            ``noise`` (runs, N + 1, nx).
 
         Returns
         -------
@@ -150,14 +158,79 @@ class LoopLibrary:
         if g_min.shape != (len(s0), layout[3]) or g_min.dtype != np.float64 or not g_min.flags.c_contiguous:
             raise ValueError(f"g_min {g_min.shape}: must be C-contiguous float64 (runs, nsteps) = "
                              f"({len(s0)}, {layout[3]})")
+        N = len(e) - 1
+        k0, rows, k_stop = (0, N + 1, N + 1) if window is None else (window.start, n_buf.shape[1], window.stop)
+        resume = (None, None, None) if window is None else \
+            (window.k.ctypes.data_as(ctypes.POINTER(ctypes.c_int)), _ptr(window.state), _ptr(window.carry))
         stats = ThreadStats.table(threads)
         status = self._metrics(len(s0), threads, lanes, _ptr(s0), _ptr(p_buf), p.shape[1], _ptr(e), e.shape[1],
-                               _ptr(n_buf), nn, len(e) - 1, s0.shape[1], ny, d,
+                               _ptr(n_buf), nn, N, s0.shape[1], ny, d,
                                layout.ctypes.data_as(ctypes.POINTER(ctypes.c_int)), _ptr(g_min),
-                               float(bound), _ptr(out), _ptr(stats))
+                               float(bound), _ptr(out), k0, rows, k_stop, *resume, _ptr(stats))
         if status:
             raise RuntimeError(f"{self.path}: nnbs_fast_metrics() returned {status}")
         return ThreadStats.of(stats)
+
+    def carry_size(self, window_samples: int, channels: int) -> int:
+        """Values per run that :class:`Window` keeps between calls for an RMSE window of
+        ``window_samples`` samples over ``channels`` channels (numpy's pairwise sums so far)."""
+        return self._carry(window_samples, channels)
+
+
+class Window:
+    """What metrics-only runs carry from one call to the next when each call advances them by a
+    window of samples (``nnbs_fast_metrics`` with ``k_stop``).
+
+    Parameters
+    ----------
+    runs, ns, carry : int
+        Runs, loop state size, values per run of :meth:`LoopLibrary.carry_size`.
+
+    Attributes
+    ----------
+    start, stop : int
+        The samples of the next call: ``start .. stop - 1``.
+    k : ndarray of int32 (runs,)
+        Each run's next sample; -1 once it has ended.
+    state : ndarray (runs, ns)
+        Each run's loop state at its next sample.
+    carry : ndarray (runs, carry)
+        Its sums so far.
+    """
+
+    def __init__(self, runs: int, ns: int, carry: int) -> None:
+        self.start = self.stop = 0
+        self.k = np.zeros(runs, dtype=np.intc)
+        self.state = np.zeros((runs, ns))
+        self.carry = np.zeros((runs, max(1, carry)))
+
+    @property
+    def going(self) -> np.ndarray:
+        """bool (runs,): the runs that have not ended."""
+        return self.k >= 0
+
+    def tables(self, noise, samples: int) -> Iterator[np.ndarray]:
+        """The noise of each window in turn, for the calls that advance the runs through it.
+
+        Parameters
+        ----------
+        noise : NoiseStream
+            The runs' noise (:class:`nnbs.sim.loop.NoiseStream`), ``rows``
+            samples per window.
+        samples : int
+            The horizon's ``N``: windows up to sample N.
+
+        Yields
+        ------
+        numpy.ndarray
+            The window's table (runs, rows, nx), drawn for the runs still going, with
+            ``start`` and ``stop`` set; none once every run has ended.
+        """
+        for self.start in range(0, samples + 1, noise.rows):
+            self.stop = min(self.start + noise.rows, samples + 1)
+            if not self.going.any():
+                return
+            yield noise.draw(self.start, self.stop, self.going)
 
 
 @dataclass(frozen=True)
