@@ -263,6 +263,8 @@ def test_a_noise_stream_draws_each_runs_table_window_by_window():
         stream.draw(0, 300, going)
     with pytest.raises(ValueError, match=r"\(>= 2, 300, 8\)"):
         NoiseStream(loop, 1, [7, 9], rows=300, buffer=np.empty((2, 299, 8)))
+    with pytest.raises(ValueError, match="rows = 0: must be >= 1"):
+        NoiseStream(loop, 1, [7, 9], rows=0)
 
 
 # -- reproducibility ---------------------------------------------------------------------------

@@ -179,7 +179,10 @@ class NoiseStream:
                  buffer: np.ndarray | None = None) -> None:
         self.std = np.asarray(loop.noise_std, dtype=float)
         self._generators = [_noise_generator(seed, k) for k in runs]
-        rows = rows or (NOISE_WINDOW if buffer is None or buffer.ndim != 3 else buffer.shape[1])
+        if rows is None:
+            rows = NOISE_WINDOW if buffer is None or buffer.ndim != 3 else buffer.shape[1]
+        if int(rows) < 1:
+            raise ValueError(f"NoiseStream rows = {rows}: must be >= 1 (samples per window)")
         n, shape = len(self._generators), (rows, self.std.size)
         if buffer is None:
             buffer = np.empty((n, *shape))
