@@ -318,8 +318,10 @@ class CompiledHorizon:
         if not len(s0):
             return out
         library, lanes = self.library_for(len(s0), threads)
-        call = lambda table, window=None: library.metrics(s0, P, e, table, self._ny, self.block_length, layout, g_min,
-                                                          ref.divergence_bound, out, threads, lanes, window)
+
+        def call(table: np.ndarray | None, window: Window | None = None) -> ThreadStats:
+            return library.metrics(s0, P, e, table, self._ny, self.block_length, layout, g_min,
+                                   ref.divergence_bound, out, threads, lanes, window)
         noise = self._inputs.noise(noise, len(s0), stream=True)
         if not isinstance(noise, NoiseStream):
             self.metrics_threads = call(noise)

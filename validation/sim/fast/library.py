@@ -124,7 +124,7 @@ class LoopLibrary:
 
     def metrics(self, s0: np.ndarray, p: np.ndarray, e: np.ndarray, noise: np.ndarray | None,
                 ny: int, d: int, layout: np.ndarray, g_min: np.ndarray, bound: float,
-                out: np.ndarray, threads: int, lanes: int = 1, window: "Window | None" = None) -> ThreadStats:
+                out: np.ndarray, threads: int, lanes: int = 1, window: Window | None = None) -> ThreadStats:
         """Metrics-only runs (``nnbs_fast_metrics``), inputs as ``__call__``.
 
         Parameters
