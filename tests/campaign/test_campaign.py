@@ -239,16 +239,10 @@ def test_noise_depends_on_seed_and_run_only():
     assert abs(a.std() - 1.0) < 0.02 and abs(a.mean()) < 0.02
 
 
-def test_noise_table_written_in_place_is_the_same_table():
+def test_noise_table_is_numpys_philox_normals_times_the_stds():
     loop = LoopModel(noise_std=[1e-3, 1e-2] * 4)
-    buffer = np.full((1001, 8), np.nan)
-    assert noise_table(loop, 1000, 1, 7, out=buffer) is buffer
-    assert np.array_equal(buffer, noise_table(loop, 1000, 1, 7))
-    # both are numpy's Philox normals of (seed, run) times the standard deviations, as drawn whole
     drawn = np.random.Generator(np.random.Philox(key=1, counter=[0, 0, 1, 7])).standard_normal((1001, 8))
-    assert np.array_equal(buffer, drawn * np.asarray(loop.noise_std))
-    with pytest.raises(ValueError, match=r"\(1001, 8\)"):
-        noise_table(loop, 1000, 1, 7, out=np.empty((1000, 8)))
+    assert np.array_equal(noise_table(loop, 1000, 1, 7), drawn * np.asarray(loop.noise_std))
 
 
 def test_a_noise_stream_draws_each_runs_table_window_by_window():

@@ -113,7 +113,7 @@ def _noise_generator(seed: int, run: int) -> np.random.Generator:
     return np.random.Generator(np.random.Philox(key=int(seed), counter=[0, 0, 1, int(run)]))
 
 
-def noise_table(loop: LoopModel, samples: int, seed: int, run: int, out: np.ndarray | None = None) -> np.ndarray:
+def noise_table(loop: LoopModel, samples: int, seed: int, run: int) -> np.ndarray:
     """The measurement noise of one run of a campaign: a counter-based stream (numpy's Philox
     keyed by ``seed``, counter ``run``), so it depends on ``(seed, run)`` alone, never on
     threads, workers or order.
@@ -126,24 +126,14 @@ def noise_table(loop: LoopModel, samples: int, seed: int, run: int, out: np.ndar
         Samples of the run.
     seed, run : int
         The campaign's seed and the run's index.
-    out : numpy.ndarray, optional
-        C-contiguous float64 (samples + 1, nx) to fill in place of a new array (the same values:
-        numpy fills it in the same order).
 
     Returns
     -------
     numpy.ndarray
-        (samples + 1, nx), state units: row k is the noise of sample k (``out`` if given).
+        (samples + 1, nx), state units: row k is the noise of sample k (:class:`NoiseStream`'s
+        one window of the whole run).
     """
-    std = np.asarray(loop.noise_std, dtype=float)
-    rng = _noise_generator(seed, run)
-    if out is None:
-        out = np.empty((samples + 1, std.size))
-    elif out.shape != (samples + 1, std.size) or out.dtype != np.float64 or not out.flags.c_contiguous:
-        raise ValueError(f"noise_table out: {out.dtype} {out.shape}, must be C-contiguous float64 "
-                         f"({samples + 1}, {std.size})")
-    rng.standard_normal(out=out)
-    return np.multiply(out, std, out=out)
+    return NoiseStream(loop, seed, [run], rows=samples + 1).draw(0, samples + 1, np.ones(1, dtype=bool))[0]
 
 
 class NoiseStream:
