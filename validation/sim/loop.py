@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from typing import Sequence
 
 import numpy as np
 
@@ -165,7 +166,7 @@ class NoiseStream:
         ``start + r``.
     """
 
-    def __init__(self, loop: LoopModel, seed: int, runs, rows: int | None = None,
+    def __init__(self, loop: LoopModel, seed: int, runs: Sequence[int], rows: int | None = None,
                  buffer: np.ndarray | None = None) -> None:
         self.std = np.asarray(loop.noise_std, dtype=float)
         self._generators = [_noise_generator(seed, k) for k in runs]

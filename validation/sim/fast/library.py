@@ -16,6 +16,7 @@ from typing import Iterator
 import numpy as np
 
 from nnbs.codegen.native import SharedLibrary
+from nnbs.sim.loop import NoiseStream
 
 __all__ = ["LoopLibrary", "Window", "ThreadStats", "Chunk", "BufferPool", "POOL_SIZE"]
 
@@ -209,7 +210,7 @@ class Window:
         """bool (runs,): the runs that have not ended."""
         return self.k >= 0
 
-    def tables(self, noise, samples: int) -> Iterator[np.ndarray]:
+    def tables(self, noise: NoiseStream, samples: int) -> Iterator[np.ndarray]:
         """The noise of each window in turn, for the calls that advance the runs through it.
 
         Parameters
