@@ -12,7 +12,10 @@ import numpy as np
 
 from .deadzone import DeadZone, deadzone
 
-__all__ = ["Chain", "StrictFeedbackPlant"]
+__all__ = ["Chain", "StrictFeedbackPlant", "BOUND_KEPT"]
+
+#: Parameter values whose bound plant :meth:`StrictFeedbackPlant.bind` keeps, per plant.
+BOUND_KEPT = 4
 
 
 @dataclass(frozen=True, eq=False)
@@ -150,6 +153,7 @@ class StrictFeedbackPlant:
         if used != list(range(self.nx)):
             raise ValueError(f"StrictFeedbackPlant.chains: state indices {used} must cover 0..{self.nx - 1} once each")
         self._check_free_symbols()
+        self._bound: dict[bytes, StrictFeedbackPlant] = {}     # bind's last results, by value
         uz = ca.SX.sym("uz", self.nu)
         u = ca.SX.sym("u", self.nu)
         xdot = [None] * self.nx
@@ -217,12 +221,24 @@ class StrictFeedbackPlant:
         Returns
         -------
         StrictFeedbackPlant
+            The same object for the same values as one of the last :data:`BOUND_KEPT` calls
+            (binding takes about 11 ms for the quadrotor; a study binds the same values for
+            every trial).
         """
         values = np.asarray(values, dtype=float).reshape(-1)
         if values.size != self.np:
             raise ValueError(f"StrictFeedbackPlant.bind: {values.size} values for {self.np} parameters")
         if self.np == 0:
             return self
+        key = values.tobytes()
+        if key not in self._bound:
+            if len(self._bound) >= BOUND_KEPT:
+                self._bound.pop(next(iter(self._bound)))
+            self._bound[key] = self._bind(values)
+        return self._bound[key]
+
+    def _bind(self, values: np.ndarray) -> "StrictFeedbackPlant":
+        """The plant with ``values`` (np,) in place of its parameters (see :meth:`bind`)."""
 
         def num(expr):
             expr = ca.substitute(ca.SX(expr), self.p, ca.DM(values))

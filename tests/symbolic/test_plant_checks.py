@@ -24,6 +24,18 @@ def test_a_valid_plant_is_accepted():
     assert plant.nx == 2 and plant.parameter_names == ("k",)
 
 
+def test_bind_puts_the_values_in_and_keeps_its_last_results():
+    from nnbs.symbolic.plant import BOUND_KEPT
+    x, t, k = ca.SX.sym("x", 2), ca.SX.sym("t"), ca.SX.sym("k")
+    plant = StrictFeedbackPlant(x, t, [_chain(x, g=(1, k * (2 + ca.cos(x[0]))))], p=k)
+    two = plant.bind([2.0])
+    assert float(ca.evalf(ca.substitute(ca.SX(two.chains[0].g[1]), x, ca.DM([0.0, 0.0])))) == 6.0
+    assert plant.bind([2.0]) is two and plant.bind([3.0]) is not two
+    for v in range(BOUND_KEPT):
+        plant.bind([10.0 + v])
+    assert plant.bind([2.0]) is not two                 # dropped: the oldest of more than BOUND_KEPT
+
+
 @pytest.mark.parametrize("make, words", [
     (lambda x, t: StrictFeedbackPlant(ca.MX.sym("x", 2), t, []), "StrictFeedbackPlant.x: must be a column of scalar CasADi SX symbols (ca.SX.sym), got MX"),
     (lambda x, t: StrictFeedbackPlant(x, ca.MX.sym("t"), []), "StrictFeedbackPlant.t: must be a column of scalar CasADi SX symbols"),
