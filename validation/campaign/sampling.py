@@ -1,6 +1,6 @@
 """What run k of a campaign uses, from ``(seed, k)`` alone: its varied values (numpy's
 counter-based Philox generator keyed by the seed, counter k) and the loop inputs of a chunk of
-runs (initial states, parameter vectors, measurement noise tables) for the compiled loop."""
+runs (initial states, parameter vectors, a stream of their measurement noise) for the compiled loop."""
 from __future__ import annotations
 
 from dataclasses import replace
