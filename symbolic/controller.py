@@ -184,22 +184,44 @@ class Controller:
         if Ts not in self._gain_steps:
             x, r, w = self._sym
             g = ca.SX.sym("g", len(self.gain_names))
-            out = {k: [] for k in ("u", "w_next", "z", "G_hat")}
-            for j, (chain, start) in enumerate(zip(self.chains, chain_gain_offsets(self.chains))):
-                n = chain.order
-                K, g_min, beta, xi, eta = ([g[start + k * n + i] for i in range(n)] for k in range(len(GAIN_FIELDS)))
-                xs, VW = self._chain_inputs(j, x, w)
-                ft = chain.finite_time
-                laws = chain_laws(chain, xs, r[j], VW, K, g_min, self.coupling,
-                                  None if ft is None else (ft.k, ft.gamma))
-                out["u"].append(laws["u"])
-                out["w_next"] += chain_weight_updates(laws, xs, VW, g_min, beta, xi, eta, self.projection, Ts)
-                out["z"] += laws["z"]
-                out["G_hat"] += laws["G_hat"]
+            out = self.gain_laws(x, r, w, g, Ts)
             self._gain_steps[Ts] = ca.Function(
                 "gain_step", [x, r, w, g], [ca.vertcat(*out[k]) for k in ("u", "w_next", "z", "G_hat")],
                 ["x", "r", "w", "g"], ["u", "w_next", "z", "G_hat"], {"cse": True})
         return self._gain_steps[Ts]
+
+    def gain_laws(self, x: ca.SX, r: ca.SX, w: ca.SX, g: ca.SX, Ts: float | None = None) -> dict[str, list]:
+        """Eqs. (17), (22) with the gains as symbols (for :meth:`gain_step`, and Jacobians for any
+        gains): with ``g =`` :attr:`gains`, the operations of ``control`` and ``adaptation``.
+
+        Parameters
+        ----------
+        x, r, w : casadi.SX
+            Symbols (nx), (nr), (nw).
+        g : casadi.SX
+            Symbols (len(gain_names)), in :attr:`gain_names` order.
+        Ts : float, optional
+            With it, the weights' Euler step ``w_next`` in place of ``w_dot``.
+
+        Returns
+        -------
+        dict of str to list of casadi.SX
+            Per chain, in order: ``u``, ``z``, ``G_hat`` and ``w_dot`` (or ``w_next``).
+        """
+        out = {k: [] for k in ("u", "w_dot" if Ts is None else "w_next", "z", "G_hat")}
+        for j, (chain, start) in enumerate(zip(self.chains, chain_gain_offsets(self.chains))):
+            n = chain.order
+            K, g_min, beta, xi, eta = ([g[start + k * n + i] for i in range(n)] for k in range(len(GAIN_FIELDS)))
+            xs, VW = self._chain_inputs(j, x, w)
+            ft = chain.finite_time
+            laws = chain_laws(chain, xs, r[j], VW, K, g_min, self.coupling,
+                              None if ft is None else (ft.k, ft.gamma))
+            out["u"].append(laws["u"])
+            out["w_dot" if Ts is None else "w_next"] += chain_weight_updates(laws, xs, VW, g_min, beta, xi, eta,
+                                                                             self.projection, Ts)
+            out["z"] += laws["z"]
+            out["G_hat"] += laws["G_hat"]
+        return out
 
     def floor_weights(self) -> np.ndarray:
         """Initial weights (nw,) with every ``G^`` on its floor: the bias entry of each ``W_i``

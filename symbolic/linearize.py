@@ -240,6 +240,31 @@ def _one_sided_weights(controller: Controller, point: OperatingPoint, side: str)
     return w
 
 
+#: Jacobian Functions of the last few controller structures (:func:`_gain_jacobians`).
+_JACOBIANS: dict[tuple, ca.Function] = {}
+#: Structures kept in :data:`_JACOBIANS`.
+JACOBIANS_KEPT = 4
+
+
+def _gain_jacobians(controller: Controller) -> ca.Function:
+    """``(x, r, w, g) -> (u, w_dot, G_hat, du/dx, du/dr, du/dw, dw_dot/dx, dw_dot/dr,
+    dw_dot/dw)`` of ``controller``'s structure, the gains an input (:meth:`Controller.gain_laws`):
+    made once for all the gains a study tries (about 20 ms for the quadrotor), then evaluated
+    (0.2 ms)."""
+    fn = _JACOBIANS.get(controller.structure)
+    if fn is None:
+        x, r, w = _symbols(controller)
+        g = ca.SX.sym("g", len(controller.gain_names))
+        laws = controller.gain_laws(x, r, w, g)
+        u, w_dot, G_hat = (ca.vertcat(*laws[k]) for k in ("u", "w_dot", "G_hat"))
+        outs = [u, w_dot, G_hat] + [ca.jacobian(e, v) for e in (u, w_dot) for v in (x, r, w)]
+        fn = ca.Function("controller_jac", [x, r, w, g], outs)
+        if len(_JACOBIANS) >= JACOBIANS_KEPT:
+            _JACOBIANS.pop(next(iter(_JACOBIANS)))
+        _JACOBIANS[controller.structure] = fn
+    return fn
+
+
 def controller_jacobians(controller: Controller, point: OperatingPoint,
                          side: str = "floor") -> dict[str, np.ndarray]:
     """One-sided Jacobians at ``point`` of ``u`` (17) and ``w_dot`` (22) with respect to ``x``,
@@ -265,13 +290,8 @@ def controller_jacobians(controller: Controller, point: OperatingPoint,
         raise ValueError("controller_jacobians: the finite-time term k sig(z)^gamma has an infinite "
                          "slope at z = 0, so the loop has no linearisation; analyse the design "
                          "without finite_time")
-    x, r, w = _symbols(controller)
-    u, _, _, _, G_hat = controller.control(x, r, w)
-    w_dot = controller.adaptation(x, r, w)
-    outs = [u, w_dot, G_hat] + [ca.jacobian(e, v) for e in (u, w_dot) for v in (x, r, w)]
-    fn = ca.Function("controller_jac", [x, r, w], outs)
     w_eval = _one_sided_weights(controller, point, side)
-    vals = [_dm(v) for v in fn(point.x, point.r, w_eval)]
+    vals = [_dm(v) for v in _gain_jacobians(controller)(point.x, point.r, w_eval, controller.gains)]
     keys = ["Kx", "Kr", "Kw", "Wx", "Wr", "Ww"]
     out = dict(zip(keys, vals[3:]))
     out["u"], out["w_dot"], out["G_hat"] = (v.reshape(-1) for v in vals[:3])

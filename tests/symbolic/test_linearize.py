@@ -48,6 +48,27 @@ def test_exact_jacobian_matches_numerical_linearize(name):
     assert np.linalg.norm(A - A_num) <= 1e-6 * np.linalg.norm(A)
 
 
+def test_controller_jacobians_with_gains_as_inputs_equal_those_of_the_numeric_laws():
+    """The Jacobians are made once per controller structure with the gains as an input and then
+    evaluated for each controller's gains: bit for bit those of the controller's own laws
+    (control, adaptation) differentiated with its gains as numbers, for other gains too (weights
+    off the G^ floor, so that no step is nudged to one side)."""
+    from nnbs.symbolic.linearize import controller_jacobians
+    p = build_problem(load_scenario("paper"))
+    point = dc.replace(_hover(p), w=np.asarray(p.w0) * 1.3 + 0.01)
+    tuned = p.with_gains({"channel.z.K[0]": 17.5, "channel.theta.g_min[1]": 5.2, "channel.phi.xi[1]": 3.1,
+                          "channel.psi.beta[1]": 0.7, "channel.z.eta[1]": 0.02})
+    for ctrl in (p.controller, tuned.controller):
+        x, r, w = ca.SX.sym("x", ctrl.nx), ca.SX.sym("r", ctrl.nr), ca.SX.sym("w", ctrl.layout.nw)
+        u, G_hat, w_dot = ctrl.control(x, r, w)[0], ctrl.control(x, r, w)[4], ctrl.adaptation(x, r, w)
+        outs = [u, w_dot, G_hat] + [ca.jacobian(e, v) for e in (u, w_dot) for v in (x, r, w)]
+        expected = [np.array(v) for v in ca.Function("j", [x, r, w], outs)(point.x, point.r, point.w)]
+        got = controller_jacobians(ctrl, point)
+        assert np.all(np.abs(got["floor_gap"]) > 1e-6)
+        for key, value in zip(["u", "w_dot", "G_hat", "Kx", "Kr", "Kw", "Wx", "Wr", "Ww"], expected):
+            assert np.array_equal(np.asarray(got[key]).reshape(value.shape), value), key
+
+
 def test_hand_solvable_chain_eigenvalues():
     a, b, s, K1, K2, g1, g2 = -0.3, 2.0, 1.5, 4.0, 3.0, 0.5, 0.8
     x, t = ca.SX.sym("x", 2), ca.SX.sym("t")
