@@ -326,7 +326,7 @@ class CompiledHorizon:
         if not isinstance(noise, NoiseStream):
             self.metrics_threads = call(noise)
             return out
-        window = Window(len(s0), self._ns, library.carry_size(ref.samples + 1 - int(layout[8]), ref.controller.nr))
+        window = Window(len(s0), self._ns, library.carry_size(ref.samples, layout))
         self.metrics_threads = sum((call(table, window) for table in window.tables(noise, ref.samples)), ThreadStats())
         return out
 

@@ -68,7 +68,7 @@ class LoopLibrary:
         self._metrics = lib.function("nnbs_fast_metrics", [*common, ctypes.POINTER(c_int), _RealPtr,
                                                            ctypes.c_double, _RealPtr, c_int, c_int, c_int,
                                                            ctypes.POINTER(c_int), _RealPtr, _RealPtr, _RealPtr], c_int)
-        self._carry = lib.function("nnbs_fast_carry", [c_int, c_int], c_int)
+        self._carry = lib.function("nnbs_fast_carry", [c_int, ctypes.POINTER(c_int)], c_int)
         #: Runs one thread evaluates at once on this processor (1: one at a time).
         self.lanes = lib.function("nnbs_fast_lanes_available", [], c_int)()
 
@@ -172,10 +172,11 @@ class LoopLibrary:
             raise RuntimeError(f"{self.path}: nnbs_fast_metrics() returned {status}")
         return ThreadStats.of(stats)
 
-    def carry_size(self, window_samples: int, channels: int) -> int:
-        """Values per run that :class:`Window` keeps between calls for an RMSE window of
-        ``window_samples`` samples over ``channels`` channels (numpy's pairwise sums so far)."""
-        return self._carry(window_samples, channels)
+    def carry_size(self, samples: int, layout: np.ndarray) -> int:
+        """Values per run that :class:`Window` keeps between calls (numpy's pairwise sums of the
+        RMSE window so far) for a horizon of ``samples`` samples and the ``layout`` of
+        :meth:`metrics`."""
+        return self._carry(samples, layout.ctypes.data_as(ctypes.POINTER(ctypes.c_int)))
 
 
 class Window:
