@@ -168,19 +168,19 @@ class NoiseStream:
 
     def __init__(self, loop: LoopModel, seed: int, runs: Sequence[int], rows: int | None = None,
                  buffer: np.ndarray | None = None) -> None:
-        self.std = np.asarray(loop.noise_std, dtype=float)
+        self._std = np.asarray(loop.noise_std, dtype=float)
         self._generators = [_noise_generator(seed, k) for k in runs]
         if rows is None:
             rows = NOISE_WINDOW if buffer is None or buffer.ndim != 3 else buffer.shape[1]
         if int(rows) < 1:
             raise ValueError(f"NoiseStream rows = {rows}: must be >= 1 (samples per window)")
-        n, shape = len(self._generators), (rows, self.std.size)
+        n, shape = len(self._generators), (rows, self._std.size)
         if buffer is None:
             buffer = np.empty((n, *shape))
         elif (len(buffer) < n or buffer.shape[1:] != shape or buffer.dtype != np.float64
               or not buffer.flags.c_contiguous):
             raise ValueError(f"NoiseStream buffer: {buffer.dtype} {buffer.shape}, must be C-contiguous float64 "
-                             f"(>= {n}, {rows}, {self.std.size})")
+                             f"(>= {n}, {rows}, {self._std.size})")
         self.table = buffer[:n]
         self.rows = rows
         self._next = 0
@@ -207,6 +207,6 @@ class NoiseStream:
         for i in np.flatnonzero(going):
             part = self.table[i, :stop - start]
             self._generators[i].standard_normal(out=part)
-            np.multiply(part, self.std, out=part)
+            np.multiply(part, self._std, out=part)
         self._next = stop
         return self.table
