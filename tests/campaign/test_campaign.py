@@ -459,21 +459,16 @@ def test_real_workers_rebuild_a_changed_problem_from_its_scenario(short, cluster
     assert _csv(result) != _csv(run_campaign(short[2], SPEC, threads=2))
 
 
-def _in_flight(client, address: str, timeout: float = 30.0) -> list:
-    """The campaign tasks the scheduler has on the worker at ``address``, waiting until it has one."""
-    import time
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        tasks = [k for k in client.processing().get(address, ()) if "nnbs-campaign" in str(k)]
-        if tasks:
-            return tasks
-        time.sleep(0.01)
-    return []
+def _in_flight(client, address: str) -> list:
+    """The campaign tasks the scheduler has on the worker at ``address``."""
+    return [k for k in client.processing().get(address, ()) if "nnbs-campaign" in str(k)]
 
 
 def test_killing_a_worker_mid_campaign_still_gives_the_complete_identical_result(short, cluster):
-    """The worker is killed while it holds a chunk (asserted at the kill): Dask reruns that chunk
-    on the other worker and the result is complete and identical."""
+    """A worker that holds chunks dies mid-campaign: Dask reruns them on the other worker and the
+    result is complete and identical. The victim is frozen (SIGSTOP) before the campaign starts,
+    so the scheduler hands it tasks that it cannot finish; it is killed once the other worker has
+    sent results back, and the test asserts that it still held tasks then."""
     from distributed import Client, default_client
     spec = {**SPEC, "runs": 60, "chunk": 2}
     reference = run_campaign(short[2], spec, threads=2)
@@ -488,7 +483,12 @@ def test_killing_a_worker_mid_campaign_still_gives_the_complete_identical_result
             os.kill(victim.pid, signal.SIGKILL)
             killed.append((done, held))
 
-    result = run_campaign(short[2], spec, engine="dask", scheduler=cluster[0], progress=progress)
+    os.kill(victim.pid, signal.SIGSTOP)
+    try:
+        result = run_campaign(short[2], spec, engine="dask", scheduler=cluster[0], progress=progress)
+    finally:
+        if victim.poll() is None:                          # the next test's cluster revives it
+            victim.kill()
     assert killed and killed[0][0] < 60 and victim.wait(10) == -signal.SIGKILL
     assert killed[0][1], "the victim held no campaign task when it was killed"
     assert cluster[1][1].poll() is None                # the other worker finished the campaign
