@@ -1,15 +1,19 @@
 """One chain's controller design (:class:`ChainController`: its states, gains, bases and NN
-inputs) and the dimension of a step's NN input."""
+inputs), the dimension of a step's NN input, and chains of one structure stepped by one Function
+(:class:`ChainGroup`)."""
 from __future__ import annotations
 
 import numbers
 from dataclasses import dataclass
 
+import casadi as ca
+import numpy as np
+
 from .finite_time import FiniteTime
 from .gains import GAIN_FIELDS, gain_rule_problem
 from .rbf import RBFBasis
 
-__all__ = ["NN_INPUTS", "nn_input_dim", "ChainController"]
+__all__ = ["NN_INPUTS", "nn_input_dim", "ChainController", "ChainGroup"]
 
 #: Choices for the RBF input ``X_i`` of step ``i`` (README, Deviations: the paper leaves it open).
 NN_INPUTS = ("chain_states", "leading_states", "errors")
@@ -129,3 +133,29 @@ def nn_input_dim(inputs: str, order: int, i: int, include_reference: bool) -> in
     int
     """
     return (order if inputs == "chain_states" else i + 1) + int(include_reference)
+
+
+@dataclass(frozen=True)
+class ChainGroup:
+    """Chains of one structure (order, NN inputs, bases, finite-time option on or off) and the
+    one SX Function that steps each of them.
+
+    Parameters
+    ----------
+    function : casadi.Function
+        One chain's sampled-data step ``(xs (n), r, w_c (chain weights), p) -> (theta, u,
+        w_c_next)``, ``p = [K; g_min; beta; xi; eta]`` (5n), with the finite-time option
+        ``[...; k; gamma]`` (6n + 1); ``theta``: every basis value, first so that CasADi orders
+        every ``exp`` before the sums (no caller needs to read it).
+    chains : list of int
+        The chain indices of the group.
+    weights : list of int
+        Their weight indices, chain-major.
+    parameters : ndarray (len(chains), 5n or 6n + 1)
+        One ``p`` row per chain.
+    """
+
+    function: ca.Function
+    chains: list[int]
+    weights: list[int]
+    parameters: np.ndarray

@@ -8,46 +8,21 @@ The laws of one chain are in :mod:`nnbs.symbolic.laws`, the adaptive laws (22) i
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import replace
+from functools import cached_property
 from typing import Mapping
 
 import casadi as ca
 import numpy as np
 
 from .adaptation import chain_weight_updates
-from .chain import NN_INPUTS, ChainController, nn_input_dim
+from .chain import NN_INPUTS, ChainController, ChainGroup, nn_input_dim
 from .gains import GAIN_FIELDS, chain_gain_offsets, gain_names, gain_values, gain_vector
 from .laws import chain_laws
 from .layout import WeightBlock, WeightLayout
 
 __all__ = ["NN_INPUTS", "nn_input_dim", "ChainController", "ChainGroup", "WeightBlock", "WeightLayout",
            "Controller"]
-
-@dataclass(frozen=True)
-class ChainGroup:
-    """Chains of one structure (order, NN inputs, bases, finite-time option on or off) and the
-    one SX Function that steps each of them.
-
-    Parameters
-    ----------
-    function : casadi.Function
-        One chain's sampled-data step ``(xs (n), r, w_c (chain weights), p) -> (theta, u,
-        w_c_next)``, ``p = [K; g_min; beta; xi; eta]`` (5n), with the finite-time option
-        ``[...; k; gamma]`` (6n + 1); ``theta``: every basis value, first so that CasADi orders
-        every ``exp`` before the sums (no caller needs to read it).
-    chains : list of int
-        The chain indices of the group.
-    weights : list of int
-        Their weight indices, chain-major.
-    parameters : ndarray (len(chains), 5n or 6n + 1)
-        One ``p`` row per chain.
-    """
-
-    function: ca.Function
-    chains: list[int]
-    weights: list[int]
-    parameters: np.ndarray
-
 
 class Controller:
     """The controller (README, Deviations) for one or more chains, as CasADi Functions.
@@ -101,18 +76,22 @@ class Controller:
         self._gain_steps: dict[float, ca.Function] = {}
         self.nr = self.nu = len(self.chains)
         self.nsteps = sum(c.order for c in self.chains)
-        x = ca.SX.sym("x", self.nx)
-        r = ca.SX.sym("r", self.nr)
-        w = ca.SX.sym("w", self.layout.nw)
-        self._sym = (x, r, w)
-        self._expr = self._laws(x, r, w)
-        opts = {"cse": True}
+        self._sym = (ca.SX.sym("x", self.nx), ca.SX.sym("r", self.nr), ca.SX.sym("w", self.layout.nw))
+
+    # Built when first used: a with_gains copy (a tuning trial) is checked through the Functions
+    # of its structure (nnbs.symbolic.linearize) and run on the compiled loop, without these.
+    @cached_property
+    def control(self) -> ca.Function:
+        """``(x, r, w) -> (u, z, alpha, F_hat, G_hat)`` (see the class docstring)."""
         e = self._expr
-        self.control = ca.Function(
-            "control", [x, r, w], [e["u"], e["z"], e["alpha"], e["F_hat"], e["G_hat"]],
-            ["x", "r", "w"], ["u", "z", "alpha", "F_hat", "G_hat"], opts)
-        self.adaptation = ca.Function("adaptation", [x, r, w], [e["w_dot"]],
-                                      ["x", "r", "w"], ["w_dot"], opts)
+        return ca.Function("control", [*self._sym], [e["u"], e["z"], e["alpha"], e["F_hat"], e["G_hat"]],
+                           ["x", "r", "w"], ["u", "z", "alpha", "F_hat", "G_hat"], {"cse": True})
+
+    @cached_property
+    def adaptation(self) -> ca.Function:
+        """``(x, r, w) -> w_dot`` (see the class docstring)."""
+        return ca.Function("adaptation", [*self._sym], [self._expr["w_dot"]], ["x", "r", "w"], ["w_dot"],
+                           {"cse": True})
 
     @property
     def structure(self) -> tuple:
@@ -206,9 +185,9 @@ class Controller:
         Returns
         -------
         dict of str to list of casadi.SX
-            Per chain, in order: ``u``, ``z``, ``G_hat`` and ``w_dot`` (or ``w_next``).
+            Per chain, in order: ``u``, ``z``, ``F_hat``, ``G_hat`` and ``w_dot`` (or ``w_next``).
         """
-        out = {k: [] for k in ("u", "w_dot" if Ts is None else "w_next", "z", "G_hat")}
+        out = {k: [] for k in ("u", "w_dot" if Ts is None else "w_next", "z", "F_hat", "G_hat")}
         for j, (chain, start) in enumerate(zip(self.chains, chain_gain_offsets(self.chains))):
             n = chain.order
             K, g_min, beta, xi, eta = ([g[start + k * n + i] for i in range(n)] for k in range(len(GAIN_FIELDS)))
@@ -219,8 +198,8 @@ class Controller:
             out["u"].append(laws["u"])
             out["w_dot" if Ts is None else "w_next"] += chain_weight_updates(laws, xs, VW, g_min, beta, xi, eta,
                                                                              self.projection, Ts)
-            out["z"] += laws["z"]
-            out["G_hat"] += laws["G_hat"]
+            for key in ("z", "F_hat", "G_hat"):
+                out[key] += laws[key]
         return out
 
     def floor_weights(self) -> np.ndarray:
@@ -375,8 +354,10 @@ class Controller:
               for i in range(1, chain.order + 1)]
         return [x[s] for s in chain.states], VW
 
-    def _laws(self, x, r, w) -> dict:
-        """Eqs. (7), (11), (17), (22) for every chain, as SX expressions."""
+    @cached_property
+    def _expr(self) -> dict:
+        """Eqs. (7), (11), (17), (22) for every chain, as SX expressions of :attr:`_sym`."""
+        x, r, w = self._sym
         out = {k: [] for k in ("u", "z", "alpha", "F_hat", "G_hat", "w_dot")}
         #: per chain ``(laws, xs, VW)``: :meth:`step` builds its Euler update from these
         self._chain_parts = []

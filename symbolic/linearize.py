@@ -39,7 +39,7 @@ from .controller import Controller
 from .plant import StrictFeedbackPlant
 
 __all__ = ["DEADZONE_SLOPES", "FLOOR_TIE", "FLOOR_NUDGE", "OperatingPoint", "trim_command",
-           "deadzone_slopes", "plant_jacobians", "controller_jacobians", "floor_gaps"]
+           "deadzone_slopes", "plant_jacobians", "controller_G_hat", "controller_jacobians", "floor_gaps"]
 
 #: Choices of ``deadzone=`` (see the module docstring).
 DEADZONE_SLOPES = ("exact", "mean", "steepest")
@@ -191,9 +191,7 @@ def plant_jacobians(plant: StrictFeedbackPlant, point: OperatingPoint,
 def _bases_at(controller: Controller, point: OperatingPoint) -> list[np.ndarray]:
     """``Theta`` of every step (chains in order, steps 1..n) at ``point``, read off the
     controller as ``dF^/dV`` (F^ = V^T Theta is linear in V, eq. (19))."""
-    x, r, w = _symbols(controller)
-    F_hat = controller.control(x, r, w)[3]
-    jac = _dm(ca.Function("dF_dw", [x, r, w], [ca.jacobian(F_hat, w)])(point.x, point.r, point.w))
+    jac = _dm(_gain_jacobians(controller)(point.x, point.r, point.w, controller.gains)[9])
     return [jac[k, controller.layout.block(j, i + 1, "V").slice]
             for k, (j, i) in enumerate(_steps(controller))]
 
@@ -248,21 +246,42 @@ JACOBIANS_KEPT = 4
 
 def _gain_jacobians(controller: Controller) -> ca.Function:
     """``(x, r, w, g) -> (u, w_dot, G_hat, du/dx, du/dr, du/dw, dw_dot/dx, dw_dot/dr,
-    dw_dot/dw)`` of ``controller``'s structure, the gains an input (:meth:`Controller.gain_laws`):
-    made once for all the gains a study tries (about 20 ms for the quadrotor), then evaluated
-    (0.2 ms)."""
+    dw_dot/dw, dF_hat/dw)`` of ``controller``'s structure, the gains an input
+    (:meth:`Controller.gain_laws`): made once for all the gains a study tries (about 20 ms for the
+    quadrotor), then evaluated (0.2 ms); so a copy with other gains is checked without building
+    its own laws (:attr:`Controller.control`)."""
     fn = _JACOBIANS.get(controller.structure)
     if fn is None:
         x, r, w = _symbols(controller)
         g = ca.SX.sym("g", len(controller.gain_names))
         laws = controller.gain_laws(x, r, w, g)
-        u, w_dot, G_hat = (ca.vertcat(*laws[k]) for k in ("u", "w_dot", "G_hat"))
+        u, w_dot, G_hat, F_hat = (ca.vertcat(*laws[k]) for k in ("u", "w_dot", "G_hat", "F_hat"))
         outs = [u, w_dot, G_hat] + [ca.jacobian(e, v) for e in (u, w_dot) for v in (x, r, w)]
+        outs.append(ca.jacobian(F_hat, w))
         fn = ca.Function("controller_jac", [x, r, w, g], outs)
         if len(_JACOBIANS) >= JACOBIANS_KEPT:
             _JACOBIANS.pop(next(iter(_JACOBIANS)))
         _JACOBIANS[controller.structure] = fn
     return fn
+
+
+def controller_G_hat(controller: Controller, x: np.ndarray, r: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """``G^ = max(W^T Theta, g_min)`` of every step at one point, with the controller's gains:
+    the ``G_hat`` output of :attr:`Controller.control`, bit for bit, from the Function of its
+    structure that :func:`controller_jacobians` evaluates (a copy with other gains builds nothing).
+
+    Parameters
+    ----------
+    controller : Controller
+    x, r, w : ndarray
+        State (nx,), references (nr,), weights (nw,).
+
+    Returns
+    -------
+    ndarray (nsteps,)
+        Chains in order, steps 1..n.
+    """
+    return _dm(_gain_jacobians(controller)(x, r, w, controller.gains)[2]).reshape(-1)
 
 
 def controller_jacobians(controller: Controller, point: OperatingPoint,
@@ -293,7 +312,7 @@ def controller_jacobians(controller: Controller, point: OperatingPoint,
     w_eval = _one_sided_weights(controller, point, side)
     vals = [_dm(v) for v in _gain_jacobians(controller)(point.x, point.r, w_eval, controller.gains)]
     keys = ["Kx", "Kr", "Kw", "Wx", "Wr", "Ww"]
-    out = dict(zip(keys, vals[3:]))
+    out = dict(zip(keys, vals[3:9]))
     out["u"], out["w_dot"], out["G_hat"] = (v.reshape(-1) for v in vals[:3])
     out["floor_gap"] = floor_gaps(controller, point)
     return out

@@ -18,6 +18,7 @@ import numpy as np
 
 from nnbs.symbolic import Controller, StrictFeedbackPlant
 from nnbs.symbolic.gains import bias_weight_index, parse_gain_key
+from nnbs.symbolic.linearize import controller_G_hat
 
 from nnbs.limits import run_limits_problem
 from nnbs.names import c_name, c_name_problem, name_problem
@@ -286,7 +287,7 @@ class Problem:
         r0 = np.array(self.reference(0.0, self.p), dtype=float).reshape(-1)
         if not np.all(np.isfinite(r0)):
             raise ProblemError(f"Problem.reference: r(0) = {r0.tolist()} is not finite")
-        G = np.array(self.controller.control(self.x0, r0, self.w0)[4]).reshape(-1)
+        G = controller_G_hat(self.controller, self.x0, r0, self.w0)
         steps = [(ch.name, i + 1) for ch in self.controller.chains for i in range(ch.order)]
         for (chain, step), g in zip(steps, G):
             if not g > 0:

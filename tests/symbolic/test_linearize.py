@@ -52,8 +52,9 @@ def test_controller_jacobians_with_gains_as_inputs_equal_those_of_the_numeric_la
     """The Jacobians are made once per controller structure with the gains as an input and then
     evaluated for each controller's gains: bit for bit those of the controller's own laws
     (control, adaptation) differentiated with its gains as numbers, for other gains too (weights
-    off the G^ floor, so that no step is nudged to one side)."""
-    from nnbs.symbolic.linearize import controller_jacobians
+    off the G^ floor, so that no step is nudged to one side); so are G^ and the floor gaps
+    W^T Theta - g_min, Theta read off control's F^ = V^T Theta."""
+    from nnbs.symbolic.linearize import controller_G_hat, controller_jacobians
     p = build_problem(load_scenario("paper"))
     point = dc.replace(_hover(p), w=np.asarray(p.w0) * 1.3 + 0.01)
     tuned = p.with_gains({"channel.z.K[0]": 17.5, "channel.theta.g_min[1]": 5.2, "channel.phi.xi[1]": 3.1,
@@ -67,6 +68,13 @@ def test_controller_jacobians_with_gains_as_inputs_equal_those_of_the_numeric_la
         assert np.all(np.abs(got["floor_gap"]) > 1e-6)
         for key, value in zip(["u", "w_dot", "G_hat", "Kx", "Kr", "Kw", "Wx", "Wr", "Ww"], expected):
             assert np.array_equal(np.asarray(got[key]).reshape(value.shape), value), key
+        assert np.array_equal(controller_G_hat(ctrl, point.x, point.r, point.w), expected[2].reshape(-1))
+        dF_dw = np.array(ca.Function("f", [x, r, w], [ca.jacobian(ctrl.control(x, r, w)[3], w)])(
+            point.x, point.r, point.w))
+        steps = [(j, i) for j, c in enumerate(ctrl.chains) for i in range(c.order)]
+        gaps = [point.w[ctrl.layout.block(j, i + 1, "W").slice] @ dF_dw[k, ctrl.layout.block(j, i + 1, "V").slice]
+                - ctrl.chains[j].g_min[i] for k, (j, i) in enumerate(steps)]
+        assert np.array_equal(got["floor_gap"], gaps)
 
 
 def test_hand_solvable_chain_eigenvalues():
