@@ -359,8 +359,7 @@ class Controller:
         """Eqs. (7), (11), (17), (22) for every chain, as SX expressions of :attr:`_sym`."""
         x, r, w = self._sym
         out = {k: [] for k in ("u", "z", "alpha", "F_hat", "G_hat", "w_dot")}
-        #: per chain ``(laws, xs, VW)``: :meth:`step` builds its Euler update from these
-        self._chain_parts = []
+        parts = []           # per chain (laws, xs, VW): step() builds its Euler update from these
         for j, chain in enumerate(self.chains):
             xs, VW = self._chain_inputs(j, x, w)
             ft = chain.finite_time
@@ -371,7 +370,8 @@ class Controller:
             out["u"].append(laws["u"])
             out["w_dot"] += chain_weight_updates(laws, xs, VW, chain.g_min, chain.beta, chain.xi,
                                                  chain.eta, self.projection)
-            self._chain_parts.append((laws, xs, VW))
+            parts.append((laws, xs, VW))
+        self._chain_parts = parts          # whole, even if two threads build the laws at once
         return {k: ca.vertcat(*v) if v else ca.SX(0, 1) for k, v in out.items()}
 
 
