@@ -111,7 +111,8 @@ def test_fault_ends_the_run_with_a_clear_error(sources, tmp_path):
 def test_hang_ends_the_run_with_a_timeout(sources, tmp_path):
     fw = controller_firmware(sources, NAME, tmp_path / "fw", "Os", ("PIL_HANG_AT=2",))
     with pytest.raises(PilTimeout, match="no reply within 0.5 s at step 3"):
-        with PilSession(fw, tmp_path / "run", build_plugin(tmp_path), timeout=0.5) as session:
+        with PilSession(fw, tmp_path / "run", build_plugin(tmp_path)) as session:
+            session.timeout = 0.5          # after the boot, which a loaded machine can make slow
             for _ in range(10):
                 session.step(np.zeros(8), np.zeros(4))
 
