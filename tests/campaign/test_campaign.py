@@ -7,6 +7,7 @@ import io
 import os
 import signal
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -179,6 +180,18 @@ def test_unreadable_and_malformed_campaign_files_name_the_file(tmp_path):
     (tmp_path / "empty.toml").write_text("runs = 3\n")
     with pytest.raises(CampaignError, match=r"empty.toml: campaign: missing required key; a \[campaign\] table"):
         load_campaign(tmp_path / "empty.toml")
+
+
+def test_a_shipped_campaign_is_labelled_by_its_name_and_any_other_file_by_its_path(tmp_path):
+    """Reports (a tuning study's) name a shipped campaign the same way on every machine; errors
+    still name its file."""
+    from nnbs.campaign import load_campaign
+    shipped = load_campaign("paper-robustness")
+    assert shipped.label == "paper-robustness" and Path(shipped.source).is_file()
+    copy = tmp_path / "paper-robustness.toml"
+    copy.write_text(Path(shipped.source).read_text())
+    assert load_campaign(copy).label == str(copy) == load_campaign(copy).source
+    assert parse_campaign({"runs": 3}).label == "<dict>"
 
 
 def test_a_scenario_file_may_hold_its_campaign(short, tmp_path):

@@ -17,6 +17,8 @@ from nnbs.sim.loop import LoopModel
 __all__ = ["CampaignError", "Distribution", "CampaignSpec", "parse_campaign", "load_campaign",
            "campaign_names", "DISTRIBUTIONS", "ACTUATOR_FIELDS"]
 
+#: The folder of the shipped campaign files.
+_SHIPPED = pathlib.Path(__file__).parent
 #: Distributions of a varied key: a uniform factor on the nominal value, a uniform value, a
 #: normal value (clipped to the field's allowed range).
 DISTRIBUTIONS = {"scale": "[low, high] (a uniform factor on the nominal value)",
@@ -80,6 +82,13 @@ class CampaignSpec:
     window_start: float = 2.0
     chunk: int = 250
     source: str = field(default="<campaign>", compare=False)
+
+    @property
+    def label(self) -> str:
+        """How a report names the campaign: a shipped one by its name (``"paper-robustness"``,
+        the same on every machine), any other by its :attr:`source`."""
+        path = pathlib.Path(self.source)
+        return path.stem if path.suffix == ".toml" and path.parent == _SHIPPED else self.source
 
     @property
     def keys(self) -> list[str]:
@@ -179,7 +188,7 @@ def campaign_names() -> list[str]:
     list of str
         Sorted.
     """
-    return sorted(p.stem for p in pathlib.Path(__file__).parent.glob("*.toml"))
+    return sorted(p.stem for p in _SHIPPED.glob("*.toml"))
 
 
 def load_campaign(path: str | os.PathLike) -> CampaignSpec:
@@ -197,7 +206,7 @@ def load_campaign(path: str | os.PathLike) -> CampaignSpec:
         Its ``source`` is the file's path. Raises :class:`CampaignError`.
     """
     if isinstance(path, str) and path in campaign_names():
-        path = pathlib.Path(__file__).parent / f"{path}.toml"
+        path = _SHIPPED / f"{path}.toml"
     path = pathlib.Path(path)
     data = read_toml(path, "campaign", CampaignError)
     if "campaign" not in data:

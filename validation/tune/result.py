@@ -186,7 +186,7 @@ class TuneResult:
         searched = ", ".join(f"{t.key} {t.range.kind} [{t.range.low:g}, {t.range.high:g}]" for t in self.targets)
         lines = [f"# nnbs tune: {self.problem.name}", "",
                  f"Study: {st['trials']} trials ({s.sampler}, batches of {s.batch}, seed {s.seed}), each on the same "
-                 f"{self.campaign.runs} runs of {self.horizon:g} s (campaign {self.campaign.source}, seed "
+                 f"{self.campaign.runs} runs of {self.horizon:g} s (campaign {self.campaign.label}, seed "
                  f"{self.campaign.seed}); objectives {', '.join(c.label for c in self.cols)}; constraints: "
                  f"spectral radius of the linearised sampled loop <= {s.constraints.spectral_radius:g} at Ts = "
                  f"{self.problem.Ts:g} s and rho < {s.constraints.rho:g} on every step; {st['feasible']} of "
