@@ -86,7 +86,7 @@ class CampaignSpec:
     @property
     def label(self) -> str:
         """How a report names the campaign: a shipped one by its name (``"paper-robustness"``,
-        the same on every machine), any other by its :attr:`source`."""
+        the same on every machine), any other by its ``source``."""
         path = pathlib.Path(self.source)
         return path.stem if path.suffix == ".toml" and path.parent == _SHIPPED else self.source
 
