@@ -191,7 +191,7 @@ def plant_jacobians(plant: StrictFeedbackPlant, point: OperatingPoint,
 def _bases_at(controller: Controller, point: OperatingPoint) -> list[np.ndarray]:
     """``Theta`` of every step (chains in order, steps 1..n) at ``point``, read off the
     controller as ``dF^/dV`` (F^ = V^T Theta is linear in V, eq. (19))."""
-    jac = _dm(_gain_jacobians(controller)(point.x, point.r, point.w, controller.gains)[9])
+    jac = _dm(_gain_function(controller)(point.x, point.r, point.w, controller.gains)[9])
     return [jac[k, controller.layout.block(j, i + 1, "V").slice]
             for k, (j, i) in enumerate(_steps(controller))]
 
@@ -238,37 +238,41 @@ def _one_sided_weights(controller: Controller, point: OperatingPoint, side: str)
     return w
 
 
-#: Jacobian Functions of the last few controller structures (:func:`_gain_jacobians`).
-_JACOBIANS: dict[tuple, ca.Function] = {}
-#: Structures kept in :data:`_JACOBIANS`.
-JACOBIANS_KEPT = 4
+#: Functions of the last few controller structures with the gains as inputs (:func:`_gain_function`).
+_GAIN_FUNCTIONS: dict[tuple, ca.Function] = {}
+#: Functions kept in :data:`_GAIN_FUNCTIONS` (a structure's Jacobians and its G^ are two).
+GAIN_FUNCTIONS_KEPT = 8
 
 
-def _gain_jacobians(controller: Controller) -> ca.Function:
-    """``(x, r, w, g) -> (u, w_dot, G_hat, du/dx, du/dr, du/dw, dw_dot/dx, dw_dot/dr,
-    dw_dot/dw, dF_hat/dw)`` of ``controller``'s structure, the gains an input
-    (:meth:`Controller.gain_laws`): made once for all the gains a study tries (about 20 ms for the
-    quadrotor), then evaluated (0.2 ms); so a copy with other gains is checked without building
-    its own laws (:attr:`Controller.control`)."""
-    fn = _JACOBIANS.get(controller.structure)
+def _gain_function(controller: Controller, jacobians: bool = True) -> ca.Function:
+    """A Function of ``controller``'s structure with the gains as an input
+    (:meth:`Controller.gain_laws`), made once for all the gains a study tries and then evaluated,
+    so that a copy with other gains is checked without building its own laws
+    (:attr:`Controller.control`). With ``jacobians``: ``(x, r, w, g) -> (u, w_dot, G_hat, du/dx,
+    du/dr, du/dw, dw_dot/dx, dw_dot/dr, dw_dot/dw, dF_hat/dw)`` (about 30 ms to make for the
+    quadrotor, 0.2 ms to evaluate); without: ``(x, r, w, g) -> G_hat``."""
+    key = (controller.structure, jacobians)
+    fn = _GAIN_FUNCTIONS.get(key)
     if fn is None:
         x, r, w = _symbols(controller)
         g = ca.SX.sym("g", len(controller.gain_names))
         laws = controller.gain_laws(x, r, w, g)
         u, w_dot, G_hat, F_hat = (ca.vertcat(*laws[k]) for k in ("u", "w_dot", "G_hat", "F_hat"))
-        outs = [u, w_dot, G_hat] + [ca.jacobian(e, v) for e in (u, w_dot) for v in (x, r, w)]
-        outs.append(ca.jacobian(F_hat, w))
-        fn = ca.Function("controller_jac", [x, r, w, g], outs)
-        if len(_JACOBIANS) >= JACOBIANS_KEPT:
-            _JACOBIANS.pop(next(iter(_JACOBIANS)))
-        _JACOBIANS[controller.structure] = fn
+        outs = [G_hat]
+        if jacobians:
+            outs = [u, w_dot, G_hat] + [ca.jacobian(e, v) for e in (u, w_dot) for v in (x, r, w)]
+            outs.append(ca.jacobian(F_hat, w))
+        fn = ca.Function("controller_jac" if jacobians else "controller_G_hat", [x, r, w, g], outs)
+        if len(_GAIN_FUNCTIONS) >= GAIN_FUNCTIONS_KEPT:
+            _GAIN_FUNCTIONS.pop(next(iter(_GAIN_FUNCTIONS)))
+        _GAIN_FUNCTIONS[key] = fn
     return fn
 
 
 def controller_G_hat(controller: Controller, x: np.ndarray, r: np.ndarray, w: np.ndarray) -> np.ndarray:
     """``G^ = max(W^T Theta, g_min)`` of every step at one point, with the controller's gains:
     the ``G_hat`` output of :attr:`Controller.control`, bit for bit, from the Function of its
-    structure that :func:`controller_jacobians` evaluates (a copy with other gains builds nothing).
+    structure with the gains as an input (a copy with other gains builds nothing).
 
     Parameters
     ----------
@@ -281,7 +285,7 @@ def controller_G_hat(controller: Controller, x: np.ndarray, r: np.ndarray, w: np
     ndarray (nsteps,)
         Chains in order, steps 1..n.
     """
-    return _dm(_gain_jacobians(controller)(x, r, w, controller.gains)[2]).reshape(-1)
+    return _dm(_gain_function(controller, jacobians=False)(x, r, w, controller.gains)).reshape(-1)   # one output
 
 
 def controller_jacobians(controller: Controller, point: OperatingPoint,
@@ -310,7 +314,7 @@ def controller_jacobians(controller: Controller, point: OperatingPoint,
                          "slope at z = 0, so the loop has no linearisation; analyse the design "
                          "without finite_time")
     w_eval = _one_sided_weights(controller, point, side)
-    vals = [_dm(v) for v in _gain_jacobians(controller)(point.x, point.r, w_eval, controller.gains)]
+    vals = [_dm(v) for v in _gain_function(controller)(point.x, point.r, w_eval, controller.gains)]
     keys = ["Kx", "Kr", "Kw", "Wx", "Wr", "Ww"]
     out = dict(zip(keys, vals[3:9]))
     out["u"], out["w_dot"], out["G_hat"] = (v.reshape(-1) for v in vals[:3])
