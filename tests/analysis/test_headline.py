@@ -28,6 +28,6 @@ def test_headline_says_what_a_gain_margin_below_one_means(two_chain, problem):
     result = analyze(two_chain, simulate=False, Ts_grid=[1e-3])
     gm = min((m for m in result.data["margins_sampled"] if m["gm"] is not None), key=lambda m: m["gm"])
     assert result.data["sampled"]["radius_at_Ts"] < 1 and gm["name"] == "u1" and gm["gm"] < 1
-    assert (f"loop broken at u1: unstable if that loop's gain drops to it)") in result.headline()
+    assert "loop broken at u1: unstable if that loop's gain drops to it)" in result.headline()
     paper = analyze(problem, simulate=False, Ts_grid=[1e-3])
     assert "unstable if" not in paper.headline()
