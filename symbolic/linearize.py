@@ -219,19 +219,22 @@ def floor_gaps(controller: Controller, point: OperatingPoint) -> np.ndarray:
     -------
     ndarray (nsteps,)
     """
-    thetas = _bases_at(controller, point)
-    return np.array([float(point.w[controller.layout.block(j, i + 1, "W").slice] @ th)
-                     - controller.chains[j].g_min[i]
+    return _gaps(controller, point.w, _bases_at(controller, point))
+
+
+def _gaps(controller: Controller, w: np.ndarray, thetas: list[np.ndarray]) -> np.ndarray:
+    """``W^T Theta - g_min`` per step of the weights ``w`` (nw,) and the bases ``thetas``
+    (:func:`_bases_at`)."""
+    return np.array([float(w[controller.layout.block(j, i + 1, "W").slice] @ th) - controller.chains[j].g_min[i]
                      for (j, i), th in zip(_steps(controller), thetas)])
 
 
-def _one_sided_weights(controller: Controller, point: OperatingPoint, side: str) -> np.ndarray:
-    """``point.w`` with every step tied at its G^ floor moved to ``side`` ("floor" or "raw")."""
-    if side not in ("floor", "raw"):
-        raise ValueError(f"side = {side!r}: must be 'floor' or 'raw'")
+def _one_sided_weights(controller: Controller, point: OperatingPoint, side: str, thetas: list[np.ndarray],
+                       gaps: np.ndarray) -> np.ndarray:
+    """``point.w`` with every step tied at its G^ floor (``gaps``, bases ``thetas`` at the
+    point) moved to ``side`` ("floor" or "raw")."""
     w = np.array(point.w, dtype=float)
-    gaps = floor_gaps(controller, point)
-    for (j, i), theta, gap in zip(_steps(controller), _bases_at(controller, point), gaps):
+    for (j, i), theta, gap in zip(_steps(controller), thetas, gaps):
         if abs(gap) <= FLOOR_TIE and theta @ theta > 0:
             sign = -1.0 if side == "floor" else 1.0
             w[controller.layout.block(j, i + 1, "W").slice] += sign * FLOOR_NUDGE * theta / (theta @ theta)
@@ -313,10 +316,14 @@ def controller_jacobians(controller: Controller, point: OperatingPoint,
         raise ValueError("controller_jacobians: the finite-time term k sig(z)^gamma has an infinite "
                          "slope at z = 0, so the loop has no linearisation; analyse the design "
                          "without finite_time")
-    w_eval = _one_sided_weights(controller, point, side)
+    if side not in ("floor", "raw"):
+        raise ValueError(f"side = {side!r}: must be 'floor' or 'raw'")
+    thetas = _bases_at(controller, point)
+    gaps = _gaps(controller, point.w, thetas)
+    w_eval = _one_sided_weights(controller, point, side, thetas, gaps)
     vals = [_dm(v) for v in _gain_function(controller)(point.x, point.r, w_eval, controller.gains)]
     keys = ["Kx", "Kr", "Kw", "Wx", "Wr", "Ww"]
     out = dict(zip(keys, vals[3:9]))
     out["u"], out["w_dot"], out["G_hat"] = (v.reshape(-1) for v in vals[:3])
-    out["floor_gap"] = floor_gaps(controller, point)
+    out["floor_gap"] = gaps
     return out
