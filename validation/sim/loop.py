@@ -172,7 +172,8 @@ class NoiseStream:
         self._generators = [_noise_generator(seed, k) for k in runs]
         if rows is None:
             rows = NOISE_WINDOW if buffer is None or buffer.ndim != 3 else buffer.shape[1]
-        if int(rows) < 1:
+        rows = int(rows)
+        if rows < 1:
             raise ValueError(f"NoiseStream rows = {rows}: must be >= 1 (samples per window)")
         n, shape = len(self._generators), (rows, self._std.size)
         if buffer is None:
